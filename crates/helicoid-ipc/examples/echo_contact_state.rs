@@ -1,0 +1,324 @@
+//! Subscribes to `ContactState` and prints every received sample as one JSON line on stdout.
+//!
+//! ```text
+//! cargo run --release -p helicoid-ipc --example echo_contact_state -- \
+//!     [--service NAME (helicoid/contact_state)] [--prefix IOX2_PREFIX] \
+//!     [--count N (0 = unlimited)] [--seconds S (0 = unlimited)] [--latest] \
+//!     [--poll-us US (200)] [--reply-service NAME]
+//! ```
+//!
+//! Output, one JSON object per line:
+//! * `{"event":"ready",...}` once the subscriber (and reply publisher) exist;
+//! * `{"event":"sample",...}` per sample: every field, `"valid"` and `"error"` from
+//!   `ContactState::validate`, `"skipped"` (samples `latest()` dropped before this one);
+//!   non-finite numbers are printed as `null`;
+//! * `{"event":"done",...}` with the counters at exit (count or time reached, SIGINT/SIGTERM).
+//!
+//! By default every queued sample is printed in order (`next_sample()`); `--latest` prints only the
+//! newest one per poll (`latest()`), as the 1 kHz node does.
+//!
+//! With `--reply-service NAME` it also publishes, per sample, a `ForceSetpoints` on NAME built by
+//! a *trivial* rule (this is a test fixture, not the allocator): the wrench force split equally
+//! over the feet in stance; `normal_force` = F·n̂; `utilization` = |F_t| / (μ F_n) with μ the
+//! override or 1; residuals = achieved − desired; status 0 (fast_path) for a valid input and 6
+//! (rejected_input, zero forces) otherwise; markers `iterations` = sequence mod 65536 and
+//! `solve_time_us` = sequence / 4.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use helicoid_ipc::{
+    age_ns, monotonic_now_ns, ContactState, ContactStateSubscriber, ForceSetpoints,
+    ForceSetpointsPublisher, ServiceConfig, SetpointStatus, MAX_CONTACTS,
+};
+
+struct Args {
+    cfg: ServiceConfig,
+    count: u64,
+    seconds: f64,
+    latest: bool,
+    poll: Duration,
+    reply: Option<String>,
+}
+
+fn parse() -> Result<Args, String> {
+    let mut a = Args {
+        cfg: ServiceConfig::contact_state().handle_signals(true),
+        count: 0,
+        seconds: 0.0,
+        latest: false,
+        poll: Duration::from_micros(200),
+        reply: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
+        match flag.as_str() {
+            "--service" => a.cfg.service_name = value()?,
+            "--prefix" => a.cfg.prefix = Some(value()?),
+            "--count" => a.count = value()?.parse().map_err(|e| format!("--count: {e}"))?,
+            "--seconds" => a.seconds = value()?.parse().map_err(|e| format!("--seconds: {e}"))?,
+            "--poll-us" => {
+                a.poll =
+                    Duration::from_micros(value()?.parse().map_err(|e| format!("--poll-us: {e}"))?)
+            }
+            "--latest" => a.latest = true,
+            "--reply-service" => a.reply = Some(value()?),
+            "-h" | "--help" => {
+                return Err(
+                    "usage: echo_contact_state [--service NAME] [--prefix P] [--count N] \
+                            [--seconds S] [--latest] [--poll-us US] [--reply-service NAME]"
+                        .into(),
+                );
+            }
+            other => return Err(format!("unknown argument {other}")),
+        }
+    }
+    Ok(a)
+}
+
+fn num(out: &mut String, v: f64) {
+    if v.is_finite() {
+        let _ = write!(out, "{v:?}");
+    } else {
+        out.push_str("null");
+    }
+}
+
+fn vec3(out: &mut String, v: &[f64; 3]) {
+    out.push('[');
+    for (i, x) in v.iter().enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        num(out, *x);
+    }
+    out.push(']');
+}
+
+fn json_str(out: &mut String, s: &str) {
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => {
+                let _ = write!(out, "\\u{:04x}", c as u32);
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+}
+
+fn sample_json(s: &ContactState, skipped: u32) -> String {
+    let mut o = String::with_capacity(2048);
+    let _ = write!(
+        o,
+        "{{\"event\":\"sample\",\"version\":{},\"contact_count\":{},\"sequence\":{},\"stamp_ns\":{},\"age_ns\":{},\"wrench_force\":",
+        s.version,
+        s.contact_count,
+        s.sequence,
+        s.stamp_ns,
+        age_ns(s.stamp_ns)
+    );
+    vec3(&mut o, &s.wrench_force);
+    o.push_str(",\"wrench_torque\":");
+    vec3(&mut o, &s.wrench_torque);
+    o.push_str(",\"contacts\":[");
+    for (i, c) in s.active_contacts().iter().enumerate() {
+        if i > 0 {
+            o.push(',');
+        }
+        o.push_str("{\"position\":");
+        vec3(&mut o, &c.position);
+        o.push_str(",\"normal\":");
+        vec3(&mut o, &c.normal);
+        let _ = write!(
+            o,
+            ",\"in_contact\":{},\"has_mu\":{},\"mu\":",
+            c.in_contact, c.has_mu
+        );
+        num(&mut o, c.mu);
+        o.push('}');
+    }
+    o.push(']');
+    match s.validate() {
+        Ok(()) => o.push_str(",\"valid\":true,\"error\":null"),
+        Err(e) => {
+            o.push_str(",\"valid\":false,\"error\":");
+            json_str(&mut o, &e.to_string());
+        }
+    }
+    let _ = write!(o, ",\"skipped\":{skipped}}}");
+    o
+}
+
+fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The fixture's trivial reply (see the module docs).
+fn reply_for(s: &ContactState) -> ForceSetpoints {
+    let mut out = ForceSetpoints {
+        contact_count: s.contact_count.min(MAX_CONTACTS as u32),
+        input_sequence: s.sequence,
+        input_stamp_ns: s.stamp_ns,
+        iterations: (s.sequence % 65536) as u32,
+        solve_time_us: s.sequence as f64 / 4.0,
+        ..ForceSetpoints::default()
+    };
+    if s.validate().is_err() {
+        out.status = SetpointStatus::RejectedInput as u32;
+        out.stamp_ns = monotonic_now_ns();
+        return out;
+    }
+    out.status = SetpointStatus::FastPath as u32;
+    let contacts = s.active_contacts();
+    let n = contacts.iter().filter(|c| c.is_in_contact()).count();
+    let mut total_f = [0.0; 3];
+    let mut total_t = [0.0; 3];
+    for (i, c) in contacts.iter().enumerate() {
+        out.in_contact[i] = c.in_contact;
+        if !c.is_in_contact() || n == 0 {
+            continue;
+        }
+        let f = s.wrench_force.map(|q| q / n as f64);
+        let norm = dot(&c.normal, &c.normal).sqrt();
+        let nh = c.normal.map(|x| x / norm);
+        let fn_ = dot(&f, &nh);
+        let ft = [f[0] - fn_ * nh[0], f[1] - fn_ * nh[1], f[2] - fn_ * nh[2]];
+        let mu = c.mu_override().unwrap_or(1.0);
+        out.forces[i] = f;
+        out.normal_force[i] = fn_;
+        out.utilization[i] = dot(&ft, &ft).sqrt() / (mu * fn_);
+        let t = cross(&c.position, &f);
+        for k in 0..3 {
+            total_f[k] += f[k];
+            total_t[k] += t[k];
+        }
+    }
+    for k in 0..3 {
+        out.residual_force[k] = total_f[k] - s.wrench_force[k];
+        out.residual_torque[k] = total_t[k] - s.wrench_torque[k];
+    }
+    out.stamp_ns = monotonic_now_ns();
+    out
+}
+
+fn main() -> ExitCode {
+    let args = match parse() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut sub = match ContactStateSubscriber::new(&args.cfg) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("echo_contact_state: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let reply = match &args.reply {
+        None => None,
+        Some(name) => {
+            let cfg = ServiceConfig {
+                service_name: name.clone(),
+                ..args.cfg.clone()
+            };
+            match ForceSetpointsPublisher::new(&cfg) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    eprintln!("echo_contact_state: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+        }
+    };
+
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let mut ready = String::new();
+    ready.push_str("{\"event\":\"ready\",\"service\":");
+    json_str(&mut ready, &args.cfg.service_name);
+    ready.push_str(",\"prefix\":");
+    match &args.cfg.prefix {
+        Some(p) => json_str(&mut ready, p),
+        None => ready.push_str("null"),
+    }
+    let _ = write!(ready, ",\"pid\":{}}}", std::process::id());
+    if writeln!(out, "{ready}").and_then(|_| out.flush()).is_err() {
+        return ExitCode::FAILURE;
+    }
+
+    let start = Instant::now();
+    let deadline = (args.seconds > 0.0).then(|| start + Duration::from_secs_f64(args.seconds));
+    let mut printed = 0u64;
+    let mut reason = "count";
+    'outer: loop {
+        loop {
+            let got = if args.latest {
+                sub.latest()
+            } else {
+                sub.next_sample()
+            };
+            let sample = match got {
+                Ok(Some(s)) => s,
+                Ok(None) => break,
+                Err(e) => {
+                    eprintln!("echo_contact_state: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let skipped = if args.latest {
+                sub.stats().last_skipped
+            } else {
+                0
+            };
+            if let Some(p) = &reply {
+                if let Err(e) = p.publish(&reply_for(&sample)) {
+                    eprintln!("echo_contact_state: reply: {e}");
+                }
+            }
+            if writeln!(out, "{}", sample_json(&sample, skipped))
+                .and_then(|_| out.flush())
+                .is_err()
+            {
+                reason = "stdout closed";
+                break 'outer;
+            }
+            printed += 1;
+            if args.count > 0 && printed >= args.count {
+                break 'outer;
+            }
+        }
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            reason = "seconds";
+            break;
+        }
+        if !sub.wait(args.poll) {
+            reason = "signal";
+            break;
+        }
+    }
+    let st = sub.stats();
+    let _ = writeln!(
+        out,
+        "{{\"event\":\"done\",\"reason\":\"{reason}\",\"printed\":{printed},\"received\":{},\"skipped\":{},\"sequence_gaps\":{}}}",
+        st.received, st.skipped, st.sequence_gaps
+    );
+    let _ = out.flush();
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,380 @@
+//! Thin publisher/subscriber wrappers over iceoryx2 publish-subscribe.
+//!
+//! # Real-time notes
+//!
+//! * **Setup is not real-time.** `new` creates an iceoryx2 node, opens or creates the service
+//!   and creates the port: it allocates, creates files under `/tmp/iceoryx2/` and shared memory
+//!   under `/dev/shm/`, and may wait up to the global `creation_timeout` (1 s) for a service that
+//!   another process is creating. Do it before the control loop starts.
+//! * **`latest` / `next_sample` do not allocate.** `receive` pops a chunk offset from a lock-free
+//!   queue in shared memory; the payload is copied out and the chunk released at once. No
+//!   serialisation. Measured: 0 heap operations in 40 000 calls (`tests/alloc_behaviour.rs`).
+//! * **`publish` allocates once.** It is `loan_uninit` → `write_payload` → `send` (the payload is
+//!   copied once into a shared-memory chunk from the publisher's pre-allocated pool; the
+//!   chunk's offset is pushed into each subscriber's queue; no serialisation). But in iceoryx2
+//!   0.10 `loan_uninit` wraps the loaned chunk's bookkeeping in a new `Arc` (`Rc` for the `ipc`
+//!   service type): **one `malloc` (104 bytes here, 48 with `ipc`) and one `free` per publish**,
+//!   whatever the payload size (`send_copy` loans the same way; upstream
+//!   eclipse-iceoryx/iceoryx2#101). A glibc tcache hit is cheap, but it is a heap operation: a
+//!   tick that must not allocate should hand its result to a non-real-time thread that calls
+//!   `publish`. `tests/alloc_behaviour.rs` pins "at most 1 alloc + 1 free per publish".
+//! * **Exception: connection changes.** The first `send`/`receive` after a port of the other
+//!   side appeared or disappeared updates the connections (`update_connections`): it opens or
+//!   unmaps the peer's shared memory (`shm_open`, `mmap`, `munmap`) and formats a log message
+//!   (allocates). This happens once per peer start or stop, not per tick.
+//! * **Error paths log.** iceoryx2's `fail!` macro formats and writes a log line on every error
+//!   it returns (allocation + `write` to stderr). Errors from `publish`/`latest` are rare
+//!   (pool exhausted, corrupted connection) and should not be retried in a tight loop.
+//! * The ports are of the `ipc_threadsafe` service type: they are `Send` (create them at startup,
+//!   move them into the real-time thread) and take an uncontended mutex per call (tens of ns).
+//!   Shared memory is identical to the `ipc` type used by the Python binding and other
+//!   iceoryx2 programs; both interoperate.
+
+use core::fmt::Debug;
+use core::time::Duration;
+
+use iceoryx2::node::{NodeCreationFailure, NodeWaitFailure};
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::port::{LoanError, ReceiveError, SendError};
+use iceoryx2::prelude::*;
+use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::service::service_name::ServiceNameError;
+
+use crate::config::{
+    ServiceConfig, ENABLE_SAFE_OVERFLOW, MAX_NODES, SUBSCRIBER_MAX_BORROWED_SAMPLES,
+};
+use crate::payload::{ContactState, ForceSetpoints};
+
+/// The iceoryx2 service type of all helicoid clients.
+pub type IpcService = iceoryx2::service::ipc_threadsafe::Service;
+
+/// Errors of the client API. Setup errors name what failed; the run-time variants
+/// ([`IpcError::Loan`], [`IpcError::Send`], [`IpcError::Receive`]) wrap small `Copy` iceoryx2
+/// errors and are built without allocation.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    /// The service name is not a valid iceoryx2 service name.
+    #[error("invalid iceoryx2 service name {name:?}: {reason}")]
+    InvalidServiceName {
+        /// The name given.
+        name: String,
+        /// iceoryx2's reason.
+        reason: ServiceNameError,
+    },
+    /// The prefix is not a valid file name.
+    #[error("invalid iceoryx2 prefix {prefix:?}: {reason}")]
+    InvalidPrefix {
+        /// The prefix given.
+        prefix: String,
+        /// iceoryx2's reason.
+        reason: SemanticStringError,
+    },
+    /// The iceoryx2 node could not be created.
+    #[error("cannot create iceoryx2 node: {0}")]
+    NodeCreation(#[from] NodeCreationFailure),
+    /// The service could not be opened or created, typically because an existing service has
+    /// another payload type (type name, size or alignment) or smaller settings than requested.
+    #[error("cannot open or create iceoryx2 service {service:?}: {source}")]
+    Service {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        #[source]
+        source: PublishSubscribeOpenOrCreateError,
+    },
+    /// The publisher port could not be created (e.g. `max_publishers` reached).
+    #[error("cannot create publisher: {0}")]
+    PublisherCreate(#[from] PublisherCreateError),
+    /// The subscriber port could not be created (e.g. `max_subscribers` reached).
+    #[error("cannot create subscriber: {0}")]
+    SubscriberCreate(#[from] SubscriberCreateError),
+    /// No free shared-memory chunk to loan.
+    #[error("loan failed: {0}")]
+    Loan(#[from] LoanError),
+    /// The sample could not be delivered.
+    #[error("send failed: {0}")]
+    Send(#[from] SendError),
+    /// Receiving failed.
+    #[error("receive failed: {0}")]
+    Receive(#[from] ReceiveError),
+}
+
+/// Payload types carried by the clients.
+pub trait Payload: Debug + Copy + ZeroCopySend + 'static {
+    /// The publisher-side sequence number, if the payload has one (used to count lost samples).
+    fn sequence(&self) -> Option<u64>;
+}
+
+impl Payload for ContactState {
+    fn sequence(&self) -> Option<u64> {
+        Some(self.sequence)
+    }
+}
+
+impl Payload for ForceSetpoints {
+    fn sequence(&self) -> Option<u64> {
+        None
+    }
+}
+
+/// Counters of a subscriber.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReceiveStats {
+    /// Samples taken from the iceoryx2 queue (including skipped ones).
+    pub received: u64,
+    /// Samples that [`latest`](LatestSubscriber::latest) received but dropped because a newer
+    /// one was also queued.
+    pub skipped: u64,
+    /// How many were skipped by the most recent `latest()` call.
+    pub last_skipped: u32,
+    /// Samples missing from the sequence numbers seen (lost to buffer overflow *before*
+    /// receive, plus samples the publisher never sent). Only for payloads with a sequence
+    /// (ContactState); a sequence that goes backwards (publisher restart) is not counted.
+    pub sequence_gaps: u64,
+    /// Sequence number of the last sample received.
+    pub last_sequence: Option<u64>,
+}
+
+fn make_node(cfg: &ServiceConfig, name: &str) -> Result<Node<IpcService>, IpcError> {
+    let mut config = Config::global_config().clone();
+    if let Some(prefix) = &cfg.prefix {
+        config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|reason| IpcError::InvalidPrefix {
+                prefix: prefix.clone(),
+                reason,
+            })?;
+    }
+    let mode = if cfg.handle_signals {
+        SignalHandlingMode::HandleTerminationRequests
+    } else {
+        SignalHandlingMode::Disabled
+    };
+    let mut builder = NodeBuilder::new()
+        .config(&config)
+        .signal_handling_mode(mode);
+    if let Ok(node_name) = NodeName::new(name) {
+        builder = builder.name(&node_name);
+    }
+    Ok(builder.create::<IpcService>()?)
+}
+
+fn open_service<T: Payload>(
+    node: &Node<IpcService>,
+    cfg: &ServiceConfig,
+) -> Result<PubSubFactory<IpcService, T, ()>, IpcError> {
+    let name =
+        ServiceName::new(&cfg.service_name).map_err(|reason| IpcError::InvalidServiceName {
+            name: cfg.service_name.clone(),
+            reason,
+        })?;
+    node.service_builder(&name)
+        .publish_subscribe::<T>()
+        .history_size(cfg.history_size)
+        .subscriber_max_buffer_size(cfg.subscriber_max_buffer_size)
+        .max_publishers(cfg.max_publishers)
+        .max_subscribers(cfg.max_subscribers)
+        .enable_safe_overflow(ENABLE_SAFE_OVERFLOW)
+        .subscriber_max_borrowed_samples(SUBSCRIBER_MAX_BORROWED_SAMPLES)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|source| IpcError::Service {
+            service: cfg.service_name.clone(),
+            source,
+        })
+}
+
+fn node_wait(node: &Node<IpcService>, cycle: Duration) -> bool {
+    !matches!(
+        node.wait(cycle),
+        Err(NodeWaitFailure::Interrupt | NodeWaitFailure::TerminationRequest)
+    )
+}
+
+/// Publisher of a fixed-size payload `T` (see [`ContactStatePublisher`],
+/// [`ForceSetpointsPublisher`]).
+pub struct SamplePublisher<T: Payload> {
+    // Field order is drop order: port, then service, then node.
+    publisher: Publisher<IpcService, T, ()>,
+    service: PubSubFactory<IpcService, T, ()>,
+    node: Node<IpcService>,
+}
+
+impl<T: Payload> SamplePublisher<T> {
+    fn create(cfg: &ServiceConfig, node_name: &str) -> Result<Self, IpcError> {
+        let node = make_node(cfg, node_name)?;
+        let service = open_service::<T>(&node, cfg)?;
+        let publisher = service.publisher_builder().create()?;
+        Ok(Self {
+            publisher,
+            service,
+            node,
+        })
+    }
+
+    /// Publishes a copy of `value`: `loan_uninit` → `write_payload` → `send`. Returns the number
+    /// of subscribers it was delivered to (0 is not an error: with `history_size` 1 a subscriber
+    /// that connects later still gets it). One small heap allocation + free per call inside
+    /// iceoryx2's `loan_uninit` (see module docs).
+    pub fn publish(&self, value: &T) -> Result<usize, IpcError> {
+        let sample = self.publisher.loan_uninit()?;
+        let sample = sample.write_payload(*value);
+        Ok(sample.send()?)
+    }
+
+    /// Number of subscribers currently connected to the service (reads shared memory).
+    pub fn subscriber_count(&self) -> usize {
+        self.service.dynamic_config().number_of_subscribers()
+    }
+
+    /// Sleeps `cycle` through iceoryx2's `Node::wait`. Returns `false` when a SIGINT/SIGTERM was
+    /// received (only reported with [`ServiceConfig::handle_signals`]).
+    pub fn wait(&self, cycle: Duration) -> bool {
+        node_wait(&self.node, cycle)
+    }
+}
+
+/// Subscriber of a fixed-size payload `T` (see [`ContactStateSubscriber`],
+/// [`ForceSetpointsSubscriber`]).
+pub struct LatestSubscriber<T: Payload> {
+    subscriber: Subscriber<IpcService, T, ()>,
+    service: PubSubFactory<IpcService, T, ()>,
+    node: Node<IpcService>,
+    stats: ReceiveStats,
+}
+
+impl<T: Payload> LatestSubscriber<T> {
+    fn create(cfg: &ServiceConfig, node_name: &str) -> Result<Self, IpcError> {
+        let node = make_node(cfg, node_name)?;
+        let service = open_service::<T>(&node, cfg)?;
+        let subscriber = service.subscriber_builder().create()?;
+        Ok(Self {
+            subscriber,
+            service,
+            node,
+            stats: ReceiveStats::default(),
+        })
+    }
+
+    #[inline]
+    fn account(&mut self, value: &T) {
+        self.stats.received += 1;
+        if let Some(seq) = value.sequence() {
+            if let Some(prev) = self.stats.last_sequence {
+                if seq > prev {
+                    self.stats.sequence_gaps += seq - prev - 1;
+                }
+            }
+            self.stats.last_sequence = Some(seq);
+        }
+    }
+
+    /// Drains the queue and returns the newest sample, or `None` if nothing arrived since the
+    /// previous call. Older queued samples are counted in [`ReceiveStats::skipped`] /
+    /// [`ReceiveStats::last_skipped`]. Each sample is copied out and released immediately.
+    /// No allocation in steady state; at most `subscriber_max_buffer_size` + 1 iterations.
+    pub fn latest(&mut self) -> Result<Option<T>, IpcError> {
+        let mut newest: Option<T> = None;
+        let mut taken: u32 = 0;
+        while let Some(sample) = self.subscriber.receive()? {
+            let value = *sample.payload();
+            drop(sample);
+            self.account(&value);
+            newest = Some(value);
+            taken += 1;
+        }
+        let skipped = taken.saturating_sub(1);
+        self.stats.skipped += u64::from(skipped);
+        self.stats.last_skipped = skipped;
+        Ok(newest)
+    }
+
+    /// Returns the oldest queued sample (no skipping), or `None` if the queue is empty.
+    pub fn next_sample(&mut self) -> Result<Option<T>, IpcError> {
+        match self.subscriber.receive()? {
+            Some(sample) => {
+                let value = *sample.payload();
+                drop(sample);
+                self.account(&value);
+                Ok(Some(value))
+            }
+            None => Ok(None),
+        }
+    }
+
+    /// Counters since creation.
+    pub fn stats(&self) -> ReceiveStats {
+        self.stats
+    }
+
+    /// Number of publishers currently connected to the service (reads shared memory).
+    pub fn publisher_count(&self) -> usize {
+        self.service.dynamic_config().number_of_publishers()
+    }
+
+    /// Sleeps `cycle` through iceoryx2's `Node::wait`. Returns `false` when a SIGINT/SIGTERM was
+    /// received (only reported with [`ServiceConfig::handle_signals`]).
+    pub fn wait(&self, cycle: Duration) -> bool {
+        node_wait(&self.node, cycle)
+    }
+}
+
+/// Publishes [`ContactState`] (state estimator / simulator side).
+pub struct ContactStatePublisher(SamplePublisher<ContactState>);
+/// Subscribes to [`ContactState`] (force-allocation node side).
+pub struct ContactStateSubscriber(LatestSubscriber<ContactState>);
+/// Publishes [`ForceSetpoints`] (force-allocation node side).
+pub struct ForceSetpointsPublisher(SamplePublisher<ForceSetpoints>);
+/// Subscribes to [`ForceSetpoints`] (local consumers).
+pub struct ForceSetpointsSubscriber(LatestSubscriber<ForceSetpoints>);
+
+macro_rules! wrapper {
+    ($name:ident, $inner:ident, $payload:ty, $node:literal) => {
+        impl $name {
+            /// Creates the iceoryx2 node, opens or creates the service with `cfg`'s settings and
+            /// creates the port. Not real-time: call at startup.
+            pub fn new(cfg: &ServiceConfig) -> Result<Self, IpcError> {
+                Ok(Self($inner::create(cfg, $node)?))
+            }
+        }
+
+        impl core::ops::Deref for $name {
+            type Target = $inner<$payload>;
+            fn deref(&self) -> &Self::Target {
+                &self.0
+            }
+        }
+
+        impl core::ops::DerefMut for $name {
+            fn deref_mut(&mut self) -> &mut Self::Target {
+                &mut self.0
+            }
+        }
+    };
+}
+
+wrapper!(
+    ContactStatePublisher,
+    SamplePublisher,
+    ContactState,
+    "helicoid-contact-state-pub"
+);
+wrapper!(
+    ContactStateSubscriber,
+    LatestSubscriber,
+    ContactState,
+    "helicoid-contact-state-sub"
+);
+wrapper!(
+    ForceSetpointsPublisher,
+    SamplePublisher,
+    ForceSetpoints,
+    "helicoid-foot-forces-pub"
+);
+wrapper!(
+    ForceSetpointsSubscriber,
+    LatestSubscriber,
+    ForceSetpoints,
+    "helicoid-foot-forces-sub"
+);

@@ -1,0 +1,118 @@
+//! Shared-memory interface of helicoid over iceoryx2 0.10.
+//!
+//! A state estimator or simulator publishes [`ContactState`] (contacts + desired body wrench) on
+//! the service [`DEFAULT_CONTACT_STATE_SERVICE`]; the 1 kHz force-allocation node reads the
+//! newest sample each tick with [`ContactStateSubscriber::latest`] and mirrors its result as
+//! [`ForceSetpoints`] on [`DEFAULT_FOOT_FORCES_SERVICE`] for local zero-copy consumers. Python
+//! programs use `python/helicoid_ipc` (ctypes structures with the same layout and type names,
+//! the same service settings).
+//!
+//! ```no_run
+//! use helicoid_ipc::{ContactState, ContactStatePublisher, ContactStateSubscriber, ServiceConfig};
+//! # fn main() -> Result<(), helicoid_ipc::IpcError> {
+//! let cfg = ServiceConfig::contact_state();
+//! let publisher = ContactStatePublisher::new(&cfg)?;
+//! let mut subscriber = ContactStateSubscriber::new(&cfg)?;
+//! let mut state = ContactState::standing_hexapod(4.4);
+//! state.sequence = 1;
+//! state.stamp_ns = helicoid_ipc::monotonic_now_ns();
+//! publisher.publish(&state)?;
+//! if let Some(s) = subscriber.latest()? {
+//!     s.validate().expect("valid input");
+//! }
+//! # Ok(()) }
+//! ```
+//!
+//! # Conventions
+//!
+//! SI units, one body-fixed frame. `F_i` is the force the ground exerts on the robot at contact
+//! `i`; the wrench is the net force and the net moment about the body-frame origin the contact
+//! forces must exert on the body. `stamp_ns` fields are `CLOCK_MONOTONIC` ns of the publishing
+//! process ([`monotonic_now_ns`]; Python `time.monotonic_ns()`), so the age of a sample can be
+//! computed by any process on the same machine.
+//!
+//! # Byte layout
+//!
+//! `#[repr(C)]`, alignment 8, little-endian, no implicit padding (checked at compile time).
+//!
+//! `ContactSample` (64 bytes):
+//!
+//! | offset | size | type      | field        |
+//! |-------:|-----:|-----------|--------------|
+//! |      0 |   24 | `[f64;3]` | `position`   |
+//! |     24 |   24 | `[f64;3]` | `normal`     |
+//! |     48 |    1 | `u8`      | `in_contact` |
+//! |     49 |    1 | `u8`      | `has_mu`     |
+//! |     50 |    6 | `[u8;6]`  | `_pad`       |
+//! |     56 |    8 | `f64`     | `mu`         |
+//!
+//! `ContactState` (584 bytes, type name `helicoid::ContactState`):
+//!
+//! | offset | size | type                 | field           |
+//! |-------:|-----:|----------------------|-----------------|
+//! |      0 |    4 | `u32`                | `version`       |
+//! |      4 |    4 | `u32`                | `contact_count` |
+//! |      8 |    8 | `u64`                | `sequence`      |
+//! |     16 |    8 | `u64`                | `stamp_ns`      |
+//! |     24 |   24 | `[f64;3]`            | `wrench_force`  |
+//! |     48 |   24 | `[f64;3]`            | `wrench_torque` |
+//! |     72 |  512 | `[ContactSample;8]`  | `contacts` (contact `i` at 72 + 64 i) |
+//!
+//! `ForceSetpoints` (432 bytes, type name `helicoid::ForceSetpoints`):
+//!
+//! | offset | size | type          | field            |
+//! |-------:|-----:|---------------|------------------|
+//! |      0 |    4 | `u32`         | `version`        |
+//! |      4 |    4 | `u32`         | `status`         |
+//! |      8 |    4 | `u32`         | `contact_count`  |
+//! |     12 |    4 | `u32`         | `_pad0`          |
+//! |     16 |    8 | `u64`         | `input_sequence` |
+//! |     24 |    8 | `u64`         | `input_stamp_ns` |
+//! |     32 |    8 | `u64`         | `stamp_ns`       |
+//! |     40 |  192 | `[[f64;3];8]` | `forces`         |
+//! |    232 |   64 | `[f64;8]`     | `normal_force`   |
+//! |    296 |   64 | `[f64;8]`     | `utilization`    |
+//! |    360 |    8 | `[u8;8]`      | `in_contact`     |
+//! |    368 |   24 | `[f64;3]`     | `residual_force` |
+//! |    392 |   24 | `[f64;3]`     | `residual_torque`|
+//! |    416 |    4 | `u32`         | `iterations`     |
+//! |    420 |    4 | `u32`         | `_pad1`          |
+//! |    424 |    8 | `f64`         | `solve_time_us`  |
+//!
+//! # Service settings
+//!
+//! Every opener, Rust or Python, asks for the same settings (iceoryx2 refuses an opener asking
+//! for more than the creator made): `history_size` 1, `subscriber_max_buffer_size` 4,
+//! `max_publishers` 2, `max_subscribers` 8, `enable_safe_overflow` true,
+//! `subscriber_max_borrowed_samples` 2, `max_nodes` 20, user header `()`. See [`config`].
+//!
+//! # Real-time behaviour
+//!
+//! See [`client`]: setup allocates and creates files. In steady state `latest` / `next_sample` make no
+//! heap operation; `publish` makes exactly one small allocation and one free (iceoryx2 0.10's
+//! per-loan `Arc`, upstream #101), so a tick that must not allocate should publish from another
+//! thread. Connection changes (a peer port appearing or leaving) allocate and map memory once.
+
+#![warn(missing_docs)]
+
+pub mod client;
+mod clock;
+pub mod config;
+mod payload;
+mod validate;
+
+pub use client::{
+    ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher,
+    ForceSetpointsSubscriber, IpcError, IpcService, LatestSubscriber, Payload, ReceiveStats,
+    SamplePublisher,
+};
+pub use clock::{age_ns, monotonic_now_ns};
+pub use config::{ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE};
+pub use payload::{
+    ContactSample, ContactState, ForceSetpoints, SetpointStatus, CONTACT_STATE_TYPE_NAME,
+    CONTACT_STATE_VERSION, FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, MAX_CONTACTS,
+};
+pub use validate::{Field, PayloadError, MIN_NORMAL_NORM};
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,349 @@
+//! The two shared-memory payloads: [`ContactState`] (input of the force allocator) and
+//! [`ForceSetpoints`] (its output).
+//!
+//! Both are `#[repr(C)]`, fixed size, `Copy`, contain no pointers and have **no implicit
+//! padding**: every gap is an explicit, zero-initialised `_pad` field, and the layout is checked
+//! at compile time (see the `const` assertions at the end of this file). A C or Python
+//! (`ctypes.Structure`) definition with the same fields in the same order has the same layout on
+//! every 64-bit little-endian Linux target (x86_64, aarch64).
+//!
+//! Units and frames: SI units (m, N, N·m, s); one body-fixed frame for positions, normals and
+//! the wrench. `F_i` is the force the ground exerts on the robot at contact `i`; the wrench
+//! `(wrench_force, wrench_torque)` is the net force and the net moment *about the body-frame
+//! origin* that the contact forces must exert on the body.
+//!
+//! Time stamps are `CLOCK_MONOTONIC` nanoseconds of the *publishing* process
+//! ([`crate::monotonic_now_ns`], Python `time.monotonic_ns()`): all processes on one machine share
+//! that clock, so `monotonic_now_ns() - stamp_ns` is the age of a sample. It is not comparable
+//! across machines and not wall-clock time.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Capacity of the contact arrays of both payloads.
+///
+/// The array fields spell the length as the literal `8` rather than this constant: rustc
+/// 1.95 hits an internal compiler error ("broken MIR ... UnevaluatedConst") on struct-update
+/// syntax (`ForceSetpoints { x, ..other }`) inside a closure in a downstream crate when the
+/// array lengths are a path to a constant. A compile-time assertion keeps the two equal.
+pub const MAX_CONTACTS: usize = 8;
+
+/// Value of [`ContactState::version`] this crate writes and accepts.
+pub const CONTACT_STATE_VERSION: u32 = 1;
+
+/// Value of [`ForceSetpoints::version`] this crate writes.
+pub const FORCE_SETPOINTS_VERSION: u32 = 1;
+
+/// iceoryx2 type name of [`ContactState`] (every publisher and subscriber, Rust or Python, must
+/// use exactly this name, otherwise opening the service fails).
+pub const CONTACT_STATE_TYPE_NAME: &str = "helicoid::ContactState";
+
+/// iceoryx2 type name of [`ForceSetpoints`].
+pub const FORCE_SETPOINTS_TYPE_NAME: &str = "helicoid::ForceSetpoints";
+
+/// One (potential) contact point, 64 bytes.
+///
+/// | offset | size | field        |
+/// |-------:|-----:|--------------|
+/// |      0 |   24 | `position`   |
+/// |     24 |   24 | `normal`     |
+/// |     48 |    1 | `in_contact` |
+/// |     49 |    1 | `has_mu`     |
+/// |     50 |    6 | `_pad`       |
+/// |     56 |    8 | `mu`         |
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("helicoid::ContactSample")]
+pub struct ContactSample {
+    /// Contact point in the body frame, m.
+    pub position: [f64; 3],
+    /// Outward surface normal at the contact (pointing from the ground into the robot), body
+    /// frame. Need not be unit length, but must not be (near) zero for a contact in stance.
+    pub normal: [f64; 3],
+    /// 1 = foot in stance (may carry load), 0 = swing. Other values are rejected by
+    /// [`ContactState::validate`].
+    pub in_contact: u8,
+    /// 1 = `mu` overrides the allocator's configured friction coefficient for this contact.
+    pub has_mu: u8,
+    /// Explicit padding, write zeros.
+    pub _pad: [u8; 6],
+    /// Friction coefficient override, used only when `has_mu != 0`. Must be finite and >= 0.
+    pub mu: f64,
+}
+
+impl ContactSample {
+    /// A contact in stance at `position` with surface normal `normal` and no friction override.
+    pub const fn stance(position: [f64; 3], normal: [f64; 3]) -> Self {
+        Self {
+            position,
+            normal,
+            in_contact: 1,
+            has_mu: 0,
+            _pad: [0; 6],
+            mu: 0.0,
+        }
+    }
+
+    /// An all-zero entry (swing, no override).
+    pub const ZERO: Self = Self {
+        position: [0.0; 3],
+        normal: [0.0; 3],
+        in_contact: 0,
+        has_mu: 0,
+        _pad: [0; 6],
+        mu: 0.0,
+    };
+
+    /// The friction override, if any.
+    pub fn mu_override(&self) -> Option<f64> {
+        (self.has_mu != 0).then_some(self.mu)
+    }
+
+    /// Whether the foot is in stance.
+    pub fn is_in_contact(&self) -> bool {
+        self.in_contact != 0
+    }
+}
+
+/// Input of the force allocator: contact state and desired body wrench, 584 bytes.
+///
+/// Only the first `contact_count` entries of `contacts` are meaningful; the rest should be
+/// zero and are ignored. See the crate documentation for the full byte layout.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("helicoid::ContactState")]
+pub struct ContactState {
+    /// Must be [`CONTACT_STATE_VERSION`].
+    pub version: u32,
+    /// Number of valid entries in `contacts`, 0..=[`MAX_CONTACTS`].
+    pub contact_count: u32,
+    /// Incremented by one per published sample; the subscriber counts gaps.
+    pub sequence: u64,
+    /// Publisher's `CLOCK_MONOTONIC` time in ns when the state was valid.
+    pub stamp_ns: u64,
+    /// Desired net force on the body, N, body frame.
+    pub wrench_force: [f64; 3],
+    /// Desired net moment on the body about the body-frame origin, N·m.
+    pub wrench_torque: [f64; 3],
+    /// Contact points; entries `contact_count..` are ignored.
+    pub contacts: [ContactSample; 8],
+}
+
+impl Default for ContactState {
+    fn default() -> Self {
+        Self {
+            version: CONTACT_STATE_VERSION,
+            contact_count: 0,
+            sequence: 0,
+            stamp_ns: 0,
+            wrench_force: [0.0; 3],
+            wrench_torque: [0.0; 3],
+            contacts: [ContactSample::ZERO; MAX_CONTACTS],
+        }
+    }
+}
+
+impl ContactState {
+    /// The valid contact entries (`contacts[..contact_count]`, clamped to [`MAX_CONTACTS`]).
+    pub fn active_contacts(&self) -> &[ContactSample] {
+        let n = (self.contact_count as usize).min(MAX_CONTACTS);
+        &self.contacts[..n]
+    }
+
+    /// A hexapod standing on flat ground: six feet at (±0.25, ±0.15, −0.12) and (0, ±0.2, −0.12)
+    /// m, normals +z, wrench (0, 0, `mass_kg`·9.81) N and zero moment. Used by the examples and
+    /// tests.
+    pub fn standing_hexapod(mass_kg: f64) -> Self {
+        const FEET: [[f64; 3]; 6] = [
+            [0.25, 0.15, -0.12],
+            [0.0, 0.2, -0.12],
+            [-0.25, 0.15, -0.12],
+            [-0.25, -0.15, -0.12],
+            [0.0, -0.2, -0.12],
+            [0.25, -0.15, -0.12],
+        ];
+        let mut s = Self {
+            contact_count: FEET.len() as u32,
+            ..Self::default()
+        };
+        for (c, p) in s.contacts.iter_mut().zip(FEET) {
+            *c = ContactSample::stance(p, [0.0, 0.0, 1.0]);
+        }
+        s.wrench_force = [0.0, 0.0, mass_kg * 9.81];
+        s
+    }
+}
+
+/// Status codes of [`ForceSetpoints::status`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum SetpointStatus {
+    /// The minimum-norm (closed-form) forces were feasible; no QP was solved.
+    FastPath = 0,
+    /// The constrained problem was solved.
+    Solved = 1,
+    /// A best-effort answer (e.g. infeasible wrench, reduced accuracy); see the residuals.
+    Degraded = 2,
+    /// The solver hit its deadline; the forces are a fallback.
+    Timeout = 3,
+    /// The newest input is older than the configured maximum age.
+    InputTimeout = 4,
+    /// No input was ever received.
+    NoInput = 5,
+    /// The newest input failed [`ContactState::validate`].
+    RejectedInput = 6,
+}
+
+impl SetpointStatus {
+    /// Decodes the raw `status` field.
+    pub const fn from_u32(v: u32) -> Option<Self> {
+        Some(match v {
+            0 => Self::FastPath,
+            1 => Self::Solved,
+            2 => Self::Degraded,
+            3 => Self::Timeout,
+            4 => Self::InputTimeout,
+            5 => Self::NoInput,
+            6 => Self::RejectedInput,
+            _ => return None,
+        })
+    }
+
+    /// Lower-case name as used in logs and the Python binding (`"fast_path"`, ...).
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Self::FastPath => "fast_path",
+            Self::Solved => "solved",
+            Self::Degraded => "degraded",
+            Self::Timeout => "timeout",
+            Self::InputTimeout => "input_timeout",
+            Self::NoInput => "no_input",
+            Self::RejectedInput => "rejected_input",
+        }
+    }
+}
+
+/// Output of the force allocator, 432 bytes. See the crate documentation for the byte layout.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("helicoid::ForceSetpoints")]
+pub struct ForceSetpoints {
+    /// [`FORCE_SETPOINTS_VERSION`].
+    pub version: u32,
+    /// A [`SetpointStatus`] as `u32`.
+    pub status: u32,
+    /// Number of valid entries of the per-contact arrays (copied from the input).
+    pub contact_count: u32,
+    /// Explicit padding, zero.
+    pub _pad0: u32,
+    /// `sequence` of the [`ContactState`] these forces were computed from (0 if none).
+    pub input_sequence: u64,
+    /// `stamp_ns` of that input.
+    pub input_stamp_ns: u64,
+    /// Allocator's `CLOCK_MONOTONIC` time in ns when the result was produced.
+    pub stamp_ns: u64,
+    /// Force the ground exerts on the robot at each contact, N, body frame.
+    pub forces: [[f64; 3]; 8],
+    /// Component of each force along its (unit) contact normal, N.
+    pub normal_force: [f64; 8],
+    /// Friction-cone utilisation |F_t| / (mu F_n) per contact (0 = pure normal, 1 = on the cone).
+    pub utilization: [f64; 8],
+    /// Stance flags the forces were computed with (1 = loaded, 0 = swing, force zero).
+    pub in_contact: [u8; 8],
+    /// Achieved minus desired net force, N.
+    pub residual_force: [f64; 3],
+    /// Achieved minus desired net moment about the body origin, N·m.
+    pub residual_torque: [f64; 3],
+    /// Solver iterations (0 on the fast path).
+    pub iterations: u32,
+    /// Explicit padding, zero.
+    pub _pad1: u32,
+    /// Wall time of the allocation, µs.
+    pub solve_time_us: f64,
+}
+
+impl Default for ForceSetpoints {
+    fn default() -> Self {
+        Self {
+            version: FORCE_SETPOINTS_VERSION,
+            status: SetpointStatus::NoInput as u32,
+            contact_count: 0,
+            _pad0: 0,
+            input_sequence: 0,
+            input_stamp_ns: 0,
+            stamp_ns: 0,
+            forces: [[0.0; 3]; MAX_CONTACTS],
+            normal_force: [0.0; MAX_CONTACTS],
+            utilization: [0.0; MAX_CONTACTS],
+            in_contact: [0; MAX_CONTACTS],
+            residual_force: [0.0; 3],
+            residual_torque: [0.0; 3],
+            iterations: 0,
+            _pad1: 0,
+            solve_time_us: 0.0,
+        }
+    }
+}
+
+impl ForceSetpoints {
+    /// The decoded status, `None` for an unknown code.
+    pub fn status(&self) -> Option<SetpointStatus> {
+        SetpointStatus::from_u32(self.status)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Compile-time layout checks. A change here is a wire-format change: bump the version constants
+// and update python/helicoid_ipc/contact_state.py.
+// ---------------------------------------------------------------------------------------------
+macro_rules! assert_layout {
+    ($t:ty, size = $size:expr, align = $align:expr, { $($field:ident : $fty:ty = $off:expr),* $(,)? }) => {
+        const _: () = {
+            use core::mem::{align_of, offset_of, size_of};
+            assert!(size_of::<$t>() == $size);
+            assert!(align_of::<$t>() == $align);
+            $( assert!(offset_of!($t, $field) == $off); )*
+            // No implicit padding: the fields add up to the whole size.
+            assert!(0 $( + size_of::<$fty>() )* == $size);
+        };
+    };
+}
+
+assert_layout!(ContactSample, size = 64, align = 8, {
+    position: [f64; 3] = 0,
+    normal: [f64; 3] = 24,
+    in_contact: u8 = 48,
+    has_mu: u8 = 49,
+    _pad: [u8; 6] = 50,
+    mu: f64 = 56,
+});
+
+assert_layout!(ContactState, size = 584, align = 8, {
+    version: u32 = 0,
+    contact_count: u32 = 4,
+    sequence: u64 = 8,
+    stamp_ns: u64 = 16,
+    wrench_force: [f64; 3] = 24,
+    wrench_torque: [f64; 3] = 48,
+    contacts: [ContactSample; MAX_CONTACTS] = 72,
+});
+
+assert_layout!(ForceSetpoints, size = 432, align = 8, {
+    version: u32 = 0,
+    status: u32 = 4,
+    contact_count: u32 = 8,
+    _pad0: u32 = 12,
+    input_sequence: u64 = 16,
+    input_stamp_ns: u64 = 24,
+    stamp_ns: u64 = 32,
+    forces: [[f64; 3]; MAX_CONTACTS] = 40,
+    normal_force: [f64; MAX_CONTACTS] = 232,
+    utilization: [f64; MAX_CONTACTS] = 296,
+    in_contact: [u8; MAX_CONTACTS] = 360,
+    residual_force: [f64; 3] = 368,
+    residual_torque: [f64; 3] = 392,
+    iterations: u32 = 416,
+    _pad1: u32 = 420,
+    solve_time_us: f64 = 424,
+});
+
+const _: () = assert!(MAX_CONTACTS == 8);

@@ -1,0 +1,258 @@
+//! `helicoid_msgs`: [`FootForces`] and [`ContactForce`], mirroring
+//! `ros/helicoid_msgs/msg/FootForces.msg` and `msg/ContactForce.msg` field for field.
+//!
+//! All positions, vectors and wrenches are in the body-fixed frame named by
+//! `FootForces::header.frame_id`, moments about its origin. Forces are ground reactions:
+//! the force the ground exerts on the robot at a contact.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{
+    builtin_interfaces::Time,
+    geometry_msgs::{Point, Vector3, Wrench},
+    ros_message,
+    std_msgs::Header,
+};
+
+/// `helicoid_msgs/msg/ContactForce`: the force setpoint of one foot.
+///
+/// `force = equilibrating + interaction`: the minimum-norm (screw) field producing the
+/// commanded wrench, plus internal forces in the null space of the grasp matrix.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct ContactForce {
+    /// Contact (foot) name as configured, e.g. `"left_front"`.
+    pub name: String,
+    /// Contact point, in metres (m), body frame.
+    pub position: Point,
+    /// Commanded ground reaction force on the robot, in newtons (N), body frame.
+    pub force: Vector3,
+    /// Equilibrating part of `force` (minimum-norm field producing the wrench), in N, body frame.
+    pub equilibrating: Vector3,
+    /// Interaction (internal, null-space) part, `force - equilibrating`, in N, body frame.
+    pub interaction: Vector3,
+    /// True when the foot is in stance; false for a swing foot (zero force).
+    pub in_contact: bool,
+    /// Component of `force` along the contact normal (ground into robot), in newtons (N).
+    pub normal_force: f64,
+    /// Friction cone utilisation `||F_t|| / (mu_s F_n)`, dimensionless: 1 on the cone
+    /// boundary, above 1 outside it, 0 for a swing foot.
+    pub friction_utilization: f64,
+}
+ros_message!(ContactForce, "helicoid_msgs", "ContactForce");
+
+/// `helicoid_msgs/msg/FootForces`: the per-foot force setpoints of one control tick,
+/// published on `/foot_forces`.
+#[derive(Serialize, Deserialize, Clone, Debug, Default, PartialEq)]
+pub struct FootForces {
+    /// `stamp`: time the forces were computed (ROS time); `frame_id`: the body frame of
+    /// every vector in the message.
+    pub header: Header,
+    /// Sequence number of the input (commanded wrench and contact state) answered.
+    pub input_sequence: u64,
+    /// Stamp of that input, copied from it (ROS time).
+    pub input_stamp: Time,
+    /// Outcome of the allocation: one of the `STATUS_*` associated consts.
+    pub status: u8,
+    /// One entry per configured contact (stance and swing), in configuration order.
+    pub contacts: Vec<ContactForce>,
+    /// The wrench the forces fail to produce, `G F - w`: force in N, torque in N m about
+    /// the body-frame origin, body frame.
+    pub residual: Wrench,
+    /// Solver iterations used (0 on the fast path).
+    pub iterations: u32,
+    /// Wall-clock time spent allocating forces for this tick, in microseconds (us).
+    pub solve_time_us: f64,
+    /// Unit direction `u = omega / |omega|` of the screw axis of the equilibrating field,
+    /// dimensionless, body frame. For a pure translation: the direction of the uniform
+    /// field (unit vector, or zero).
+    pub screw_axis_direction: Vector3,
+    /// Point of the screw axis nearest the contacts' centroid, in metres (m), body frame;
+    /// undefined (0) for a pure translation.
+    pub screw_axis_point: Point,
+    /// Screw pitch `u . Q / (n |omega|)`, in metres (m); undefined (0) for a pure translation.
+    pub screw_pitch: f64,
+    /// Rotational magnitude `|omega|` of the field, in newtons per metre (N/m); 0 for a pure
+    /// translation.
+    pub screw_magnitude: f64,
+    /// True when the equilibrating field is a pure translation and the axis is undefined.
+    pub screw_translation: bool,
+}
+ros_message!(FootForces, "helicoid_msgs", "FootForces");
+
+impl FootForces {
+    /// Closed-form equilibrating forces were inside every friction cone: no optimisation run.
+    pub const STATUS_FAST_PATH: u8 = 0;
+    /// The cone-constrained optimisation was solved to tolerance.
+    pub const STATUS_SOLVED: u8 = 1;
+    /// A usable but degraded answer (not fully converged, or wrench not reachable inside the
+    /// cones): check `residual` and `friction_utilization`.
+    pub const STATUS_DEGRADED: u8 = 2;
+    /// The solver hit its per-tick deadline; the forces are the fallback answer.
+    pub const STATUS_TIMEOUT: u8 = 3;
+    /// No fresh input within the input deadline; forces computed from the last input.
+    pub const STATUS_INPUT_TIMEOUT: u8 = 4;
+    /// No input received yet; `contacts` may be empty.
+    pub const STATUS_NO_INPUT: u8 = 5;
+    /// The latest input failed validation and was ignored.
+    pub const STATUS_REJECTED_INPUT: u8 = 6;
+
+    /// Every status constant with its `.msg` name, in value order.
+    pub const STATUSES: [(&'static str, u8); 7] = [
+        ("STATUS_FAST_PATH", Self::STATUS_FAST_PATH),
+        ("STATUS_SOLVED", Self::STATUS_SOLVED),
+        ("STATUS_DEGRADED", Self::STATUS_DEGRADED),
+        ("STATUS_TIMEOUT", Self::STATUS_TIMEOUT),
+        ("STATUS_INPUT_TIMEOUT", Self::STATUS_INPUT_TIMEOUT),
+        ("STATUS_NO_INPUT", Self::STATUS_NO_INPUT),
+        ("STATUS_REJECTED_INPUT", Self::STATUS_REJECTED_INPUT),
+    ];
+
+    /// The `.msg` name of a status value (e.g. `"STATUS_SOLVED"`), if it is one.
+    pub fn status_name(status: u8) -> Option<&'static str> {
+        Self::STATUSES
+            .iter()
+            .find(|(_, v)| *v == status)
+            .map(|(n, _)| *n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{cdr, RosMessage};
+
+    fn sample() -> FootForces {
+        FootForces {
+            header: Header::new(Time::new(10, 20), "body"),
+            input_sequence: u64::MAX - 1,
+            input_stamp: Time::new(9, 999_000_000),
+            status: FootForces::STATUS_DEGRADED,
+            contacts: vec![
+                ContactForce {
+                    name: "lf".into(),
+                    position: Point::new(0.3, 0.2, -0.4),
+                    force: Vector3::new(1.0, 2.0, 30.0),
+                    equilibrating: Vector3::new(0.5, 1.0, 29.0),
+                    interaction: Vector3::new(0.5, 1.0, 1.0),
+                    in_contact: true,
+                    normal_force: 30.0,
+                    friction_utilization: 0.149,
+                },
+                ContactForce {
+                    name: "rh_swing".into(),
+                    ..Default::default()
+                },
+            ],
+            residual: Wrench {
+                force: Vector3::new(0.0, 0.0, 1e-9),
+                torque: Vector3::new(-1e-12, 0.0, 0.0),
+            },
+            iterations: 12,
+            solve_time_us: 31.5,
+            screw_axis_direction: Vector3::new(0.0, 0.0, 1.0),
+            screw_axis_point: Point::new(0.01, -0.02, 0.0),
+            screw_pitch: 0.003,
+            screw_magnitude: 4.5,
+            screw_translation: false,
+        }
+    }
+
+    #[test]
+    fn round_trip() {
+        let msg = sample();
+        let bytes = cdr::to_payload(&msg).unwrap();
+        assert_eq!(cdr::from_payload::<FootForces>(&bytes).unwrap(), msg);
+    }
+
+    /// The fixed-size head of the message, laid out by hand from the `.msg` field order.
+    #[test]
+    fn wire_layout_of_the_head() {
+        let msg = FootForces {
+            contacts: vec![],
+            ..sample()
+        };
+        let b = cdr::to_body(&msg).unwrap();
+        let mut want: Vec<u8> = Vec::new();
+        want.extend_from_slice(&10i32.to_le_bytes()); // header.stamp.sec @0
+        want.extend_from_slice(&20u32.to_le_bytes()); // header.stamp.nanosec @4
+        want.extend_from_slice(&5u32.to_le_bytes()); // frame_id length (with NUL) @8
+        want.extend_from_slice(b"body\0"); // @12..17
+        want.extend_from_slice(&[0; 7]); // pad to 8 for the u64 @24
+        want.extend_from_slice(&(u64::MAX - 1).to_le_bytes());
+        want.extend_from_slice(&9i32.to_le_bytes()); // input_stamp @32
+        want.extend_from_slice(&999_000_000u32.to_le_bytes());
+        want.push(FootForces::STATUS_DEGRADED); // status @40
+        want.extend_from_slice(&[0; 3]); // pad to 4 for the sequence length @44
+        want.extend_from_slice(&0u32.to_le_bytes());
+        for v in [0.0f64, 0.0, 1e-9, -1e-12, 0.0, 0.0] {
+            want.extend_from_slice(&v.to_le_bytes()); // residual @48
+        }
+        want.extend_from_slice(&12u32.to_le_bytes()); // iterations @96
+        want.extend_from_slice(&[0; 4]); // pad to 8
+        want.extend_from_slice(&31.5f64.to_le_bytes()); // solve_time_us @104
+        assert_eq!(b[..want.len()], want[..]);
+        // screw direction, point, pitch, magnitude (8 f64) and the translation flag.
+        assert_eq!(b.len(), want.len() + 8 * 8 + 1);
+        assert_eq!(*b.last().unwrap(), 0);
+    }
+
+    #[test]
+    fn type_names() {
+        assert_eq!(FootForces::ros_type(), "helicoid_msgs/msg/FootForces");
+        assert_eq!(
+            FootForces::type_name().dds_msg_type(),
+            "helicoid_msgs::msg::dds_::FootForces_"
+        );
+        assert_eq!(
+            ContactForce::type_name().dds_msg_type(),
+            "helicoid_msgs::msg::dds_::ContactForce_"
+        );
+    }
+
+    #[test]
+    fn status_names() {
+        assert_eq!(
+            FootForces::status_name(FootForces::STATUS_TIMEOUT),
+            Some("STATUS_TIMEOUT")
+        );
+        assert_eq!(FootForces::status_name(7), None);
+        for (i, (_, v)) in FootForces::STATUSES.iter().enumerate() {
+            assert_eq!(*v as usize, i);
+        }
+    }
+
+    #[test]
+    fn decoding_rejects_bad_payloads() {
+        let bytes = cdr::to_payload(&sample()).unwrap();
+        assert!(matches!(
+            cdr::from_payload::<FootForces>(&bytes[..3]),
+            Err(cdr::DecodeError::TooShort(3))
+        ));
+        let mut pl = bytes.clone();
+        pl[1] = 0x03; // PL_CDR_LE
+        assert!(matches!(
+            cdr::from_payload::<FootForces>(&pl),
+            Err(cdr::DecodeError::UnsupportedEncapsulation([0, 3]))
+        ));
+        assert!(matches!(
+            cdr::from_payload::<FootForces>(&bytes[..bytes.len() - 1]),
+            Err(cdr::DecodeError::Cdr(_))
+        ));
+        // Up to 3 bytes of trailing padding (as Fast DDS sends) are fine, more are not.
+        let mut padded = bytes.clone();
+        padded.extend_from_slice(&[0; 3]);
+        assert_eq!(cdr::from_payload::<FootForces>(&padded).unwrap(), sample());
+        padded.push(0);
+        assert!(matches!(
+            cdr::from_payload::<FootForces>(&padded),
+            Err(cdr::DecodeError::TrailingBytes { .. })
+        ));
+    }
+
+    #[test]
+    fn big_endian_payloads_decode() {
+        let h = Header::new(Time::new(1, 2), "x");
+        let be = [0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0, 2, b'x', 0];
+        assert_eq!(cdr::from_payload::<Header>(&be).unwrap(), h);
+    }
+}

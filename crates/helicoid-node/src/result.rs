@@ -1,0 +1,190 @@
+//! What the real-time loop hands to the I/O threads each tick: plain `Copy` data,
+//! no heap, moved through wait-free single-slot buffers ([`triple_buffer`]).
+//!
+//! ```
+//! use helicoid_node::result::{OutputStatus, TickResult};
+//! let (mut input, mut output) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
+//! let mut r = TickResult::default();
+//! r.tick = 7;
+//! r.status = OutputStatus::Solved;
+//! input.write(r); // real-time side: never blocks, never allocates
+//! assert!(output.updated());
+//! assert_eq!(output.read().tick, 7); // I/O side: the newest value
+//! ```
+
+use helicoid::{Name, Screw, Wrench};
+use helicoid_qp::Status;
+use nalgebra::Vector3;
+
+/// Capacity of the node: contacts per message.
+pub const MAX_CONTACTS: usize = helicoid::DEFAULT_CAPACITY;
+
+/// The status published with every set of forces. Codes match
+/// `helicoid_msgs/msg/FootForces` `STATUS_*` and the iceoryx2 `ForceSetpoints`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum OutputStatus {
+    /// The equilibrating field was inside every cone.
+    FastPath = 0,
+    /// Solved by the friction-cone program.
+    Solved = 1,
+    /// Infeasible demand or degenerate stance: cones kept, wrench missed (see residual).
+    Degraded = 2,
+    /// The solver's time budget ran out; fallback forces.
+    Timeout = 3,
+    /// No fresh input within the configured timeout: holding, then ramping to zero.
+    InputTimeout = 4,
+    /// No input has arrived yet: zero forces.
+    #[default]
+    NoInput = 5,
+    /// The newest sample was invalid and was rejected: the last good answer is repeated.
+    RejectedInput = 6,
+    /// The solver stopped without an answer; fallback forces.
+    SolverFailed = 7,
+}
+
+impl OutputStatus {
+    /// Stable snake_case name.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            OutputStatus::FastPath => "fast_path",
+            OutputStatus::Solved => "solved",
+            OutputStatus::Degraded => "degraded",
+            OutputStatus::Timeout => "timeout",
+            OutputStatus::InputTimeout => "input_timeout",
+            OutputStatus::NoInput => "no_input",
+            OutputStatus::RejectedInput => "rejected_input",
+            OutputStatus::SolverFailed => "solver_failed",
+        }
+    }
+
+    /// All statuses, in code order.
+    pub const ALL: [OutputStatus; 8] = [
+        OutputStatus::FastPath,
+        OutputStatus::Solved,
+        OutputStatus::Degraded,
+        OutputStatus::Timeout,
+        OutputStatus::InputTimeout,
+        OutputStatus::NoInput,
+        OutputStatus::RejectedInput,
+        OutputStatus::SolverFailed,
+    ];
+}
+
+impl From<Status> for OutputStatus {
+    fn from(s: Status) -> Self {
+        match s {
+            Status::FastPath => OutputStatus::FastPath,
+            Status::Solved => OutputStatus::Solved,
+            Status::Degraded => OutputStatus::Degraded,
+            Status::Timeout => OutputStatus::Timeout,
+            Status::SolverFailed => OutputStatus::SolverFailed,
+        }
+    }
+}
+
+/// One tick's answer. Every float is finite (the loop guarantees it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TickResult {
+    /// Tick counter since start.
+    pub tick: u64,
+    /// CLOCK_REALTIME when the forces were computed, ns since the Unix epoch
+    /// (the ROS header stamp).
+    pub wall_ns: i64,
+    /// CLOCK_MONOTONIC at the same moment, ns.
+    pub mono_ns: u64,
+    /// Sequence number of the input sample answered (0 before any input).
+    pub input_sequence: u64,
+    /// The input sample's stamp (publisher's CLOCK_MONOTONIC, ns).
+    pub input_stamp_ns: u64,
+    /// How the forces were obtained.
+    pub status: OutputStatus,
+    /// Number of valid contacts below.
+    pub contact_count: usize,
+    /// Contact (leg) names from the configuration.
+    pub names: [Name; MAX_CONTACTS],
+    /// Contact positions, m, body frame.
+    pub positions: [Vector3<f64>; MAX_CONTACTS],
+    /// Unit surface normals, body frame.
+    pub normals: [Vector3<f64>; MAX_CONTACTS],
+    /// Usable friction coefficients μ·s (for cone markers).
+    pub usable_mu: [f64; MAX_CONTACTS],
+    /// Stance flags.
+    pub in_contact: [bool; MAX_CONTACTS],
+    /// Setpoint forces (ground reaction on the robot), N, body frame.
+    pub forces: [Vector3<f64>; MAX_CONTACTS],
+    /// Equilibrating part of the forces, N.
+    pub equilibrating: [Vector3<f64>; MAX_CONTACTS],
+    /// Interaction part of the forces, N.
+    pub interaction: [Vector3<f64>; MAX_CONTACTS],
+    /// Normal forces, N.
+    pub normal_force: [f64; MAX_CONTACTS],
+    /// Friction utilisation ‖F_t‖/(μ s F_n).
+    pub utilization: [f64; MAX_CONTACTS],
+    /// w − G F, the part of the demand not produced.
+    pub residual: Wrench,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Allocation wall time, µs.
+    pub solve_time_us: f64,
+    /// The screw axis of the equilibrating field.
+    pub screw: Screw,
+}
+
+impl Default for TickResult {
+    fn default() -> Self {
+        TickResult {
+            tick: 0,
+            wall_ns: 0,
+            mono_ns: 0,
+            input_sequence: 0,
+            input_stamp_ns: 0,
+            status: OutputStatus::NoInput,
+            contact_count: 0,
+            names: [Name::default(); MAX_CONTACTS],
+            positions: [Vector3::zeros(); MAX_CONTACTS],
+            normals: [Vector3::z(); MAX_CONTACTS],
+            usable_mu: [0.0; MAX_CONTACTS],
+            in_contact: [false; MAX_CONTACTS],
+            forces: [Vector3::zeros(); MAX_CONTACTS],
+            equilibrating: [Vector3::zeros(); MAX_CONTACTS],
+            interaction: [Vector3::zeros(); MAX_CONTACTS],
+            normal_force: [0.0; MAX_CONTACTS],
+            utilization: [0.0; MAX_CONTACTS],
+            residual: Wrench::zero(),
+            iterations: 0,
+            solve_time_us: 0.0,
+            screw: Screw::Zero,
+        }
+    }
+}
+
+/// Loop statistics published on `/diagnostics`: a snapshot the real-time thread
+/// writes every few hundred ticks. Percentiles in µs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StatsSnapshot {
+    /// Ticks run since start.
+    pub ticks: u64,
+    /// Periods skipped because a tick overran (each counted once).
+    pub overruns: u64,
+    /// Ticks per status, indexed by `OutputStatus as usize`.
+    pub status_counts: [u64; 8],
+    /// Samples rejected as invalid.
+    pub rejected_samples: u64,
+    /// Samples ignored because their sequence did not advance.
+    pub stale_samples: u64,
+    /// Wake-up lateness after the deadline: p50, p99, p99.9, max (µs).
+    pub wakeup_us: [f64; 4],
+    /// Compute time per tick (read → allocate → write): p50, p99, p99.9, max (µs).
+    pub compute_us: [f64; 4],
+    /// Input age at use (now − sample stamp): p50, p99, p99.9, max (µs).
+    pub input_age_us: [f64; 4],
+    /// Configured loop rate, Hz.
+    pub rate_hz: f64,
+    /// Config reloads applied / rejected.
+    pub reloads_applied: u64,
+    /// Config reloads rejected (invalid or needing a restart).
+    pub reloads_rejected: u64,
+    /// Whether each real-time setting took effect: mlockall, SCHED_FIFO, affinity, timer slack.
+    pub realtime: [bool; 4],
+}

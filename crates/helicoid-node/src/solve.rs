@@ -1,0 +1,164 @@
+//! `helicoid solve`: one allocation of a scenario, printed as a table or as JSON.
+
+use crate::scenario::{Scenario, ScenarioError};
+use helicoid::{Screw, Solvability};
+use helicoid_qp::{Allocation, Allocator, Report};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Capacity of the offline tool: the same as the node's.
+pub const CAPACITY: usize = helicoid::DEFAULT_CAPACITY;
+
+/// The screw axis of the equilibrating field, for output.
+#[derive(Debug, Serialize, PartialEq)]
+pub struct ScrewOut {
+    /// "helix", "translation" or "zero".
+    pub kind: &'static str,
+    /// Unit direction u (helix) or of Q (translation); zero otherwise.
+    pub direction: [f64; 3],
+    /// A point ρ on the axis, m (helix only; zero otherwise).
+    pub point: [f64; 3],
+    /// Pitch h, m (helix only; 0 otherwise: infinite for a translation).
+    pub pitch: f64,
+    /// Magnitude L = |ω|, N/m.
+    pub magnitude: f64,
+}
+
+impl From<Screw> for ScrewOut {
+    fn from(s: Screw) -> Self {
+        match s {
+            Screw::Zero => ScrewOut { kind: "zero", direction: [0.0; 3], point: [0.0; 3], pitch: 0.0, magnitude: 0.0 },
+            Screw::Translation { direction } => {
+                ScrewOut { kind: "translation", direction: direction.into(), point: [0.0; 3], pitch: 0.0, magnitude: 0.0 }
+            }
+            Screw::Helix { u, l, h, rho } => {
+                ScrewOut { kind: "helix", direction: u.into(), point: rho.into(), pitch: h, magnitude: l }
+            }
+        }
+    }
+}
+
+/// The residual wrench, for output.
+#[derive(Debug, Serialize, PartialEq)]
+pub struct WrenchOut {
+    /// N.
+    pub force: [f64; 3],
+    /// N·m about the origin.
+    pub torque: [f64; 3],
+}
+
+/// The JSON object `helicoid solve --json` prints.
+#[derive(Debug, Serialize, PartialEq)]
+pub struct SolveOutput {
+    /// fast_path, solved, degraded, timeout or solver_failed.
+    pub status: &'static str,
+    /// Contact names, in scenario order.
+    pub names: Vec<String>,
+    /// Stance flags.
+    pub in_contact: Vec<bool>,
+    /// Final forces [x, y, z], N, zeros for swing contacts.
+    pub forces: Vec<[f64; 3]>,
+    /// Equilibrating part of the forces.
+    pub equilibrating: Vec<[f64; 3]>,
+    /// Interaction part of the forces (zero net wrench).
+    pub interaction: Vec<[f64; 3]>,
+    /// Normal force n·F, N.
+    pub normal_force: Vec<f64>,
+    /// Friction utilisation ‖F_t‖/(μ s F_n).
+    pub utilization: Vec<f64>,
+    /// w − G F.
+    pub residual: WrenchOut,
+    /// Rank of the grasp matrix of the stance contacts (6 when full).
+    pub rank: u8,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Wall time of the allocation, µs.
+    pub solve_time_us: f64,
+    /// Largest constraint violation, N (≤ 0 inside).
+    pub max_violation: f64,
+    /// The screw axis of the equilibrating field.
+    pub screw_axis: ScrewOut,
+}
+
+/// Runs one allocation of the scenario at `path`.
+pub fn solve_file(path: &Path) -> Result<SolveOutput, ScenarioError> {
+    let scenario = Scenario::load(path)?;
+    solve(&scenario)
+}
+
+/// Runs one allocation of `scenario`.
+pub fn solve(scenario: &Scenario) -> Result<SolveOutput, ScenarioError> {
+    let (set, w) = scenario.build::<CAPACITY>()?;
+    let mut alloc: Allocator<CAPACITY> =
+        Allocator::with_contacts(&scenario.allocator, set.len().max(1)).map_err(|e| match e {
+            helicoid_qp::SetupError::Config(c) => ScenarioError::Allocator(c),
+            other => ScenarioError::Read { path: "solver".into(), source: std::io::Error::other(other.to_string()) },
+        })?;
+    let mut out: Allocation<CAPACITY> = Allocation::default();
+    let report = alloc.allocate(&set, &w, &mut out).map_err(|source| ScenarioError::Invalid { where_: String::new(), source })?;
+    Ok(output(&set, &out, &report))
+}
+
+fn output(set: &helicoid::ContactSet<CAPACITY>, out: &Allocation<CAPACITY>, r: &Report) -> SolveOutput {
+    let n = set.len();
+    let v = |f: &helicoid::Forces<CAPACITY>| f[..n].iter().map(|x| [x.x, x.y, x.z]).collect::<Vec<_>>();
+    SolveOutput {
+        status: r.status.as_str(),
+        names: set.iter().map(|c| c.name.as_str().to_owned()).collect(),
+        in_contact: set.iter().map(|c| c.in_contact).collect(),
+        forces: v(&out.forces),
+        equilibrating: v(&out.equilibrating),
+        interaction: v(&out.interaction),
+        normal_force: out.normal_force[..n].to_vec(),
+        utilization: out.utilization[..n].to_vec(),
+        residual: WrenchOut { force: r.residual.force.into(), torque: r.residual.torque.into() },
+        rank: match out.field.solvability {
+            Solvability::Full => 6,
+            Solvability::Deficient { rank, .. } => rank,
+        },
+        iterations: r.iterations,
+        solve_time_us: r.solve_time_us,
+        max_violation: r.max_violation,
+        screw_axis: out.field.screw.into(),
+    }
+}
+
+/// A readable table of `o`.
+pub fn table(o: &SolveOutput) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "status {}   iterations {}   solve time {:.1} µs   rank {}   max violation {:.2e} N",
+        o.status, o.iterations, o.solve_time_us, o.rank, o.max_violation
+    );
+    let _ = writeln!(
+        s,
+        "{:<10} {:>6} {:>27} {:>27} {:>27} {:>9} {:>7}",
+        "contact", "stance", "force [N]", "equilibrating [N]", "interaction [N]", "normal N", "util"
+    );
+    let f3 = |v: &[f64; 3]| format!("{:8.2} {:8.2} {:8.2}", v[0], v[1], v[2]);
+    for i in 0..o.names.len() {
+        let _ = writeln!(
+            s,
+            "{:<10} {:>6} {:>27} {:>27} {:>27} {:>9.2} {:>7.3}",
+            o.names[i],
+            if o.in_contact[i] { "yes" } else { "swing" },
+            f3(&o.forces[i]),
+            f3(&o.equilibrating[i]),
+            f3(&o.interaction[i]),
+            o.normal_force[i],
+            o.utilization[i]
+        );
+    }
+    let _ = writeln!(s, "residual force {} N   torque {} N·m", f3(&o.residual.force), f3(&o.residual.torque));
+    let a = &o.screw_axis;
+    let _ = write!(s, "screw axis: {}", a.kind);
+    if a.kind == "helix" {
+        let _ = write!(s, "  u {}  point {} m  pitch {:.4} m  L {:.3} N/m", f3(&a.direction), f3(&a.point), a.pitch, a.magnitude);
+    } else if a.kind == "translation" {
+        let _ = write!(s, "  direction {}", f3(&a.direction));
+    }
+    s.push('\n');
+    s
+}

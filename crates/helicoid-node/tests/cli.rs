@@ -1,0 +1,102 @@
+//! `helicoid solve` as a user runs it: every shipped scenario, and bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn solve(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_helicoid")).arg("solve").args(args).output().unwrap();
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    let (code, stdout, stderr) = solve(&["--json", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{}: {stderr}", path.display());
+    serde_json::from_str(&stdout).unwrap()
+}
+
+#[test]
+fn every_shipped_scenario_solves_with_the_expected_status() {
+    let expected = [
+        ("standing", "fast_path"),
+        ("tripod", "fast_path"),
+        ("slope", "solved"),
+        ("ice_patch", "solved"),
+        ("infeasible_push", "degraded"),
+    ];
+    for (name, status) in expected {
+        let path = root().join(format!("config/scenarios/{name}.yaml"));
+        let v = json(&path);
+        assert_eq!(v["status"], status, "{name}");
+        let forces = v["forces"].as_array().unwrap();
+        assert_eq!(forces.len(), 6, "{name}");
+        for key in ["equilibrating", "interaction", "utilization", "residual", "iterations", "solve_time_us", "screw_axis"] {
+            assert!(!v[key].is_null(), "{name}: {key} missing");
+        }
+        // Swing contacts carry zeros; utilisation stays within the cone.
+        for (i, f) in forces.iter().enumerate() {
+            if v["in_contact"][i] == false {
+                assert_eq!(f, &serde_json::json!([0.0, 0.0, 0.0]));
+            }
+            assert!(v["utilization"][i].as_f64().unwrap() <= 1.0 + 1e-6, "{name}: contact {i}");
+        }
+        // The table form works too.
+        let (code, table, _) = solve(&[path.to_str().unwrap()]);
+        assert_eq!(code, 0);
+        assert!(table.starts_with(&format!("status {status}")), "{table}");
+    }
+}
+
+#[test]
+fn json_and_yaml_scenarios_agree() {
+    let yaml = root().join("config/scenarios/slope.yaml");
+    let text = std::fs::read_to_string(&yaml).unwrap();
+    let value: serde_json::Value = serde_norway::from_str(&text).unwrap();
+    let dir = tempdir();
+    let json_path = dir.join("slope.json");
+    std::fs::write(&json_path, serde_json::to_string(&value).unwrap()).unwrap();
+    assert_eq!(json(&yaml)["forces"], json(&json_path)["forces"]);
+}
+
+fn tempdir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("helicoid-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_one_line_naming_the_field() {
+    let base = "wrench: {force: [0, 0, 30]}\ncontacts:\n  - {name: a, position: [0.3, 0, 0]}\n  - {name: b, position: [-0.3, 0.2, 0]}\n  - {name: c, position: [-0.3, -0.2, 0]}\n";
+    let dir = tempdir();
+    let many: String = (0..9).map(|i| format!("  - {{name: f{i}, position: [{i}, 0, 0]}}\n")).collect();
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("unparsable", "wrench: [".into(), "helicoid: "),
+        ("unknown field", base.replace("name: a,", "name: a, colour: red,"), "unknown field `colour`"),
+        ("nan position", base.replace("[0.3, 0, 0]", "[.nan, 0, 0]"), "position is not finite"),
+        ("infinite wrench", base.replace("[0, 0, 30]", "[0, 0, .inf]"), "wrench: force is not finite"),
+        ("absurd wrench", base.replace("[0, 0, 30]", "[0, 0, 1e30]"), "wrench: force = 1e30 is outside"),
+        ("mu zero", base.replace("name: a,", "name: a, mu: 0,"), "mu = 0.0 must be greater than 0"),
+        ("mu negative", base.replace("name: a,", "name: a, mu: -0.5,"), "mu = -0.5 must be greater than 0"),
+        ("limits inverted", base.replace("name: b,", "name: b, normal_min: 50, normal_max: 10,"), "normal_min = 50 N is greater than normal_max = 10 N"),
+        ("zero normal", base.replace("name: c,", "name: c, normal: [0, 0, 0],"), "contacts[2] (c): contact 2: normal is zero"),
+        ("too many", format!("wrench: {{force: [0, 0, 30]}}\ncontacts:\n{many}"), "9 contacts exceed the capacity of 8"),
+        ("missing wrench", "contacts: []".into(), "missing field `wrench`"),
+        ("bad budget", format!("{base}allocator: {{time_budget_us: -3}}"), "allocator.time_budget_us = -3.0 is outside"),
+    ];
+    for (what, text, needle) in cases {
+        let path = dir.join("bad.yaml");
+        std::fs::write(&path, text).unwrap();
+        let (code, stdout, stderr) = solve(&[path.to_str().unwrap()]);
+        assert_eq!(code, 2, "{what}: {stderr}");
+        assert!(stdout.is_empty(), "{what}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{what}: {stderr}");
+        assert!(stderr.contains(needle), "{what}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+    }
+    let (code, _, stderr) = solve(&["/nonexistent/scenario.yaml"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("cannot read"), "{stderr}");
+}

@@ -1,0 +1,539 @@
+//! The two-stage allocator with persistent Clarabel solvers.
+
+use crate::cone;
+use crate::config::{AllocatorConfig, ConfigError};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use helicoid::{ContactSet, EquilibratingOperator, Field, Forces, InputError, Screw, Solvability, Wrench};
+use nalgebra::Vector3;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// How an allocation ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// The equilibrating forces already satisfied every cone and limit: they are the
+    /// optimum, and the solver was not called.
+    FastPath,
+    /// The conic program was solved: equilibrium, cones and limits hold.
+    Solved,
+    /// The demand was infeasible (certified by the solver) or the stance set
+    /// degenerate: every cone and limit holds, the wrench is met as well as the
+    /// priorities allow, and `residual` says by how much it is missed.
+    Degraded,
+    /// The time budget ran out. Forces: the solver's last iterate if it met every
+    /// constraint, else the equilibrating forces clipped into the cones.
+    Timeout,
+    /// The solver stopped without an answer (iteration cap, numerical trouble).
+    /// Forces: as for `Timeout`.
+    SolverFailed,
+}
+
+impl Status {
+    /// Stable snake_case name, as printed by `helicoid solve --json`.
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Status::FastPath => "fast_path",
+            Status::Solved => "solved",
+            Status::Degraded => "degraded",
+            Status::Timeout => "timeout",
+            Status::SolverFailed => "solver_failed",
+        }
+    }
+
+    /// `true` when every stance force lies in its cone and limits (all but the
+    /// fallbacks guarantee it; a fallback with clipped forces does too, but misses
+    /// the wrench).
+    pub const fn meets_wrench(self) -> bool {
+        matches!(self, Status::FastPath | Status::Solved)
+    }
+}
+
+/// Which stage produced the forces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// The closed form alone.
+    Field,
+    /// Minimum interaction norm with the wrench as an equality.
+    Primary,
+    /// Weighted wrench error, always feasible.
+    Degraded,
+    /// A fallback after a failed or late solve: the iterate, or clipped forces.
+    Fallback,
+}
+
+/// The summary of one allocation: small and `Copy`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Report {
+    /// How it ended.
+    pub status: Status,
+    /// Which stage produced the forces.
+    pub stage: Stage,
+    /// The last Clarabel status, if the solver ran.
+    pub solver_status: Option<SolverStatus>,
+    /// Interior-point iterations, both stages together.
+    pub iterations: u32,
+    /// Wall time of the whole allocation, µs.
+    pub solve_time_us: f64,
+    /// w − G F: the part of the demanded wrench the forces do not produce.
+    pub residual: Wrench,
+    /// Largest constraint violation over stance contacts, N (≤ 0 when all hold;
+    /// Clarabel's tolerance can leave ~1e-7 N).
+    pub max_violation: f64,
+}
+
+/// The forces of one allocation and their analysis, indexed like the contacts;
+/// zero for swing contacts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Allocation<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
+    /// Final forces F = F_eq + F_int, N.
+    pub forces: Forces<N>,
+    /// Equilibrating part of F (the closed form applied to F's own resultant).
+    pub equilibrating: Forces<N>,
+    /// Interaction part of F: zero net force and moment.
+    pub interaction: Forces<N>,
+    /// Normal force n_i·F_i, N.
+    pub normal_force: [f64; N],
+    /// Friction utilisation ‖F_t‖/(μ s F_n) (see [`cone::utilization`]).
+    pub utilization: [f64; N],
+    /// The equilibrating field of the demanded wrench (screw axis, solvability).
+    pub field: Field,
+}
+
+impl<const N: usize> Default for Allocation<N> {
+    fn default() -> Self {
+        Allocation {
+            forces: [Vector3::zeros(); N],
+            equilibrating: [Vector3::zeros(); N],
+            interaction: [Vector3::zeros(); N],
+            normal_force: [0.0; N],
+            utilization: [0.0; N],
+            field: Field {
+                stance_count: 0,
+                centroid: Vector3::zeros(),
+                omega: Vector3::zeros(),
+                screw: Screw::Zero,
+                solvability: Solvability::Full,
+                residual: Wrench::zero(),
+            },
+        }
+    }
+}
+
+/// Setup failures.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// A setting is out of range.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The contact count is zero or above the capacity.
+    #[error("allocator: {contacts} contacts requested, the capacity is 1 to {capacity}")]
+    Contacts {
+        /// Requested.
+        contacts: usize,
+        /// Capacity N.
+        capacity: usize,
+    },
+    /// Clarabel refused the problem or settings.
+    #[error("clarabel: {0}")]
+    Solver(String),
+}
+
+/// Entries per force column of A: 1 force row, 3 moment rows, 2 limit rows, 3 cone rows.
+const PER_COLUMN: usize = 9;
+
+/// One persistent Clarabel solver and the data it was built from.
+struct Program {
+    solver: DefaultSolver<f64>,
+    q: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+}
+
+/// The friction-cone allocator for up to `N` contacts. [`Allocator::new`] allocates
+/// and factors everything once; [`Allocator::allocate`] only overwrites data.
+pub struct Allocator<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
+    config: AllocatorConfig,
+    /// Contacts the programs are built for (≤ N): the robot's leg count.
+    n: usize,
+    primary: Program,
+    degraded: Program,
+    /// Deadline of the running solve, ns since `epoch`; read by the callbacks.
+    deadline_ns: Arc<AtomicU64>,
+    epoch: Instant,
+}
+
+fn settings(config: &AllocatorConfig) -> DefaultSettings<f64> {
+    let s = &config.solver;
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .max_iter(s.max_iter)
+        .tol_feas(s.tol_feas)
+        .tol_gap_abs(s.tol_gap_abs)
+        .tol_gap_rel(s.tol_gap_rel)
+        .iterative_refinement_enable(s.iterative_refinement)
+        .build()
+        .unwrap_or_default()
+}
+
+/// Rows of A: 6 equality, 2 per contact for the limits, 3 per contact for the cone.
+const fn rows(n: usize) -> usize {
+    6 + 5 * n
+}
+
+/// The column-compressed pattern of A for `n` contacts: every force column has the
+/// same nine entries whatever the contact's stance or normal; `extra` error columns
+/// (degraded stage) add −1 on the equality rows.
+fn pattern(n: usize, extra: bool) -> (Vec<usize>, Vec<usize>) {
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    for i in 0..n {
+        for k in 0..3 {
+            rowval.push(k);
+            rowval.extend_from_slice(&[3, 4, 5]);
+            rowval.extend_from_slice(&[6 + 2 * i, 7 + 2 * i]);
+            let base = 6 + 2 * n + 3 * i;
+            rowval.extend_from_slice(&[base, base + 1, base + 2]);
+            colptr.push(rowval.len());
+        }
+    }
+    if extra {
+        for r in 0..6 {
+            rowval.push(r);
+            colptr.push(rowval.len());
+        }
+    }
+    (colptr, rowval)
+}
+
+fn cones(n: usize) -> Vec<SupportedConeT<f64>> {
+    let mut c = vec![SupportedConeT::ZeroConeT(6), SupportedConeT::NonnegativeConeT(2 * n)];
+    c.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
+    c
+}
+
+impl Program {
+    fn build(n: usize, extra: bool, p_diag: &[f64], settings: DefaultSettings<f64>) -> Result<Program, SetupError> {
+        let nx = p_diag.len();
+        let p = CscMatrix::new(nx, nx, (0..=nx).collect(), (0..nx).collect(), p_diag.to_vec());
+        let (colptr, rowval) = pattern(n, extra);
+        // A feasible, well-posed initial problem: every contact in swing, w = 0.
+        let mut a = vec![0.0; rowval.len()];
+        let mut b = vec![0.0; rows(n)];
+        for i in 0..n {
+            swing_rows(n, i, &mut b);
+        }
+        if extra {
+            a[PER_COLUMN * 3 * n..].iter_mut().for_each(|v| *v = -1.0);
+        }
+        let q = vec![0.0; nx];
+        let am = CscMatrix::new(rows(n), nx, colptr, rowval, a.clone());
+        let solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)
+            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        Ok(Program { solver, q, a, b })
+    }
+
+    /// Writes the data into the solver and solves. Allocates once inside Clarabel
+    /// (its timer map).
+    fn solve(&mut self) -> Result<(), SetupError> {
+        self.solver.update_q(&self.q).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.solver.update_A(&self.a).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.solver.update_b(&self.b).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.solver.solve();
+        Ok(())
+    }
+}
+
+/// b entries of a swing contact: limit and cone slacks held at a constant interior
+/// point (rows of A are zero).
+fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
+    b[6 + 2 * i] = 1.0;
+    b[7 + 2 * i] = 1.0;
+    let base = 6 + 2 * n + 3 * i;
+    b[base] = 1.0;
+    b[base + 1] = 0.0;
+    b[base + 2] = 0.0;
+}
+
+impl<const N: usize> Allocator<N> {
+    /// Builds both persistent solvers for up to `N` contacts. Not real-time safe:
+    /// allocates and factors.
+    pub fn new(config: &AllocatorConfig) -> Result<Self, SetupError> {
+        Self::with_contacts(config, N)
+    }
+
+    /// Builds both persistent solvers for up to `contacts` ≤ `N` contacts (the
+    /// robot's leg count): the programs' size follows it, and a smaller program
+    /// solves faster (18 force variables for a hexapod rather than 24). Contact sets
+    /// with more contacts are refused by [`Allocator::allocate`]. Not real-time safe.
+    pub fn with_contacts(config: &AllocatorConfig, contacts: usize) -> Result<Self, SetupError> {
+        config.validate()?;
+        if contacts == 0 || contacts > N {
+            return Err(SetupError::Contacts { contacts, capacity: N });
+        }
+        let s = settings(config);
+        let primary = Program::build(contacts, false, &vec![1.0; 3 * contacts], s.clone())?;
+        let degraded = Program::build(contacts, true, &Self::degraded_p(config, contacts), s)?;
+        let mut a = Allocator {
+            config: config.clone(),
+            n: contacts,
+            primary,
+            degraded,
+            deadline_ns: Arc::new(AtomicU64::new(u64::MAX)),
+            epoch: Instant::now(),
+        };
+        for prog in [&mut a.primary, &mut a.degraded] {
+            let deadline = Arc::clone(&a.deadline_ns);
+            let epoch = a.epoch;
+            prog.solver.set_termination_callback(move |_info| {
+                epoch.elapsed().as_nanos() as u64 >= deadline.load(Ordering::Relaxed)
+            });
+        }
+        Ok(a)
+    }
+
+    fn degraded_p(config: &AllocatorConfig, n: usize) -> Vec<f64> {
+        let mut p = vec![config.regularization; 3 * n];
+        p.extend_from_slice(&config.priorities.weights());
+        p
+    }
+
+    /// Number of contacts the programs are built for.
+    pub fn contacts(&self) -> usize {
+        self.n
+    }
+
+    /// The active settings.
+    pub fn config(&self) -> &AllocatorConfig {
+        &self.config
+    }
+
+    /// Applies new settings (tolerances, budget, priorities) to the running solvers
+    /// without rebuilding them. Not real-time safe (Clarabel copies its settings),
+    /// but cheap: microseconds. On error the previous settings stay.
+    pub fn update_config(&mut self, config: &AllocatorConfig) -> Result<(), SetupError> {
+        config.validate()?;
+        let s = settings(config);
+        for prog in [&mut self.primary, &mut self.degraded] {
+            prog.solver.update_settings(s.clone()).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        }
+        self.degraded.solver.update_P(&Self::degraded_p(config, self.n)).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.config = config.clone();
+        Ok(())
+    }
+
+    /// Allocates the forces for `wrench` on `contacts` into `out`.
+    ///
+    /// Real-time notes: the fast path allocates nothing; a solve makes one heap
+    /// allocation inside Clarabel (its timer map) and is bounded by the time budget.
+    /// An invalid wrench is the only error; a failed solve is a [`Status`].
+    pub fn allocate(
+        &mut self,
+        contacts: &ContactSet<N>,
+        wrench: &Wrench,
+        out: &mut Allocation<N>,
+    ) -> Result<Report, InputError> {
+        let start = Instant::now();
+        if contacts.len() > self.n {
+            return Err(InputError::TooManyContacts { capacity: self.n });
+        }
+        let op = EquilibratingOperator::new(contacts);
+        let mut f_eq = [Vector3::zeros(); N];
+        out.field = op.field(wrench, &mut f_eq)?;
+        let budget_ns = (self.config.time_budget_us * 1e3) as u64;
+        self.deadline_ns.store(self.epoch.elapsed().as_nanos() as u64 + budget_ns, Ordering::Relaxed);
+
+        let mut iterations = 0;
+        let mut solver_status = None;
+        let full = out.field.solvability.is_full();
+        let fast = full && contacts.iter().zip(&f_eq).all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 0.0);
+        let (status, stage) = if fast {
+            out.forces = f_eq;
+            (Status::FastPath, Stage::Field)
+        } else {
+            let mut outcome = None;
+            if full {
+                self.load(contacts, wrench, &f_eq, false);
+                let st = self.run(false, &mut iterations, &mut solver_status);
+                outcome = match st {
+                    SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                        self.read(false, contacts, &mut out.forces);
+                        Some((Status::Solved, Stage::Primary))
+                    }
+                    SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
+                    other => Some(self.fallback(other, false, contacts, &f_eq, &mut out.forces)),
+                };
+            }
+            match outcome {
+                Some(o) => o,
+                None => {
+                    self.load(contacts, wrench, &f_eq, true);
+                    let st = self.run(true, &mut iterations, &mut solver_status);
+                    match st {
+                        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                            self.read(true, contacts, &mut out.forces);
+                            (Status::Degraded, Stage::Degraded)
+                        }
+                        other => self.fallback(other, true, contacts, &f_eq, &mut out.forces),
+                    }
+                }
+            }
+        };
+        self.deadline_ns.store(u64::MAX, Ordering::Relaxed);
+
+        // Analysis of the final forces.
+        let mut max_violation = f64::NEG_INFINITY;
+        for (i, c) in contacts.iter().enumerate() {
+            if c.in_contact {
+                let (fn_, _) = cone::split(c, &out.forces[i]);
+                out.normal_force[i] = fn_;
+                out.utilization[i] = cone::utilization(c, &out.forces[i]);
+                max_violation = max_violation.max(cone::violation(c, &out.forces[i]));
+            } else {
+                out.forces[i] = Vector3::zeros();
+                out.normal_force[i] = 0.0;
+                out.utilization[i] = 0.0;
+            }
+        }
+        for i in contacts.len()..N {
+            out.forces[i] = Vector3::zeros();
+            out.normal_force[i] = 0.0;
+            out.utilization[i] = 0.0;
+        }
+        if max_violation == f64::NEG_INFINITY {
+            max_violation = 0.0;
+        }
+        // Forces are finite and only on stance contacts, so decompose cannot fail.
+        op.decompose(&out.forces, &mut out.equilibrating, &mut out.interaction)?;
+        let residual = *wrench - op.resultant(&out.forces);
+        Ok(Report {
+            status,
+            stage,
+            solver_status,
+            iterations,
+            solve_time_us: start.elapsed().as_secs_f64() * 1e6,
+            residual,
+            max_violation,
+        })
+    }
+
+    /// Writes q, A and b of one stage for the current contacts and wrench.
+    fn load(&mut self, contacts: &ContactSet<N>, w: &Wrench, f_eq: &Forces<N>, degraded: bool) {
+        let eps = self.config.regularization;
+        let n = self.n;
+        let prog = if degraded { &mut self.degraded } else { &mut self.primary };
+        let (a, b, q) = (&mut prog.a, &mut prog.b, &mut prog.q);
+        b[..3].copy_from_slice(w.force.as_slice());
+        b[3..6].copy_from_slice(w.torque.as_slice());
+        for i in 0..n {
+            let c = contacts.get(i).filter(|c| c.in_contact);
+            for k in 0..3 {
+                let col = &mut a[PER_COLUMN * (3 * i + k)..PER_COLUMN * (3 * i + k + 1)];
+                q[3 * i + k] = match c {
+                    Some(_) => -f_eq[i][k] * if degraded { eps } else { 1.0 },
+                    None => 0.0,
+                };
+                let Some(c) = c else {
+                    col.iter_mut().for_each(|v| *v = 0.0);
+                    continue;
+                };
+                let r = c.position;
+                let (n, mu) = (c.normal, c.usable_mu());
+                let (t1, t2) = cone::tangents(&n);
+                // Force rows: E. Moment rows: column k of the skew matrix of r.
+                col[0] = 1.0;
+                let skew = match k {
+                    0 => [0.0, r.z, -r.y],
+                    1 => [-r.z, 0.0, r.x],
+                    _ => [r.y, -r.x, 0.0],
+                };
+                col[1..4].copy_from_slice(&skew);
+                // Limits: s = n·F − f_min ≥ 0 and s = f_max − n·F ≥ 0.
+                col[4] = -n[k];
+                col[5] = n[k];
+                // Cone: s = (μ s n·F, t1·F, t2·F) ∈ SOC.
+                col[6] = -mu * n[k];
+                col[7] = -t1[k];
+                col[8] = -t2[k];
+            }
+            match c {
+                Some(c) => {
+                    b[6 + 2 * i] = -c.normal_min;
+                    b[7 + 2 * i] = c.normal_max;
+                    let base = 6 + 2 * n + 3 * i;
+                    b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
+                }
+                None => swing_rows(n, i, b),
+            }
+        }
+    }
+
+    fn run(&mut self, degraded: bool, iterations: &mut u32, status: &mut Option<SolverStatus>) -> SolverStatus {
+        let prog = if degraded { &mut self.degraded } else { &mut self.primary };
+        // The data have the pattern and sizes the solver was built with: the
+        // updates cannot fail; treat a refusal as a numerical error all the same.
+        let st = match prog.solve() {
+            Ok(()) => prog.solver.solution.status,
+            Err(_) => SolverStatus::NumericalError,
+        };
+        *iterations += prog.solver.info.iterations;
+        *status = Some(st);
+        st
+    }
+
+    fn read(&self, degraded: bool, contacts: &ContactSet<N>, out: &mut Forces<N>) {
+        let x = if degraded { &self.degraded.solver.solution.x } else { &self.primary.solver.solution.x };
+        for i in 0..N {
+            let stance = i < self.n && contacts.get(i).is_some_and(|c| c.in_contact);
+            out[i] = if stance { Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]) } else { Vector3::zeros() };
+        }
+    }
+
+    /// After a late or failed solve: the iterate if it meets every constraint (and,
+    /// for the primary stage, the wrench) to 1e-6 relative, else the equilibrating
+    /// forces clipped into the cones.
+    fn fallback(
+        &self,
+        st: SolverStatus,
+        degraded: bool,
+        contacts: &ContactSet<N>,
+        f_eq: &Forces<N>,
+        out: &mut Forces<N>,
+    ) -> (Status, Stage) {
+        let status = if st == SolverStatus::CallbackTerminated || st == SolverStatus::MaxTime {
+            Status::Timeout
+        } else {
+            Status::SolverFailed
+        };
+        let mut iterate = [Vector3::zeros(); N];
+        self.read(degraded, contacts, &mut iterate);
+        let scale = contacts.iter().map(|c| if c.in_contact { c.normal_max } else { 0.0 }).fold(1.0, f64::max);
+        let finite = iterate.iter().all(|v| v.iter().all(|x| x.is_finite()));
+        let feasible = finite
+            && contacts.iter().zip(&iterate).all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 1e-6 * scale);
+        let balanced = degraded || {
+            let r = contacts.resultant(&iterate) - contacts.resultant(f_eq);
+            r.max_abs() <= 1e-6 * scale
+        };
+        if feasible && balanced {
+            *out = iterate;
+        } else {
+            for (i, c) in contacts.iter().enumerate() {
+                out[i] = if c.in_contact { cone::clip(c, &f_eq[i]) } else { Vector3::zeros() };
+            }
+        }
+        (status, Stage::Fallback)
+    }
+
+    /// Clarabel's dual solution z and slacks s of the last solve of the primary
+    /// (`degraded = false`) or degraded stage, for optimality checks.
+    pub fn last_dual(&self, degraded: bool) -> (&[f64], &[f64], &[f64]) {
+        let s = if degraded { &self.degraded.solver.solution } else { &self.primary.solver.solution };
+        (&s.x, &s.z, &s.s)
+    }
+}

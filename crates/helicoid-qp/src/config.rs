@@ -1,0 +1,138 @@
+//! Allocator settings: one serde struct per section, unknown fields refused,
+//! validated once by [`AllocatorConfig::validate`].
+//!
+//! ```
+//! use helicoid_qp::AllocatorConfig;
+//! let mut cfg = AllocatorConfig::default();
+//! assert!(cfg.validate().is_ok());
+//! cfg.solver.tol_feas = -1.0;
+//! assert_eq!(cfg.validate().unwrap_err().to_string(),
+//!            "allocator.solver.tol_feas = -1.0 is outside [1e-12, 0.01]");
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+/// An allocator setting outside its range. `Display` names the YAML key.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("allocator.{key} = {value:?} is outside [{min:?}, {max:?}]")]
+pub struct ConfigError {
+    /// Dotted key below `allocator`.
+    pub key: &'static str,
+    /// The offending value.
+    pub value: f64,
+    /// Lowest accepted value.
+    pub min: f64,
+    /// Highest accepted value.
+    pub max: f64,
+}
+
+/// Everything the allocator needs besides the contacts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AllocatorConfig {
+    /// Time budget of one allocation (both stages together), µs, in [10, 1e6].
+    /// Enforced with Clarabel's termination callback.
+    pub time_budget_us: f64,
+    /// Weight ε of the regulariser ε/2 ‖F − F_eq‖² in the degraded stage, in
+    /// [1e-9, 1]. Keeps the degraded answer unique and close to the field.
+    pub regularization: f64,
+    /// Wrench-error weights of the degraded stage.
+    pub priorities: WrenchPriorities,
+    /// Interior-point solver settings.
+    pub solver: SolverConfig,
+}
+
+impl Default for AllocatorConfig {
+    fn default() -> Self {
+        AllocatorConfig {
+            time_budget_us: 500.0,
+            regularization: 1e-4,
+            priorities: WrenchPriorities::default(),
+            solver: SolverConfig::default(),
+        }
+    }
+}
+
+/// Weights on the squared wrench errors when the demand cannot be met: the degraded
+/// stage minimises ½ Σ_k W_k (G F − w)_k² + ε/2 ‖F − F_eq‖². Default order: vertical
+/// force, then roll and pitch moments, then horizontal force, then yaw moment, a
+/// factor of ten apart. Units: 1/N² for forces and 1/(N·m)² for moments, each in
+/// [1e-6, 1e6].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WrenchPriorities {
+    /// Weight of the vertical (body z) force error.
+    pub force_z: f64,
+    /// Weight of the roll and pitch (body x and y) moment errors.
+    pub torque_xy: f64,
+    /// Weight of the horizontal (body x and y) force errors.
+    pub force_xy: f64,
+    /// Weight of the yaw (body z) moment error.
+    pub torque_z: f64,
+}
+
+impl Default for WrenchPriorities {
+    fn default() -> Self {
+        WrenchPriorities { force_z: 1000.0, torque_xy: 100.0, force_xy: 10.0, torque_z: 1.0 }
+    }
+}
+
+impl WrenchPriorities {
+    /// The weights in wrench order (Fx, Fy, Fz, Tx, Ty, Tz).
+    pub fn weights(&self) -> [f64; 6] {
+        [self.force_xy, self.force_xy, self.force_z, self.torque_xy, self.torque_xy, self.torque_z]
+    }
+}
+
+/// Clarabel settings that matter here; the rest stay at Clarabel's defaults
+/// (presolve and zero-dropping are always off so data can be updated in place).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverConfig {
+    /// Iteration cap of one solve, in [1, 500].
+    pub max_iter: u32,
+    /// Primal and dual feasibility tolerance (relative), in [1e-12, 1e-2].
+    pub tol_feas: f64,
+    /// Absolute duality-gap tolerance, in [1e-12, 1e-2].
+    pub tol_gap_abs: f64,
+    /// Relative duality-gap tolerance, in [1e-12, 1e-2].
+    pub tol_gap_rel: f64,
+    /// Iterative refinement of the KKT solves (slower, more accurate).
+    pub iterative_refinement: bool,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        // Tuned on the hexapod benchmark (see the README): refinement off and 1e-7
+        // tolerances are ~1.6x faster than Clarabel's defaults and still meet the
+        // 1e-6 relative equilibrium and cone accuracy.
+        SolverConfig { max_iter: 50, tol_feas: 1e-7, tol_gap_abs: 1e-7, tol_gap_rel: 1e-7, iterative_refinement: false }
+    }
+}
+
+fn check(key: &'static str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= min && value <= max {
+        Ok(())
+    } else {
+        Err(ConfigError { key, value, min, max })
+    }
+}
+
+impl AllocatorConfig {
+    /// Checks every field against its documented range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check("time_budget_us", self.time_budget_us, 10.0, 1e6)?;
+        check("regularization", self.regularization, 1e-9, 1.0)?;
+        let p = &self.priorities;
+        check("priorities.force_z", p.force_z, 1e-6, 1e6)?;
+        check("priorities.torque_xy", p.torque_xy, 1e-6, 1e6)?;
+        check("priorities.force_xy", p.force_xy, 1e-6, 1e6)?;
+        check("priorities.torque_z", p.torque_z, 1e-6, 1e6)?;
+        let s = &self.solver;
+        check("solver.max_iter", s.max_iter as f64, 1.0, 500.0)?;
+        check("solver.tol_feas", s.tol_feas, 1e-12, 1e-2)?;
+        check("solver.tol_gap_abs", s.tol_gap_abs, 1e-12, 1e-2)?;
+        check("solver.tol_gap_rel", s.tol_gap_rel, 1e-12, 1e-2)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,75 @@
+//! Heap allocations per allocation, counted by a global allocator: the fast path
+//! makes none; a solve makes what Clarabel makes (documented in the README).
+
+use helicoid::{Contact, ContactSet, Wrench};
+use helicoid_qp::{Allocation, Allocator, AllocatorConfig, Status};
+use nalgebra::Vector3;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn hexapod(mu: [f64; 6]) -> ContactSet {
+    let feet = [[0.25, 0.15], [0.0, 0.2], [-0.25, 0.15], [0.25, -0.15], [0.0, -0.2], [-0.25, -0.15]];
+    let mut set = ContactSet::new();
+    for (p, m) in feet.iter().zip(mu) {
+        let mut c = Contact::at("foot", Vector3::new(p[0], p[1], -0.12)).unwrap();
+        c.mu = m;
+        c.normal_max = 150.0;
+        set.push(c).unwrap();
+    }
+    set
+}
+
+/// One test function: the counter is global, so nothing else may run beside it.
+#[test]
+fn fast_path_allocates_nothing_and_a_solve_little() {
+    let mut cfg = AllocatorConfig::default();
+    cfg.time_budget_us = 1e6;
+    let mut alloc: Allocator = Allocator::new(&cfg).unwrap();
+    let mut out = Allocation::default();
+    let stand = hexapod([0.6; 6]);
+    let ice = hexapod([0.8, 0.15, 0.8, 0.8, 0.15, 0.8]);
+    let upright = Wrench::new(Vector3::new(0.0, 0.0, 196.2), Vector3::zeros());
+    let push = Wrench::new(Vector3::new(0.0, 50.0, 196.2), Vector3::zeros());
+    // Warm up both paths.
+    alloc.allocate(&stand, &upright, &mut out).unwrap();
+    alloc.allocate(&ice, &push, &mut out).unwrap();
+
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for k in 0..10_000 {
+        let w = Wrench::new(Vector3::new(0.0, 0.0, 150.0 + (k % 100) as f64), Vector3::zeros());
+        let r = alloc.allocate(&stand, &w, &mut out).unwrap();
+        assert_eq!(r.status, Status::FastPath);
+    }
+    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "the fast path allocated");
+
+    let before = ALLOCS.load(Ordering::Relaxed);
+    let solves = 1000;
+    for _ in 0..solves {
+        let r = alloc.allocate(&ice, &push, &mut out).unwrap();
+        assert_eq!(r.status, Status::Solved);
+    }
+    let per_solve = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / solves as f64;
+    println!("heap allocations per solve: {per_solve}");
+    // Clarabel 0.11 allocates its timer map once per solve() (see the README).
+    assert!(per_solve <= 2.0, "a solve made {per_solve} allocations");
+}

@@ -1,0 +1,297 @@
+//! Optimality (KKT from Clarabel's primal and dual solution, checked against the
+//! problem rebuilt here from the contacts), property tests over random stance sets,
+//! slopes and friction, and persistent-versus-fresh agreement.
+
+mod common;
+
+use common::*;
+use helicoid::{ContactSet, EquilibratingOperator, Wrench};
+use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig, Stage, Status};
+use nalgebra::Vector3;
+use proptest::prelude::*;
+
+/// Default settings with a budget large enough for a loaded test machine: these
+/// tests are about answers, not time.
+fn relaxed() -> AllocatorConfig {
+    let mut c = AllocatorConfig::default();
+    c.time_budget_us = 1e6;
+    c
+}
+
+fn tight() -> AllocatorConfig {
+    let mut c = AllocatorConfig::default();
+    c.solver.tol_feas = 1e-10;
+    c.solver.tol_gap_abs = 1e-10;
+    c.solver.tol_gap_rel = 1e-10;
+    c.solver.max_iter = 200;
+    c.time_budget_us = 1e6;
+    c
+}
+
+/// KKT conditions of min ½‖F − F_eq‖² s.t. G F = w, limits, cones, rebuilt from the
+/// contacts: stationarity, dual feasibility and complementarity, to `tol`.
+fn check_kkt(alloc: &Allocator<CAP>, set: &ContactSet<CAP>, w: &Wrench, out: &Allocation<CAP>, tol: f64) {
+    let n = alloc.contacts();
+    let (x, z, _s) = alloc.last_dual(false);
+    let op = EquilibratingOperator::new(set);
+    let mut f_eq = [Vector3::zeros(); CAP];
+    op.field(w, &mut f_eq).unwrap();
+    let z_eq = Vector3::new(z[0], z[1], z[2]);
+    let z_tq = Vector3::new(z[3], z[4], z[5]);
+    let scale = 1.0 + f_eq.iter().map(|v| v.amax()).fold(0.0, f64::max);
+    for (i, c) in set.iter().enumerate() {
+        let f = Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+        if !c.in_contact {
+            assert!(f.norm() < tol * scale, "swing force {f:?}");
+            continue;
+        }
+        assert!((f - out.forces[i]).norm() < 1e-12 * scale);
+        let (zlo, zhi) = (z[6 + 2 * i], z[7 + 2 * i]);
+        let base = 6 + 2 * n + 3 * i;
+        let (z0, z1, z2) = (z[base], z[base + 1], z[base + 2]);
+        let (t1, t2) = cone::tangents(&c.normal);
+        let mu = c.usable_mu();
+        // Gᵀ z_eq for contact i: z_F + (skew r_i)ᵀ z_T = z_F − r_i × z_T... (skew r)ᵀ z = z × r.
+        let g_t = z_eq + z_tq.cross(&c.position);
+        let stat = (f - f_eq[i]) + g_t - c.normal * zlo + c.normal * zhi - (c.normal * (mu * z0) + t1 * z1 + t2 * z2);
+        assert!(stat.amax() < tol * scale, "stationarity at {i}: {stat:?}");
+        // Dual feasibility: z in the dual cones (SOC is self-dual).
+        assert!(zlo >= -tol && zhi >= -tol);
+        assert!(z0 >= (z1 * z1 + z2 * z2).sqrt() - tol * scale, "dual cone at {i}");
+        // Complementarity.
+        let fn_ = c.normal.dot(&f);
+        assert!((zlo * (fn_ - c.normal_min)).abs() < tol * scale * scale);
+        assert!((zhi * (c.normal_max - fn_)).abs() < tol * scale * scale);
+        let sz = mu * fn_ * z0 + t1.dot(&f) * z1 + t2.dot(&f) * z2;
+        assert!(sz.abs() < tol * scale * scale, "cone complementarity at {i}: {sz:e}");
+    }
+}
+
+fn hexapod_on(angle: f64, mu: f64) -> ContactSet<CAP> {
+    let pts: Vec<_> = HEXAPOD.iter().map(|p| Vector3::from(*p)).collect();
+    let normals = vec![slope_normal(angle, 0.0); 6];
+    contacts(&pts, &normals, &[mu; 6], 0.0, 150.0)
+}
+
+/// 20° slope in a body frame aligned with the ground: gravity appears tilted, the
+/// field gives every foot the same tangential share tan 20° = 0.36, and two feet
+/// stand on ice (μ 0.2). Interaction forces must move their load to the others.
+#[test]
+fn ice_on_a_slope_needs_interaction_forces_and_is_optimal() {
+    let pts: Vec<_> = HEXAPOD.iter().map(|p| Vector3::from(*p)).collect();
+    let mu = [0.8, 0.2, 0.8, 0.8, 0.2, 0.8];
+    let set = contacts(&pts, &[Vector3::z(); 6], &mu, 0.0, 150.0);
+    let g = nalgebra::Rotation3::new(Vector3::x() * 20f64.to_radians()) * Vector3::new(0.0, 0.0, 196.2);
+    let w = Wrench::new(g, Vector3::zeros());
+    let mut alloc: Allocator<CAP> = Allocator::new(&tight()).unwrap();
+    let mut out = Allocation::default();
+    let r = alloc.allocate(&set, &w, &mut out).unwrap();
+    assert_eq!(r.status, Status::Solved, "{r:?}");
+    assert!(r.max_violation < 1e-6, "{r:?}");
+    assert!(max_rel_residual(&set, &out.forces, &w) < 1e-6);
+    check_kkt(&alloc, &set, &w, &out, 1e-6);
+    // The ice feet sit on their cone surface; the field alone would have slipped.
+    let op = EquilibratingOperator::new(&set);
+    let mut f_eq = [Vector3::zeros(); CAP];
+    op.field(&w, &mut f_eq).unwrap();
+    for i in [1, 4] {
+        assert!(cone::utilization(set.get(i).unwrap(), &f_eq[i]) > 1.2, "{}", cone::utilization(set.get(i).unwrap(), &f_eq[i]));
+        assert!((out.utilization[i] - 1.0).abs() < 1e-4, "{}", out.utilization[i]);
+    }
+    // The equilibrating part of the answer is the field; the interaction part moved it.
+    for i in 0..6 {
+        assert!((out.equilibrating[i] - f_eq[i]).norm() < 1e-6);
+    }
+    assert!(out.interaction.iter().map(|v| v.norm()).sum::<f64>() > 1.0);
+    // Standing upright on the same feet: the field is inside every cone.
+    let upright = Wrench::new(Vector3::new(0.0, 0.0, 196.2), Vector3::zeros());
+    let r = alloc.allocate(&set, &upright, &mut out).unwrap();
+    assert_eq!((r.status, r.iterations), (Status::FastPath, 0));
+}
+
+#[test]
+fn downward_pull_is_infeasible_and_degraded_keeps_the_cones() {
+    let set = hexapod_on(0.0, 0.6);
+    let w = Wrench::new(Vector3::new(0.0, 0.0, -50.0), Vector3::new(2.0, 0.0, 0.0));
+    let mut alloc: Allocator<CAP> = Allocator::new(&relaxed()).unwrap();
+    let mut out = Allocation::default();
+    let r = alloc.allocate(&set, &w, &mut out).unwrap();
+    assert_eq!(r.status, Status::Degraded, "{r:?}");
+    assert!(r.max_violation <= 1e-6);
+    // Nothing can pull: the best vertical force is zero, so the residual is −50 N.
+    assert!((r.residual.force.z + 50.0).abs() < 1e-3, "{:?}", r.residual);
+    assert!(out.forces.iter().all(|v| v.iter().all(|x| x.is_finite())));
+}
+
+#[test]
+fn vertical_force_has_priority_over_yaw() {
+    // A yaw moment beyond what friction allows, with weight support that is feasible.
+    let set = hexapod_on(0.0, 0.3);
+    let w = Wrench::new(Vector3::new(0.0, 0.0, 196.2), Vector3::new(0.0, 0.0, 40.0));
+    let mut alloc: Allocator<CAP> = Allocator::new(&relaxed()).unwrap();
+    let mut out = Allocation::default();
+    let r = alloc.allocate(&set, &w, &mut out).unwrap();
+    assert_eq!(r.status, Status::Degraded, "{r:?}");
+    assert!(r.residual.force.z.abs() < 0.05, "vertical force kept: {:?}", r.residual);
+    assert!(r.residual.torque.z.abs() > 1.0, "yaw given up: {:?}", r.residual);
+}
+
+#[test]
+fn degenerate_stance_goes_to_the_degraded_stage() {
+    // Two feet: no moment about their line.
+    let pts = [Vector3::new(0.2, 0.0, 0.0), Vector3::new(-0.2, 0.0, 0.0)];
+    let set = contacts(&pts, &[Vector3::z(); 2], &[0.6; 2], 0.0, 200.0);
+    let w = Wrench::new(Vector3::new(0.0, 0.0, 100.0), Vector3::new(3.0, 0.0, 0.0));
+    let mut alloc: Allocator<CAP> = Allocator::new(&relaxed()).unwrap();
+    let mut out = Allocation::default();
+    let r = alloc.allocate(&set, &w, &mut out).unwrap();
+    assert_eq!((r.status, r.stage), (Status::Degraded, Stage::Degraded));
+    assert!((r.residual.torque.x - 3.0).abs() < 1e-3);
+    assert!(r.residual.force.z.abs() < 1e-3);
+}
+
+#[test]
+fn timeout_falls_back_inside_the_cones() {
+    let set = hexapod_on(0.0, 0.2);
+    let mut cfg = AllocatorConfig::default();
+    cfg.time_budget_us = 10.0; // far too short for a solve on this machine
+    let mut alloc: Allocator<CAP> = Allocator::new(&cfg).unwrap();
+    let mut out = Allocation::default();
+    let w = Wrench::new(Vector3::new(30.0, 10.0, 196.2), Vector3::new(1.0, 1.0, 2.0));
+    let r = alloc.allocate(&set, &w, &mut out).unwrap();
+    assert_eq!(r.status, Status::Timeout, "{r:?}");
+    assert!(r.max_violation <= 1e-6, "{r:?}");
+    assert!(r.solve_time_us < 5000.0);
+}
+
+#[test]
+fn invalid_wrench_is_an_error() {
+    let set = hexapod_on(0.0, 0.6);
+    let mut alloc: Allocator<CAP> = Allocator::new(&relaxed()).unwrap();
+    let mut out = Allocation::default();
+    let w = Wrench::new(Vector3::new(f64::NAN, 0.0, 1.0), Vector3::zeros());
+    assert!(alloc.allocate(&set, &w, &mut out).is_err());
+}
+
+#[test]
+fn more_contacts_than_the_programs_hold_is_an_error() {
+    let set = hexapod_on(0.0, 0.6);
+    let mut alloc: Allocator<CAP> = Allocator::with_contacts(&relaxed(), 4).unwrap();
+    let mut out = Allocation::default();
+    let w = Wrench::new(Vector3::new(0.0, 0.0, 100.0), Vector3::zeros());
+    assert_eq!(alloc.allocate(&set, &w, &mut out), Err(helicoid::InputError::TooManyContacts { capacity: 4 }));
+    assert!(Allocator::<CAP>::with_contacts(&relaxed(), 9).is_err());
+    assert!(Allocator::<CAP>::with_contacts(&relaxed(), 0).is_err());
+}
+
+#[test]
+fn invalid_settings_are_refused() {
+    let mut cfg = AllocatorConfig::default();
+    cfg.time_budget_us = f64::NAN;
+    assert!(Allocator::<CAP>::new(&cfg).is_err());
+}
+
+/// Stance patterns of a hexapod: full, tripod, ripple (4 legs), and random subsets.
+fn stance() -> impl Strategy<Value = [bool; 6]> {
+    prop_oneof![
+        Just([true; 6]),
+        Just([true, false, true, false, true, false]),
+        Just([false, true, false, true, false, true]),
+        Just([true, true, false, true, false, true]),
+        Just([false, true, true, true, true, false]),
+        prop::array::uniform6(any::<bool>()).prop_filter("three or more", |s| s.iter().filter(|b| **b).count() >= 3),
+    ]
+}
+
+#[derive(Debug)]
+struct Case {
+    set: ContactSet<CAP>,
+    w: Wrench,
+}
+
+/// Hexapod, up to 8 feet in general, with per-foot slopes up to 35°, μ in [0.2, 1.2],
+/// and a demand built from forces strictly inside the cones: feasible by construction.
+fn feasible_case() -> impl Strategy<Value = Case> {
+    (
+        stance(),
+        prop::collection::vec((0.0..35f64, 0.0..6.28f64, 0.2..1.2f64, 0.05..0.95f64, 0.0..0.95f64, 0.0..6.28f64), 6),
+        prop::array::uniform3(-0.03..0.03f64),
+    )
+        .prop_map(|(st, legs, jitter)| {
+            let mut set = ContactSet::new();
+            let mut f = [Vector3::zeros(); CAP];
+            for (i, (p, l)) in HEXAPOD.iter().zip(&legs).enumerate() {
+                let mut c = helicoid::Contact::at("foot", Vector3::from(*p) + Vector3::from(jitter) * (i as f64 - 2.5)).unwrap();
+                c.normal = slope_normal(l.0.to_radians(), l.1);
+                c.mu = l.2;
+                c.normal_min = 2.0;
+                c.normal_max = 150.0;
+                c.in_contact = st[i];
+                f[i] = if st[i] { inside_force(&c, l.3, l.4, l.5) } else { Vector3::zeros() };
+                set.push(c).unwrap();
+            }
+            let w = set.resultant(&f);
+            Case { set, w }
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    #[test]
+    fn feasible_demands_are_met_inside_the_cones(case in feasible_case(), sized in any::<bool>()) {
+        // Programs built for the capacity (8) or for the hexapod's six legs.
+        let mut alloc: Allocator<CAP> =
+            if sized { Allocator::with_contacts(&relaxed(), 6).unwrap() } else { Allocator::new(&relaxed()).unwrap() };
+        let mut out = Allocation::default();
+        let r = alloc.allocate(&case.set, &case.w, &mut out).unwrap();
+        prop_assert!(matches!(r.status, Status::FastPath | Status::Solved), "{:?}", r);
+        let scale = 150.0;
+        prop_assert!(r.max_violation <= 1e-6 * scale, "{:?}", r);
+        prop_assert!(max_rel_residual(&case.set, &out.forces, &case.w) < 1e-6, "{:?}", r);
+        for (i, c) in case.set.iter().enumerate() {
+            if !c.in_contact { prop_assert_eq!(out.forces[i], Vector3::zeros()); }
+            prop_assert!(out.utilization[i] <= 1.0 + 1e-6);
+        }
+        if r.status == Status::Solved {
+            // Optimality from the dual solution.
+            check_kkt(&alloc, &case.set, &case.w, &out, 1e-5);
+        }
+    }
+
+    #[test]
+    fn infeasible_demands_degrade_inside_the_cones(case in feasible_case(), push in 1.0..4.0f64, pull in any::<bool>()) {
+        // Either pull on the ground, or ask for more than every normal-force limit allows.
+        let w = if pull {
+            Wrench::new(Vector3::new(0.0, 0.0, -20.0 * push), case.w.torque)
+        } else {
+            Wrench::new(case.w.force + Vector3::new(0.0, 0.0, 6.0 * 150.0 * push), case.w.torque)
+        };
+        let mut alloc: Allocator<CAP> = Allocator::new(&relaxed()).unwrap();
+        let mut out = Allocation::default();
+        let r = alloc.allocate(&case.set, &w, &mut out).unwrap();
+        prop_assert_eq!(r.status, Status::Degraded, "{:?}", r);
+        prop_assert!(r.max_violation <= 1e-6 * 150.0, "{:?}", r);
+        prop_assert!(r.residual.max_abs() > 1.0);
+        prop_assert!(out.forces.iter().all(|v| v.iter().all(|x| x.is_finite())));
+    }
+
+    /// One allocator updated in place across a sequence of problems agrees with an
+    /// allocator built fresh for each.
+    #[test]
+    fn persistent_solver_matches_a_fresh_one(cases in prop::collection::vec(feasible_case(), 4), lateral in prop::collection::vec(-80.0..80.0f64, 4)) {
+        let mut persistent: Allocator<CAP> = Allocator::new(&tight()).unwrap();
+        for (case, lat) in cases.iter().zip(&lateral) {
+            // Push the demand outside the field's cones so the solver runs.
+            let w = Wrench::new(case.w.force + Vector3::new(*lat, 0.0, 0.0), case.w.torque);
+            let (mut a, mut b) = (Allocation::default(), Allocation::default());
+            let ra = persistent.allocate(&case.set, &w, &mut a).unwrap();
+            let mut fresh: Allocator<CAP> = Allocator::new(&tight()).unwrap();
+            let rb = fresh.allocate(&case.set, &w, &mut b).unwrap();
+            prop_assert_eq!(ra.status, rb.status);
+            for i in 0..CAP {
+                prop_assert!((a.forces[i] - b.forces[i]).amax() <= 1e-7 * 150.0, "{} vs {}", a.forces[i], b.forces[i]);
+            }
+        }
+    }
+}

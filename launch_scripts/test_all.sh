@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Runs every test of helicoid: the Rust workspace (unit, property and
+# integration tests, release profile) and the cross-process tests under tests/
+# (Python: iceoryx2 and Cyclone DDS peers), in a virtual environment it creates.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+echo "== cargo test (release) =="
+cargo test --release --workspace --locked
+echo "== cross-process tests =="
+VENV="$("$ROOT/launch_scripts/setup_venv.sh")"
+cargo build --release --locked --workspace --bins --examples
+set +e
+"$VENV/bin/python" -m pytest -q tests
+rc=$?
+set -e
+# pytest exits 5 when it collects nothing: that is not a pass.
+exit $rc

@@ -1,0 +1,41 @@
+"""Python side of helicoid's iceoryx2 shared-memory interface.
+
+* ``contact_state``: ctypes structures ``ContactSample``, ``ContactState``, ``ForceSetpoints``
+  with the exact layout and iceoryx2 type names of ``crates/helicoid-ipc``, and the service
+  settings (``ServiceConfig``) every opener must use.
+* ``transport``: ``ContactStatePublisher`` / ``ContactStateSubscriber`` /
+  ``ForceSetpointsPublisher`` / ``ForceSetpointsSubscriber`` over the PyPI ``iceoryx2``
+  binding (imported lazily, so the structures work without it).
+
+Example::
+
+    from helicoid_ipc import ContactState, ContactStatePublisher, ServiceConfig
+    pub = ContactStatePublisher(ServiceConfig.contact_state())
+    s = ContactState.standing_hexapod(4.4)
+    s.sequence = 1
+    s.stamp_now()
+    pub.publish(s)
+"""
+
+from . import contact_state as _contact_state
+from .contact_state import *  # noqa: F401,F403
+
+__all__ = list(_contact_state.__all__)
+
+_TRANSPORT = (
+    "ContactStatePublisher",
+    "ContactStateSubscriber",
+    "ForceSetpointsPublisher",
+    "ForceSetpointsSubscriber",
+    "SamplePublisher",
+    "LatestSubscriber",
+)
+__all__ += list(_TRANSPORT)
+
+
+def __getattr__(name):
+    if name in _TRANSPORT:
+        from . import transport
+
+        return getattr(transport, name)
+    raise AttributeError(f"module 'helicoid_ipc' has no attribute {name!r}")

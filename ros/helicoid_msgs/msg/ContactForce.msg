@@ -1,0 +1,39 @@
+# Force setpoint of one foot (contact), as computed by the helicoid force allocator.
+#
+# All points and vectors are expressed in the body-fixed frame named by
+# FootForces.header.frame_id. Forces are the ground reaction on the robot: the force
+# the ground exerts on the robot at this contact (a foot in stance pushes down, so the
+# force on the robot points up, out of the ground).
+#
+# force = equilibrating + interaction. The equilibrating part is the minimum-norm
+# force field that produces the commanded wrench (a screw field, see the screw_* fields
+# of FootForces); the interaction part lies in the null space of the grasp matrix
+# (internal forces that the feet exert against each other and that produce no net wrench).
+
+# Contact (foot) name, as configured, e.g. "left_front".
+string name
+
+# Contact point, in metres (m), body frame.
+geometry_msgs/Point position
+
+# Commanded ground reaction force on the robot at this contact, in newtons (N), body frame.
+geometry_msgs/Vector3 force
+
+# Equilibrating part of force (minimum-norm field producing the wrench), in newtons (N), body frame.
+geometry_msgs/Vector3 equilibrating
+
+# Interaction (internal, null-space) part of force: force - equilibrating, in newtons (N), body frame.
+geometry_msgs/Vector3 interaction
+
+# True when the foot is in stance and may carry force; false for a swing foot (force is zero).
+bool in_contact
+
+# Component of force along the contact normal (pointing from the ground into the robot),
+# in newtons (N). Positive when the foot pushes on the ground.
+float64 normal_force
+
+# Friction cone utilization ||F_t|| / (mu_s * F_n), dimensionless: F_t the tangential part
+# of force, F_n = normal_force, mu_s the friction coefficient the allocator used for this
+# contact. 0 = purely normal force, 1 = on the cone boundary, > 1 outside the cone.
+# 0 for a swing foot.
+float64 friction_utilization

@@ -1,0 +1,68 @@
+# Per-foot force setpoints published by helicoid on /foot_forces, one message per control tick.
+#
+# All positions, vectors and wrenches are expressed in the body-fixed frame named by
+# header.frame_id; moments are taken about the origin of that frame. Forces are ground
+# reactions on the robot (see ContactForce).
+
+# Outcome of the allocation for this tick (values of the status field).
+# Closed-form equilibrating forces were inside every friction cone: no optimisation was run.
+uint8 STATUS_FAST_PATH=0
+# The cone-constrained optimisation was solved to tolerance.
+uint8 STATUS_SOLVED=1
+# A usable but degraded answer was published (e.g. the solver did not fully converge or the
+# wrench is not reachable inside the cones); check residual and friction_utilization.
+uint8 STATUS_DEGRADED=2
+# The solver hit its per-tick deadline; the published forces are the fallback answer.
+uint8 STATUS_TIMEOUT=3
+# No fresh input arrived within the input deadline; forces were computed from the last input.
+uint8 STATUS_INPUT_TIMEOUT=4
+# No input has been received yet; contacts may be empty.
+uint8 STATUS_NO_INPUT=5
+# The latest input failed validation and was ignored.
+uint8 STATUS_REJECTED_INPUT=6
+
+# stamp: time the forces were computed (ROS time); frame_id: the body frame of every vector below.
+std_msgs/Header header
+
+# Sequence number of the input (commanded wrench and contact state) these forces answer.
+uint64 input_sequence
+
+# Stamp of that input, copied from it (ROS time).
+builtin_interfaces/Time input_stamp
+
+# Outcome of the allocation: one of the STATUS_* constants above.
+uint8 status
+
+# One entry per configured contact (stance and swing feet), in configuration order.
+ContactForce[] contacts
+
+# The wrench the forces fail to produce: G F - w. force in newtons (N), torque in newton
+# metres (N m) about the body-frame origin, body frame. Zero when the wrench is met exactly.
+geometry_msgs/Wrench residual
+
+# Solver iterations used for this tick (0 on the fast path).
+uint32 iterations
+
+# Wall-clock time spent allocating forces for this tick, in microseconds (us).
+float64 solve_time_us
+
+# Screw axis of the equilibrating force field F_i = Q/n + omega x (r_i - r_mean).
+# Unit direction u = omega/|omega| of the screw axis, dimensionless, body frame.
+# When screw_translation is true: direction of the uniform field (unit vector, or zero).
+geometry_msgs/Vector3 screw_axis_direction
+
+# A point of the screw axis, in metres (m), body frame (the one nearest the contacts'
+# centroid: r_mean + u x Q/(n |omega|)). Undefined (0) when screw_translation is true.
+geometry_msgs/Point screw_axis_point
+
+# Pitch of the screw h = u . Q / (n |omega|), in metres (m). Undefined (0) when
+# screw_translation is true.
+float64 screw_pitch
+
+# Magnitude |omega| of the field's rotational part, in newtons per metre (N/m)
+# (the field changes by |omega| N per metre away from the axis). 0 for a pure translation.
+float64 screw_magnitude
+
+# True when the equilibrating field is a pure translation (|omega| = 0, all feet carry Q/n)
+# and the axis is undefined.
+bool screw_translation
