@@ -20,7 +20,7 @@ __all__ = [
     "MAX_CONTACTS", "CONTACT_STATE_VERSION", "FORCE_SETPOINTS_VERSION",
     "CONTACT_STATE_TYPE_NAME", "FORCE_SETPOINTS_TYPE_NAME",
     "STATUS_FAST_PATH", "STATUS_SOLVED", "STATUS_DEGRADED", "STATUS_TIMEOUT",
-    "STATUS_INPUT_TIMEOUT", "STATUS_NO_INPUT", "STATUS_REJECTED_INPUT", "STATUS_NAMES",
+    "STATUS_INPUT_TIMEOUT", "STATUS_NO_INPUT", "STATUS_REJECTED_INPUT", "STATUS_SOLVER_FAILED", "STATUS_NAMES",
     "DEFAULT_CONTACT_STATE_SERVICE", "DEFAULT_FOOT_FORCES_SERVICE", "DEFAULT_HISTORY_SIZE",
     "DEFAULT_SUBSCRIBER_MAX_BUFFER_SIZE", "DEFAULT_MAX_PUBLISHERS", "DEFAULT_MAX_SUBSCRIBERS",
     "ENABLE_SAFE_OVERFLOW", "SUBSCRIBER_MAX_BORROWED_SAMPLES", "MAX_NODES",
@@ -43,6 +43,7 @@ STATUS_TIMEOUT = 3
 STATUS_INPUT_TIMEOUT = 4
 STATUS_NO_INPUT = 5
 STATUS_REJECTED_INPUT = 6
+STATUS_SOLVER_FAILED = 7
 STATUS_NAMES = {
     STATUS_FAST_PATH: "fast_path",
     STATUS_SOLVED: "solved",
@@ -51,6 +52,7 @@ STATUS_NAMES = {
     STATUS_INPUT_TIMEOUT: "input_timeout",
     STATUS_NO_INPUT: "no_input",
     STATUS_REJECTED_INPUT: "rejected_input",
+    STATUS_SOLVER_FAILED: "solver_failed",
 }
 
 # ----------------------------------------------------------------------------------------------
@@ -155,15 +157,15 @@ class ContactState(ctypes.Structure):
 
     @classmethod
     def standing_hexapod(cls, mass_kg: float = 4.4) -> "ContactState":
-        """Same as Rust ``ContactState::standing_hexapod``."""
+        """Same as Rust ``ContactState::standing_hexapod``: feet lf, lm, lr, rf, rm, rr as in config/hexapod.yaml."""
         s = cls.new()
         feet = [
             (0.25, 0.15, -0.12),
             (0.0, 0.2, -0.12),
             (-0.25, 0.15, -0.12),
-            (-0.25, -0.15, -0.12),
-            (0.0, -0.2, -0.12),
             (0.25, -0.15, -0.12),
+            (0.0, -0.2, -0.12),
+            (-0.25, -0.15, -0.12),
         ]
         for i, p in enumerate(feet):
             s.set_contact(i, p)

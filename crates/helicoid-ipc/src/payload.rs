@@ -149,7 +149,8 @@ impl ContactState {
         &self.contacts[..n]
     }
 
-    /// A hexapod standing on flat ground: six feet at (±0.25, ±0.15, −0.12) and (0, ±0.2, −0.12)
+    /// A hexapod standing on flat ground, feet in the order of `config/hexapod.yaml` (lf, lm, lr,
+    /// rf, rm, rr): six feet at (±0.25, ±0.15, −0.12) and (0, ±0.2, −0.12)
     /// m, normals +z, wrench (0, 0, `mass_kg`·9.81) N and zero moment. Used by the examples and
     /// tests.
     pub fn standing_hexapod(mass_kg: f64) -> Self {
@@ -157,9 +158,9 @@ impl ContactState {
             [0.25, 0.15, -0.12],
             [0.0, 0.2, -0.12],
             [-0.25, 0.15, -0.12],
-            [-0.25, -0.15, -0.12],
-            [0.0, -0.2, -0.12],
             [0.25, -0.15, -0.12],
+            [0.0, -0.2, -0.12],
+            [-0.25, -0.15, -0.12],
         ];
         let mut s = Self {
             contact_count: FEET.len() as u32,
@@ -191,6 +192,8 @@ pub enum SetpointStatus {
     NoInput = 5,
     /// The newest input failed [`ContactState::validate`].
     RejectedInput = 6,
+    /// The solver stopped without an answer (iteration cap, numerical trouble); fallback forces.
+    SolverFailed = 7,
 }
 
 impl SetpointStatus {
@@ -204,6 +207,7 @@ impl SetpointStatus {
             4 => Self::InputTimeout,
             5 => Self::NoInput,
             6 => Self::RejectedInput,
+            7 => Self::SolverFailed,
             _ => return None,
         })
     }
@@ -218,6 +222,7 @@ impl SetpointStatus {
             Self::InputTimeout => "input_timeout",
             Self::NoInput => "no_input",
             Self::RejectedInput => "rejected_input",
+            Self::SolverFailed => "solver_failed",
         }
     }
 }

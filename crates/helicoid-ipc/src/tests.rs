@@ -90,11 +90,11 @@ fn byte_image_of_a_contact_state() {
 
 #[test]
 fn status_codes() {
-    for code in 0..7u32 {
+    for code in 0..8u32 {
         let st = SetpointStatus::from_u32(code).unwrap();
         assert_eq!(st as u32, code);
     }
-    assert_eq!(SetpointStatus::from_u32(7), None);
+    assert_eq!(SetpointStatus::from_u32(8), None);
     assert_eq!(SetpointStatus::RejectedInput.as_str(), "rejected_input");
     assert_eq!(
         ForceSetpoints::default().status(),

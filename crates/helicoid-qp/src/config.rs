@@ -27,7 +27,7 @@ pub struct ConfigError {
 }
 
 /// Everything the allocator needs besides the contacts.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AllocatorConfig {
     /// Time budget of one allocation (both stages together), µs, in [10, 1e6].

@@ -32,7 +32,17 @@ fn closed_form<const N: usize>(c: &mut Criterion, n: usize) {
     let set: ContactSet<N> = ContactSet::from_contacts(&contacts).unwrap();
     let w = wrench();
     let mut out: Forces<N> = [Vector3::zeros(); N];
-    c.benchmark_group("field").bench_with_input(BenchmarkId::new("closed_form", n), &n, |b, _| {
+    let mut group = c.benchmark_group("field");
+    // The forces alone: centroid, (nI)⁻¹, ω, F_i, with the wrench validated.
+    group.bench_with_input(BenchmarkId::new("closed_form", n), &n, |b, _| {
+        b.iter(|| {
+            let op = EquilibratingOperator::new(black_box(&set));
+            black_box(op.forces(black_box(&w), &mut out).unwrap());
+            black_box(&out);
+        })
+    });
+    // Plus the screw axis (u, L, h, ρ) and the solvability report.
+    group.bench_with_input(BenchmarkId::new("closed_form_with_screw", n), &n, |b, _| {
         b.iter(|| {
             let op = EquilibratingOperator::new(black_box(&set));
             black_box(op.field(black_box(&w), &mut out).unwrap());
@@ -75,19 +85,17 @@ fn main() {
     }
     c.final_summary();
     println!("\nmedians (ns) and ratios to the closed form");
-    println!("| n | closed form | Cholesky normal eq. | SVD pseudo-inverse | Cholesky / closed | SVD / closed | closed form ns per contact |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| n | closed form | + screw axis | Cholesky normal eq. | SVD pseudo-inverse | Cholesky / closed | SVD / closed | SVD / (closed + screw) |");
+    println!("|---|---|---|---|---|---|---|---|");
     for n in SIZES {
-        let (Some(cf), Some(ch), Some(svd)) =
-            (median_ns("closed_form", n), median_ns("cholesky_normal_equations", n), median_ns("svd_pseudo_inverse", n))
-        else {
+        let (Some(cf), Some(cs), Some(ch), Some(svd)) = (
+            median_ns("closed_form", n),
+            median_ns("closed_form_with_screw", n),
+            median_ns("cholesky_normal_equations", n),
+            median_ns("svd_pseudo_inverse", n),
+        ) else {
             continue;
         };
-        println!(
-            "| {n} | {cf:.1} | {ch:.1} | {svd:.1} | {:.1}x | {:.1}x | {:.2} |",
-            ch / cf,
-            svd / cf,
-            cf / n as f64
-        );
+        println!("| {n} | {cf:.1} | {cs:.1} | {ch:.1} | {svd:.1} | {:.1}x | {:.1}x | {:.1}x |", ch / cf, svd / cf, svd / cs);
     }
 }

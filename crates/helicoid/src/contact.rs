@@ -314,6 +314,7 @@ impl Wrench {
 
     /// Checks that both parts are finite and within [`FORCE_LIMIT`] and
     /// [`TORQUE_LIMIT`]. Real-time safe.
+    #[inline]
     pub fn validate(&self) -> Result<(), InputError> {
         check_vector(Site::Wrench, Field::Force, &self.force, FORCE_LIMIT)?;
         check_vector(Site::Wrench, Field::Torque, &self.torque, TORQUE_LIMIT)
@@ -495,11 +496,12 @@ fn check_positive(site: Site, field: Field, v: f64, max: f64) -> Result<(), Inpu
     }
 }
 
+#[inline]
 pub(crate) fn check_vector(site: Site, field: Field, v: &Vector3<f64>, limit: f64) -> Result<(), InputError> {
-    if !v.iter().all(|x| x.is_finite()) {
+    let value = v.x.abs().max(v.y.abs()).max(v.z.abs());
+    if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
         return Err(InputError::NonFinite { site, field });
     }
-    let value = v.amax();
     if value > limit {
         return Err(InputError::OutOfRange { site, field, value, min: -limit, max: limit });
     }

@@ -163,9 +163,8 @@ pub struct Field {
 pub struct EquilibratingOperator<const N: usize> {
     /// Stance flags copied from the set.
     stance: [bool; N],
-    /// Offsets d_i = r_i − r̄ (zero for swing contacts).
+    /// Offsets d_i = r_i − r̄ of stance contacts (unused for swing contacts).
     d: [Vector3<f64>; N],
-    positions: [Vector3<f64>; N],
     len: usize,
     n: usize,
     centroid: Vector3<f64>,
@@ -181,26 +180,25 @@ impl<const N: usize> EquilibratingOperator<N> {
     /// Prepares the operator for the stance contacts of `set`. Real-time safe: no
     /// allocation, O(n); the symmetric eigen-decomposition of I runs only for
     /// ill-conditioned sets.
+    #[inline]
     pub fn new(set: &ContactSet<N>) -> Self {
+        let contacts = set.as_slice();
         let mut stance = [false; N];
-        let mut positions = [Vector3::zeros(); N];
+        let mut d = [Vector3::zeros(); N];
         let mut sum = Vector3::zeros();
         let mut n = 0usize;
-        let mut reach = 0.0f64;
-        for (i, c) in set.iter().enumerate() {
-            positions[i] = c.position;
+        for (i, c) in contacts.iter().enumerate() {
             if c.in_contact {
                 stance[i] = true;
+                d[i] = c.position;
                 sum += c.position;
                 n += 1;
-                reach = reach.max(c.position.amax());
             }
         }
         let mut op = EquilibratingOperator {
             stance,
-            d: [Vector3::zeros(); N],
-            positions,
-            len: set.len(),
+            d,
+            len: contacts.len(),
             n,
             centroid: Vector3::zeros(),
             inv_n_i: Matrix3::zeros(),
@@ -219,8 +217,8 @@ impl<const N: usize> EquilibratingOperator<N> {
         // n I = Σ (|d|² E − d dᵀ), accumulated as the symmetric matrix S = Σ d dᵀ.
         let (mut sxx, mut sxy, mut sxz, mut syy, mut syz, mut szz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
         for i in 0..op.len {
-            if stance[i] {
-                let d = positions[i] - centroid;
+            if op.stance[i] {
+                let d = op.d[i] - centroid;
                 op.d[i] = d;
                 sxx += d.x * d.x;
                 sxy += d.x * d.y;
@@ -236,7 +234,7 @@ impl<const N: usize> EquilibratingOperator<N> {
         // n I: a = syy+szz, d = sxx+szz, f = sxx+syy; off-diagonals −S.
         let (a, b, c, d, e, f) = (syy + szz, -sxy, -sxz, sxx + szz, -syz, sxx + syy);
         let trace = 2.0 * tr; // trace(n I)
-        let length_floor = LENGTH_TOLERANCE * reach.max(centroid.norm()).max(1.0);
+        let length_floor = LENGTH_TOLERANCE * centroid.norm().max(1.0);
         if op.spread <= length_floor {
             // Coincident contacts (or one contact): moments about r̄ are unreachable.
             op.solvability = Solvability::Deficient {
@@ -325,13 +323,22 @@ impl<const N: usize> EquilibratingOperator<N> {
         }
         let q = w.force / self.n as f64;
         for i in 0..N {
-            out[i] = if i < self.len && self.stance[i] { q + omega.cross(&self.d[i]) } else { Vector3::zeros() };
+            out[i] = if self.stance[i] { q + omega.cross(&self.d[i]) } else { Vector3::zeros() };
         }
         omega
     }
 
+    /// The minimum-norm forces for `w` into `out` and the field's rotation ω, without
+    /// the screw axis and residual: the leanest validated call. Real-time safe.
+    #[inline]
+    pub fn forces(&self, w: &Wrench, out: &mut Forces<N>) -> Result<Vector3<f64>, InputError> {
+        w.validate()?;
+        Ok(self.forces_unchecked(w, out))
+    }
+
     /// The equilibrating field of `w`: forces into `out`, screw axis, solvability
     /// and residual. Validates `w` first. Real-time safe: no allocation.
+    #[inline]
     pub fn field(&self, w: &Wrench, out: &mut Forces<N>) -> Result<Field, InputError> {
         w.validate()?;
         let omega = self.forces_unchecked(w, out);
@@ -347,6 +354,7 @@ impl<const N: usize> EquilibratingOperator<N> {
     }
 
     /// The central screw axis for net force `q` and rotation `omega`.
+    #[inline]
     pub fn screw(&self, q: &Vector3<f64>, omega: &Vector3<f64>) -> Screw {
         let l = omega.norm();
         let qn = if self.n == 0 { Vector3::zeros() } else { q / self.n as f64 };
@@ -360,13 +368,15 @@ impl<const N: usize> EquilibratingOperator<N> {
 
     /// The net wrench of `forces` over the stance contacts. Real-time safe.
     pub fn resultant(&self, forces: &Forces<N>) -> Wrench {
+        // Σ r_i × F_i = Σ d_i × F_i + r̄ × Σ F_i.
         let mut w = Wrench::zero();
         for i in 0..self.len {
             if self.stance[i] {
                 w.force += forces[i];
-                w.torque += self.positions[i].cross(&forces[i]);
+                w.torque += self.d[i].cross(&forces[i]);
             }
         }
+        w.torque += self.centroid.cross(&w.force);
         w
     }
 

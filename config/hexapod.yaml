@@ -1,0 +1,57 @@
+# helicoid node configuration for a six-legged robot (the reference hexapod).
+# `helicoid run --config config/hexapod.yaml`; `helicoid check-config FILE` validates
+# a file offline. Fields marked "live" take effect while running (hot reload, within
+# 100 ms); the others need a restart and a changed value is refused with a log line.
+
+control:
+  rate_hz: 1000.0            # loop rate, Hz [1, 10000]
+  input_timeout_ms: 50.0     # live: no fresh sample for this long -> input_timeout
+  hold_ms: 100.0             # live: then hold the last forces this long ...
+  ramp_ms: 400.0             # live: ... and ramp them to zero over this long
+  future_tolerance_ms: 5.0   # live: samples stamped further ahead are rejected
+  stats_period_ms: 200.0     # loop statistics handed to /diagnostics this often
+
+legs:
+  defaults:                  # live
+    mu: 0.6                  # friction coefficient (0, 10]
+    friction_safety: 0.9     # usable cone mu * s, s in (0, 1]
+    normal_min: 2.0          # N, lowest normal force in stance
+    normal_max: 150.0        # N, highest normal force in stance
+  list:                      # payload order: contact i of the input is leg i
+    - {name: lf}
+    - {name: lm}
+    - {name: lr}
+    - {name: rf}
+    - {name: rm}
+    - {name: rr}
+
+allocator:                   # live
+  time_budget_us: 500.0      # per allocation, both stages
+  regularization: 1.0e-4     # degraded stage: eps/2 |F - F_eq|^2
+  priorities:                # degraded stage weights on squared wrench errors
+    force_z: 1000.0
+    torque_xy: 100.0
+    force_xy: 10.0
+    torque_z: 1.0
+  solver:
+    max_iter: 50
+    tol_feas: 1.0e-7
+    tol_gap_abs: 1.0e-7
+    tol_gap_rel: 1.0e-7
+    iterative_refinement: false
+
+ipc:
+  contact_state_service: helicoid/contact_state   # input (ContactState)
+  foot_forces_service: helicoid/foot_forces       # output mirror (ForceSetpoints)
+
+ros:
+  node_name: helicoid
+  namespace: /
+  frame_id: base_link
+  foot_forces_topic: /foot_forces
+
+realtime:
+  lock_memory: false         # mlockall; warns when refused
+  priority: 0                # SCHED_FIFO 1..99; 0 = leave the scheduler alone
+  timer_slack_ns: 1          # timer slack of the loop thread
+  spin_us: 0.0               # busy-wait before each deadline (CPU for jitter)
