@@ -26,6 +26,7 @@ legs:
     - {name: rr}
 
 allocator:                   # live
+  friction_cones: true       # false: equilibrating forces only (comparison baseline, not for hardware)
   time_budget_us: 500.0      # per allocation, both stages
   regularization: 1.0e-4     # degraded stage: eps/2 |F - F_eq|^2
   priorities:                # degraded stage weights on squared wrench errors

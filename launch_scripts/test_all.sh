@@ -8,7 +8,9 @@ cd "$ROOT"
 echo "== cargo test (release) =="
 cargo test --release --workspace --locked
 echo "== cross-process tests =="
-VENV="$("$ROOT/launch_scripts/setup_venv.sh")"
+EXTRA=()
+[ -f "$ROOT/sim/requirements.txt" ] && EXTRA+=("$ROOT/sim/requirements.txt")
+VENV="$("$ROOT/launch_scripts/setup_venv.sh" "${EXTRA[@]}")"
 cargo build --release --locked --workspace --bins --examples
 set +e
 "$VENV/bin/python" -m pytest -q tests

@@ -289,6 +289,7 @@ def test_foot_forces_status_constants_are_uint8(store):
             'STATUS_INPUT_TIMEOUT',
             'STATUS_NO_INPUT',
             'STATUS_REJECTED_INPUT',
+            'STATUS_SOLVER_FAILED',
         )
     ]
 

@@ -105,3 +105,20 @@ impl Default for ServiceConfig {
         Self::contact_state()
     }
 }
+
+/// Removes the persistent 16-byte node-counter segment that iceoryx2 leaves in
+/// `/dev/shm` for every prefix it has seen (tests with a unique prefix use this to
+/// leave nothing behind).
+///
+/// # Safety
+/// No process may still use `prefix`: every node, service and port of it, in this
+/// and in every other process, must be gone.
+pub unsafe fn remove_prefix_segment(prefix: &str) {
+    let mut config = iceoryx2::config::Config::global_config().clone();
+    use iceoryx2::prelude::SemanticString;
+    if let Ok(name) = iceoryx2::prelude::FileName::new(prefix.as_bytes()) {
+        config.global.prefix = name;
+        // SAFETY: forwarded to the caller.
+        let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<crate::IpcService>(&config) };
+    }
+}

@@ -34,8 +34,9 @@ pub struct ContactForce {
     pub in_contact: bool,
     /// Component of `force` along the contact normal (ground into robot), in newtons (N).
     pub normal_force: f64,
-    /// Friction cone utilisation `||F_t|| / (mu_s F_n)`, dimensionless: 1 on the cone
-    /// boundary, above 1 outside it, 0 for a swing foot.
+    /// Friction cone utilisation `||F_t|| / (mu s F_n)`, dimensionless, with `mu` the
+    /// contact's friction coefficient and `s` the friction safety factor in (0, 1]: 0 on the
+    /// cone axis, 1 on the boundary of the usable cone, above 1 outside it, 0 for a swing foot.
     pub friction_utilization: f64,
 }
 ros_message!(ContactForce, "helicoid_msgs", "ContactForce");
@@ -49,32 +50,34 @@ pub struct FootForces {
     pub header: Header,
     /// Sequence number of the input (commanded wrench and contact state) answered.
     pub input_sequence: u64,
-    /// Stamp of that input, copied from it (ROS time).
+    /// Stamp of that input, copied from it: the input publisher's `CLOCK_MONOTONIC` as
+    /// seconds and nanoseconds (not ROS time).
     pub input_stamp: Time,
     /// Outcome of the allocation: one of the `STATUS_*` associated consts.
     pub status: u8,
     /// One entry per configured contact (stance and swing), in configuration order.
     pub contacts: Vec<ContactForce>,
-    /// The wrench the forces fail to produce, `G F - w`: force in N, torque in N m about
-    /// the body-frame origin, body frame.
+    /// The part of the demanded wrench the forces do not produce, `w - G F`: force in N,
+    /// torque in N m about the body-frame origin, body frame. Zero when the wrench is met.
     pub residual: Wrench,
     /// Solver iterations used (0 on the fast path).
     pub iterations: u32,
     /// Wall-clock time spent allocating forces for this tick, in microseconds (us).
     pub solve_time_us: f64,
     /// Unit direction `u = omega / |omega|` of the screw axis of the equilibrating field,
-    /// dimensionless, body frame. For a pure translation: the direction of the uniform
-    /// field (unit vector, or zero).
+    /// dimensionless, body frame. For a pure translation: the direction of Q, the uniform
+    /// field (unit vector, or zero when Q = 0).
     pub screw_axis_direction: Vector3,
     /// Point of the screw axis nearest the contacts' centroid, in metres (m), body frame;
-    /// undefined (0) for a pure translation.
+    /// 0 for a pure translation.
     pub screw_axis_point: Point,
-    /// Screw pitch `u . Q / (n |omega|)`, in metres (m); undefined (0) for a pure translation.
+    /// Screw pitch `u . Q / (n |omega|)`, in metres (m); 0 for a pure translation.
     pub screw_pitch: f64,
     /// Rotational magnitude `|omega|` of the field, in newtons per metre (N/m); 0 for a pure
     /// translation.
     pub screw_magnitude: f64,
-    /// True when the equilibrating field is a pure translation and the axis is undefined.
+    /// True when the equilibrating field is a pure translation (including the zero field)
+    /// and the axis is undefined; point, pitch and magnitude are then 0.
     pub screw_translation: bool,
 }
 ros_message!(FootForces, "helicoid_msgs", "FootForces");
@@ -84,20 +87,23 @@ impl FootForces {
     pub const STATUS_FAST_PATH: u8 = 0;
     /// The cone-constrained optimisation was solved to tolerance.
     pub const STATUS_SOLVED: u8 = 1;
-    /// A usable but degraded answer (not fully converged, or wrench not reachable inside the
-    /// cones): check `residual` and `friction_utilization`.
+    /// The demand was infeasible (certified) or the stance set degenerate: every cone and
+    /// limit holds, the wrench is met as well as the priorities allow; see `residual`.
     pub const STATUS_DEGRADED: u8 = 2;
     /// The solver hit its per-tick deadline; the forces are the fallback answer.
     pub const STATUS_TIMEOUT: u8 = 3;
-    /// No fresh input within the input deadline; forces computed from the last input.
+    /// No fresh input within the input timeout: forces held, then ramped to zero.
     pub const STATUS_INPUT_TIMEOUT: u8 = 4;
-    /// No input received yet; `contacts` may be empty.
+    /// No input has been received yet: every force is zero.
     pub const STATUS_NO_INPUT: u8 = 5;
-    /// The latest input failed validation and was ignored.
+    /// The newest input failed validation and was ignored; the last good answer is repeated.
     pub const STATUS_REJECTED_INPUT: u8 = 6;
+    /// The solver stopped without an answer (iteration cap or numerical trouble); fallback
+    /// forces.
+    pub const STATUS_SOLVER_FAILED: u8 = 7;
 
     /// Every status constant with its `.msg` name, in value order.
-    pub const STATUSES: [(&'static str, u8); 7] = [
+    pub const STATUSES: [(&'static str, u8); 8] = [
         ("STATUS_FAST_PATH", Self::STATUS_FAST_PATH),
         ("STATUS_SOLVED", Self::STATUS_SOLVED),
         ("STATUS_DEGRADED", Self::STATUS_DEGRADED),
@@ -105,6 +111,7 @@ impl FootForces {
         ("STATUS_INPUT_TIMEOUT", Self::STATUS_INPUT_TIMEOUT),
         ("STATUS_NO_INPUT", Self::STATUS_NO_INPUT),
         ("STATUS_REJECTED_INPUT", Self::STATUS_REJECTED_INPUT),
+        ("STATUS_SOLVER_FAILED", Self::STATUS_SOLVER_FAILED),
     ];
 
     /// The `.msg` name of a status value (e.g. `"STATUS_SOLVED"`), if it is one.
@@ -215,7 +222,8 @@ mod tests {
             FootForces::status_name(FootForces::STATUS_TIMEOUT),
             Some("STATUS_TIMEOUT")
         );
-        assert_eq!(FootForces::status_name(7), None);
+        assert_eq!(FootForces::status_name(7), Some("STATUS_SOLVER_FAILED"));
+        assert_eq!(FootForces::status_name(8), None);
         for (i, (_, v)) in FootForces::STATUSES.iter().enumerate() {
             assert_eq!(*v as usize, i);
         }

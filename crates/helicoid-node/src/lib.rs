@@ -14,6 +14,13 @@
 
 #![warn(missing_docs)]
 
+pub mod config;
+pub mod controller;
+pub mod node;
+pub mod reload;
 pub mod result;
+pub mod ros;
+pub mod rt;
 pub mod scenario;
 pub mod solve;
+pub mod stats;

@@ -4,6 +4,11 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+
+use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
+use helicoid_node::node::RunOptions;
 
 /// helicoid: force allocation for walking robots (Kumar & Waldron's helicoidal
 /// equilibrating field plus friction-cone interaction forces).
@@ -16,6 +21,26 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Runs the real-time node: iceoryx2 contact state in, foot forces out on ROS 2
+    /// (`/foot_forces`) and iceoryx2. Stops on SIGINT/SIGTERM after finishing the tick.
+    Run {
+        /// Node configuration (YAML), watched for live changes. Default: the embedded
+        /// config/hexapod.yaml (no hot reload).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Write per-tick timing (wake lateness, compute, input age; ns) as CSV at exit.
+        /// Needs --duration.
+        #[arg(long, requires = "duration")]
+        trace: Option<PathBuf>,
+    },
+    /// Validates a node configuration file and exits (0 when valid).
+    CheckConfig {
+        /// The file.
+        file: PathBuf,
+    },
     /// Allocates the forces of one scenario file (YAML or JSON) and prints them.
     Solve {
         /// The scenario file.
@@ -28,6 +53,44 @@ enum Command {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Run { config, duration, trace } => {
+            let cfg = match &config {
+                Some(path) => NodeConfig::load(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
+                None => NodeConfig::from_yaml(DEFAULT_CONFIG).map_err(|e| anyhow::anyhow!("embedded config: {e}"))?,
+            };
+            let stop = Arc::new(AtomicBool::new(false));
+            signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))?;
+            signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&stop))?;
+            tracing::info!(
+                "helicoid node: {} legs at {} Hz, input {:?}, output /foot_forces and {:?}",
+                cfg.legs.list.len(),
+                cfg.control.rate_hz,
+                cfg.ipc.contact_state_service,
+                cfg.ipc.foot_forces_service
+            );
+            let opts = RunOptions { config_path: config, duration_s: duration, trace_path: trace };
+            let summary = helicoid_node::node::run(cfg, opts, stop)?;
+            let s = summary.stats;
+            tracing::info!(
+                "stopped after {} ticks: {} overruns, {} rejected and {} stale samples; wake-up p99 {:.1} µs, compute p99 {:.1} µs",
+                s.ticks,
+                s.overruns,
+                s.rejected_samples,
+                s.stale_samples,
+                s.wakeup_us[1],
+                s.compute_us[1]
+            );
+            Ok(())
+        }
+        Command::CheckConfig { file } => {
+            let cfg = NodeConfig::load(&file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+            write_stdout(&format!(
+                "{}: valid ({} legs, {} Hz)\n",
+                file.display(),
+                cfg.legs.list.len(),
+                cfg.control.rate_hz
+            ))
+        }
         Command::Solve { scenario, json } => {
             let out = helicoid_node::solve::solve_file(&scenario)
                 .map_err(|e| anyhow::anyhow!("{}: {}", scenario.display(), e))?;
@@ -49,6 +112,12 @@ fn write_stdout(text: &str) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=error,ros2_client=warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -351,7 +351,8 @@ impl<const N: usize> Allocator<N> {
         let mut iterations = 0;
         let mut solver_status = None;
         let full = out.field.solvability.is_full();
-        let fast = full && contacts.iter().zip(&f_eq).all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 0.0);
+        let fast = !self.config.friction_cones
+            || full && contacts.iter().zip(&f_eq).all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 0.0);
         let (status, stage) = if fast {
             out.forces = f_eq;
             (Status::FastPath, Stage::Field)

@@ -30,6 +30,10 @@ pub struct ConfigError {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AllocatorConfig {
+    /// Enforce friction cones and normal-force limits (the interaction stage). `false`
+    /// returns the equilibrating forces alone (status `fast_path`, violations reported in
+    /// utilisation and `max_violation`): the comparison baseline, never for hardware.
+    pub friction_cones: bool,
     /// Time budget of one allocation (both stages together), µs, in [10, 1e6].
     /// Enforced with Clarabel's termination callback.
     pub time_budget_us: f64,
@@ -45,6 +49,7 @@ pub struct AllocatorConfig {
 impl Default for AllocatorConfig {
     fn default() -> Self {
         AllocatorConfig {
+            friction_cones: true,
             time_budget_us: 500.0,
             regularization: 1e-4,
             priorities: WrenchPriorities::default(),

@@ -165,6 +165,23 @@ fn timeout_falls_back_inside_the_cones() {
 }
 
 #[test]
+fn without_cones_the_field_is_returned_as_is() {
+    let pts: Vec<_> = HEXAPOD.iter().map(|p| Vector3::from(*p)).collect();
+    let set = contacts(&pts, &[Vector3::z(); 6], &[0.8, 0.2, 0.8, 0.8, 0.2, 0.8], 0.0, 150.0);
+    let g = nalgebra::Rotation3::new(Vector3::x() * 20f64.to_radians()) * Vector3::new(0.0, 0.0, 196.2);
+    let w = Wrench::new(g, Vector3::zeros());
+    let mut cfg = relaxed();
+    cfg.friction_cones = false;
+    let mut alloc: Allocator<CAP> = Allocator::new(&cfg).unwrap();
+    let mut out = Allocation::default();
+    let r = alloc.allocate(&set, &w, &mut out).unwrap();
+    assert_eq!((r.status, r.iterations), (Status::FastPath, 0));
+    assert!(r.max_violation > 0.0, "the ice feet are outside their cones");
+    assert!(out.utilization[1] > 1.0);
+    assert!(out.interaction.iter().all(|v| v.norm() < 1e-9));
+}
+
+#[test]
 fn invalid_wrench_is_an_error() {
     let set = hexapod_on(0.0, 0.6);
     let mut alloc: Allocator<CAP> = Allocator::new(&relaxed()).unwrap();

@@ -32,8 +32,9 @@ bool in_contact
 # in newtons (N). Positive when the foot pushes on the ground.
 float64 normal_force
 
-# Friction cone utilization ||F_t|| / (mu_s * F_n), dimensionless: F_t the tangential part
-# of force, F_n = normal_force, mu_s the friction coefficient the allocator used for this
-# contact. 0 = purely normal force, 1 = on the cone boundary, > 1 outside the cone.
+# Friction cone utilization ||F_t|| / (mu * s * F_n), dimensionless: F_t the tangential part
+# of force, F_n = normal_force, mu the contact's friction coefficient and s the friction
+# safety factor in (0, 1] (mu * s is the usable friction coefficient the allocator keeps to).
+# 0 = purely normal force, 1 = on the boundary of the usable cone, > 1 outside it.
 # 0 for a swing foot.
 float64 friction_utilization

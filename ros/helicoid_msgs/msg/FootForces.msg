@@ -9,17 +9,19 @@
 uint8 STATUS_FAST_PATH=0
 # The cone-constrained optimisation was solved to tolerance.
 uint8 STATUS_SOLVED=1
-# A usable but degraded answer was published (e.g. the solver did not fully converge or the
-# wrench is not reachable inside the cones); check residual and friction_utilization.
+# The demand was infeasible (certified) or the stance set degenerate: every cone and limit
+# holds, the wrench is met as well as the priorities allow; see residual.
 uint8 STATUS_DEGRADED=2
 # The solver hit its per-tick deadline; the published forces are the fallback answer.
 uint8 STATUS_TIMEOUT=3
-# No fresh input arrived within the input deadline; forces were computed from the last input.
+# No fresh input within the input timeout: forces held, then ramped to zero.
 uint8 STATUS_INPUT_TIMEOUT=4
-# No input has been received yet; contacts may be empty.
+# No input has been received yet: every force is zero.
 uint8 STATUS_NO_INPUT=5
-# The latest input failed validation and was ignored.
+# The newest input failed validation and was ignored; the last good answer is repeated.
 uint8 STATUS_REJECTED_INPUT=6
+# The solver stopped without an answer (iteration cap or numerical trouble); fallback forces.
+uint8 STATUS_SOLVER_FAILED=7
 
 # stamp: time the forces were computed (ROS time); frame_id: the body frame of every vector below.
 std_msgs/Header header
@@ -27,7 +29,8 @@ std_msgs/Header header
 # Sequence number of the input (commanded wrench and contact state) these forces answer.
 uint64 input_sequence
 
-# Stamp of that input, copied from it (ROS time).
+# Stamp of that input, copied from it: the input publisher's CLOCK_MONOTONIC as seconds and
+# nanoseconds (not ROS time; compare only with other stamps of the same machine's clock).
 builtin_interfaces/Time input_stamp
 
 # Outcome of the allocation: one of the STATUS_* constants above.
@@ -36,8 +39,9 @@ uint8 status
 # One entry per configured contact (stance and swing feet), in configuration order.
 ContactForce[] contacts
 
-# The wrench the forces fail to produce: G F - w. force in newtons (N), torque in newton
-# metres (N m) about the body-frame origin, body frame. Zero when the wrench is met exactly.
+# The part of the demanded wrench the forces do NOT produce: w - G F (demand minus what the
+# forces exert). force in newtons (N), torque in newton metres (N m) about the body-frame
+# origin, body frame. Zero when the wrench is met exactly.
 geometry_msgs/Wrench residual
 
 # Solver iterations used for this tick (0 on the fast path).
@@ -48,21 +52,23 @@ float64 solve_time_us
 
 # Screw axis of the equilibrating force field F_i = Q/n + omega x (r_i - r_mean).
 # Unit direction u = omega/|omega| of the screw axis, dimensionless, body frame.
-# When screw_translation is true: direction of the uniform field (unit vector, or zero).
+# When screw_translation is true: the direction of Q, the uniform field (unit vector, or zero
+# when Q = 0).
 geometry_msgs/Vector3 screw_axis_direction
 
 # A point of the screw axis, in metres (m), body frame (the one nearest the contacts'
-# centroid: r_mean + u x Q/(n |omega|)). Undefined (0) when screw_translation is true.
+# centroid: r_mean + u x Q/(n |omega|)). 0 when screw_translation is true.
 geometry_msgs/Point screw_axis_point
 
-# Pitch of the screw h = u . Q / (n |omega|), in metres (m). Undefined (0) when
-# screw_translation is true.
+# Pitch of the screw h = u . Q / (n |omega|), in metres (m). 0 when screw_translation is
+# true (the pitch is infinite).
 float64 screw_pitch
 
 # Magnitude |omega| of the field's rotational part, in newtons per metre (N/m)
 # (the field changes by |omega| N per metre away from the axis). 0 for a pure translation.
 float64 screw_magnitude
 
-# True when the equilibrating field is a pure translation (|omega| = 0, all feet carry Q/n)
-# and the axis is undefined.
+# True when the equilibrating field is a pure translation (|omega| = 0, all feet carry Q/n,
+# including the zero field) and the axis is undefined; screw_axis_point, screw_pitch and
+# screw_magnitude are then 0.
 bool screw_translation

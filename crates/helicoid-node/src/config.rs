@@ -1,0 +1,422 @@
+//! The node's YAML configuration: one serde struct per section, unknown fields
+//! refused, every field documented with unit and range, validated once at load.
+//!
+//! Hot reload: [`NodeConfig::live`] is the part that may change while running
+//! (friction, force limits, safety factor, allocator settings, input timeouts);
+//! [`NodeConfig::restart_fields_differ`] names the first field whose change needs a
+//! restart (rate, legs, service names, ROS settings, real-time options).
+//!
+//! ```
+//! use helicoid_node::config::NodeConfig;
+//! let cfg = NodeConfig::from_yaml(helicoid_node::config::DEFAULT_CONFIG).unwrap();
+//! assert_eq!(cfg.control.rate_hz, 1000.0);
+//! assert_eq!(cfg.legs.names().len(), 6);
+//! let err = NodeConfig::from_yaml("control: {rate_hz: -5}\nlegs: {list: [{name: a}]}").unwrap_err();
+//! assert_eq!(err.to_string(), "control.rate_hz = -5.0 is outside [1.0, 10000.0]");
+//! ```
+
+use crate::ros::RosConfig;
+use helicoid::{Contact, Name, Site};
+use helicoid_qp::AllocatorConfig;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The configuration a new user runs (`config/hexapod.yaml`), embedded in the binary.
+pub const DEFAULT_CONFIG: &str = include_str!("../../../config/hexapod.yaml");
+
+/// Why a configuration was refused. `Display` is one line naming the YAML key.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// YAML syntax or schema (unknown field, wrong type).
+    #[error("{0}")]
+    Yaml(#[from] serde_norway::Error),
+    /// A value out of range.
+    #[error("{key} = {value:?} is outside [{min:?}, {max:?}]")]
+    Range {
+        /// Dotted YAML key.
+        key: String,
+        /// The value.
+        value: f64,
+        /// Lowest accepted.
+        min: f64,
+        /// Highest accepted.
+        max: f64,
+    },
+    /// Any other invalid value.
+    #[error("{key}: {message}")]
+    Invalid {
+        /// Dotted YAML key.
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Allocator settings.
+    #[error(transparent)]
+    Allocator(#[from] helicoid_qp::ConfigError),
+    /// ROS settings.
+    #[error(transparent)]
+    Ros(#[from] crate::ros::RosConfigError),
+}
+
+fn range(key: &str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= min && value <= max {
+        Ok(())
+    } else {
+        Err(ConfigError::Range { key: key.to_owned(), value, min, max })
+    }
+}
+
+/// The whole node configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeConfig {
+    /// The fixed-rate loop and its input handling.
+    #[serde(default)]
+    pub control: ControlConfig,
+    /// The robot's legs (contacts) in payload order, with friction and limits.
+    pub legs: LegsConfig,
+    /// Allocator settings (live).
+    #[serde(default)]
+    pub allocator: AllocatorConfig,
+    /// iceoryx2 services.
+    #[serde(default)]
+    pub ipc: IpcConfig,
+    /// ROS 2 output.
+    #[serde(default)]
+    pub ros: RosConfig,
+    /// Real-time setup of the loop thread.
+    #[serde(default)]
+    pub realtime: RealtimeConfig,
+}
+
+/// The loop and its input handling.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    /// Loop rate, Hz, in [1, 10000]. Restart to change.
+    pub rate_hz: f64,
+    /// A sample older than this (by its stamp), or no new sample for this long,
+    /// is not fresh: status `input_timeout`. ms, in [1, 10000]. Live.
+    pub input_timeout_ms: f64,
+    /// After the timeout the last forces are held this long, ms, in [0, 10000]. Live.
+    pub hold_ms: f64,
+    /// Then they ramp linearly to zero over this long, ms, in [0, 10000]. Live.
+    pub ramp_ms: f64,
+    /// A sample stamped further than this in the future is rejected, ms, in [0, 1000].
+    /// Live.
+    pub future_tolerance_ms: f64,
+    /// Loop statistics are handed to the diagnostics every this many ms, in [10, 10000].
+    pub stats_period_ms: f64,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        ControlConfig {
+            rate_hz: 1000.0,
+            input_timeout_ms: 50.0,
+            hold_ms: 100.0,
+            ramp_ms: 400.0,
+            future_tolerance_ms: 5.0,
+            stats_period_ms: 200.0,
+        }
+    }
+}
+
+/// Friction and limits shared by every leg unless the leg overrides them.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LegDefaults {
+    /// Friction coefficient μ, in (0, 10]. Live.
+    pub mu: f64,
+    /// Friction safety factor s, in (0, 1]. Live.
+    pub friction_safety: f64,
+    /// Lowest normal force in stance, N, in [0, normal_max]. Live.
+    pub normal_min: f64,
+    /// Highest normal force in stance, N, in [normal_min, 1e8]. Live.
+    pub normal_max: f64,
+}
+
+impl Default for LegDefaults {
+    fn default() -> Self {
+        LegDefaults { mu: 0.6, friction_safety: 0.9, normal_min: 2.0, normal_max: 150.0 }
+    }
+}
+
+/// One leg: its name and optional overrides of the defaults.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegConfig {
+    /// Leg name (up to 23 bytes), used in messages. Restart to change.
+    pub name: String,
+    /// Overrides `legs.defaults.mu`.
+    #[serde(default)]
+    pub mu: Option<f64>,
+    /// Overrides `legs.defaults.friction_safety`.
+    #[serde(default)]
+    pub friction_safety: Option<f64>,
+    /// Overrides `legs.defaults.normal_min`, N.
+    #[serde(default)]
+    pub normal_min: Option<f64>,
+    /// Overrides `legs.defaults.normal_max`, N.
+    #[serde(default)]
+    pub normal_max: Option<f64>,
+}
+
+/// The legs section.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegsConfig {
+    /// Defaults for every leg.
+    #[serde(default)]
+    pub defaults: LegDefaults,
+    /// The legs in payload order (contact i of the input is leg i): 1 to 8 of them.
+    pub list: Vec<LegConfig>,
+}
+
+impl LegsConfig {
+    /// The leg names, in order.
+    pub fn names(&self) -> Vec<String> {
+        self.list.iter().map(|l| l.name.clone()).collect()
+    }
+}
+
+/// iceoryx2 services.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IpcConfig {
+    /// Input service (ContactState). Restart to change.
+    pub contact_state_service: String,
+    /// Output service (ForceSetpoints) for local zero-copy consumers. Restart to change.
+    pub foot_forces_service: String,
+    /// iceoryx2 global prefix (isolates test runs); none = iceoryx2's default.
+    pub prefix: Option<String>,
+}
+
+impl Default for IpcConfig {
+    fn default() -> Self {
+        IpcConfig {
+            contact_state_service: helicoid_ipc::DEFAULT_CONTACT_STATE_SERVICE.to_owned(),
+            foot_forces_service: helicoid_ipc::DEFAULT_FOOT_FORCES_SERVICE.to_owned(),
+            prefix: None,
+        }
+    }
+}
+
+/// Real-time setup of the loop thread. Each step warns and carries on when the
+/// system refuses it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealtimeConfig {
+    /// mlockall(MCL_CURRENT | MCL_FUTURE) at start.
+    pub lock_memory: bool,
+    /// SCHED_FIFO priority of the loop thread, 1 to 99; 0 leaves the scheduler alone.
+    pub priority: u8,
+    /// CPU the loop thread is pinned to; none leaves affinity alone.
+    pub cpu: Option<usize>,
+    /// Timer slack of the loop thread, ns, in [1, 1e6]; none leaves the default (50 µs).
+    pub timer_slack_ns: Option<u64>,
+    /// Busy-wait this long before each deadline after sleeping, µs, in [0, 500]:
+    /// trades CPU for wake-up jitter.
+    pub spin_us: f64,
+}
+
+impl Default for RealtimeConfig {
+    fn default() -> Self {
+        RealtimeConfig { lock_memory: false, priority: 0, cpu: None, timer_slack_ns: Some(1), spin_us: 0.0 }
+    }
+}
+
+/// The parameters the loop can take over while running.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Live {
+    /// Per-leg friction and limits, as validated contacts (positions come per tick).
+    pub legs: [Contact; helicoid::DEFAULT_CAPACITY],
+    /// Number of legs.
+    pub leg_count: usize,
+    /// Allocator settings.
+    pub allocator: AllocatorConfig,
+    /// Loop input handling (rate and stats period are ignored here).
+    pub control: ControlConfig,
+}
+
+impl NodeConfig {
+    /// Parses and validates YAML.
+    pub fn from_yaml(text: &str) -> Result<NodeConfig, ConfigError> {
+        let cfg: NodeConfig = serde_norway::from_str(text)?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads, parses and validates a file.
+    pub fn load(path: &Path) -> Result<NodeConfig, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|source| ConfigError::Read { path: path.display().to_string(), source })?;
+        NodeConfig::from_yaml(&text)
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let c = &self.control;
+        range("control.rate_hz", c.rate_hz, 1.0, 10_000.0)?;
+        range("control.input_timeout_ms", c.input_timeout_ms, 1.0, 10_000.0)?;
+        range("control.hold_ms", c.hold_ms, 0.0, 10_000.0)?;
+        range("control.ramp_ms", c.ramp_ms, 0.0, 10_000.0)?;
+        range("control.future_tolerance_ms", c.future_tolerance_ms, 0.0, 1000.0)?;
+        range("control.stats_period_ms", c.stats_period_ms, 10.0, 10_000.0)?;
+        if self.legs.list.is_empty() || self.legs.list.len() > helicoid::DEFAULT_CAPACITY {
+            return Err(ConfigError::Invalid {
+                key: "legs.list".into(),
+                message: format!("{} legs; 1 to {} are supported", self.legs.list.len(), helicoid::DEFAULT_CAPACITY),
+            });
+        }
+        for (i, leg) in self.legs.list.iter().enumerate() {
+            if self.legs.list[..i].iter().any(|l| l.name == leg.name) {
+                return Err(ConfigError::Invalid { key: format!("legs.list[{i}].name"), message: format!("duplicate name {:?}", leg.name) });
+            }
+        }
+        self.leg_contacts()?;
+        self.allocator.validate()?;
+        self.ros.validate()?;
+        for (key, name) in [("ipc.contact_state_service", &self.ipc.contact_state_service), ("ipc.foot_forces_service", &self.ipc.foot_forces_service)] {
+            if name.is_empty() || name.len() > 200 || name.chars().any(|ch| ch.is_whitespace() || ch.is_control()) {
+                return Err(ConfigError::Invalid { key: key.into(), message: format!("{name:?} is not a valid service name") });
+            }
+        }
+        if self.ipc.contact_state_service == self.ipc.foot_forces_service {
+            return Err(ConfigError::Invalid { key: "ipc.foot_forces_service".into(), message: "must differ from ipc.contact_state_service".into() });
+        }
+        let r = &self.realtime;
+        range("realtime.priority", r.priority as f64, 0.0, 99.0)?;
+        if let Some(ns) = r.timer_slack_ns {
+            range("realtime.timer_slack_ns", ns as f64, 1.0, 1e6)?;
+        }
+        range("realtime.spin_us", r.spin_us, 0.0, 500.0)?;
+        Ok(())
+    }
+
+    /// The legs as validated contacts (positions zero, in stance), in order.
+    pub fn leg_contacts(&self) -> Result<Vec<Contact>, ConfigError> {
+        let d = &self.legs.defaults;
+        self.legs
+            .list
+            .iter()
+            .enumerate()
+            .map(|(i, leg)| {
+                let key = format!("legs.list[{i}]");
+                let name = Name::new(&leg.name).ok_or_else(|| ConfigError::Invalid {
+                    key: format!("{key}.name"),
+                    message: format!("longer than {} bytes", helicoid::contact::NAME_CAPACITY),
+                })?;
+                let c = Contact {
+                    name,
+                    position: nalgebra::Vector3::zeros(),
+                    normal: nalgebra::Vector3::z(),
+                    mu: leg.mu.unwrap_or(d.mu),
+                    friction_safety: leg.friction_safety.unwrap_or(d.friction_safety),
+                    normal_min: leg.normal_min.unwrap_or(d.normal_min),
+                    normal_max: leg.normal_max.unwrap_or(d.normal_max),
+                    in_contact: true,
+                };
+                c.validated(i).map_err(|e| ConfigError::Invalid { key: format!("{key} ({})", leg.name), message: strip_site(e, i) })
+            })
+            .collect()
+    }
+
+    /// The live part of this configuration. Call on a validated config.
+    pub fn live(&self) -> Result<Live, ConfigError> {
+        let legs = self.leg_contacts()?;
+        let mut arr = [Contact::at("", nalgebra::Vector3::zeros()).map_err(|e| ConfigError::Invalid { key: "legs".into(), message: e.to_string() })?; helicoid::DEFAULT_CAPACITY];
+        arr[..legs.len()].copy_from_slice(&legs);
+        Ok(Live { legs: arr, leg_count: legs.len(), allocator: self.allocator, control: self.control })
+    }
+
+    /// The first field that differs from `running` and needs a restart, if any.
+    pub fn restart_fields_differ(&self, running: &NodeConfig) -> Option<&'static str> {
+        if self.control.rate_hz != running.control.rate_hz {
+            return Some("control.rate_hz");
+        }
+        if self.control.stats_period_ms != running.control.stats_period_ms {
+            return Some("control.stats_period_ms");
+        }
+        if self.legs.names() != running.legs.names() {
+            return Some("legs.list (names or count)");
+        }
+        if self.ipc != running.ipc {
+            return Some("ipc");
+        }
+        if self.ros != running.ros {
+            return Some("ros");
+        }
+        if self.realtime != running.realtime {
+            return Some("realtime");
+        }
+        None
+    }
+}
+
+/// "contact 2: mu = ..." → "mu = ...": the key already names the leg.
+fn strip_site(e: helicoid::InputError, i: usize) -> String {
+    let s = e.to_string();
+    let prefix = format!("{}: ", Site::Contact(i));
+    s.strip_prefix(&prefix).map(str::to_owned).unwrap_or(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_config_is_valid() {
+        let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+        let live = cfg.live().unwrap();
+        assert_eq!(live.leg_count, 6);
+        assert!(cfg.restart_fields_differ(&cfg).is_none());
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let base = DEFAULT_CONFIG.to_owned();
+        let e = NodeConfig::from_yaml(&base.replace("mu: 0.6", "mu: -1")).unwrap_err();
+        assert_eq!(e.to_string(), "legs.list[0] (lf): mu = -1.0 must be greater than 0");
+    }
+
+    #[test]
+    fn restart_fields_are_detected() {
+        let a = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+        let mut b = a.clone();
+        b.legs.defaults.mu = 0.3;
+        b.allocator.time_budget_us = 300.0;
+        assert_eq!(b.restart_fields_differ(&a), None);
+        b.control.rate_hz = 500.0;
+        assert_eq!(b.restart_fields_differ(&a), Some("control.rate_hz"));
+        let mut c = a.clone();
+        c.legs.list.pop();
+        assert_eq!(c.restart_fields_differ(&a), Some("legs.list (names or count)"));
+    }
+
+    #[test]
+    fn bad_configs_are_refused() {
+        let cases = [
+            ("unknown", "control: {rate: 5}\nlegs: {list: [{name: a}]}", "unknown field `rate`"),
+            ("no legs", "legs: {list: []}", "legs.list: 0 legs"),
+            ("dup", "legs: {list: [{name: a}, {name: a}]}", "legs.list[1].name: duplicate name"),
+            ("limits", "legs: {list: [{name: a, normal_min: 9, normal_max: 1}]}", "legs.list[0] (a): normal_min = 9 N is greater than normal_max = 1 N"),
+            ("mu", "legs: {list: [{name: a, mu: .nan}]}", "legs.list[0] (a): mu is not finite"),
+            ("budget", "legs: {list: [{name: a}]}\nallocator: {time_budget_us: 0}", "allocator.time_budget_us = 0.0"),
+            ("prio", "legs: {list: [{name: a}]}\nrealtime: {priority: 120}", "realtime.priority = 120.0"),
+            ("services", "legs: {list: [{name: a}]}\nipc: {contact_state_service: x, foot_forces_service: x}", "ipc.foot_forces_service: must differ"),
+        ];
+        for (what, text, needle) in cases {
+            let e = NodeConfig::from_yaml(text).unwrap_err().to_string();
+            assert!(e.contains(needle), "{what}: {e}");
+        }
+    }
+}

@@ -1,0 +1,494 @@
+//! The per-tick logic of the node, apart from any I/O: take the newest input sample
+//! (or none), decide freshness, validate, allocate, and fill the [`TickResult`].
+//! The loop in [`crate::node`] only moves messages around it.
+//!
+//! Input handling:
+//! - no sample yet: `no_input`, zero forces;
+//! - a valid sample with an advancing sequence number: allocate;
+//! - an invalid sample (bad version, count, non-finite or absurd values, a stamp from
+//!   the future): `rejected_input`, the last good answer is repeated, the sample is
+//!   counted and never used;
+//! - a sample whose sequence does not advance: ignored and counted as stale — unless
+//!   the input has timed out, when it is taken as a restarted publisher;
+//! - no fresh sample for `input_timeout_ms` (or a sample older than that by its
+//!   stamp): `input_timeout`, the last forces held for `hold_ms` then ramped linearly
+//!   to zero over `ramp_ms`.
+//!
+//! ```
+//! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, controller::Controller, result::{OutputStatus, TickResult}};
+//! use helicoid_ipc::ContactState;
+//! let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+//! let mut ctrl = Controller::new(&cfg).unwrap();
+//! let mut out = TickResult::default();
+//! let mut s = ContactState::standing_hexapod(20.0);
+//! s.sequence = 1;
+//! s.stamp_ns = 1_000_000;
+//! ctrl.step(Some(&s), 1_000_000, 0, &mut out);
+//! assert_eq!(out.status, OutputStatus::FastPath);
+//! assert!((out.forces.iter().map(|f| f.z).sum::<f64>() - 20.0 * 9.81).abs() < 1e-6);
+//! ```
+
+use crate::config::{Live, NodeConfig};
+use crate::result::{OutputStatus, TickResult, MAX_CONTACTS};
+use helicoid::{ContactSet, Wrench};
+use helicoid_ipc::ContactState;
+use helicoid_qp::{Allocation, Allocator};
+use nalgebra::Vector3;
+
+/// Why a sample was not used.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SampleFault {
+    /// The payload failed its own validation (version, count, flags, non-finite).
+    Payload(helicoid_ipc::PayloadError),
+    /// `contact_count` differs from the configured leg count.
+    ContactCount {
+        /// In the sample.
+        got: u32,
+        /// Configured.
+        legs: usize,
+    },
+    /// A value the core refuses (absurd position or wrench, μ override out of range).
+    Value(helicoid::InputError),
+    /// Stamped further in the future than `future_tolerance_ms`.
+    FutureStamp,
+}
+
+/// Counters of the controller, for the statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    /// Samples refused.
+    pub rejected: u64,
+    /// Samples ignored: sequence did not advance, or older than the timeout by stamp.
+    pub stale: u64,
+    /// Sequence restarts accepted after an input timeout.
+    pub restarts: u64,
+    /// The last fault, if any.
+    pub last_fault: Option<SampleFaultCode>,
+}
+
+/// A `Copy` + `Eq` code of the last [`SampleFault`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SampleFaultCode {
+    /// See [`SampleFault::Payload`].
+    Payload,
+    /// See [`SampleFault::ContactCount`].
+    ContactCount,
+    /// See [`SampleFault::Value`].
+    Value,
+    /// See [`SampleFault::FutureStamp`].
+    FutureStamp,
+}
+
+/// The controller state. Built once; [`Controller::step`] is real-time safe except
+/// for the one heap allocation Clarabel makes per solve (see the README).
+pub struct Controller {
+    live: Live,
+    allocator: Allocator<MAX_CONTACTS>,
+    set: ContactSet<MAX_CONTACTS>,
+    out: Allocation<MAX_CONTACTS>,
+    /// The last answer computed from a valid sample.
+    last_good: Option<TickResult>,
+    /// Local time the last valid sample was taken, ns.
+    last_rx_ns: u64,
+    last_sequence: Option<u64>,
+    counters: Counters,
+    /// The last fault in full, for logs outside the real-time thread.
+    pub last_fault: Option<SampleFault>,
+}
+
+impl Controller {
+    /// Builds the allocator for the configured legs. Not real-time safe.
+    pub fn new(cfg: &NodeConfig) -> Result<Controller, crate::node::NodeError> {
+        let live = cfg.live()?;
+        let mut allocator = Allocator::with_contacts(&cfg.allocator, live.leg_count)?;
+        warm_up(&mut allocator, &live);
+        Ok(Controller {
+            live,
+            allocator,
+            set: ContactSet::new(),
+            out: Allocation::default(),
+            last_good: None,
+            last_rx_ns: 0,
+            last_sequence: None,
+            counters: Counters::default(),
+            last_fault: None,
+        })
+    }
+
+    /// The counters.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The live parameters in force.
+    pub fn live(&self) -> &Live {
+        &self.live
+    }
+
+    /// Takes over new live parameters (hot reload). The leg count must not change
+    /// (the reload thread checks). Updating the solver settings copies them inside
+    /// Clarabel (a few µs, one allocation); friction and limits are plain copies.
+    pub fn apply_live(&mut self, live: &Live) -> Result<(), helicoid_qp::SetupError> {
+        if live.allocator != self.live.allocator {
+            self.allocator.update_config(&live.allocator)?;
+        }
+        self.live = *live;
+        Ok(())
+    }
+
+    /// One tick: `sample` is the newest input since the previous tick (if any),
+    /// `now_ns` CLOCK_MONOTONIC and `wall_ns` CLOCK_REALTIME. Fills `out`
+    /// completely; every value in it is finite.
+    pub fn step(&mut self, sample: Option<&ContactState>, now_ns: u64, wall_ns: i64, out: &mut TickResult) {
+        let ctl = self.live.control;
+        let timeout_ns = (ctl.input_timeout_ms * 1e6) as u64;
+        let timed_out = self.last_good.is_some() && now_ns.saturating_sub(self.last_rx_ns) > timeout_ns;
+        let mut rejected = false;
+        if let Some(s) = sample {
+            match self.admit(s, now_ns, timeout_ns, timed_out) {
+                Admission::Use => match self.compute(s, now_ns, wall_ns, out) {
+                    Ok(()) => {
+                        self.last_good = Some(*out);
+                        self.last_rx_ns = now_ns;
+                        self.last_sequence = Some(s.sequence);
+                        return;
+                    }
+                    Err(f) => {
+                        self.fault(f);
+                        rejected = true;
+                    }
+                },
+                Admission::Reject(f) => {
+                    self.fault(f);
+                    rejected = true;
+                }
+                Admission::Stale => self.counters.stale += 1,
+            }
+        }
+        // No fresh, valid sample this tick.
+        let Some(good) = self.last_good else {
+            *out = TickResult { status: if rejected { OutputStatus::RejectedInput } else { OutputStatus::NoInput }, ..TickResult::default() };
+            self.fill_legs(out);
+            self.stamp(out, now_ns, wall_ns);
+            return;
+        };
+        *out = good;
+        self.stamp(out, now_ns, wall_ns);
+        let age = now_ns.saturating_sub(self.last_rx_ns);
+        if age <= timeout_ns {
+            if rejected {
+                out.status = OutputStatus::RejectedInput;
+            }
+            return;
+        }
+        // Input timeout: hold, then ramp to zero.
+        let t_ms = (age - timeout_ns) as f64 / 1e6;
+        let factor = if t_ms <= ctl.hold_ms {
+            1.0
+        } else if ctl.ramp_ms > 0.0 {
+            (1.0 - (t_ms - ctl.hold_ms) / ctl.ramp_ms).max(0.0)
+        } else {
+            0.0
+        };
+        out.status = OutputStatus::InputTimeout;
+        for i in 0..MAX_CONTACTS {
+            out.forces[i] *= factor;
+            out.equilibrating[i] *= factor;
+            out.interaction[i] *= factor;
+            out.normal_force[i] *= factor;
+            if factor == 0.0 {
+                out.utilization[i] = 0.0;
+            }
+        }
+        out.iterations = 0;
+        out.solve_time_us = 0.0;
+    }
+
+    fn fault(&mut self, f: SampleFault) {
+        self.counters.rejected += 1;
+        self.counters.last_fault = Some(match f {
+            SampleFault::Payload(_) => SampleFaultCode::Payload,
+            SampleFault::ContactCount { .. } => SampleFaultCode::ContactCount,
+            SampleFault::Value(_) => SampleFaultCode::Value,
+            SampleFault::FutureStamp => SampleFaultCode::FutureStamp,
+        });
+        self.last_fault = Some(f);
+    }
+
+    fn admit(&mut self, s: &ContactState, now_ns: u64, timeout_ns: u64, timed_out: bool) -> Admission {
+        if let Err(e) = s.validate() {
+            return Admission::Reject(SampleFault::Payload(e));
+        }
+        if s.contact_count as usize != self.live.leg_count {
+            return Admission::Reject(SampleFault::ContactCount { got: s.contact_count, legs: self.live.leg_count });
+        }
+        let future_ns = (self.live.control.future_tolerance_ms * 1e6) as u64;
+        if s.stamp_ns > now_ns.saturating_add(future_ns) {
+            return Admission::Reject(SampleFault::FutureStamp);
+        }
+        if now_ns.saturating_sub(s.stamp_ns) > timeout_ns {
+            return Admission::Stale;
+        }
+        match self.last_sequence {
+            Some(prev) if s.sequence <= prev => {
+                if timed_out {
+                    // The publisher restarted (its sequence began again) after going
+                    // quiet: a new stream.
+                    self.counters.restarts += 1;
+                    Admission::Use
+                } else {
+                    Admission::Stale
+                }
+            }
+            _ => Admission::Use,
+        }
+    }
+
+    /// Builds the contact set from the sample and the legs, and allocates.
+    fn compute(&mut self, s: &ContactState, now_ns: u64, wall_ns: i64, out: &mut TickResult) -> Result<(), SampleFault> {
+        self.set.clear();
+        for i in 0..self.live.leg_count {
+            let p = &s.contacts[i];
+            let mut c = self.live.legs[i];
+            c.position = Vector3::from(p.position);
+            let n = Vector3::from(p.normal);
+            // A swing foot may carry no normal.
+            c.normal = if p.is_in_contact() || n.norm() > helicoid_ipc::MIN_NORMAL_NORM { n } else { Vector3::z() };
+            c.in_contact = p.is_in_contact();
+            if let Some(mu) = p.mu_override() {
+                c.mu = mu;
+            }
+            self.set.push(c).map_err(SampleFault::Value)?;
+        }
+        let w = Wrench::new(Vector3::from(s.wrench_force), Vector3::from(s.wrench_torque));
+        let report = self.allocator.allocate(&self.set, &w, &mut self.out).map_err(SampleFault::Value)?;
+        let a = &self.out;
+        out.status = report.status.into();
+        out.input_sequence = s.sequence;
+        out.input_stamp_ns = s.stamp_ns;
+        out.contact_count = self.live.leg_count;
+        for (i, c) in self.set.iter().enumerate() {
+            out.names[i] = c.name;
+            out.positions[i] = c.position;
+            out.normals[i] = c.normal;
+            out.usable_mu[i] = c.usable_mu();
+            out.in_contact[i] = c.in_contact;
+        }
+        out.forces = a.forces;
+        out.equilibrating = a.equilibrating;
+        out.interaction = a.interaction;
+        out.normal_force = a.normal_force;
+        out.utilization = a.utilization;
+        out.residual = report.residual;
+        out.iterations = report.iterations;
+        out.solve_time_us = report.solve_time_us;
+        out.screw = a.field.screw;
+        self.stamp(out, now_ns, wall_ns);
+        if !finite(out) {
+            // Cannot happen for validated input; never let it reach the wire.
+            let zero = TickResult { status: OutputStatus::SolverFailed, ..TickResult::default() };
+            *out = TickResult { input_sequence: s.sequence, input_stamp_ns: s.stamp_ns, ..zero };
+            self.fill_legs(out);
+            self.stamp(out, now_ns, wall_ns);
+        }
+        Ok(())
+    }
+
+    fn fill_legs(&self, out: &mut TickResult) {
+        out.contact_count = self.live.leg_count;
+        for i in 0..self.live.leg_count {
+            out.names[i] = self.live.legs[i].name;
+            out.usable_mu[i] = self.live.legs[i].usable_mu();
+        }
+    }
+
+    fn stamp(&self, out: &mut TickResult, now_ns: u64, wall_ns: i64) {
+        out.mono_ns = now_ns;
+        out.wall_ns = wall_ns;
+    }
+}
+
+/// Runs both solver stages once before the loop starts, so that the first real
+/// solve does not pay for cold caches and first-touch page faults.
+fn warm_up(allocator: &mut Allocator<MAX_CONTACTS>, live: &Live) {
+    let mut set = ContactSet::<MAX_CONTACTS>::new();
+    let n = live.leg_count;
+    for i in 0..n {
+        let a = i as f64 * std::f64::consts::TAU / n as f64;
+        let mut c = live.legs[i];
+        c.position = Vector3::new(0.25 * a.cos(), 0.2 * a.sin(), -0.12);
+        c.in_contact = true;
+        let _ = set.push(c);
+    }
+    let mut out = Allocation::default();
+    let weight: f64 = live.legs[..n].iter().map(|c| c.normal_max).sum::<f64>() * 0.5;
+    for lateral in [0.3, 5.0] {
+        // Strong enough to need interaction forces, then beyond every cone.
+        let w = Wrench::new(Vector3::new(lateral * weight * 0.5, 0.0, weight), Vector3::new(0.0, 0.0, 0.3));
+        let _ = allocator.allocate(&set, &w, &mut out);
+    }
+}
+
+enum Admission {
+    Use,
+    Reject(SampleFault),
+    Stale,
+}
+
+fn finite(r: &TickResult) -> bool {
+    let v = |a: &[Vector3<f64>; MAX_CONTACTS]| a.iter().all(|x| x.iter().all(|c| c.is_finite()));
+    v(&r.forces)
+        && v(&r.equilibrating)
+        && v(&r.interaction)
+        && v(&r.positions)
+        && r.normal_force.iter().chain(&r.utilization).all(|x| x.is_finite())
+        && r.residual.force.iter().chain(r.residual.torque.iter()).all(|x| x.is_finite())
+        && r.solve_time_us.is_finite()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::DEFAULT_CONFIG;
+
+    const MS: u64 = 1_000_000;
+
+    fn setup() -> (Controller, ContactState) {
+        let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+        // Logic tests, not timing: a budget no loaded test machine can miss.
+        cfg.allocator.time_budget_us = 1e5;
+        let ctrl = Controller::new(&cfg).unwrap();
+        (ctrl, ContactState::standing_hexapod(20.0))
+    }
+
+    fn sample(base: &ContactState, seq: u64, stamp: u64) -> ContactState {
+        ContactState { sequence: seq, stamp_ns: stamp, ..*base }
+    }
+
+    fn total_z(r: &TickResult) -> f64 {
+        r.forces.iter().map(|f| f.z).sum()
+    }
+
+    #[test]
+    fn no_input_then_input_then_timeout_hold_and_ramp() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        c.step(None, 10 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::NoInput);
+        assert_eq!(total_z(&out), 0.0);
+        assert_eq!(out.contact_count, 6);
+        c.step(Some(&sample(&s, 1, 10 * MS)), 10 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::FastPath);
+        let full = total_z(&out);
+        assert!((full - 196.2).abs() < 1e-6);
+        // Within the timeout (50 ms) the answer is repeated.
+        c.step(None, 50 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::FastPath);
+        // Timed out, holding (hold 100 ms).
+        c.step(None, 100 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::InputTimeout);
+        assert!((total_z(&out) - full).abs() < 1e-9);
+        // Half-way down the 400 ms ramp: 60 + 100 + 200 ms after the sample.
+        c.step(None, 10 * MS + 50 * MS + 100 * MS + 200 * MS, 0, &mut out);
+        assert!((total_z(&out) - full / 2.0).abs() < 1e-6, "{}", total_z(&out));
+        // Past the ramp: zero.
+        c.step(None, 2000 * MS, 0, &mut out);
+        assert_eq!(total_z(&out), 0.0);
+        assert_eq!(out.status, OutputStatus::InputTimeout);
+    }
+
+    #[test]
+    fn stale_sequences_are_ignored_until_a_timeout_then_taken_as_a_restart() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        c.step(Some(&sample(&s, 5, 10 * MS)), 10 * MS, 0, &mut out);
+        let mut heavier = sample(&s, 4, 11 * MS);
+        heavier.wrench_force[2] = 300.0;
+        c.step(Some(&heavier), 11 * MS, 0, &mut out);
+        assert_eq!(c.counters().stale, 1);
+        assert!((total_z(&out) - 196.2).abs() < 1e-6, "the stale sample was used");
+        // After a timeout, sequence 1 is a restarted publisher.
+        let restarted = ContactState { sequence: 1, stamp_ns: 200 * MS, ..heavier };
+        c.step(Some(&restarted), 200 * MS, 0, &mut out);
+        assert_eq!(c.counters().restarts, 1);
+        assert!((total_z(&out) - 300.0).abs() < 1e-6);
+        assert_eq!(out.input_sequence, 1);
+    }
+
+    #[test]
+    fn invalid_samples_are_rejected_and_the_last_good_answer_kept() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        c.step(Some(&sample(&s, 1, 10 * MS)), 10 * MS, 0, &mut out);
+        let good = out;
+        let mut bad = vec![];
+        let mut nan = sample(&s, 2, 11 * MS);
+        nan.contacts[2].position[1] = f64::NAN;
+        bad.push((nan, SampleFaultCode::Payload));
+        let mut version = sample(&s, 3, 11 * MS);
+        version.version = 99;
+        bad.push((version, SampleFaultCode::Payload));
+        let mut count = sample(&s, 4, 11 * MS);
+        count.contact_count = 4;
+        bad.push((count, SampleFaultCode::ContactCount));
+        bad.push((sample(&s, 5, 500 * MS), SampleFaultCode::FutureStamp));
+        let mut huge = sample(&s, 6, 11 * MS);
+        huge.wrench_force[0] = 1e30;
+        bad.push((huge, SampleFaultCode::Value));
+        let mut far = sample(&s, 7, 11 * MS);
+        far.contacts[0].position[0] = 1e30;
+        bad.push((far, SampleFaultCode::Value));
+        let mut mu = sample(&s, 8, 11 * MS);
+        mu.contacts[0].has_mu = 1;
+        mu.contacts[0].mu = 1e6;
+        bad.push((mu, SampleFaultCode::Value));
+        for (k, (b, code)) in bad.iter().enumerate() {
+            c.step(Some(b), 11 * MS, 0, &mut out);
+            assert_eq!(out.status, OutputStatus::RejectedInput, "case {k}");
+            assert_eq!(c.counters().last_fault, Some(*code), "case {k}");
+            assert_eq!(out.forces, good.forces, "case {k}");
+            assert!(finite(&out));
+        }
+        assert_eq!(c.counters().rejected, bad.len() as u64);
+    }
+
+    #[test]
+    fn swing_legs_carry_nothing_and_friction_overrides_apply() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        let mut tripod = sample(&s, 1, 10 * MS);
+        for i in [1, 3, 5] {
+            tripod.contacts[i].in_contact = 0;
+            tripod.contacts[i].normal = [0.0; 3];
+        }
+        // A strong lateral push needs friction; the override on leg 0 limits it there.
+        tripod.wrench_force[1] = 60.0;
+        tripod.contacts[0].has_mu = 1;
+        tripod.contacts[0].mu = 0.2;
+        c.step(Some(&tripod), 10 * MS, 0, &mut out);
+        assert!(matches!(out.status, OutputStatus::Solved | OutputStatus::Degraded), "{:?}", out.status);
+        for i in [1, 3, 5] {
+            assert_eq!(out.forces[i], Vector3::zeros());
+            assert!(!out.in_contact[i]);
+        }
+        assert!((out.usable_mu[0] - 0.2 * 0.9).abs() < 1e-12);
+        assert!(out.utilization[0] <= 1.0 + 1e-6);
+    }
+
+    #[test]
+    fn live_parameters_take_effect() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        let mut push = sample(&s, 1, 10 * MS);
+        push.wrench_force[1] = 60.0;
+        c.step(Some(&push), 10 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::FastPath, "60 N sideways on μ s = 0.54 is inside the cones");
+        let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+        cfg.allocator.time_budget_us = 1e5;
+        cfg.legs.defaults.mu = 0.2;
+        cfg.allocator.solver.tol_feas = 1e-8;
+        c.apply_live(&cfg.live().unwrap()).unwrap();
+        c.step(Some(&sample(&push, 2, 11 * MS)), 11 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::Degraded, "60 N sideways on μ s = 0.18 cannot be met");
+    }
+}

@@ -1,0 +1,266 @@
+//! The node: a fixed-rate real-time loop between iceoryx2 input and the output
+//! threads, in the manner of ros2_control: real-time setup (warn when refused), then
+//! read → update → write against absolute deadlines, overruns counted and skipped.
+//!
+//! Threads: `helicoid-rt` (the loop: no locks shared with other threads, no blocking
+//! calls; results leave through wait-free single-slot buffers), `helicoid-ros` (the
+//! ROS 2 publisher, [`crate::ros`]), `helicoid-reload` (hot reload), plus RustDDS's own.
+
+use crate::config::{ConfigError, Live, NodeConfig};
+use crate::controller::Controller;
+use crate::reload::{self, ReloadCounters, Watcher};
+use crate::result::{OutputStatus, StatsSnapshot, TickResult};
+use crate::rt;
+use crate::stats::Histogram;
+use helicoid_ipc::{ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Setup failures of the node.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// The configuration.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The allocator.
+    #[error(transparent)]
+    Allocator(#[from] helicoid_qp::SetupError),
+    /// iceoryx2.
+    #[error("iceoryx2: {0}")]
+    Ipc(#[from] helicoid_ipc::IpcError),
+    /// ROS 2.
+    #[error("ros: {0}")]
+    Ros(#[from] crate::ros::RosError),
+    /// A thread could not be started or panicked.
+    #[error("thread {0}")]
+    Thread(String),
+}
+
+/// What a run did, returned when the loop stops.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    /// The final statistics.
+    pub stats: StatsSnapshot,
+}
+
+/// Options of one run besides the configuration.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// The file the configuration came from: watched for hot reload.
+    pub config_path: Option<PathBuf>,
+    /// Stop after this many seconds (tests, benchmarks); none = until a signal.
+    pub duration_s: Option<f64>,
+    /// Write every tick's wake-up lateness, compute time and input age (ns) as CSV
+    /// here at exit (latency benchmark). The samples are kept in a buffer allocated
+    /// before the loop starts.
+    pub trace_path: Option<PathBuf>,
+}
+
+fn service(cfg: &NodeConfig, name: &str, base: ServiceConfig) -> ServiceConfig {
+    let s = base.service_name(name);
+    match &cfg.ipc.prefix {
+        Some(p) => s.prefix(p.clone()),
+        None => s,
+    }
+}
+
+/// Fills the iceoryx2 output payload from a tick result. Real-time safe.
+pub fn fill_setpoints(r: &TickResult, out: &mut ForceSetpoints) {
+    out.version = helicoid_ipc::FORCE_SETPOINTS_VERSION;
+    out.status = r.status as u32;
+    out.contact_count = r.contact_count as u32;
+    out.input_sequence = r.input_sequence;
+    out.input_stamp_ns = r.input_stamp_ns;
+    out.stamp_ns = r.mono_ns;
+    for i in 0..crate::result::MAX_CONTACTS {
+        out.forces[i] = r.forces[i].into();
+        out.normal_force[i] = r.normal_force[i];
+        out.utilization[i] = r.utilization[i];
+        out.in_contact[i] = r.in_contact[i] as u8;
+    }
+    out.residual_force = r.residual.force.into();
+    out.residual_torque = r.residual.torque.into();
+    out.iterations = r.iterations;
+    out.solve_time_us = r.solve_time_us;
+}
+
+/// Runs the node until `stop` is set (by SIGINT/SIGTERM in the binary) or the
+/// duration ends: the loop finishes its tick, the final status is published, and
+/// the threads are joined. Not real-time safe itself; it starts the loop thread.
+pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, NodeError> {
+    cfg.validate()?;
+    let mut controller = Controller::new(&cfg)?;
+    let sub = ContactStateSubscriber::new(&service(&cfg, &cfg.ipc.contact_state_service, ServiceConfig::contact_state()))?;
+    let publ = ForceSetpointsPublisher::new(&service(&cfg, &cfg.ipc.foot_forces_service, ServiceConfig::foot_forces()))?;
+
+    let (results_in, results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
+    let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
+    let (live_in, live_out) = triple_buffer::TripleBuffer::new(&controller.live().clone()).split();
+    let counters = Arc::new(ReloadCounters::default());
+
+    let ros_stop = Arc::new(AtomicBool::new(false));
+    let ros = crate::ros::RosOutput::spawn(&cfg.ros, &cfg.legs.names(), results_out, stats_out, Arc::clone(&ros_stop))?;
+
+    let reload_stop = Arc::new(AtomicBool::new(false));
+    let reloader = match &opts.config_path {
+        Some(p) => Some(
+            reload::spawn(Watcher::new(p.clone(), cfg.clone()), live_in, Arc::clone(&counters), Arc::clone(&reload_stop))
+                .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
+        ),
+        None => None,
+    };
+
+    let loop_cfg = LoopParams {
+        period_ns: (1e9 / cfg.control.rate_hz).round() as u64,
+        stats_every: ((cfg.control.stats_period_ms / 1e3) * cfg.control.rate_hz).round().max(1.0) as u64,
+        rate_hz: cfg.control.rate_hz,
+        realtime: cfg.realtime,
+        duration_ns: opts.duration_s.map(|s| (s * 1e9) as u64),
+        trace: opts.trace_path.is_some(),
+    };
+    let rt_stop = Arc::clone(&stop);
+    let rt_counters = Arc::clone(&counters);
+    let handle = std::thread::Builder::new()
+        .name("helicoid-rt".into())
+        .spawn(move || {
+            let mut io = LoopIo { sub, publ, results_in, stats_in, live_out, counters: rt_counters };
+            run_loop(&mut controller, &mut io, &loop_cfg, &rt_stop)
+        })
+        .map_err(|e| NodeError::Thread(format!("helicoid-rt: {e}")))?;
+    let (stats, trace) = handle.join().map_err(|_| NodeError::Thread("helicoid-rt panicked".into()))?;
+
+    reload_stop.store(true, Ordering::Relaxed);
+    if let Some(r) = reloader {
+        let _ = r.join();
+    }
+    ros_stop.store(true, Ordering::Relaxed);
+    ros.join()?;
+    if let (Some(path), Some(trace)) = (&opts.trace_path, trace) {
+        write_trace(path, &trace).map_err(|e| NodeError::Thread(format!("trace {}: {e}", path.display())))?;
+    }
+    Ok(RunSummary { stats })
+}
+
+struct LoopParams {
+    period_ns: u64,
+    stats_every: u64,
+    rate_hz: f64,
+    realtime: crate::config::RealtimeConfig,
+    duration_ns: Option<u64>,
+    trace: bool,
+}
+
+struct LoopIo {
+    sub: ContactStateSubscriber,
+    publ: ForceSetpointsPublisher,
+    results_in: triple_buffer::Input<TickResult>,
+    stats_in: triple_buffer::Input<StatsSnapshot>,
+    live_out: triple_buffer::Output<Live>,
+    counters: Arc<ReloadCounters>,
+}
+
+/// Per-tick samples for the latency benchmark: wake lateness, compute, input age (ns).
+type Trace = Vec<[u64; 3]>;
+
+fn write_trace(path: &PathBuf, t: &Trace) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(f, "wake_late_ns,compute_ns,input_age_ns")?;
+    for r in t {
+        writeln!(f, "{},{},{}", r[0], r[1], r[2])?;
+    }
+    f.flush()
+}
+
+/// The loop. Everything it touches per tick is preallocated; see the README for the
+/// one allocation iceoryx2's `loan` makes and the one Clarabel's `solve` makes.
+fn run_loop(ctrl: &mut Controller, io: &mut LoopIo, p: &LoopParams, stop: &AtomicBool) -> (StatsSnapshot, Option<Trace>) {
+    let outcome = rt::setup(&p.realtime);
+    let mut trace: Option<Trace> = p.duration_ns.filter(|_| p.trace).map(|d| Vec::with_capacity((d / p.period_ns) as usize + 16));
+    let (mut wake, mut compute, mut age) = (Histogram::new(), Histogram::new(), Histogram::new());
+    let mut snap = StatsSnapshot { rate_hz: p.rate_hz, realtime: outcome.flags(), ..StatsSnapshot::default() };
+    let mut result = TickResult::default();
+    let mut setpoints = ForceSetpoints::default();
+    let spin_ns = (p.realtime.spin_us * 1e3) as u64;
+    let start = rt::now_ns();
+    let mut deadline = start + p.period_ns;
+    let mut ticks = 0u64;
+    let mut ipc_errors = 0u64;
+    loop {
+        if spin_ns > 0 {
+            rt::sleep_until_ns(deadline.saturating_sub(spin_ns));
+            while rt::now_ns() < deadline {
+                std::hint::spin_loop();
+            }
+        } else {
+            rt::sleep_until_ns(deadline);
+        }
+        let woke = rt::now_ns();
+        let late = woke.saturating_sub(deadline);
+        let last_tick = stop.load(Ordering::Relaxed) || p.duration_ns.is_some_and(|d| woke - start >= d);
+
+        // read
+        if io.live_out.update() {
+            let live = *io.live_out.output_buffer();
+            if ctrl.apply_live(&live).is_err() {
+                // Validated by the reload thread; Clarabel refusing is counted as a reject.
+                io.counters.rejected.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+        let sample = match io.sub.latest() {
+            Ok(s) => s,
+            Err(_) => {
+                ipc_errors += 1;
+                None
+            }
+        };
+        // update
+        ctrl.step(sample.as_ref(), woke, rt::wall_ns(), &mut result);
+        result.tick = ticks;
+        // write
+        fill_setpoints(&result, &mut setpoints);
+        let _ = io.publ.publish(&setpoints);
+        io.results_in.write(result);
+        let done = rt::now_ns();
+
+        ticks += 1;
+        snap.status_counts[result.status as usize] += 1;
+        wake.record(late);
+        compute.record(done - woke);
+        let input_age = if result.input_stamp_ns > 0 { woke.saturating_sub(result.input_stamp_ns) } else { 0 };
+        if result.status != OutputStatus::NoInput {
+            age.record(input_age);
+        }
+        if let Some(t) = trace.as_mut() {
+            if t.len() < t.capacity() {
+                t.push([late, done - woke, input_age]);
+            }
+        }
+        if ticks % p.stats_every == 0 || last_tick {
+            let c = ctrl.counters();
+            snap.ticks = ticks;
+            snap.rejected_samples = c.rejected;
+            snap.stale_samples = c.stale;
+            snap.wakeup_us = wake.summary_us();
+            snap.compute_us = compute.summary_us();
+            snap.input_age_us = age.summary_us();
+            snap.reloads_applied = io.counters.applied.load(Ordering::Relaxed);
+            snap.reloads_rejected = io.counters.rejected.load(Ordering::Relaxed);
+            io.stats_in.write(snap);
+        }
+        if last_tick {
+            break;
+        }
+        // Next deadline; skip (and count) the periods a long tick overran.
+        deadline += p.period_ns;
+        let now = rt::now_ns();
+        if now > deadline {
+            let missed = (now - deadline) / p.period_ns + 1;
+            snap.overruns += missed;
+            deadline += missed * p.period_ns;
+        }
+    }
+    let _ = ipc_errors;
+    (snap, trace)
+}

@@ -1,0 +1,115 @@
+//! The per-tick path of the node under a counting global allocator, over 10,000
+//! ticks after warm-up: read (iceoryx2 `latest`) → update (`Controller::step`) →
+//! write (`fill_setpoints`, iceoryx2 `publish`, the wait-free slot to the ROS thread).
+//! Only the two documented allocations inside dependencies may happen: one per
+//! iceoryx2 `publish` (its per-loan `Arc`, upstream eclipse-iceoryx/iceoryx2#101) and
+//! one per Clarabel `solve()` (its timer map). Everything else allocates nothing.
+
+use helicoid_ipc::{ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
+use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
+use helicoid_node::controller::Controller;
+use helicoid_node::node::fill_setpoints;
+use helicoid_node::result::{OutputStatus, TickResult};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+static COUNTING: AtomicBool = AtomicBool::new(false);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if COUNTING.load(Ordering::Relaxed) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn the_tick_allocates_only_what_is_documented() {
+    let prefix = format!("hlcalloc{}_", std::process::id());
+    let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+    let mut ctrl = Controller::new(&cfg).unwrap();
+    let in_cfg = ServiceConfig::contact_state().prefix(prefix.clone());
+    let out_cfg = ServiceConfig::foot_forces().prefix(prefix.clone());
+    let publisher = ContactStatePublisher::new(&in_cfg).unwrap();
+    let mut sub = ContactStateSubscriber::new(&in_cfg).unwrap();
+    let out_pub = ForceSetpointsPublisher::new(&out_cfg).unwrap();
+    let (mut slot_in, _slot_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
+    let mut result = TickResult::default();
+    let mut setpoints = ForceSetpoints::default();
+
+    // Inputs prepared beforehand: standing (fast path), a lateral push on ice under
+    // the middle feet (a solve), swing phases, a rejected sample, a stale one.
+    let base = ContactState::standing_hexapod(20.0);
+    let mut inputs = Vec::with_capacity(10_100);
+    for k in 0..10_100u64 {
+        let mut s = base;
+        s.sequence = k + 1;
+        s.stamp_ns = 1_000_000 * (k + 1);
+        match k % 10 {
+            3 | 4 => {
+                s.wrench_force[1] = 60.0;
+                for i in [1, 4] {
+                    s.contacts[i].has_mu = 1;
+                    s.contacts[i].mu = 0.15;
+                }
+            }
+            5 => {
+                for i in [1, 3, 5] {
+                    s.contacts[i].in_contact = 0;
+                }
+            }
+            7 => s.wrench_force[2] = f64::NAN,
+            8 => s.sequence = 1,
+            _ => {}
+        }
+        inputs.push(s);
+    }
+
+    let mut solves = 0usize;
+    let mut publishes = 0usize;
+    let mut tick = |k: usize, counting: bool, solves: &mut usize, publishes: &mut usize| {
+        publisher.publish(&inputs[k]).unwrap(); // the test's publisher, not the tick
+        COUNTING.store(counting, Ordering::Relaxed);
+        let sample = sub.latest().unwrap();
+        ctrl.step(sample.as_ref(), 1_000_000 * (k as u64 + 1), 0, &mut result);
+        fill_setpoints(&result, &mut setpoints);
+        out_pub.publish(&setpoints).unwrap();
+        slot_in.write(result);
+        COUNTING.store(false, Ordering::Relaxed);
+        if counting {
+            *publishes += 1;
+            if result.iterations > 0 && result.status != OutputStatus::RejectedInput {
+                *solves += 1;
+            }
+        }
+    };
+    for k in 0..100 {
+        tick(k, false, &mut solves, &mut publishes);
+    }
+    ALLOCS.store(0, Ordering::Relaxed);
+    for k in 100..10_100 {
+        tick(k, true, &mut solves, &mut publishes);
+    }
+    let allocs = ALLOCS.load(Ordering::Relaxed);
+    println!("{publishes} ticks, {solves} solves, {allocs} allocations");
+    assert!(solves > 1500, "the solver path was exercised ({solves})");
+    assert_eq!(allocs, publishes + solves, "allocations beyond one per publish and one per solve");
+    drop((publisher, sub, out_pub));
+    // SAFETY: unique prefix, every port of it dropped above.
+    unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
+}

@@ -1,0 +1,304 @@
+//! The node as a separate process: iceoryx2 publisher (this test) → `helicoid run` →
+//! iceoryx2 output (this test). Input timeout, publisher restart, hot reload and
+//! SIGTERM. Each test isolates itself with its own iceoryx2 prefix and DDS domain.
+
+use helicoid_ipc::{ContactState, ContactStatePublisher, ForceSetpoints, ForceSetpointsSubscriber, ServiceConfig};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const DEFAULT: &str = include_str!("../../../config/hexapod.yaml");
+
+struct Node {
+    child: Child,
+    dir: PathBuf,
+    prefix: String,
+}
+
+impl Node {
+    fn start(name: &str, domain: u16, config: &str) -> Node {
+        let prefix = format!("hlc{}{}_", name, std::process::id());
+        let dir = std::env::temp_dir().join(format!("helicoid-e2e-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = config.replace("ipc:\n", &format!("ipc:\n  prefix: {prefix}\n"));
+        std::fs::write(dir.join("node.yaml"), text).unwrap();
+        let child = Command::new(env!("CARGO_BIN_EXE_helicoid"))
+            .args(["run", "--config"])
+            .arg(dir.join("node.yaml"))
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_LOCALHOST_ONLY", "1")
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        Node { child, dir, prefix }
+    }
+
+    fn config_path(&self) -> PathBuf {
+        self.dir.join("node.yaml")
+    }
+
+    fn service(&self, base: ServiceConfig) -> ServiceConfig {
+        base.prefix(self.prefix.clone())
+    }
+
+    /// SIGTERM, then the exit code and stderr.
+    fn stop(mut self) -> (i32, String) {
+        // SAFETY: plain kill(2) on our child.
+        unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let code = loop {
+            if let Some(st) = self.child.try_wait().unwrap() {
+                break st.code().unwrap_or(-1);
+            }
+            if Instant::now() > deadline {
+                let _ = self.child.kill();
+                break -2;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        let mut err = String::new();
+        if let Some(mut e) = self.child.stderr.take() {
+            let _ = e.read_to_string(&mut err);
+        }
+        (code, err)
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+/// Removes what iceoryx2 keeps of a test's prefix once every port of it is dropped.
+fn cleanup(prefix: &str) {
+    // SAFETY: called at the end of a test, after the node exited and the test's ports
+    // were dropped; the prefix is unique to the test.
+    unsafe { helicoid_ipc::remove_prefix_segment(prefix) };
+}
+
+/// Opens the node's output, retrying while the node starts.
+fn output(node: &Node) -> ForceSetpointsSubscriber {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match ForceSetpointsSubscriber::new(&node.service(ServiceConfig::foot_forces())) {
+            Ok(s) => return s,
+            Err(e) if Instant::now() < deadline => {
+                let _ = e;
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            Err(e) => panic!("node output never appeared: {e}"),
+        }
+    }
+}
+
+fn publisher(node: &Node) -> ContactStatePublisher {
+    ContactStatePublisher::new(&node.service(ServiceConfig::contact_state())).unwrap()
+}
+
+fn sample(seq: u64, lateral: f64) -> ContactState {
+    let mut s = ContactState::standing_hexapod(20.0);
+    s.sequence = seq;
+    s.stamp_ns = helicoid_ipc::monotonic_now_ns();
+    s.wrench_force[1] = lateral;
+    s
+}
+
+/// Publishes at ~500 Hz for `dur`, returning the outputs read meanwhile.
+fn drive(p: &ContactStatePublisher, out: &mut ForceSetpointsSubscriber, seq: &mut u64, lateral: f64, dur: Duration) -> Vec<ForceSetpoints> {
+    let mut got = vec![];
+    let end = Instant::now() + dur;
+    while Instant::now() < end {
+        *seq += 1;
+        p.publish(&sample(*seq, lateral)).unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+        while let Some(s) = out.next_sample().unwrap() {
+            got.push(s);
+        }
+    }
+    got
+}
+
+fn collect(out: &mut ForceSetpointsSubscriber, dur: Duration) -> Vec<ForceSetpoints> {
+    let mut got = vec![];
+    let end = Instant::now() + dur;
+    while Instant::now() < end {
+        while let Some(s) = out.next_sample().unwrap() {
+            got.push(s);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    got
+}
+
+fn total_z(s: &ForceSetpoints) -> f64 {
+    s.forces[..s.contact_count as usize].iter().map(|f| f[2]).sum()
+}
+
+fn status(s: &ForceSetpoints) -> &'static str {
+    s.status().map(|s| s.as_str()).unwrap_or("?")
+}
+
+#[test]
+fn serves_forces_then_times_out_and_ramps_then_resumes_after_a_publisher_restart() {
+    let node = Node::start("basic", 61, DEFAULT);
+    let mut out = output(&node);
+    // Before any input: no_input, zero forces, at rate.
+    let idle = collect(&mut out, Duration::from_millis(300));
+    assert!(idle.len() > 100, "only {} outputs in 300 ms", idle.len());
+    assert!(idle.iter().all(|s| status(s) == "no_input" && total_z(s) == 0.0));
+
+    let mut seq = 0;
+    let p = publisher(&node);
+    let got = drive(&p, &mut out, &mut seq, 0.0, Duration::from_millis(500));
+    let served: Vec<_> = got.iter().filter(|s| status(s) == "fast_path").collect();
+    assert!(served.len() > 200, "{} fast_path outputs", served.len());
+    let last = served.last().unwrap();
+    assert!((total_z(last) - 196.2).abs() < 1e-6);
+    assert!(last.input_sequence > seq - 20, "answers a recent sample");
+
+    // The publisher goes away: input_timeout, hold, ramp to zero (50 + 100 + 400 ms).
+    drop(p);
+    let quiet = collect(&mut out, Duration::from_millis(900));
+    let timeouts: Vec<_> = quiet.iter().filter(|s| status(s) == "input_timeout").collect();
+    assert!(timeouts.len() > 500, "{} input_timeout outputs", timeouts.len());
+    assert!((total_z(timeouts[0]) - 196.2).abs() < 1e-6, "held first");
+    assert_eq!(total_z(quiet.last().unwrap()), 0.0, "ramped to zero");
+    let mut prev = f64::INFINITY;
+    for s in &timeouts {
+        assert!(total_z(s) <= prev + 1e-9, "the ramp only goes down");
+        prev = total_z(s);
+    }
+
+    // A new publisher process would start its sequence again: resumes.
+    let p = publisher(&node);
+    let mut seq = 0;
+    let got = drive(&p, &mut out, &mut seq, 0.0, Duration::from_millis(400));
+    let resumed: Vec<_> = got.iter().filter(|s| status(s) == "fast_path").collect();
+    assert!(resumed.len() > 100, "did not resume: {:?}", got.iter().map(status).collect::<Vec<_>>());
+    assert!(resumed.last().unwrap().input_sequence <= seq);
+
+    let prefix = node.prefix.clone();
+    let (code, err) = node.stop();
+    drop((p, out));
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("stopped after"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_samples_are_rejected_and_the_node_keeps_its_rate() {
+    let node = Node::start("bad", 62, DEFAULT);
+    let mut out = output(&node);
+    let p = publisher(&node);
+    let mut seq = 0;
+    drive(&p, &mut out, &mut seq, 0.0, Duration::from_millis(200));
+    let mut bad = sample(seq + 1, 0.0);
+    bad.wrench_force[2] = f64::NAN;
+    let t0 = Instant::now();
+    let mut got = vec![];
+    // Mostly bad samples, a good one every 20 ms so the input never times out.
+    let mut k = 0;
+    while t0.elapsed() < Duration::from_millis(300) {
+        k += 1;
+        if k % 10 == 0 {
+            seq += 1;
+            p.publish(&sample(seq, 0.0)).unwrap();
+        } else {
+            bad.stamp_ns = helicoid_ipc::monotonic_now_ns();
+            p.publish(&bad).unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(2));
+        got.extend(collect(&mut out, Duration::from_millis(0)));
+    }
+    got.extend(collect(&mut out, Duration::from_millis(20)));
+    assert!(got.iter().any(|s| status(s) == "rejected_input"), "{:?}", got.iter().map(status).collect::<Vec<_>>());
+    for s in &got {
+        assert!(s.forces.iter().flatten().all(|x| x.is_finite()));
+        if status(s) == "rejected_input" {
+            assert!((total_z(s) - 196.2).abs() < 1e-6, "the last good answer is kept");
+        }
+    }
+    // The output never paused (the subscriber's queue of 4 may drop some between reads).
+    let worst = got.windows(2).map(|w| w[1].stamp_ns.saturating_sub(w[0].stamp_ns)).max().unwrap_or(u64::MAX);
+    assert!(got.len() > 10 && worst < 10_000_000, "{} outputs, worst gap {worst} ns", got.len());
+    let prefix = node.prefix.clone();
+    let (code, err) = node.stop();
+    drop((p, out));
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn hot_reload_changes_friction_within_100_ms_and_refuses_restart_fields() {
+    let node = Node::start("reload", 63, DEFAULT);
+    let mut out = output(&node);
+    let p = publisher(&node);
+    let mut seq = 0;
+    // 60 N sideways on μ s = 0.6 · 0.9: inside the cones.
+    let got = drive(&p, &mut out, &mut seq, 60.0, Duration::from_millis(300));
+    assert_eq!(status(got.last().unwrap()), "fast_path");
+
+    let path = node.config_path();
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.replace("mu: 0.6 ", "mu: 0.2 ")).unwrap();
+    let written = Instant::now();
+    let mut changed_after = None;
+    let mut stamps = vec![];
+    while written.elapsed() < Duration::from_millis(600) {
+        for s in drive(&p, &mut out, &mut seq, 60.0, Duration::from_millis(2)) {
+            stamps.push(s.stamp_ns);
+            if changed_after.is_none() && status(&s) == "degraded" {
+                changed_after = Some(written.elapsed());
+            }
+        }
+    }
+    let after = changed_after.expect("the new friction never took effect");
+    assert!(after < Duration::from_millis(100), "took {after:?}");
+    // No missed tick across the reload: consecutive outputs about 1 ms apart.
+    let gaps: Vec<u64> = stamps.windows(2).map(|w| w[1].saturating_sub(w[0])).collect();
+    let worst = gaps.iter().max().copied().unwrap_or(0);
+    assert!(worst < 20_000_000, "a gap of {worst} ns in the output");
+
+    // A rate change needs a restart: refused, the running config stays.
+    std::fs::write(&path, text.replace("mu: 0.6 ", "mu: 0.2 ").replace("rate_hz: 1000.0", "rate_hz: 250.0")).unwrap();
+    let got = drive(&p, &mut out, &mut seq, 60.0, Duration::from_millis(200));
+    assert_eq!(status(got.last().unwrap()), "degraded");
+    // Garbage: refused too; still running.
+    std::fs::write(&path, "legs: [[[").unwrap();
+    let got = drive(&p, &mut out, &mut seq, 60.0, Duration::from_millis(200));
+    assert!(got.len() > 100);
+    let prefix = node.prefix.clone();
+    let (code, err) = node.stop();
+    drop((p, out));
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("control.rate_hz changed and needs a restart"), "{err}");
+    assert!(err.contains("refused"), "{err}");
+    assert!(err.contains("reloaded"), "{err}");
+}
+
+#[test]
+fn check_config_validates_offline() {
+    let ok = Command::new(env!("CARGO_BIN_EXE_helicoid")).args(["check-config"]).arg(root().join("config/hexapod.yaml")).output().unwrap();
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let dir = std::env::temp_dir().join(format!("helicoid-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.yaml");
+    std::fs::write(&bad, DEFAULT.replace("normal_max: 150.0", "normal_max: -1.0")).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_helicoid")).args(["check-config"]).arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("normal_max"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}

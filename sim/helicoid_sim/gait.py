@@ -1,0 +1,132 @@
+"""Gait scheduler (stand, tripod, ripple, wave) and swing-foot trajectories.
+
+Each leg's phase is phi = (t / period + offset) mod 1; the leg swings while
+phi < 1 - duty and is in stance otherwise. A swing ends early when the foot touches the
+ground in its second half (``touchdown``); a foot still in the air when its swing time is
+up keeps descending until it touches (so steps and blocks need no terrain map).
+
+Swing trajectories are in the body frame: horizontal cubic Hermite from the lift-off
+point to the touchdown point, both ends moving at the stance-foot velocity -v (so the
+foot lifts off and lands at rest relative to the ground), plus a vertical bump of
+``step_height``; the touchdown target lies ``reach_below`` under the nominal stance
+height so a foot keeps looking for the ground.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Dict, Optional, Sequence
+
+import numpy as np
+
+from .model import LEGS
+
+# name: (duty factor, phase offsets per leg in LEGS order lf lm lr rf rm rr)
+GAITS: Dict[str, tuple] = {
+    "stand": (1.0, (0, 0, 0, 0, 0, 0)),
+    "tripod": (0.5, (0.0, 0.5, 0.0, 0.5, 0.0, 0.5)),
+    # back-to-front waves on each side (lr, lm, lf), the right side half a cycle later:
+    # at most two legs swing at a time
+    "ripple": (2.0 / 3.0, (1 / 3, 2 / 3, 0.0, 5 / 6, 1 / 6, 1 / 2)),
+    # one leg at a time: lr, lm, lf, rr, rm, rf
+    "wave": (5.0 / 6.0, (4 / 6, 5 / 6, 0.0, 1 / 6, 2 / 6, 3 / 6)),
+}
+DEFAULT_PERIOD = {"stand": 1.0, "tripod": 0.8, "ripple": 1.2, "wave": 2.4}
+
+
+@dataclass
+class LegPlan:
+    """What the scheduler wants a leg to do this step."""
+
+    stance: bool  # scheduled to carry load (it carries load only when it also touches)
+    target: Optional[np.ndarray] = None  # swing: foot sphere centre, body frame
+    target_vel: Optional[np.ndarray] = None
+
+
+def _hermite(p0, v0, p1, v1, s, T):
+    """Cubic Hermite position and velocity at s in [0, 1] over duration T."""
+    s2, s3 = s * s, s * s * s
+    h00, h10, h01, h11 = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2
+    d00, d10, d01, d11 = 6 * s2 - 6 * s, 3 * s2 - 4 * s + 1, -6 * s2 + 6 * s, 3 * s2 - 2 * s
+    p = h00 * p0 + h10 * T * v0 + h01 * p1 + h11 * T * v1
+    v = (d00 * p0 + d10 * T * v0 + d01 * p1 + d11 * T * v1) / T
+    return p, v
+
+
+class GaitScheduler:
+    """Phases, stance flags and swing targets for the six legs."""
+
+    def __init__(self, gait: str = "stand", period: Optional[float] = None,
+                 step_height: float = 0.04, reach_below: float = 0.015,
+                 start_time: float = 0.0, nominal: Optional[Dict[str, np.ndarray]] = None):
+        if gait not in GAITS:
+            raise ValueError(f"unknown gait {gait!r}; one of {', '.join(GAITS)}")
+        self.gait = gait
+        self.duty, self.offsets = GAITS[gait]
+        self.period = period or DEFAULT_PERIOD[gait]
+        self.step_height = step_height
+        self.reach_below = reach_below
+        self.start_time = start_time
+        self.nominal = nominal  # foot sphere centres of the nominal stance, body frame
+        self.swing_time = (1.0 - self.duty) * self.period
+        self.stance_time = self.duty * self.period
+        self._swinging = {l: False for l in LEGS}
+        self._landed = {l: False for l in LEGS}
+        self._cycle = {l: -1 for l in LEGS}
+        self._lift = {l: None for l in LEGS}
+        self._lift_time = {l: 0.0 for l in LEGS}
+
+    def phase(self, leg: str, t: float) -> float:
+        k = LEGS.index(leg)
+        return ((t - self.start_time) / self.period + self.offsets[k]) % 1.0
+
+    def _cycle_index(self, leg: str, t: float) -> int:
+        k = LEGS.index(leg)
+        return int(math.floor((t - self.start_time) / self.period + self.offsets[k]))
+
+    def plan(self, leg: str, t: float, foot_now: np.ndarray, touching: bool,
+             v_body: np.ndarray) -> LegPlan:
+        """Plan of ``leg`` at time t. ``foot_now``: its foot sphere centre (body frame);
+        ``touching``: it touches the ground; ``v_body``: the body's reference velocity in
+        the body frame (stance feet move at -v_body)."""
+        if self.gait == "stand" or t < self.start_time:
+            return LegPlan(True)
+        ph = self.phase(leg, t)
+        cyc = self._cycle_index(leg, t)
+        in_swing_window = ph < 1.0 - self.duty
+        if in_swing_window and cyc != self._cycle[leg]:
+            # a new swing starts
+            self._cycle[leg] = cyc
+            self._swinging[leg] = True
+            self._landed[leg] = False
+            self._lift[leg] = np.array(foot_now, dtype=float)
+            self._lift_time[leg] = t - ph * self.period
+        if not self._swinging[leg]:
+            return LegPlan(True)
+        tau = (t - self._lift_time[leg]) / self.swing_time
+        if tau > 0.5 and touching:
+            # touchdown: the swing is over, stance until the next swing window
+            self._swinging[leg] = False
+            self._landed[leg] = True
+            return LegPlan(True)
+        v = np.asarray(v_body, dtype=float)
+        nom = self.nominal[leg]
+        td = nom + v * self.stance_time / 2.0
+        td = np.array([td[0], td[1], nom[2] - self.reach_below])
+        lift = self._lift[leg]
+        s = min(max(tau, 0.0), 1.0)
+        p, pv = _hermite(lift[:2], -v[:2], td[:2], -v[:2], s, self.swing_time)
+        z0, z1 = lift[2], td[2]
+        z = z0 + (z1 - z0) * (3 * s * s - 2 * s ** 3) + self.step_height * math.sin(math.pi * s) ** 2
+        zv = ((z1 - z0) * (6 * s - 6 * s * s) + self.step_height * math.pi * math.sin(2 * math.pi * s)) / self.swing_time
+        if tau > 1.0:
+            # late: keep reaching down, slowly, at most 4 cm under nominal
+            extra = min(0.1 * (tau - 1.0) * self.swing_time, 0.04 - self.reach_below)
+            z = z1 - extra
+            zv = -0.1 if extra < 0.04 - self.reach_below else 0.0
+            p, pv = td[:2] - v[:2] * (tau - 1.0) * self.swing_time, -v[:2]
+        return LegPlan(False, np.array([p[0], p[1], z]), np.array([pv[0], pv[1], zv]))
+
+    def swinging(self, leg: str) -> bool:
+        return self._swinging[leg]

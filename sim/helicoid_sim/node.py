@@ -1,0 +1,167 @@
+"""Starting and stopping the helicoid node for one run, isolated.
+
+``NodeProcess`` writes a copy of the node configuration with the run's iceoryx2 prefix,
+DDS domain, loopback-only DDS and (for the comparison baseline) the friction-cone stage
+off, starts ``helicoid run --config COPY``, and stops it with SIGINT (then SIGKILL) on
+exit, always. The node's log goes to a file; its final statistics line (ticks, overruns)
+is parsed.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import tempfile
+import time
+import uuid
+from typing import Dict, Optional
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+DEFAULT_BINARY = os.path.join(ROOT, "target", "release", "helicoid")
+DEFAULT_CONFIG = os.path.join(ROOT, "config", "hexapod.yaml")
+
+_SECTION = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):\s*(#.*)?$")
+
+
+def _yaml_scalar(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    return '"' + str(v).replace('"', '\\"') + '"'
+
+
+def patch_config(text: str, values: Dict[str, object]) -> str:
+    """Sets ``section.key: value`` entries in a two-level YAML text such as
+    config/hexapod.yaml, keeping everything else (comments included). A key present in its
+    section is replaced, a missing one is added at the top of the section, a missing
+    section is appended."""
+    lines = text.splitlines()
+    for dotted, value in values.items():
+        section, key = dotted.split(".", 1)
+        start = None
+        for i, ln in enumerate(lines):
+            m = _SECTION.match(ln)
+            if m and m.group(1) == section:
+                start = i
+                break
+        entry = f"  {key}: {_yaml_scalar(value)}"
+        if start is None:
+            lines += [f"{section}:", entry]
+            continue
+        end = len(lines)
+        for j in range(start + 1, len(lines)):
+            if lines[j] and not lines[j].startswith((" ", "\t", "#")):
+                end = j
+                break
+        key_re = re.compile(rf"^  {re.escape(key)}:(\s.*)?$")
+        for j in range(start + 1, end):
+            if key_re.match(lines[j]):
+                comment = ""
+                if "#" in lines[j]:
+                    comment = "   " + lines[j][lines[j].index("#"):]
+                lines[j] = entry + comment
+                break
+        else:
+            lines.insert(start + 1, entry)
+    return "\n".join(lines) + "\n"
+
+
+def unique_prefix(tag: str = "sim") -> str:
+    return f"hsim_{tag}_{os.getpid()}_{uuid.uuid4().hex[:8]}_"
+
+
+class NodeError(RuntimeError):
+    pass
+
+
+class NodeProcess:
+    """The node for one run. Use as a context manager."""
+
+    def __init__(self, binary: str = DEFAULT_BINARY, config: str = DEFAULT_CONFIG,
+                 domain_id: int = 0, prefix: Optional[str] = None, friction_cones: bool = True,
+                 extra: Optional[Dict[str, object]] = None, log_path: Optional[str] = None,
+                 workdir: Optional[str] = None):
+        if not os.path.exists(binary):
+            raise NodeError(f"{binary} not found: build it with `cargo build --release -p helicoid-node`")
+        self.binary = binary
+        self.domain_id = domain_id
+        self.prefix = prefix or unique_prefix()
+        self.friction_cones = friction_cones
+        self.workdir = workdir or tempfile.mkdtemp(prefix="helicoid_sim_")
+        values = {
+            "ipc.prefix": self.prefix,
+            "ros.domain_id": int(domain_id),
+            "ros.localhost_only": True,
+            "allocator.friction_cones": bool(friction_cones),
+        }
+        values.update(extra or {})
+        with open(config) as f:
+            text = patch_config(f.read(), values)
+        tag = "cones" if friction_cones else "eq"
+        self.config_path = os.path.join(self.workdir, f"node_{tag}.yaml")
+        with open(self.config_path, "w") as f:
+            f.write(text)
+        self.log_path = log_path or os.path.join(self.workdir, f"node_{tag}.log")
+        self.proc: Optional[subprocess.Popen] = None
+        self.stats: Dict[str, float] = {}
+
+    def start(self) -> "NodeProcess":
+        env = dict(os.environ)
+        env.setdefault("RUST_LOG", "info,rustdds=off")
+        env["NO_COLOR"] = "1"
+        self._log = open(self.log_path, "w")
+        self.proc = subprocess.Popen([self.binary, "run", "--config", self.config_path],
+                                     stdout=self._log, stderr=subprocess.STDOUT, env=env,
+                                     stdin=subprocess.DEVNULL)
+        # The node is up once its ROS output started (or it died).
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise NodeError(f"helicoid exited with {self.proc.returncode}: {self.tail()}")
+            if "ROS 2 output started" in self._read_log():
+                return self
+            time.sleep(0.02)
+        raise NodeError(f"helicoid did not start within 20 s: {self.tail()}")
+
+    def _read_log(self) -> str:
+        try:
+            with open(self.log_path, errors="replace") as f:
+                return f.read()
+        except OSError:
+            return ""
+
+    def tail(self, n: int = 5) -> str:
+        return " | ".join(self._read_log().strip().splitlines()[-n:])
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def stop(self, timeout: float = 5.0) -> Dict[str, float]:
+        if self.proc is None:
+            return self.stats
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._log.close()
+        log = re.sub(r"\x1b\[[0-9;]*m", "", self._read_log())
+        m = re.search(r"stopped after (\d+) ticks: (\d+) overruns, (\d+) rejected and (\d+) stale samples;"
+                      r" wake-up p99 ([0-9.]+) .s, compute p99 ([0-9.]+) .s", log)
+        if m:
+            self.stats = {"ticks": int(m.group(1)), "overruns": int(m.group(2)),
+                          "rejected": int(m.group(3)), "stale": int(m.group(4)),
+                          "wakeup_p99_us": float(m.group(5)), "compute_p99_us": float(m.group(6))}
+        self.proc = None
+        return self.stats
+
+    def __enter__(self) -> "NodeProcess":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
