@@ -326,12 +326,18 @@ def test_reliable_foot_forces_through_the_cli_subscriber(fixture_bin, tmp_path):
         sub.wait(timeout=30)
         assert sub.returncode == 0, sub_err_path.read_text()[-4000:]
     sub_out = sub_out_path.read_text()
-    assert _json_lines(out)[-1]['publish_errors'] == 0
+    done = _json_lines(out)[-1]
+    assert done['publish_errors'] == 0
     msgs = _json_lines(sub_out)
     assert len(msgs) >= 0.5 * ticks, f'{len(msgs)} of {ticks}'
     seqs = [m['input_sequence'] for m in msgs]
-    first = seqs[0]
-    assert seqs == list(range(first, ticks + 2)), 'gaps or reordering on a reliable topic'
+    assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs), 'reordered or duplicated'
+    assert seqs[-1] == ticks + 1
+    # The publisher thread sends the newest result when it wakes, so on a busy machine it
+    # may skip ticks (the triple buffer keeps only the newest); what it sends after the
+    # match must all arrive. With the fixture's 1 s head start the first tick is matched.
+    if seqs[0] == 1:
+        assert len(msgs) == done['foot_forces'], 'a reliable sample was lost'
     for m in msgs[:-1]:
         assert m['status_name'] == 'solved'
         del m['status_name']

@@ -31,7 +31,7 @@ DEFAULT_TOPICS = {
 }
 
 
-def reader_qos(reliable: bool, transient_local: bool = False, depth: int = 100) -> Qos:
+def reader_qos(reliable: bool, transient_local: bool = False, depth: int = 1000) -> Qos:
     """Reader QoS: best effort (matches every writer) or reliable; keep last `depth`."""
     policies = [
         Policy.Reliability.Reliable(duration(seconds=1))

@@ -32,6 +32,12 @@ GAITS: Dict[str, tuple] = {
     # one leg at a time: lr, lm, lf, rr, rm, rf
     "wave": (5.0 / 6.0, (4 / 6, 5 / 6, 0.0, 1 / 6, 2 / 6, 3 / 6)),
 }
+# swing shape, fractions of the swing time
+H_END = 0.75  # horizontal motion to the touchdown point done
+Z_UP_END, Z_DOWN_START, Z_DOWN_END = 0.3, 0.45, 0.8
+APPROACH = 0.003  # m above the nominal ground at Z_DOWN_END ...
+TOUCHDOWN_SPEED = 0.06  # m/s ... then down at this speed until contact
+
 DEFAULT_PERIOD = {"stand": 1.0, "tripod": 0.8, "ripple": 1.2, "wave": 2.4}
 
 
@@ -58,7 +64,7 @@ class GaitScheduler:
     """Phases, stance flags and swing targets for the six legs."""
 
     def __init__(self, gait: str = "stand", period: Optional[float] = None,
-                 step_height: float = 0.04, reach_below: float = 0.015,
+                 step_height: float = 0.04, reach_below: float = 0.03,
                  start_time: float = 0.0, nominal: Optional[Dict[str, np.ndarray]] = None):
         if gait not in GAITS:
             raise ValueError(f"unknown gait {gait!r}; one of {', '.join(GAITS)}")
@@ -111,21 +117,40 @@ class GaitScheduler:
             self._landed[leg] = True
             return LegPlan(True)
         v = np.asarray(v_body, dtype=float)
+        T = self.swing_time
+        t_sw = tau * T
         nom = self.nominal[leg]
-        td = nom + v * self.stance_time / 2.0
-        td = np.array([td[0], td[1], nom[2] - self.reach_below])
         lift = self._lift[leg]
-        s = min(max(tau, 0.0), 1.0)
-        p, pv = _hermite(lift[:2], -v[:2], td[:2], -v[:2], s, self.swing_time)
-        z0, z1 = lift[2], td[2]
-        z = z0 + (z1 - z0) * (3 * s * s - 2 * s ** 3) + self.step_height * math.sin(math.pi * s) ** 2
-        zv = ((z1 - z0) * (6 * s - 6 * s * s) + self.step_height * math.pi * math.sin(2 * math.pi * s)) / self.swing_time
-        if tau > 1.0:
-            # late: keep reaching down, slowly, at most 4 cm under nominal
-            extra = min(0.1 * (tau - 1.0) * self.swing_time, 0.04 - self.reach_below)
-            z = z1 - extra
-            zv = -0.1 if extra < 0.04 - self.reach_below else 0.0
-            p, pv = td[:2] - v[:2] * (tau - 1.0) * self.swing_time, -v[:2]
+        # horizontal: Hermite to the touchdown point over the first H_END of the swing, then
+        # moving with the ground (-v in the body frame), so the foot lands at rest
+        td = nom[:2] + v[:2] * (self.stance_time / 2.0 + (1.0 - H_END) * T)
+        if tau < H_END:
+            p, pv = _hermite(lift[:2], -v[:2], td[:2], -v[:2], tau / H_END, H_END * T)
+        else:
+            p, pv = td[:2] - v[:2] * (t_sw - H_END * T), -v[:2]
+        # vertical: up by step_height, down to APPROACH above the nominal ground by
+        # Z_DOWN_END of the swing, then down at TOUCHDOWN_SPEED until the foot touches
+        zg = nom[2]
+        z_top = max(lift[2], zg) + self.step_height
+        if tau < Z_UP_END:
+            u = tau / Z_UP_END
+            z = lift[2] + (z_top - lift[2]) * (3 * u * u - 2 * u ** 3)
+            zv = (z_top - lift[2]) * (6 * u - 6 * u * u) / (Z_UP_END * T)
+        elif tau < Z_DOWN_START:
+            z, zv = z_top, 0.0
+        elif tau < Z_DOWN_END:
+            u = (tau - Z_DOWN_START) / (Z_DOWN_END - Z_DOWN_START)
+            z1 = zg + APPROACH
+            # ends with the approach speed
+            span = (Z_DOWN_END - Z_DOWN_START) * T
+            z, zv = _hermite(np.array([z_top]), np.array([0.0]), np.array([z1]),
+                             np.array([-TOUCHDOWN_SPEED]), u, span)
+            z, zv = float(z[0]), float(zv[0])
+        else:
+            z = zg + APPROACH - TOUCHDOWN_SPEED * (t_sw - Z_DOWN_END * T)
+            zv = -TOUCHDOWN_SPEED
+            if z < zg - self.reach_below:
+                z, zv = zg - self.reach_below, 0.0
         return LegPlan(False, np.array([p[0], p[1], z]), np.array([pv[0], pv[1], zv]))
 
     def swinging(self, leg: str) -> bool:

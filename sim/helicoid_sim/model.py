@@ -9,7 +9,7 @@ Robot (``ROBOT``; every figure is also in sim/README.md):
   -45, -90, -135 deg (right);
 * each leg: hip yaw (coxa 0.045 m, 0.06 kg), hip pitch (femur 0.09 m, 0.12 kg), knee (tibia
   0.12 m, 0.08 kg) and a sphere foot (radius 12 mm, 0.02 kg): 0.28 kg a leg, uniform
-  capsule inertias; joints with armature 2e-3 kg m^2 (a geared servo's reflected rotor)
+  capsule inertias; joints with armature 5e-4 kg m^2 (a small geared servo's reflected rotor)
   and damping 0.01 N m s/rad;
 * torque actuators, +-5 N m per joint;
 * total 4.38 kg. Standing height 0.12 m (body origin above the ground), feet at
@@ -44,7 +44,7 @@ M_COXA, M_FEMUR, M_TIBIA, M_FOOT = 0.06, 0.12, 0.08, 0.02
 FOOT_RADIUS = 0.012
 LINK_RADIUS = 0.010
 TORQUE_LIMIT = 5.0  # N m
-ARMATURE = 2e-3
+ARMATURE = 5e-4
 DAMPING = 0.01
 STAND_HEIGHT = 0.12  # body origin above the ground, m
 NOMINAL_FEET = {  # contact points in the body frame at standing height (z = -STAND_HEIGHT)
@@ -183,13 +183,27 @@ def _leg_xml(name: str) -> str:
     </body>"""
 
 
+#: MuJoCo's default contact stiffness for solref (0.02, 1) and solimp dmax 0.95, N/m per
+#: unit effective mass: k = 1 / (dmax^2 timeconst^2 dampratio^2)
+DEFAULT_CONTACT_STIFFNESS = 1.0 / (0.95 ** 2 * 0.02 ** 2)
+
+
 def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
-         timestep: float = 0.001, cone: str = "elliptic") -> str:
-    """The MJCF text of the robot on ``terrain``."""
+         timestep: float = 0.001, cone: str = "elliptic",
+         contact_damping: Optional[float] = None) -> str:
+    """The MJCF text of the robot on ``terrain``.
+
+    ``contact_damping``: None keeps MuJoCo's default contact reference (solref 0.02 1);
+    a number b (1/s) gives solref = (-k, -b) with k MuJoCo's default stiffness. The friction
+    rows of a contact share it: MuJoCo drives a contact's tangential velocity to zero only
+    at the rate b (the default b = 2 / (dmax timeconst) = 105 /s), which lets a rolling stance
+    foot creep by a fraction of a mm/s while walking; noslip iterations do not remove that.
+    b = 1 / timestep removes most of it (measured: 8x less walking slip)."""
     bx, by, bz = BODY_HALF
     ixx = BODY_MASS * ((2 * by) ** 2 + (2 * bz) ** 2) / 12
     iyy = BODY_MASS * ((2 * bx) ** 2 + (2 * bz) ** 2) / 12
     izz = BODY_MASS * ((2 * bx) ** 2 + (2 * by) ** 2) / 12
+    sol = "" if contact_damping is None else f' solref="{-DEFAULT_CONTACT_STIFFNESS:.1f} {-float(contact_damping):.1f}"'
     legs = "".join(_leg_xml(n) for n in LEGS)
     acts = "\n".join(
         f'    <motor name="{n}_{jn}" joint="{n}_{jn}" gear="1" ctrllimited="true" ctrlrange="{-TORQUE_LIMIT} {TORQUE_LIMIT}"/>'
@@ -198,7 +212,7 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
     boxes = "\n".join(
         f'    <geom name="{b.name or f"box{k}"}" type="box" pos="{b.pos[0]} {b.pos[1]} {b.pos[2]}" '
         f'size="{b.size[0]} {b.size[1]} {b.size[2]}" euler="{b.euler[0]} {b.euler[1]} {b.euler[2]}" '
-        f'friction="{b.mu} 0.005 0.0001" priority="1" {_TERRAIN_COL} group="0" rgba="{b.rgba}"/>'
+        f'friction="{b.mu} 0.005 0.0001" priority="1"{sol} {_TERRAIN_COL} group="0" rgba="{b.rgba}"/>'
         for k, b in enumerate(terrain.boxes)
     )
     return f"""<mujoco model="helicoid_hexapod">
@@ -213,7 +227,7 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <geom name="ground" type="plane" size="0 0 0.05" euler="{terrain.slope_deg} 0 0" material="grid"
-          friction="{terrain.mu} 0.005 0.0001" priority="1" {_TERRAIN_COL} group="0"/>
+          friction="{terrain.mu} 0.005 0.0001" priority="1"{sol} {_TERRAIN_COL} group="0"/>
 {boxes}
     <body name="base" pos="0 0 {STAND_HEIGHT}">
       <freejoint name="root"/>

@@ -90,6 +90,7 @@ class NodeProcess:
         self.domain_id = domain_id
         self.prefix = prefix or unique_prefix()
         self.friction_cones = friction_cones
+        self._own_workdir = workdir is None
         self.workdir = workdir or tempfile.mkdtemp(prefix="helicoid_sim_")
         values = {
             "ipc.prefix": self.prefix,
@@ -120,11 +121,15 @@ class NodeProcess:
         deadline = time.monotonic() + 20.0
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
-                raise NodeError(f"helicoid exited with {self.proc.returncode}: {self.tail()}")
+                rc, tail = self.proc.returncode, self.tail()
+                self.stop()
+                raise NodeError(f"helicoid exited with {rc}: {tail}")
             if "ROS 2 output started" in self._read_log():
                 return self
             time.sleep(0.02)
-        raise NodeError(f"helicoid did not start within 20 s: {self.tail()}")
+        tail = self.tail()
+        self.stop()
+        raise NodeError(f"helicoid did not start within 20 s: {tail}")
 
     def _read_log(self) -> str:
         try:
@@ -158,6 +163,10 @@ class NodeProcess:
                           "rejected": int(m.group(3)), "stale": int(m.group(4)),
                           "wakeup_p99_us": float(m.group(5)), "compute_p99_us": float(m.group(6))}
         self.proc = None
+        if self._own_workdir:
+            import shutil
+
+            shutil.rmtree(self.workdir, ignore_errors=True)
         return self.stats
 
     def __enter__(self) -> "NodeProcess":

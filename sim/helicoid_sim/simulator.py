@@ -35,6 +35,7 @@ from .transport import Answer, ContactStateOut, ForcesIn, set_timer_slack
 
 G = 9.81
 N_LEGS = len(M.LEGS)
+INITIAL_PENETRATION = 0.0009  # m
 
 
 @dataclass
@@ -67,7 +68,8 @@ class BodyGains:
 @dataclass
 class SimOptions:
     mode: str = "lockstep"  # or "realtime"
-    lockstep_timeout_s: float = 0.1
+    lockstep_timeout_s: float = 0.2
+    lockstep_refresh_s: float = 0.02  # republish the state (new sequence) when no answer yet
     max_consecutive_timeouts: int = 50
     realtime_max_lag: int = 5  # real time: an answer older than this many steps is a miss
     mu_override: bool = True  # send the terrain's true friction coefficient per contact
@@ -77,6 +79,11 @@ class SimOptions:
     warmup_timeout_s: float = 30.0
     fall_tilt_deg: float = 45.0
     fall_height_frac: float = 0.5
+    impratio: float = 10.0  # MuJoCo contact settings (see model.mjcf)
+    noslip_iterations: int = 10
+    # MuJoCo contact damping b, 1/s (see model.mjcf): 1/timestep stops the creep of rolling
+    # stance feet; None = MuJoCo's default solref (0.02, 1)
+    contact_damping: Optional[float] = 1000.0
 
 
 def _quat_to_mat(q) -> np.ndarray:
@@ -92,6 +99,10 @@ def _rot_vec(R: np.ndarray) -> np.ndarray:
     v = np.zeros(3)
     mujoco.mju_quat2Vel(v, q, 1.0)
     return v
+
+
+def _cross(a, b) -> np.ndarray:
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _rotx(deg: float) -> np.ndarray:
@@ -122,6 +133,7 @@ class Recorder:
         self.f_real = np.zeros((n, L, 3))  # MuJoCo contact force on the foot, body frame
         self.real_ok = np.zeros((n, L), bool)  # stance foot touching during the step
         self.normal_cmd = np.zeros((n, L))
+        self.normal_real = np.zeros((n, L))
         self.util_cmd = np.zeros((n, L))
         self.util_real = np.zeros((n, L))
         self.mu = np.zeros((n, L))
@@ -153,7 +165,9 @@ class Simulator:
         self.out = out
         self.fin = forces_in
         self.seq = seq_start
-        self.m = mujoco.MjModel.from_xml_string(M.mjcf(scenario.terrain))
+        self.m = mujoco.MjModel.from_xml_string(M.mjcf(scenario.terrain, impratio=self.opt.impratio,
+                                                        noslip_iterations=self.opt.noslip_iterations,
+                                                        contact_damping=self.opt.contact_damping))
         self.d = mujoco.MjData(self.m)
         m = self.m
         self.base = m.body("base").id
@@ -181,7 +195,8 @@ class Simulator:
     # ---------------------------------------------------------------- set-up
     def _place(self) -> None:
         """Body at standing height along the terrain normal, parallel to the terrain (plus
-        the scenario's yaw), feet touching the ground (0.2 mm deep)."""
+        the scenario's yaw), feet in the ground by MuJoCo's static penetration under the
+        nominal load (measured 0.94 mm at 7.2 N), so that the first step starts near equilibrium."""
         m, d, sc = self.m, self.d, self.sc
         R0 = _rotx(sc.terrain.slope_deg) @ _rotz(sc.yaw_deg)
         n = sc.terrain.normal
@@ -200,7 +215,7 @@ class Simulator:
             start = p0 + R0 @ np.array([x, y, 0.0])
             dist = mujoco.mj_ray(m, d, start, -n, geomgroup, 1, -1, gid)
             depth = dist if dist >= 0 else M.STAND_HEIGHT
-            centre_world = start - n * (depth - M.FOOT_RADIUS + 0.0002)
+            centre_world = start - n * (depth - M.FOOT_RADIUS + INITIAL_PENETRATION)
             centre_body = R0.T @ (centre_world - p0)
             d.qpos[self.qadr[i]] = M.leg_ik(l, centre_body)
         d.qvel[:] = 0
@@ -327,7 +342,7 @@ class Simulator:
         tau = g.kr * _rot_vec(self.R_ref @ R.T) - g.kw * w_world
         Q = R.T @ F
         com_b = R.T @ (d.subtree_com[self.base] - p)
-        T = R.T @ tau + np.cross(com_b, Q)
+        T = R.T @ tau + _cross(com_b, Q)
         return Q, T
 
     def _torques(self, ans: Answer) -> np.ndarray:
@@ -378,6 +393,7 @@ class Simulator:
         t_wall0 = time.monotonic()
         self.fell = False
         self.fall_time = None
+        self.refreshes = 0
         for k in range(n_steps):
             mujoco.mj_step1(m, d)
             t = d.time
@@ -394,7 +410,15 @@ class Simulator:
                 if self.seq - self.last.seq > opt.realtime_max_lag:
                     missed = True
             else:
-                a = self.fin.wait_for(self.seq, opt.lockstep_timeout_s)
+                first = self.seq
+                a = self.fin.wait_for(first, min(opt.lockstep_refresh_s, opt.lockstep_timeout_s))
+                while a is None and time.monotonic() - w0 < opt.lockstep_timeout_s:
+                    # the node is late (a stall, CPU contention): same state, new sequence
+                    # number and stamp, so the node never sees it as stale
+                    self.seq += 1
+                    self.refreshes += 1
+                    self.out.republish(self.seq)
+                    a = self.fin.wait_for(first, opt.lockstep_refresh_s)
                 if a is None:
                     missed = True
                     consecutive += 1
@@ -415,7 +439,8 @@ class Simulator:
                     mujoco.mj_jac(m, d, self._jacp, None, per[i][0], int(self.foot_body[i]))
                     v = self._jacp @ d.qvel
                     n = per[i][1]
-                    slip[i] = np.linalg.norm(v - (v @ n) * n)
+                    vt = v - (v @ n) * n
+                    slip[i] = math.sqrt(vt @ vt)
             mujoco.mj_step2(m, d)
             F_real_w = self._foot_force(lists)
             # record
@@ -435,15 +460,17 @@ class Simulator:
                 if self._stance[i]:
                     n = per[i][1]
                     fn = F_real_w[i] @ n
-                    ft = np.linalg.norm(F_real_w[i] - fn * n)
-                    rec.util_real[j, i] = ft / (per[i][2] * fn) if fn > 1e-6 else 0.0
+                    rec.normal_real[j, i] = fn
+                    ft = F_real_w[i] - fn * n
+                    # below 0.2 N the ratio means little (a foot about to lift)
+                    rec.util_real[j, i] = math.sqrt(ft @ ft) / (per[i][2] * fn) if fn > 0.2 else 0.0
             rec.mu[j] = self._mu
             rec.slip_speed[j] = slip
             rec.residual_f[j] = ans.residual_force
             rec.residual_t[j] = ans.residual_torque
             rec.wrench_f[j] = self._Q
             rec.status[j] = ans.status
-            rec.lag[j] = self.seq - ans.seq
+            rec.lag[j] = max(self.seq - ans.seq, 0)
             rec.wait_s[j] = wait
             rec.missed[j] = missed
             rec.k += 1

@@ -95,6 +95,13 @@ class ContactStateOut:
         m.stamp_ns = time.monotonic_ns()
         self._pub.publish(m)
 
+    def republish(self, seq: int) -> None:
+        """The last state again under a new sequence number and a fresh stamp (lockstep: keeps
+        the node's input fresh while it is late, so a stall never makes it stale)."""
+        self._msg.sequence = seq
+        self._msg.stamp_ns = time.monotonic_ns()
+        self._pub.publish(self._msg)
+
     def close(self) -> None:
         self._pub.close()
 

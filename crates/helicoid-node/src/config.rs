@@ -130,10 +130,11 @@ impl Default for ControlConfig {
     }
 }
 
-/// Friction and limits shared by every leg unless the leg overrides them.
+/// Friction and limits shared by every contact unless the contact overrides them
+/// (`legs.defaults` of the node, `defaults` of a `helicoid solve` scenario).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct LegDefaults {
+pub struct ContactDefaults {
     /// Friction coefficient μ, in (0, 10]. Live.
     pub mu: f64,
     /// Friction safety factor s, in (0, 1]. Live.
@@ -144,9 +145,39 @@ pub struct LegDefaults {
     pub normal_max: f64,
 }
 
-impl Default for LegDefaults {
+impl Default for ContactDefaults {
     fn default() -> Self {
-        LegDefaults { mu: 0.6, friction_safety: 0.9, normal_min: 2.0, normal_max: 150.0 }
+        ContactDefaults { mu: 0.6, friction_safety: 0.9, normal_min: 2.0, normal_max: 150.0 }
+    }
+}
+
+/// Per-contact overrides of [`ContactDefaults`]: μ, safety, normal_min, normal_max.
+pub type Overrides = [Option<f64>; 4];
+
+impl ContactDefaults {
+    /// A contact with these defaults under `overrides`, validated (`index` labels
+    /// errors; the normal is normalised).
+    pub fn contact(
+        &self,
+        index: usize,
+        name: Name,
+        position: nalgebra::Vector3<f64>,
+        normal: nalgebra::Vector3<f64>,
+        in_contact: bool,
+        overrides: Overrides,
+    ) -> Result<Contact, helicoid::InputError> {
+        let [mu, friction_safety, normal_min, normal_max] = overrides;
+        Contact {
+            name,
+            position,
+            normal,
+            mu: mu.unwrap_or(self.mu),
+            friction_safety: friction_safety.unwrap_or(self.friction_safety),
+            normal_min: normal_min.unwrap_or(self.normal_min),
+            normal_max: normal_max.unwrap_or(self.normal_max),
+            in_contact,
+        }
+        .validated(index)
     }
 }
 
@@ -176,7 +207,7 @@ pub struct LegConfig {
 pub struct LegsConfig {
     /// Defaults for every leg.
     #[serde(default)]
-    pub defaults: LegDefaults,
+    pub defaults: ContactDefaults,
     /// The legs in payload order (contact i of the input is leg i): 1 to 8 of them.
     pub list: Vec<LegConfig>,
 }
@@ -315,17 +346,9 @@ impl NodeConfig {
                     key: format!("{key}.name"),
                     message: format!("longer than {} bytes", helicoid::contact::NAME_CAPACITY),
                 })?;
-                let c = Contact {
-                    name,
-                    position: nalgebra::Vector3::zeros(),
-                    normal: nalgebra::Vector3::z(),
-                    mu: leg.mu.unwrap_or(d.mu),
-                    friction_safety: leg.friction_safety.unwrap_or(d.friction_safety),
-                    normal_min: leg.normal_min.unwrap_or(d.normal_min),
-                    normal_max: leg.normal_max.unwrap_or(d.normal_max),
-                    in_contact: true,
-                };
-                c.validated(i).map_err(|e| ConfigError::Invalid { key: format!("{key} ({})", leg.name), message: strip_site(e, i) })
+                let overrides = [leg.mu, leg.friction_safety, leg.normal_min, leg.normal_max];
+                d.contact(i, name, nalgebra::Vector3::zeros(), nalgebra::Vector3::z(), true, overrides)
+                    .map_err(|e| ConfigError::Invalid { key: format!("{key} ({})", leg.name), message: strip_site(e, i) })
             })
             .collect()
     }

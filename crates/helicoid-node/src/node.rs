@@ -105,7 +105,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let reload_stop = Arc::new(AtomicBool::new(false));
     let reloader = match &opts.config_path {
         Some(p) => Some(
-            reload::spawn(Watcher::new(p.clone(), cfg.clone()), live_in, Arc::clone(&counters), Arc::clone(&reload_stop))
+            reload::spawn(Watcher::new(p.clone(), cfg.clone()), live_in, Arc::clone(&counters), Some(ros.logger()), Arc::clone(&reload_stop))
                 .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
         ),
         None => None,

@@ -5,6 +5,7 @@
 //! with one log line and counted, and the previous configuration stays active.
 
 use crate::config::{Live, NodeConfig};
+use crate::ros::{LogLevel, RosLogger};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -101,11 +102,12 @@ impl Watcher {
 }
 
 /// Runs the watcher until `stop`: valid live changes go to `live_in`, every outcome
-/// is logged with tracing and counted in `counters`.
+/// is logged with tracing and to `/rosout` through `rosout`, and counted in `counters`.
 pub fn spawn(
     mut watcher: Watcher,
     mut live_in: triple_buffer::Input<Live>,
     counters: Arc<ReloadCounters>,
+    rosout: Option<RosLogger>,
     stop: Arc<AtomicBool>,
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
     std::thread::Builder::new().name("helicoid-reload".into()).spawn(move || {
@@ -114,11 +116,18 @@ pub fn spawn(
                 (Outcome::Applied, Some(live)) => {
                     live_in.write(live);
                     counters.applied.fetch_add(1, Ordering::Relaxed);
-                    tracing::info!("config {} reloaded: live parameters updated", watcher.path.display());
+                    let line = format!("config {} reloaded: live parameters updated", watcher.path.display());
+                    tracing::info!("{line}");
+                    if let Some(l) = &rosout {
+                        l.log(LogLevel::Info, line);
+                    }
                 }
                 (Outcome::Rejected(line), _) => {
                     counters.rejected.fetch_add(1, Ordering::Relaxed);
                     tracing::warn!("{line}");
+                    if let Some(l) = &rosout {
+                        l.log(LogLevel::Warn, line);
+                    }
                 }
                 _ => {}
             }

@@ -8,7 +8,8 @@
 //! assert_eq!(w.force.z, 30.0);
 //! ```
 
-use helicoid::{Contact, ContactSet, InputError, Name, Site, Wrench};
+use crate::config::ContactDefaults;
+use helicoid::{ContactSet, InputError, Name, Site, Wrench};
 use helicoid_qp::AllocatorConfig;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -63,26 +64,6 @@ pub struct WrenchSpec {
     pub torque: [f64; 3],
 }
 
-/// Per-contact defaults; each contact may override any of them.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ContactDefaults {
-    /// Friction coefficient μ, in (0, 10]. Default 0.5.
-    pub mu: f64,
-    /// Friction safety factor s, in (0, 1]. Default 1.
-    pub friction_safety: f64,
-    /// Lowest normal force in stance, N, ≥ 0. Default 0.
-    pub normal_min: f64,
-    /// Highest normal force in stance, N, ≥ normal_min. Default 1000.
-    pub normal_max: f64,
-}
-
-impl Default for ContactDefaults {
-    fn default() -> Self {
-        ContactDefaults { mu: 0.5, friction_safety: 1.0, normal_min: 0.0, normal_max: 1000.0 }
-    }
-}
-
 /// One contact of a scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -117,7 +98,7 @@ pub struct ContactSpec {
 pub struct Scenario {
     /// What the contact forces must exert on the body.
     pub wrench: WrenchSpec,
-    /// Defaults for every contact.
+    /// Defaults for every contact (the node's: μ 0.6, safety 0.9, 2 to 150 N).
     #[serde(default)]
     pub defaults: ContactDefaults,
     /// The contacts, in output order.
@@ -156,16 +137,11 @@ impl Scenario {
             let where_ = format!("contacts[{i}] ({}): ", c.name);
             let invalid = |source| ScenarioError::Invalid { where_: where_.clone(), source };
             let name = Name::new(&c.name).ok_or(invalid(InputError::NameTooLong { site: Site::Contact(i) }))?;
-            let contact = Contact {
-                name,
-                position: Vector3::from(c.position),
-                normal: Vector3::from(c.normal.unwrap_or([0.0, 0.0, 1.0])),
-                mu: c.mu.unwrap_or(d.mu),
-                friction_safety: c.friction_safety.unwrap_or(d.friction_safety),
-                normal_min: c.normal_min.unwrap_or(d.normal_min),
-                normal_max: c.normal_max.unwrap_or(d.normal_max),
-                in_contact: c.in_contact.unwrap_or(true),
-            };
+            let overrides = [c.mu, c.friction_safety, c.normal_min, c.normal_max];
+            let normal = Vector3::from(c.normal.unwrap_or([0.0, 0.0, 1.0]));
+            let contact = d
+                .contact(i, name, Vector3::from(c.position), normal, c.in_contact.unwrap_or(true), overrides)
+                .map_err(invalid)?;
             set.push(contact).map_err(invalid)?;
         }
         let w = Wrench::new(Vector3::from(self.wrench.force), Vector3::from(self.wrench.torque));

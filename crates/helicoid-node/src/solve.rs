@@ -87,7 +87,8 @@ pub fn solve_file(path: &Path) -> Result<SolveOutput, ScenarioError> {
     solve(&scenario)
 }
 
-/// Runs one allocation of `scenario`.
+/// Runs one allocation of `scenario` (after a warm-up allocation of the same
+/// problem, so that the reported time is the steady-state time of the node).
 pub fn solve(scenario: &Scenario) -> Result<SolveOutput, ScenarioError> {
     let (set, w) = scenario.build::<CAPACITY>()?;
     let mut alloc: Allocator<CAPACITY> =
@@ -96,7 +97,11 @@ pub fn solve(scenario: &Scenario) -> Result<SolveOutput, ScenarioError> {
             other => ScenarioError::Read { path: "solver".into(), source: std::io::Error::other(other.to_string()) },
         })?;
     let mut out: Allocation<CAPACITY> = Allocation::default();
-    let report = alloc.allocate(&set, &w, &mut out).map_err(|source| ScenarioError::Invalid { where_: String::new(), source })?;
+    let invalid = |source| ScenarioError::Invalid { where_: String::new(), source };
+    // One allocation to warm caches and page in the solver, as the node does before
+    // its loop starts; the second is reported, as a tick of the running node would be.
+    alloc.allocate(&set, &w, &mut out).map_err(invalid)?;
+    let report = alloc.allocate(&set, &w, &mut out).map_err(invalid)?;
     Ok(output(&set, &out, &report))
 }
 

@@ -302,3 +302,45 @@ fn check_config_validates_offline() {
 fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
+
+/// iceoryx2 publisher (this test) → `helicoid run` → a ros2-client subscriber on
+/// `/foot_forces` (this test, its own DDS participant).
+#[test]
+fn foot_forces_reach_a_ros2_client_subscriber() {
+    use helicoid_msgs::{FootForces, RosMessage};
+    use ros2_client::{dds::rustdds::DomainParticipantBuilder, Context, Name as RosName, NodeName, NodeOptions, QosProfile};
+    const DOMAIN: u16 = 64;
+    let participant = DomainParticipantBuilder::new(DOMAIN).with_only_networks([std::net::Ipv4Addr::LOCALHOST]).build().unwrap();
+    let ctx = Context::from_domain_participant(participant).unwrap();
+    let mut ros = ctx.new_node(NodeName::new("/", "e2e_listener").unwrap(), NodeOptions::new().enable_rosout(false)).unwrap();
+    let qos = QosProfile::subscription_default().reliability_best_effort().history(ros2_client::qos::History::KeepLast { depth: 32 });
+    let topic = ros.create_topic(&RosName::new("/", "foot_forces").unwrap(), FootForces::type_name(), &qos).unwrap();
+    let sub = ros.create_subscription::<FootForces>(&topic, Some(qos)).unwrap();
+
+    let node = Node::start("ros", DOMAIN, DEFAULT);
+    let mut out = output(&node);
+    let p = publisher(&node);
+    let mut seq = 0;
+    let mut got: Vec<FootForces> = vec![];
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < deadline && got.iter().filter(|m| m.status == FootForces::STATUS_FAST_PATH).count() < 20 {
+        drive(&p, &mut out, &mut seq, 10.0, Duration::from_millis(10));
+        while let Ok(Some((m, _))) = sub.take() {
+            got.push(m);
+        }
+    }
+    let served: Vec<_> = got.iter().filter(|m| m.status == FootForces::STATUS_FAST_PATH).collect();
+    assert!(served.len() >= 20, "{} FootForces received over DDS", got.len());
+    let m = served.last().unwrap();
+    assert_eq!(m.header.frame_id, "base_link");
+    assert_eq!(m.contacts.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["lf", "lm", "lr", "rf", "rm", "rr"]);
+    let fy: f64 = m.contacts.iter().map(|c| c.force.y).sum();
+    let fz: f64 = m.contacts.iter().map(|c| c.force.z).sum();
+    assert!((fy - 10.0).abs() < 1e-6 && (fz - 196.2).abs() < 1e-6, "{fy} {fz}");
+    assert!(m.input_sequence > 0 && m.input_sequence <= seq);
+    let prefix = node.prefix.clone();
+    let (code, err) = node.stop();
+    drop((p, out));
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{err}");
+}

@@ -148,18 +148,7 @@ struct NullSpace {
 impl NullSpace {
     fn settings() -> DefaultSettings<f64> {
         // The same tuned settings as the allocator's defaults.
-        let s = AllocatorConfig::default().solver;
-        DefaultSettingsBuilder::default()
-            .verbose(false)
-            .presolve_enable(false)
-            .input_sparse_dropzeros(false)
-            .max_iter(s.max_iter)
-            .tol_feas(s.tol_feas)
-            .tol_gap_abs(s.tol_gap_abs)
-            .tol_gap_rel(s.tol_gap_rel)
-            .iterative_refinement_enable(s.iterative_refinement)
-            .build()
-            .unwrap()
+        helicoid_qp::clarabel_settings(&AllocatorConfig::default().solver)
     }
 
     /// Rows: per contact 2 limit rows then 3 cone rows; A dense (5n × m).

@@ -167,7 +167,13 @@ pub struct Allocator<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
 }
 
 fn settings(config: &AllocatorConfig) -> DefaultSettings<f64> {
-    let s = &config.solver;
+    clarabel_settings(&config.solver)
+}
+
+/// The Clarabel settings of `s`, with presolve and zero-dropping off so that data can
+/// be updated in place and verbose output off. Public for benchmarks that build their
+/// own Clarabel programs with the allocator's settings.
+pub fn clarabel_settings(s: &crate::SolverConfig) -> DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
         .verbose(false)
         .presolve_enable(false)

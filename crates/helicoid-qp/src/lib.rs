@@ -49,6 +49,6 @@ mod allocator;
 pub mod cone;
 mod config;
 
-pub use allocator::{Allocation, Allocator, Report, SetupError, Stage, Status};
+pub use allocator::{clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, Status};
 pub use clarabel::solver::SolverStatus;
 pub use config::{AllocatorConfig, ConfigError, SolverConfig, WrenchPriorities};

@@ -213,14 +213,17 @@ struct Setup {
     node: Node,
     // Keeps the participant alive for as long as the node (the node holds it too).
     _context: Context,
-    foot_forces: ros2_client::dds::rustdds::Topic,
+    // Published by reference (see `run`): `&'static` here, shortened per call by
+    // covariance, so that the message is serialised straight from the reused buffer.
+    foot_forces: Publisher<&'static FootForces>,
     diagnostics: Publisher<DiagnosticArray>,
     markers: Publisher<MarkerArray>,
     logger_name: String,
     fq_name: String,
 }
 
-/// QoS of diagnostics and markers: reliable without ever blocking, keep last 1... 10.
+/// QoS of diagnostics and markers: reliable without ever blocking (`WhenFull::Fail`),
+/// volatile, keep last `depth`.
 fn side_qos(depth: usize) -> QosProfile {
     QosProfile::subscription_default()
         .history(History::KeepLast { depth })
@@ -259,9 +262,12 @@ fn setup(cfg: &RosConfig, domain_id: u16, localhost: bool) -> Result<Setup, RosE
     let markers_name = topic_name("markers_topic", &cfg.markers_topic)?;
 
     let ff_qos = cfg.foot_forces_qos.profile();
-    let foot_forces = node
+    let ff_topic = node
         .create_topic(&ff_name, FootForces::type_name(), &ff_qos)
         .map_err(|e| create_err(format!("topic {}", cfg.foot_forces_topic), e))?;
+    let foot_forces = node
+        .create_publisher(&ff_topic, Some(ff_qos))
+        .map_err(|e| create_err(format!("publisher {}", cfg.foot_forces_topic), e))?;
     let diag_topic = node
         .create_topic(&diag_name, DiagnosticArray::type_name(), &side_qos(1))
         .map_err(|e| create_err(format!("topic {}", cfg.diagnostics_topic), e))?;
@@ -462,9 +468,9 @@ fn run(
     counters: &Counters,
 ) {
     let Setup {
-        mut node,
+        node,
         _context: context,
-        foot_forces,
+        foot_forces: ff_pub,
         diagnostics: diag_pub,
         markers: markers_pub,
         logger_name,
@@ -473,14 +479,8 @@ fn run(
     let mut fill = FootForcesFill::new(&cfg.frame_id, legs);
     // The message is filled in place and published by reference: a `Publisher<&FootForces>`
     // serialises straight from it (no clone, no per-tick allocation of our own).
-    let ff_pub: Publisher<&FootForces> =
-        match node.create_publisher(&foot_forces, Some(cfg.foot_forces_qos.profile())) {
-            Ok(p) => p,
-            Err(e) => {
-                tracing::error!(error = %e, "cannot create the FootForces publisher");
-                return;
-            }
-        };
+    // `Publisher<M>` is covariant in `M`, so the `&'static` publisher serves short borrows.
+    let ff: &Publisher<&FootForces> = &ff_pub;
     let mut diag = DiagnosticsBuilder::new(
         &fq_name,
         period(cfg.diagnostics_rate_hz).max(Duration::from_secs(1)),
@@ -499,7 +499,9 @@ fn run(
     let markers_period = period(cfg.markers_rate_hz);
     let start = Instant::now();
     let mut next_ff = start;
-    let mut next_diag = start;
+    // The first report after one period: at start the loop has not ticked yet, which
+    // would read as an ERROR.
+    let mut next_diag = start + diag_period;
     let mut next_markers = start;
     let mut pending = false;
     let mut errors = ErrorReport {
@@ -548,7 +550,7 @@ fn run(
                      configured names are published"
                 );
             }
-            match ff_pub.publish(fill.msg()) {
+            match ff.publish(fill.msg()) {
                 Ok(()) => {
                     counters.foot_forces.fetch_add(1, Ordering::Relaxed);
                 }

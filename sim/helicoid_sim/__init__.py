@@ -1,0 +1,1 @@
+"""helicoid's reference hexapod simulator (MuJoCo): see sim/README.md."""

@@ -1,0 +1,117 @@
+"""Command line of the reference simulator.
+
+    python sim/run.py --scenario walk_flat                # one scenario, lockstep, DDS
+    python sim/run.py --all --compare --out out/sim       # every scenario, cones vs eq-only
+    python sim/run.py --list
+
+Each scenario runs against its own freshly started node (``target/release/helicoid``,
+config/hexapod.yaml with a unique iceoryx2 prefix, the DDS domain of --domain-id /
+ROS_DOMAIN_ID, loopback-only DDS). Prints the summary table(s); writes summary.md,
+results.json, node logs and PNG plots to --out. Exit status: 0, or 1 when --check finds a
+failed criterion (a fall, missed answers, slip or force error over the thresholds of
+``checks``), 2 on bad arguments or when the node could not be run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+from . import checks
+from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeError
+from .runner import RunSettings, run_suite, write_outputs
+from .scenarios import DEFAULT_SET, all_scenarios, shortened
+from .simulator import SimOptions
+
+
+def main(argv=None) -> int:
+    scs = all_scenarios()
+    p = argparse.ArgumentParser(prog="python sim/run.py", description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", "-s", action="append", choices=sorted(scs),
+                   help="scenario to run (repeatable)")
+    p.add_argument("--all", action="store_true",
+                   help=f"the issue's scenarios: {', '.join(DEFAULT_SET)}")
+    p.add_argument("--extra", action="store_true", help="with --all: also walk_blocks")
+    p.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    p.add_argument("--compare", action="store_true",
+                   help="also run each scenario with the equilibrating forces alone "
+                        "(allocator.friction_cones: false) and print both side by side")
+    p.add_argument("--eq-only", action="store_true", help="run only the equilibrating-forces baseline")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--transport", choices=("dds", "iceoryx2"), default="dds",
+                   help="where the forces come from: ROS 2 /foot_forces over Cyclone DDS "
+                        "(default) or the node's iceoryx2 mirror")
+    p.add_argument("--duration", type=float, default=None, help="override every scenario's duration, s")
+    p.add_argument("--out", default=None, help="output folder (summary, plots, logs)")
+    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--domain-id", type=int, default=None,
+                   help="DDS domain (default: ROS_DOMAIN_ID, else 0)")
+    p.add_argument("--node", default=DEFAULT_BINARY, help="the helicoid binary")
+    p.add_argument("--config", default=DEFAULT_CONFIG, help="node configuration to start from")
+    p.add_argument("--no-mu-override", action="store_true",
+                   help="do not send the terrain's true mu; the node uses its configured mu")
+    p.add_argument("--contact-damping", type=float, default=1000.0, metavar="B",
+                   help="MuJoCo contact damping b in 1/s (solref -k -b, k MuJoCo's default "
+                        "stiffness); default 1000 = 1/timestep; 0: MuJoCo's default solref "
+                        "0.02 1 (b = 105/s, rolling stance feet creep)")
+    p.add_argument("--check", action="store_true",
+                   help="exit 1 when a run with the friction-cone stage fails a criterion")
+    a = p.parse_args(argv)
+
+    if a.list:
+        for sc in scs.values():
+            print(f"{sc.name:12s} {sc.duration:5.1f} s  {sc.description}  [{sc.terrain.describe()}]")
+        return 0
+    names = list(a.scenario or [])
+    if a.all:
+        names = list(DEFAULT_SET) + (["walk_blocks"] if a.extra else []) + [n for n in names if n not in DEFAULT_SET]
+    if not names:
+        p.error("give --scenario NAME (repeatable), --all or --list")
+    chosen = [scs[n] for n in dict.fromkeys(names)]
+    if a.duration is not None:
+        if not a.duration > 0:
+            p.error("--duration must be > 0")
+        chosen = [shortened(sc, a.duration) for sc in chosen]
+    domain = a.domain_id if a.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    if not 0 <= domain <= 232:
+        p.error("--domain-id in 0..232")
+    variants = ["eq"] if a.eq_only else (["cones", "eq"] if a.compare else ["cones"])
+    out = a.out
+    if out is None and not a.no_plots:
+        out = os.path.join("out", "sim", time.strftime("%Y%m%d-%H%M%S"))
+    settings = RunSettings(transport=a.transport, mode=a.mode, domain_id=domain, binary=a.node,
+                           config=a.config, out_dir=out, plots=not a.no_plots,
+                           options=SimOptions(mu_override=not a.no_mu_override,
+                                              contact_damping=a.contact_damping if a.contact_damping > 0 else None))
+    t0 = time.monotonic()
+    try:
+        results = run_suite(chosen, variants, settings)
+    except NodeError as e:
+        print(f"sim: {e}", file=sys.stderr)
+        return 2
+    except RuntimeError as e:
+        print(f"sim: {e}", file=sys.stderr)
+        return 2
+    text = write_outputs(results, settings, chosen)
+    print()
+    print(text)
+    if out:
+        print(f"outputs in {out}/ (summary.md, results.json, *.png, node logs); "
+              f"{time.monotonic() - t0:.0f} s wall")
+    rc = 0
+    if a.check:
+        for v, rs in results.items():
+            for name, r in rs.items():
+                failures = checks.failures(name, r.metrics, variant=v, mode=a.mode)
+                for f in failures:
+                    print(f"CHECK FAILED: {v} {name}: {f}")
+                    rc = 1
+        if rc == 0:
+            print("checks passed")
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

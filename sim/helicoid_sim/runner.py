@@ -1,0 +1,150 @@
+"""Running scenarios against the node: one fresh, isolated node process per scenario and
+variant ("cones": the shipped allocator; "eq": ``allocator.friction_cones: false``, the
+equilibrating forces alone)."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional, Sequence
+
+from . import metrics
+from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeProcess, unique_prefix
+from .scenarios import Scenario
+from .simulator import SimOptions, Simulator
+from .transport import ContactStateOut, DdsForcesIn, make_forces_in
+from .model import LEGS
+
+VARIANTS = {"cones": True, "eq": False}
+VARIANT_LABEL = {"cones": "friction cones (shipped)", "eq": "equilibrating forces only"}
+
+
+@dataclass
+class RunSettings:
+    transport: str = "dds"  # or "iceoryx2"
+    mode: str = "lockstep"  # or "realtime"
+    domain_id: int = 0
+    binary: str = DEFAULT_BINARY
+    config: str = DEFAULT_CONFIG
+    out_dir: Optional[str] = None
+    plots: bool = True
+    options: SimOptions = field(default_factory=SimOptions)
+    node_extra: Dict[str, object] = field(default_factory=dict)
+    log: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True)
+
+
+@dataclass
+class RunResult:
+    scenario: str
+    variant: str
+    metrics: Dict[str, float]
+    recorder: object
+    node_stats: Dict[str, float]
+    warmup_s: float
+    plot: Optional[str] = None
+
+
+class Session:
+    """Shares one DDS reader (and the sequence counter) across the runs of a process."""
+
+    def __init__(self, settings: RunSettings):
+        self.s = settings
+        self.seq = 0
+        self._dds: Optional[DdsForcesIn] = None
+        if settings.out_dir:
+            os.makedirs(settings.out_dir, exist_ok=True)
+
+    def _forces_in(self, prefix: str):
+        if self.s.transport == "dds":
+            if self._dds is None:
+                self._dds = DdsForcesIn(LEGS, self.s.domain_id)
+            return self._dds, False
+        return make_forces_in(self.s.transport, LEGS, prefix, self.s.domain_id), True
+
+    def run(self, sc: Scenario, variant: str = "cones") -> RunResult:
+        s = self.s
+        prefix = unique_prefix(f"{sc.name}_{variant}")
+        workdir = s.out_dir or None
+        log_path = os.path.join(s.out_dir, f"node_{variant}_{sc.name}.log") if s.out_dir else None
+        node = NodeProcess(s.binary, s.config, domain_id=s.domain_id, prefix=prefix,
+                           friction_cones=VARIANTS[variant], extra=s.node_extra,
+                           log_path=log_path, workdir=workdir)
+        opts = s.options
+        opts.mode = s.mode
+        with node:
+            out = ContactStateOut(len(LEGS), prefix=prefix)
+            fin, own = self._forces_in(prefix)
+            try:
+                sim = Simulator(sc, out, fin, opts, seq_start=self.seq)
+                warm = sim.warmup()
+                t0 = time.monotonic()
+                rec = sim.run()
+                self.seq = sim.seq
+            finally:
+                out.close()
+                if own:
+                    fin.close()
+        stats = node.stats
+        m = metrics.summarise(rec, sim.m.opt.timestep, sim.fell, sim.wall_s, stats, s.mode)
+        m["refreshes"] = int(getattr(sim, "refreshes", 0))
+        res = RunResult(sc.name, variant, m, rec, stats, warm)
+        s.log(f"  {variant:5s} {sc.name:12s} {m['sim_s']:5.1f} s simulated in {m['wall_s']:5.1f} s"
+              f" (warm-up {warm:.1f} s): slip {m['slip_mm']:.2f} mm, max util {m['util_cmd']:.2f},"
+              f" F err mean {m['ferr_mean_N']:.3f} N, misses {m['misses']} (late answers re-asked {m['refreshes']}),"
+              f" falls {m['fell']}")
+        if s.plots and s.out_dir:
+            from .plots import run_plot
+
+            res.plot = run_plot(rec, sim.m.opt.timestep,
+                                f"{sc.name} ({VARIANT_LABEL[variant]}): {sc.description}",
+                                os.path.join(s.out_dir, f"{variant}_{sc.name}.png"))
+        return res
+
+    def close(self) -> None:
+        if self._dds is not None:
+            self._dds.close()
+            self._dds = None
+
+
+def run_suite(scenarios: Sequence[Scenario], variants: Sequence[str], settings: RunSettings):
+    """Runs every scenario for every variant; returns {variant: {scenario: RunResult}}."""
+    session = Session(settings)
+    results: Dict[str, Dict[str, RunResult]] = {v: {} for v in variants}
+    try:
+        for v in variants:
+            settings.log(f"== {VARIANT_LABEL[v]} ({settings.mode}, forces over {settings.transport}) ==")
+            for sc in scenarios:
+                results[v][sc.name] = session.run(sc, v)
+    finally:
+        session.close()
+    return results
+
+
+def write_outputs(results, settings: RunSettings, scenarios: Sequence[Scenario]) -> str:
+    """Tables (printed and in summary.md), results.json, comparison plot."""
+    parts = []
+    desc = "\n".join(f"- `{sc.name}`: {sc.description}" for sc in scenarios)
+    for v, rs in results.items():
+        parts.append(f"### {VARIANT_LABEL[v]} ({settings.mode}, /foot_forces over {settings.transport})\n\n"
+                     + metrics.summary_table({n: r.metrics for n, r in rs.items()}))
+    if "cones" in results and "eq" in results:
+        parts.append("### side by side: friction cones vs equilibrating forces only\n\n" +
+                     metrics.comparison_table({n: r.metrics for n, r in results["cones"].items()},
+                                              {n: r.metrics for n, r in results["eq"].items()}))
+    text = "\n\n".join(parts) + "\n\nScenarios:\n" + desc + "\n"
+    if settings.out_dir:
+        with open(os.path.join(settings.out_dir, "summary.md"), "w") as f:
+            f.write(text)
+        with open(os.path.join(settings.out_dir, "results.json"), "w") as f:
+            json.dump({v: {n: {"metrics": r.metrics, "node": r.node_stats, "warmup_s": r.warmup_s}
+                           for n, r in rs.items()} for v, rs in results.items()}, f, indent=1)
+        if settings.plots and "cones" in results and "eq" in results:
+            from .plots import comparison_plot
+
+            comparison_plot({n: r.recorder for n, r in results["cones"].items()},
+                            {n: r.recorder for n, r in results["eq"].items()}, 0.001,
+                            os.path.join(settings.out_dir, "comparison_slip.png"))
+    return text
