@@ -11,15 +11,19 @@ use helicoid_node::controller::Controller;
 use helicoid_node::node::fill_setpoints;
 use helicoid_node::result::{OutputStatus, TickResult};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-static COUNTING: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    /// Counting is on only on the test's thread, between the marks around the tick:
+    /// the test harness and iceoryx2's own threads allocate elsewhere.
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if COUNTING.with(|c| c.get()) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.alloc(l) }
@@ -28,7 +32,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if COUNTING.with(|c| c.get()) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.realloc(p, l, n) }
@@ -84,13 +88,13 @@ fn the_tick_allocates_only_what_is_documented() {
     let mut publishes = 0usize;
     let mut tick = |k: usize, counting: bool, solves: &mut usize, publishes: &mut usize| {
         publisher.publish(&inputs[k]).unwrap(); // the test's publisher, not the tick
-        COUNTING.store(counting, Ordering::Relaxed);
+        COUNTING.with(|c| c.set(counting));
         let sample = sub.latest().unwrap();
         ctrl.step(sample.as_ref(), 1_000_000 * (k as u64 + 1), 0, &mut result);
         fill_setpoints(&result, &mut setpoints);
         out_pub.publish(&setpoints).unwrap();
         slot_in.write(result);
-        COUNTING.store(false, Ordering::Relaxed);
+        COUNTING.with(|c| c.set(false));
         if counting {
             *publishes += 1;
             if result.iterations > 0 && result.status != OutputStatus::RejectedInput {

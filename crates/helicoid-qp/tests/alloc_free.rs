@@ -10,16 +10,27 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Only the test's own thread is counted: the test harness allocates on others.
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNTED.with(|c| c.get()) {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -44,6 +55,7 @@ fn hexapod(mu: [f64; 6]) -> ContactSet {
 fn fast_path_allocates_nothing_and_a_solve_little() {
     let mut cfg = AllocatorConfig::default();
     cfg.time_budget_us = 1e6;
+    COUNTED.with(|c| c.set(true));
     let mut alloc: Allocator = Allocator::new(&cfg).unwrap();
     let mut out = Allocation::default();
     let stand = hexapod([0.6; 6]);
