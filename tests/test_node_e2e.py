@@ -37,23 +37,27 @@ class Node:
         cfg = tmp_path / "node.yaml"
         cfg.write_text(CONFIG.replace("ipc:\n", f"ipc:\n  prefix: {self.prefix}\n"))
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOCALHOST_ONLY="1")
+        # stderr to a file: an unread pipe could fill up and stall the node's logging.
+        self.log_path = tmp_path / "stderr.log"
+        self.log = open(self.log_path, "w")
         self.proc = subprocess.Popen(
             [str(BIN), "run", "--config", str(cfg)],
             env=env,
             stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
+            stderr=self.log,
         )
 
     def stop(self):
         self.proc.send_signal(signal.SIGTERM)
         try:
-            _, err = self.proc.communicate(timeout=15)
+            self.proc.wait(timeout=15)
         except subprocess.TimeoutExpired:
             self.proc.kill()
-            _, err = self.proc.communicate()
-            pytest.fail(f"node did not stop on SIGTERM: {err[-2000:]}")
-        return self.proc.returncode, err
+            self.proc.wait()
+            self.log.close()
+            pytest.fail(f"node did not stop on SIGTERM: {self.log_path.read_text()[-2000:]}")
+        self.log.close()
+        return self.proc.returncode, self.log_path.read_text()
 
 
 def _with_prefix(cfg, prefix):

@@ -6,8 +6,8 @@
 //! - no sample yet: `no_input`, zero forces;
 //! - a valid sample with an advancing sequence number: allocate;
 //! - an invalid sample (bad version, count, non-finite or absurd values, a stamp from
-//!   the future): `rejected_input`, the last good answer is repeated, the sample is
-//!   counted and never used;
+//!   the future): `rejected_input` until a valid sample arrives, the last good answer
+//!   is repeated, the sample is counted and never used;
 //! - a sample whose sequence does not advance: ignored and counted as stale — unless
 //!   the input has timed out, when it is taken as a restarted publisher;
 //! - no fresh sample for `input_timeout_ms` (or a sample older than that by its
@@ -91,6 +91,8 @@ pub struct Controller {
     /// Local time the last valid sample was taken, ns.
     last_rx_ns: u64,
     last_sequence: Option<u64>,
+    /// The newest sample was rejected: `rejected_input` until a valid one arrives.
+    newest_rejected: bool,
     counters: Counters,
     /// The last fault in full, for logs outside the real-time thread.
     pub last_fault: Option<SampleFault>,
@@ -110,6 +112,7 @@ impl Controller {
             last_good: None,
             last_rx_ns: 0,
             last_sequence: None,
+            newest_rejected: false,
             counters: Counters::default(),
             last_fault: None,
         })
@@ -151,6 +154,7 @@ impl Controller {
                         self.last_good = Some(*out);
                         self.last_rx_ns = now_ns;
                         self.last_sequence = Some(s.sequence);
+                        self.newest_rejected = false;
                         return;
                     }
                     Err(f) => {
@@ -166,6 +170,8 @@ impl Controller {
             }
         }
         // No fresh, valid sample this tick.
+        rejected |= self.newest_rejected;
+        self.newest_rejected = rejected;
         let Some(good) = self.last_good else {
             *out = TickResult { status: if rejected { OutputStatus::RejectedInput } else { OutputStatus::NoInput }, ..TickResult::default() };
             self.fill_legs(out);
@@ -450,6 +456,13 @@ mod tests {
             assert!(finite(&out));
         }
         assert_eq!(c.counters().rejected, bad.len() as u64);
+        // The status stays until a valid sample arrives.
+        c.step(None, 12 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::RejectedInput);
+        c.step(Some(&sample(&s, 20, 13 * MS)), 13 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::FastPath);
+        c.step(None, 14 * MS, 0, &mut out);
+        assert_eq!(out.status, OutputStatus::FastPath);
     }
 
     #[test]

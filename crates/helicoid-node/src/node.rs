@@ -134,7 +134,9 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     if let Some(r) = reloader {
         let _ = r.join();
     }
-    ros_stop.store(true, Ordering::Relaxed);
+    // The loop's final result is already in the slot; Release pairs with the ROS
+    // thread's Acquire so that it sees it.
+    ros_stop.store(true, Ordering::Release);
     ros.join()?;
     if let (Some(path), Some(trace)) = (&opts.trace_path, trace) {
         write_trace(path, &trace).map_err(|e| NodeError::Thread(format!("trace {}: {e}", path.display())))?;
