@@ -103,12 +103,22 @@ pub struct Scenario {
     pub defaults: ContactDefaults,
     /// The contacts, in output order.
     pub contacts: Vec<ContactSpec>,
-    /// Optional allocator settings (defaults otherwise).
+    /// Optional allocator settings, used as given. Without them: the node's defaults
+    /// with an offline time budget of [`OFFLINE_TIME_BUDGET_US`], so that a loaded
+    /// machine does not turn an offline answer into a timeout.
     #[serde(default)]
-    pub allocator: AllocatorConfig,
+    pub allocator: Option<AllocatorConfig>,
 }
 
+/// Time budget of `helicoid solve` when the scenario sets no allocator settings, µs.
+pub const OFFLINE_TIME_BUDGET_US: f64 = 100_000.0;
+
 impl Scenario {
+    /// The allocator settings this scenario runs with.
+    pub fn allocator_config(&self) -> AllocatorConfig {
+        self.allocator.unwrap_or(AllocatorConfig { time_budget_us: OFFLINE_TIME_BUDGET_US, ..AllocatorConfig::default() })
+    }
+
     /// Parses YAML (JSON is accepted too, being YAML).
     pub fn from_yaml(text: &str) -> Result<Scenario, ScenarioError> {
         Ok(serde_norway::from_str(text)?)
@@ -127,7 +137,7 @@ impl Scenario {
 
     /// The validated contact set and wrench.
     pub fn build<const N: usize>(&self) -> Result<(ContactSet<N>, Wrench), ScenarioError> {
-        self.allocator.validate()?;
+        self.allocator_config().validate()?;
         if self.contacts.len() > N {
             return Err(ScenarioError::TooMany { count: self.contacts.len(), capacity: N });
         }

@@ -92,7 +92,7 @@ pub fn solve_file(path: &Path) -> Result<SolveOutput, ScenarioError> {
 pub fn solve(scenario: &Scenario) -> Result<SolveOutput, ScenarioError> {
     let (set, w) = scenario.build::<CAPACITY>()?;
     let mut alloc: Allocator<CAPACITY> =
-        Allocator::with_contacts(&scenario.allocator, set.len().max(1)).map_err(|e| match e {
+        Allocator::with_contacts(&scenario.allocator_config(), set.len().max(1)).map_err(|e| match e {
             helicoid_qp::SetupError::Config(c) => ScenarioError::Allocator(c),
             other => ScenarioError::Read { path: "solver".into(), source: std::io::Error::other(other.to_string()) },
         })?;
