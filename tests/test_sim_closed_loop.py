@@ -13,7 +13,8 @@ Stated thresholds (``sim/helicoid_sim/checks.py``, friction-cone stage on):
   the six feet <= 1 mm and of the worst foot <= 0.5 mm, realised (MuJoCo) minus commanded
   contact force <= 0.05 N on average and <= 0.5 N at the 99th percentile;
 * tripod walking on flat ground, 3 s (gait from 0.5 s): no fall, no missed answer, total
-  slip <= 30 mm, worst foot <= 10 mm, force error <= 0.3 N mean, <= 3 N 99th percentile;
+  slip <= 1 mm per simulated second (3 mm), worst foot <= 0.3 mm/s (0.9 mm), force error
+  <= 0.25 N mean and <= 1.5 N at the 99th percentile;
 * the detector itself: the same slope with the equilibrating forces alone
   (``allocator.friction_cones: false``) must slip more than 1 mm; otherwise the slip check
   above would prove nothing.

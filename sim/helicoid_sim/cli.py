@@ -40,6 +40,9 @@ def main(argv=None) -> int:
                         "(allocator.friction_cones: false) and print both side by side")
     p.add_argument("--eq-only", action="store_true", help="run only the equilibrating-forces baseline")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--realtime-factor", type=float, default=1.0, metavar="F",
+                   help="real time: simulated seconds per wall second (below 1 on a slow "
+                        "machine; default 1)")
     p.add_argument("--transport", choices=("dds", "iceoryx2"), default="dds",
                    help="where the forces come from: ROS 2 /foot_forces over Cyclone DDS "
                         "(default) or the node's iceoryx2 mirror")
@@ -70,6 +73,8 @@ def main(argv=None) -> int:
     if not names:
         p.error("give --scenario NAME (repeatable), --all or --list")
     chosen = [scs[n] for n in dict.fromkeys(names)]
+    if not a.realtime_factor > 0:
+        p.error("--realtime-factor must be > 0")
     if a.duration is not None:
         if not a.duration > 0:
             p.error("--duration must be > 0")
@@ -84,7 +89,8 @@ def main(argv=None) -> int:
     settings = RunSettings(transport=a.transport, mode=a.mode, domain_id=domain, binary=a.node,
                            config=a.config, out_dir=out, plots=not a.no_plots,
                            options=SimOptions(mu_override=not a.no_mu_override,
-                                              contact_damping=a.contact_damping if a.contact_damping > 0 else None))
+                                              contact_damping=a.contact_damping if a.contact_damping > 0 else None,
+                                              realtime_factor=a.realtime_factor))
     t0 = time.monotonic()
     try:
         results = run_suite(chosen, variants, settings)

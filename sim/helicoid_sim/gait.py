@@ -5,11 +5,15 @@ phi < 1 - duty and is in stance otherwise. A swing ends early when the foot touc
 ground in its second half (``touchdown``); a foot still in the air when its swing time is
 up keeps descending until it touches (so steps and blocks need no terrain map).
 
-Swing trajectories are in the body frame: horizontal cubic Hermite from the lift-off
-point to the touchdown point, both ends moving at the stance-foot velocity -v (so the
-foot lifts off and lands at rest relative to the ground), plus a vertical bump of
-``step_height``; the touchdown target lies ``reach_below`` under the nominal stance
-height so a foot keeps looking for the ground.
+Swing trajectories are in the body frame. Horizontally a cubic Hermite from the lift-off
+point to the touchdown point (nominal stance point + v * (stance time / 2 + the last quarter
+of the swing)), both ends moving at the stance-foot velocity -v, done by 75 % of the
+swing; after that the foot moves with the ground, so it lands at rest relative to it.
+Vertically: up by ``step_height`` (30 % of the swing), hold, down to 3 mm above the nominal
+ground by 80 % of the swing, then down at 0.06 m/s until it touches (at most
+``reach_below`` under the nominal ground). Measured on the walking scenarios: landing
+slowly and at rest is what keeps touchdown impacts (and the slip they cause in the other
+feet) small.
 """
 
 from __future__ import annotations

@@ -9,18 +9,22 @@ Definitions (all over the whole run, from t = 0):
   its MuJoCo contact point integrated over the time it is in stance (rolling of the sphere
   does not count), summed over the feet; ``slip_foot_mm`` the largest single foot's share;
 * ``util_cmd``: largest friction utilisation the node reported for a stance foot (of the
-  usable cone mu * s, s = friction_safety; > 1: outside it);
+  usable cone mu * s, s = friction_safety; > 1: outside it; "pull" in the tables: the node's
+  cap of 1000, a commanded normal force <= 0, i.e. the ground asked to pull on the foot);
 * ``util_real``: largest |F_t| / (mu F_n) of MuJoCo's realised contact forces with the true
   mu (1 = sliding; feet below 0.2 N normal force are left out);
 * ``ferr_mean_N`` / ``ferr_max_N`` / ``ferr_p99_N``: |F_realised - F_commanded| per stance
   foot per step, mean / max / 99th percentile, over the steps where the foot is in stance
   and touching;
-* ``misses``: lockstep: steps whose answer did not arrive within the timeout (the previous
-  forces were applied); real time: steps whose newest answer was more than
-  ``realtime_max_lag`` steps old, plus steps the simulator itself overran; ``overruns``: the
-  node's own loop overruns (from its final log line);
+* ``misses``: lockstep: steps whose answer did not arrive within the timeout (0.5 s, the
+  state re-sent every 20 ms meanwhile; the previous forces were applied); real time: steps
+  whose newest answer was more than ``realtime_max_lag`` (5) steps old, plus steps that
+  ended more than one period late (the simulator could not keep up; its schedule restarts);
+  ``overruns``: the node's own loop overruns (from its final log line);
 * ``fell``: the body touched the ground, tilted past 45 deg or sank below half its height;
-* ``degraded`` / ``solved`` / ``fast``: steps per node status.
+* ``fast`` / ``solved`` / ``degraded`` / ``timeout``: steps per node status (``timeout``: the
+  node's solver hit its per-tick time budget, 500 us, and the fallback forces were sent: the
+  allocator's own deadline misses).
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ import math
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+
+UTIL_CAP = 1000.0  # helicoid-qp UTILIZATION_CAP: reported when a commanded normal force <= 0
 
 STATUS = {0: "fast", 1: "solved", 2: "degraded", 3: "timeout", 4: "input_timeout",
           5: "no_input", 6: "rejected", 7: "solver_failed"}
@@ -78,6 +84,7 @@ COLUMNS = [
     ("util_cmd", "max util", "{:.2f}"),
     ("util_real", "real util", "{:.2f}"),
     ("ferr_mean_N", "F err mean N", "{:.3f}"),
+    ("ferr_p99_N", "F err p99 N", "{:.2f}"),
     ("ferr_max_N", "F err max N", "{:.2f}"),
     ("misses", "misses", "{:d}"),
     ("overruns", "node overruns", "{:d}"),
@@ -88,6 +95,8 @@ COLUMNS = [
 def _fmt(fmt: str, v) -> str:
     if isinstance(v, float) and not math.isfinite(v):
         return "-"
+    if isinstance(v, float) and v >= UTIL_CAP:
+        return "pull"  # the node's utilisation cap: a commanded normal force <= 0
     if fmt.endswith("d}"):
         v = int(v)
         return "-" if v < 0 else fmt.format(v)
@@ -103,11 +112,11 @@ def _table(header: List[str], rows: List[List[str]]) -> str:
 
 def summary_table(results: Dict[str, Dict[str, float]]) -> str:
     """One row per scenario (Markdown table)."""
-    header = ["scenario"] + [c[1] for c in COLUMNS] + ["steps fast/solved/degraded"]
+    header = ["scenario"] + [c[1] for c in COLUMNS] + ["steps fast/solved/degraded/timeout"]
     rows = []
     for name, r in results.items():
         rows.append([name] + [_fmt(f, r[k]) for k, _, f in COLUMNS] +
-                    [f"{r['fast']}/{r['solved']}/{r['degraded']}"])
+                    [f"{r['fast']}/{r['solved']}/{r['degraded']}/{r['timeout']}"])
     return _table(header, rows)
 
 

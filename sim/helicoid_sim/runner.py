@@ -94,7 +94,7 @@ class Session:
         s.log(f"  {variant:5s} {sc.name:12s} {m['sim_s']:5.1f} s simulated in {m['wall_s']:5.1f} s"
               f" (warm-up {warm:.1f} s): slip {m['slip_mm']:.2f} mm, max util {m['util_cmd']:.2f},"
               f" F err mean {m['ferr_mean_N']:.3f} N, misses {m['misses']} (late answers re-asked {m['refreshes']}),"
-              f" falls {m['fell']}")
+              f" falls {m['fell']}, mean answer lag {m['lag_mean']:.2f} steps")
         if s.plots and s.out_dir:
             from .plots import run_plot
 

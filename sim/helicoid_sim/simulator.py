@@ -68,10 +68,11 @@ class BodyGains:
 @dataclass
 class SimOptions:
     mode: str = "lockstep"  # or "realtime"
-    lockstep_timeout_s: float = 0.2
+    lockstep_timeout_s: float = 0.5
     lockstep_refresh_s: float = 0.02  # republish the state (new sequence) when no answer yet
     max_consecutive_timeouts: int = 50
     realtime_max_lag: int = 5  # real time: an answer older than this many steps is a miss
+    realtime_factor: float = 1.0  # real time: simulated seconds per wall-clock second
     mu_override: bool = True  # send the terrain's true friction coefficient per contact
     swing_kp: float = 20.0
     swing_kd: float = 0.4
@@ -391,6 +392,8 @@ class Simulator:
         realtime = opt.mode == "realtime"
         consecutive = 0
         t_wall0 = time.monotonic()
+        period = dt / max(opt.realtime_factor, 1e-6)
+        t_next = t_wall0 + period
         self.fell = False
         self.fall_time = None
         self.refreshes = 0
@@ -482,12 +485,15 @@ class Simulator:
                 self.fall_time = t
                 break
             if realtime:
-                target = t_wall0 + (k + 1) * dt
+                # soft real time: sleep to the next period; a step that ends more than one
+                # period late is a miss and the schedule restarts from now (no catching up)
                 now = time.monotonic()
-                if now > target + dt:
+                if now > t_next + period:
                     rec.overrun[j] = True
-                elif now < target:
-                    time.sleep(target - now)
+                    t_next = now
+                elif now < t_next:
+                    time.sleep(t_next - now)
+                t_next += period
             if progress is not None and k % 1000 == 0:
                 progress(k, n_steps)
         self.wall_s = time.monotonic() - t_wall0

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 pub const MAX_DOMAIN_ID: u16 = 232;
 
 /// Highest publication rate the publisher thread supports: it polls the real-time loop's
-/// output about once per millisecond.
+/// output every 250 µs (`POLL_PERIOD`).
 pub const MAX_PUBLISH_RATE_HZ: f64 = 1000.0;
 
 /// Highest rate of `/diagnostics` and of the markers.

@@ -68,8 +68,9 @@ use fill::{DiagnosticsBuilder, FootForcesFill, MarkerBuilder, MarkerSettings};
 /// Name of the publisher thread.
 pub const THREAD_NAME: &str = "helicoid-ros";
 
-/// Poll period of the publisher thread (it sleeps this long between checks).
-pub const POLL_PERIOD: Duration = Duration::from_millis(1);
+/// Poll period of the publisher thread (it sleeps this long between checks): a
+/// quarter of the default 1 ms tick, so an answer waits at most ~250 µs for DDS.
+pub const POLL_PERIOD: Duration = Duration::from_micros(250);
 
 /// Log records waiting for `/rosout` beyond this many are dropped (and counted).
 pub const LOG_QUEUE: usize = 256;
