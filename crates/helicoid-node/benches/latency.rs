@@ -155,13 +155,19 @@ fn main() {
     unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) };
     let publisher = ContactStatePublisher::new(&ServiceConfig::contact_state().prefix(prefix.clone())).unwrap();
     let mut s = ContactState::standing_hexapod(20.0);
+    // Ice (μ 0.15) under the middle feet: the lateral load then needs the solver on
+    // about half the ticks.
+    for i in [1, 4] {
+        s.contacts[i].has_mu = 1;
+        s.contacts[i].mu = 0.15;
+    }
     let now = rt::now_ns();
     let mut deadline = phase + ((now - phase) / PERIOD_NS + 2) * PERIOD_NS - LEAD_NS;
     let n = (seconds * 1e3) as u64;
     for k in 1..=n {
         rt::sleep_until_ns(deadline);
         s.sequence = k;
-        s.wrench_force[1] = 40.0 * ((k as f64) * 0.01).sin(); // some ticks need the solver
+        s.wrench_force[1] = 40.0 * ((k as f64) * 0.01).sin();
         s.stamp_ns = rt::now_ns();
         publisher.publish(&s).unwrap();
         deadline += PERIOD_NS;
@@ -212,7 +218,9 @@ fn main() {
         node_wake[1] / bare_wake[1],
         node_wake[2] / bare_wake[2]
     );
-    println!("statuses: {:?}", st.status_counts);
+    let names = helicoid_node::result::OutputStatus::ALL.map(|s| s.as_str());
+    let counts: Vec<String> = names.iter().zip(st.status_counts).filter(|(_, c)| *c > 0).map(|(n, c)| format!("{n} {c}")).collect();
+    println!("statuses over the whole run: {}", counts.join(", "));
     // SAFETY: every port of the prefix is gone (node joined, subscribers dropped).
     unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
 }
