@@ -222,7 +222,9 @@ fn run_loop(ctrl: &mut Controller, io: &mut LoopIo, p: &LoopParams, stop: &Atomi
         result.tick = ticks;
         // write
         fill_setpoints(&result, &mut setpoints);
-        let _ = io.publ.publish(&setpoints);
+        if io.publ.publish(&setpoints).is_err() {
+            ipc_errors += 1;
+        }
         io.results_in.write(result);
         let done = rt::now_ns();
 
@@ -244,6 +246,8 @@ fn run_loop(ctrl: &mut Controller, io: &mut LoopIo, p: &LoopParams, stop: &Atomi
             snap.ticks = ticks;
             snap.rejected_samples = c.rejected;
             snap.stale_samples = c.stale;
+            snap.input_restarts = c.restarts;
+            snap.ipc_errors = ipc_errors;
             snap.wakeup_us = wake.summary_us();
             snap.compute_us = compute.summary_us();
             snap.input_age_us = age.summary_us();
@@ -263,6 +267,5 @@ fn run_loop(ctrl: &mut Controller, io: &mut LoopIo, p: &LoopParams, stop: &Atomi
             deadline += missed * p.period_ns;
         }
     }
-    let _ = ipc_errors;
     (snap, trace)
 }

@@ -173,6 +173,10 @@ pub struct StatsSnapshot {
     pub rejected_samples: u64,
     /// Samples ignored because their sequence did not advance.
     pub stale_samples: u64,
+    /// Input streams taken as a restarted publisher (sequence began again after a timeout).
+    pub input_restarts: u64,
+    /// iceoryx2 receive or send errors in the loop (the tick carried on without them).
+    pub ipc_errors: u64,
     /// Wake-up lateness after the deadline: p50, p99, p99.9, max (µs).
     pub wakeup_us: [f64; 4],
     /// Compute time per tick (read → allocate → write): p50, p99, p99.9, max (µs).

@@ -275,6 +275,8 @@ impl DiagnosticsBuilder {
             kv("overruns", stats.overruns),
             kv("rejected samples", stats.rejected_samples),
             kv("stale samples", stats.stale_samples),
+            kv("publisher restarts", stats.input_restarts),
+            kv("iceoryx2 errors", stats.ipc_errors),
         ];
         for (name, q) in [
             ("wakeup latency", &stats.wakeup_us),
