@@ -30,8 +30,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use helicoid_ipc::{
-    age_ns, monotonic_now_ns, ContactState, ContactStateSubscriber, ForceSetpoints,
-    ForceSetpointsPublisher, ServiceConfig, SetpointStatus, MAX_CONTACTS,
+    age_ns, monotonic_now_ns, ContactState, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher,
+    ServiceConfig, SetpointStatus, MAX_CONTACTS,
 };
 
 struct Args {
@@ -60,18 +60,13 @@ fn parse() -> Result<Args, String> {
             "--prefix" => a.cfg.prefix = Some(value()?),
             "--count" => a.count = value()?.parse().map_err(|e| format!("--count: {e}"))?,
             "--seconds" => a.seconds = value()?.parse().map_err(|e| format!("--seconds: {e}"))?,
-            "--poll-us" => {
-                a.poll =
-                    Duration::from_micros(value()?.parse().map_err(|e| format!("--poll-us: {e}"))?)
-            }
+            "--poll-us" => a.poll = Duration::from_micros(value()?.parse().map_err(|e| format!("--poll-us: {e}"))?),
             "--latest" => a.latest = true,
             "--reply-service" => a.reply = Some(value()?),
             "-h" | "--help" => {
-                return Err(
-                    "usage: echo_contact_state [--service NAME] [--prefix P] [--count N] \
+                return Err("usage: echo_contact_state [--service NAME] [--prefix P] [--count N] \
                             [--seconds S] [--latest] [--poll-us US] [--reply-service NAME]"
-                        .into(),
-                );
+                    .into());
             }
             other => return Err(format!("unknown argument {other}")),
         }
@@ -136,11 +131,7 @@ fn sample_json(s: &ContactState, skipped: u32) -> String {
         vec3(&mut o, &c.position);
         o.push_str(",\"normal\":");
         vec3(&mut o, &c.normal);
-        let _ = write!(
-            o,
-            ",\"in_contact\":{},\"has_mu\":{},\"mu\":",
-            c.in_contact, c.has_mu
-        );
+        let _ = write!(o, ",\"in_contact\":{},\"has_mu\":{},\"mu\":", c.in_contact, c.has_mu);
         num(&mut o, c.mu);
         o.push('}');
     }
@@ -269,11 +260,7 @@ fn main() -> ExitCode {
     let mut reason = "count";
     'outer: loop {
         loop {
-            let got = if args.latest {
-                sub.latest()
-            } else {
-                sub.next_sample()
-            };
+            let got = if args.latest { sub.latest() } else { sub.next_sample() };
             let sample = match got {
                 Ok(Some(s)) => s,
                 Ok(None) => break,
@@ -282,11 +269,7 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             };
-            let skipped = if args.latest {
-                sub.stats().last_skipped
-            } else {
-                0
-            };
+            let skipped = if args.latest { sub.stats().last_skipped } else { 0 };
             if let Some(p) = &reply {
                 if let Err(e) = p.publish(&reply_for(&sample)) {
                     eprintln!("echo_contact_state: reply: {e}");

@@ -38,11 +38,9 @@ fn parse() -> Result<Args, String> {
             "--service" => a.cfg.service_name = value()?,
             "--prefix" => a.cfg.prefix = Some(value()?),
             "-h" | "--help" => {
-                return Err(
-                    "usage: publish_contact_state [--rate HZ] [--seconds S] [--mass KG] \
+                return Err("usage: publish_contact_state [--rate HZ] [--seconds S] [--mass KG] \
                             [--service NAME] [--prefix P]"
-                        .into(),
-                );
+                    .into());
             }
             other => return Err(format!("unknown argument {other}")),
         }

@@ -42,9 +42,7 @@ use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateE
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::service::service_name::ServiceNameError;
 
-use crate::config::{
-    ServiceConfig, ENABLE_SAFE_OVERFLOW, MAX_NODES, SUBSCRIBER_MAX_BORROWED_SAMPLES,
-};
+use crate::config::{ServiceConfig, ENABLE_SAFE_OVERFLOW, MAX_NODES, SUBSCRIBER_MAX_BORROWED_SAMPLES};
 use crate::payload::{ContactState, ForceSetpoints};
 
 /// The iceoryx2 service type of all helicoid clients.
@@ -140,20 +138,17 @@ pub struct ReceiveStats {
 fn make_node(cfg: &ServiceConfig, name: &str) -> Result<Node<IpcService>, IpcError> {
     let mut config = Config::global_config().clone();
     if let Some(prefix) = &cfg.prefix {
-        config.global.prefix =
-            FileName::new(prefix.as_bytes()).map_err(|reason| IpcError::InvalidPrefix {
-                prefix: prefix.clone(),
-                reason,
-            })?;
+        config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|reason| IpcError::InvalidPrefix {
+            prefix: prefix.clone(),
+            reason,
+        })?;
     }
     let mode = if cfg.handle_signals {
         SignalHandlingMode::HandleTerminationRequests
     } else {
         SignalHandlingMode::Disabled
     };
-    let mut builder = NodeBuilder::new()
-        .config(&config)
-        .signal_handling_mode(mode);
+    let mut builder = NodeBuilder::new().config(&config).signal_handling_mode(mode);
     if let Ok(node_name) = NodeName::new(name) {
         builder = builder.name(&node_name);
     }
@@ -164,11 +159,10 @@ fn open_service<T: Payload>(
     node: &Node<IpcService>,
     cfg: &ServiceConfig,
 ) -> Result<PubSubFactory<IpcService, T, ()>, IpcError> {
-    let name =
-        ServiceName::new(&cfg.service_name).map_err(|reason| IpcError::InvalidServiceName {
-            name: cfg.service_name.clone(),
-            reason,
-        })?;
+    let name = ServiceName::new(&cfg.service_name).map_err(|reason| IpcError::InvalidServiceName {
+        name: cfg.service_name.clone(),
+        reason,
+    })?;
     node.service_builder(&name)
         .publish_subscribe::<T>()
         .history_size(cfg.history_size)

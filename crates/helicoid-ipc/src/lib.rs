@@ -102,15 +102,14 @@ mod payload;
 mod validate;
 
 pub use client::{
-    ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher,
-    ForceSetpointsSubscriber, IpcError, IpcService, LatestSubscriber, Payload, ReceiveStats,
-    SamplePublisher,
+    ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher, ForceSetpointsSubscriber, IpcError,
+    IpcService, LatestSubscriber, Payload, ReceiveStats, SamplePublisher,
 };
 pub use clock::{age_ns, monotonic_now_ns};
 pub use config::{remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE};
 pub use payload::{
-    ContactSample, ContactState, ForceSetpoints, SetpointStatus, CONTACT_STATE_TYPE_NAME,
-    CONTACT_STATE_VERSION, FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, MAX_CONTACTS,
+    ContactSample, ContactState, ForceSetpoints, SetpointStatus, CONTACT_STATE_TYPE_NAME, CONTACT_STATE_VERSION,
+    FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, MAX_CONTACTS,
 };
 pub use validate::{Field, PayloadError, MIN_NORMAL_NORM};
 

@@ -51,14 +51,8 @@ fn layout_sizes_and_offsets() {
 fn type_names() {
     // SAFETY: type_name has no preconditions; it is `unsafe` only to discourage overriding.
     unsafe {
-        assert_eq!(
-            <ContactState as ZeroCopySend>::type_name(),
-            CONTACT_STATE_TYPE_NAME
-        );
-        assert_eq!(
-            <ForceSetpoints as ZeroCopySend>::type_name(),
-            FORCE_SETPOINTS_TYPE_NAME
-        );
+        assert_eq!(<ContactState as ZeroCopySend>::type_name(), CONTACT_STATE_TYPE_NAME);
+        assert_eq!(<ForceSetpoints as ZeroCopySend>::type_name(), FORCE_SETPOINTS_TYPE_NAME);
     }
     assert_eq!(CONTACT_STATE_TYPE_NAME, "helicoid::ContactState");
     assert_eq!(FORCE_SETPOINTS_TYPE_NAME, "helicoid::ForceSetpoints");
@@ -71,12 +65,8 @@ fn byte_image_of_a_contact_state() {
     s.contacts[2].has_mu = 1;
     s.contacts[2].mu = 0.3;
     // SAFETY: ContactState is repr(C) without implicit padding: every byte is initialised.
-    let bytes: &[u8] = unsafe {
-        core::slice::from_raw_parts(
-            (&s as *const ContactState).cast::<u8>(),
-            size_of::<ContactState>(),
-        )
-    };
+    let bytes: &[u8] =
+        unsafe { core::slice::from_raw_parts((&s as *const ContactState).cast::<u8>(), size_of::<ContactState>()) };
     assert_eq!(&bytes[0..4], &1u32.to_le_bytes());
     assert_eq!(&bytes[4..8], &6u32.to_le_bytes());
     assert_eq!(&bytes[8..16], &0x0102_0304_0506_0708u64.to_le_bytes());
@@ -96,10 +86,7 @@ fn status_codes() {
     }
     assert_eq!(SetpointStatus::from_u32(8), None);
     assert_eq!(SetpointStatus::RejectedInput.as_str(), "rejected_input");
-    assert_eq!(
-        ForceSetpoints::default().status(),
-        Some(SetpointStatus::NoInput)
-    );
+    assert_eq!(ForceSetpoints::default().status(), Some(SetpointStatus::NoInput));
 }
 
 #[test]
@@ -253,10 +240,7 @@ fn default_settings() {
         (1, 4, 2, 8)
     );
     assert!(!c.handle_signals);
-    assert_eq!(
-        ServiceConfig::foot_forces().service_name,
-        "helicoid/foot_forces"
-    );
+    assert_eq!(ServiceConfig::foot_forces().service_name, "helicoid/foot_forces");
 }
 
 fn state(seq: u64) -> ContactState {

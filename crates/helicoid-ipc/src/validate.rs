@@ -92,18 +92,12 @@ impl fmt::Display for PayloadError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
             PayloadError::UnknownVersion(v) => {
-                write!(
-                    f,
-                    "unknown ContactState version {v} (expected {CONTACT_STATE_VERSION})"
-                )
+                write!(f, "unknown ContactState version {v} (expected {CONTACT_STATE_VERSION})")
             }
             PayloadError::TooManyContacts(n) => {
                 write!(f, "contact_count {n} exceeds MAX_CONTACTS = {MAX_CONTACTS}")
             }
-            PayloadError::NonFinite {
-                field,
-                contact: None,
-            } => {
+            PayloadError::NonFinite { field, contact: None } => {
                 write!(f, "non-finite value in {field}")
             }
             PayloadError::NonFinite {
@@ -113,16 +107,9 @@ impl fmt::Display for PayloadError {
                 write!(f, "non-finite value in contacts[{i}].{field}")
             }
             PayloadError::ZeroNormal { contact } => {
-                write!(
-                    f,
-                    "contacts[{contact}].normal is (near) zero for a contact in stance"
-                )
+                write!(f, "contacts[{contact}].normal is (near) zero for a contact in stance")
             }
-            PayloadError::InvalidFlag {
-                field,
-                contact,
-                value,
-            } => {
+            PayloadError::InvalidFlag { field, contact, value } => {
                 write!(f, "contacts[{contact}].{field} = {value}, expected 0 or 1")
             }
             PayloadError::NegativeMu { contact } => {
@@ -201,9 +188,7 @@ impl ContactState {
                 });
             }
             if c.in_contact == 1 {
-                let n2 = c.normal[0] * c.normal[0]
-                    + c.normal[1] * c.normal[1]
-                    + c.normal[2] * c.normal[2];
+                let n2 = c.normal[0] * c.normal[0] + c.normal[1] * c.normal[1] + c.normal[2] * c.normal[2];
                 // The components are finite here, so n2 is never NaN (an overflow to +inf is
                 // not zero and passes).
                 if n2 < MIN_NORMAL_NORM * MIN_NORMAL_NORM {

@@ -71,19 +71,13 @@ impl Drop for PrefixCleanup {
         let mut config = iceoryx2::config::Config::global_config().clone();
         config.global.prefix = iceoryx2::prelude::FileName::new(self.0.as_bytes()).unwrap();
         // SAFETY: unique prefix, every node of it has been dropped.
-        let _ = unsafe {
-            iceoryx2::testing::remove_global_mgmt_segment::<helicoid_ipc::IpcService>(&config)
-        };
+        let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<helicoid_ipc::IpcService>(&config) };
     }
 }
 
 #[test]
 fn steady_state_heap_use() {
-    let prefix = format!(
-        "hxna_{}_{}_",
-        std::process::id(),
-        monotonic_now_ns() % 1_000_000_007
-    );
+    let prefix = format!("hxna_{}_{}_", std::process::id(), monotonic_now_ns() % 1_000_000_007);
     let _cleanup = PrefixCleanup(prefix.clone());
     let in_cfg = ServiceConfig::contact_state().prefix(prefix.clone());
     let out_cfg = ServiceConfig::foot_forces().prefix(prefix);
@@ -156,10 +150,7 @@ fn steady_state_heap_use() {
         "heap operations: receive side {receive_ops} in {} calls; publish side {publish_ops} in {publishes} publishes",
         4 * TICKS
     );
-    assert_eq!(
-        receive_ops, 0,
-        "latest()/next_sample() must not touch the heap"
-    );
+    assert_eq!(receive_ops, 0, "latest()/next_sample() must not touch the heap");
     assert!(
         publish_ops <= 2 * publishes,
         "publish() used {publish_ops} heap operations for {publishes} publishes (expected <= 1 alloc + 1 free each)"

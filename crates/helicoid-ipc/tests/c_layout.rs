@@ -36,38 +36,93 @@ int main(void) {{
     .unwrap();
     let exe = dir.join("layout");
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let st = Command::new(&cc).arg("-std=c11").arg("-Wall").arg("-Werror").arg("-o").arg(&exe).arg(&src).status().expect("a C compiler");
+    let st = Command::new(&cc)
+        .arg("-std=c11")
+        .arg("-Wall")
+        .arg("-Werror")
+        .arg("-o")
+        .arg(&exe)
+        .arg(&src)
+        .status()
+        .expect("a C compiler");
     assert!(st.success(), "{cc} failed");
     let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
-    let c: std::collections::HashMap<&str, usize> =
-        out.lines().map(|l| l.split_once(' ').map(|(k, v)| (k, v.parse().unwrap())).unwrap()).collect();
+    let c: std::collections::HashMap<&str, usize> = out
+        .lines()
+        .map(|l| l.split_once(' ').map(|(k, v)| (k, v.parse().unwrap())).unwrap())
+        .collect();
     let rust = [
         ("sample", size_of::<ContactSample>()),
         ("state", size_of::<ContactState>()),
         ("setpoints", size_of::<ForceSetpoints>()),
         ("helicoid_contact_sample.normal", offset_of!(ContactSample, normal)),
-        ("helicoid_contact_sample.in_contact", offset_of!(ContactSample, in_contact)),
+        (
+            "helicoid_contact_sample.in_contact",
+            offset_of!(ContactSample, in_contact),
+        ),
         ("helicoid_contact_sample.has_mu", offset_of!(ContactSample, has_mu)),
         ("helicoid_contact_sample.mu", offset_of!(ContactSample, mu)),
-        ("helicoid_contact_state.contact_count", offset_of!(ContactState, contact_count)),
+        (
+            "helicoid_contact_state.contact_count",
+            offset_of!(ContactState, contact_count),
+        ),
         ("helicoid_contact_state.sequence", offset_of!(ContactState, sequence)),
         ("helicoid_contact_state.stamp_ns", offset_of!(ContactState, stamp_ns)),
-        ("helicoid_contact_state.wrench_force", offset_of!(ContactState, wrench_force)),
-        ("helicoid_contact_state.wrench_torque", offset_of!(ContactState, wrench_torque)),
+        (
+            "helicoid_contact_state.wrench_force",
+            offset_of!(ContactState, wrench_force),
+        ),
+        (
+            "helicoid_contact_state.wrench_torque",
+            offset_of!(ContactState, wrench_torque),
+        ),
         ("helicoid_contact_state.contacts", offset_of!(ContactState, contacts)),
         ("helicoid_force_setpoints.status", offset_of!(ForceSetpoints, status)),
-        ("helicoid_force_setpoints.contact_count", offset_of!(ForceSetpoints, contact_count)),
-        ("helicoid_force_setpoints.input_sequence", offset_of!(ForceSetpoints, input_sequence)),
-        ("helicoid_force_setpoints.input_stamp_ns", offset_of!(ForceSetpoints, input_stamp_ns)),
-        ("helicoid_force_setpoints.stamp_ns", offset_of!(ForceSetpoints, stamp_ns)),
+        (
+            "helicoid_force_setpoints.contact_count",
+            offset_of!(ForceSetpoints, contact_count),
+        ),
+        (
+            "helicoid_force_setpoints.input_sequence",
+            offset_of!(ForceSetpoints, input_sequence),
+        ),
+        (
+            "helicoid_force_setpoints.input_stamp_ns",
+            offset_of!(ForceSetpoints, input_stamp_ns),
+        ),
+        (
+            "helicoid_force_setpoints.stamp_ns",
+            offset_of!(ForceSetpoints, stamp_ns),
+        ),
         ("helicoid_force_setpoints.forces", offset_of!(ForceSetpoints, forces)),
-        ("helicoid_force_setpoints.normal_force", offset_of!(ForceSetpoints, normal_force)),
-        ("helicoid_force_setpoints.utilization", offset_of!(ForceSetpoints, utilization)),
-        ("helicoid_force_setpoints.in_contact", offset_of!(ForceSetpoints, in_contact)),
-        ("helicoid_force_setpoints.residual_force", offset_of!(ForceSetpoints, residual_force)),
-        ("helicoid_force_setpoints.residual_torque", offset_of!(ForceSetpoints, residual_torque)),
-        ("helicoid_force_setpoints.iterations", offset_of!(ForceSetpoints, iterations)),
-        ("helicoid_force_setpoints.solve_time_us", offset_of!(ForceSetpoints, solve_time_us)),
+        (
+            "helicoid_force_setpoints.normal_force",
+            offset_of!(ForceSetpoints, normal_force),
+        ),
+        (
+            "helicoid_force_setpoints.utilization",
+            offset_of!(ForceSetpoints, utilization),
+        ),
+        (
+            "helicoid_force_setpoints.in_contact",
+            offset_of!(ForceSetpoints, in_contact),
+        ),
+        (
+            "helicoid_force_setpoints.residual_force",
+            offset_of!(ForceSetpoints, residual_force),
+        ),
+        (
+            "helicoid_force_setpoints.residual_torque",
+            offset_of!(ForceSetpoints, residual_torque),
+        ),
+        (
+            "helicoid_force_setpoints.iterations",
+            offset_of!(ForceSetpoints, iterations),
+        ),
+        (
+            "helicoid_force_setpoints.solve_time_us",
+            offset_of!(ForceSetpoints, solve_time_us),
+        ),
     ];
     for (k, v) in rust {
         assert_eq!(c.get(k), Some(&v), "{k}");

@@ -168,12 +168,7 @@ fn marker_array() -> MarkerArray {
                 action: Marker::MODIFY,
                 pose: Pose {
                     position: Point::new(1.0, -2.0, 0.5),
-                    orientation: Quaternion::new(
-                        0.0,
-                        0.0,
-                        0.382_683_432_365_089_8,
-                        0.923_879_532_511_286_7,
-                    ),
+                    orientation: Quaternion::new(0.0, 0.0, 0.382_683_432_365_089_8, 0.923_879_532_511_286_7),
                 },
                 scale: Vector3::new(1.0, 1.0, 1.0),
                 color: ColorRGBA::new(0.25, 0.5, 0.75, 1.0),
@@ -248,10 +243,7 @@ fn type_entry<T: RosMessage>() -> String {
 
 /// A JSON object of named integer constants, in the given order.
 fn constants(items: &[(&str, i64)]) -> String {
-    let body: Vec<String> = items
-        .iter()
-        .map(|(k, v)| format!("{}:{v}", json_str(k)))
-        .collect();
+    let body: Vec<String> = items.iter().map(|(k, v)| format!("{}:{v}", json_str(k))).collect();
     format!("{{{}}}", body.join(","))
 }
 
@@ -286,10 +278,7 @@ fn main() {
         type_entry::<FootForces>(),
     ];
 
-    let status: Vec<(&str, i64)> = FootForces::STATUSES
-        .iter()
-        .map(|&(n, v)| (n, v as i64))
-        .collect();
+    let status: Vec<(&str, i64)> = FootForces::STATUSES.iter().map(|&(n, v)| (n, v as i64)).collect();
     let level = [
         ("OK", DiagnosticStatus::OK as i64),
         ("WARN", DiagnosticStatus::WARN as i64),
@@ -328,16 +317,8 @@ fn main() {
     println!("\"encapsulation_header\":\"{}\",", hex(&cdr::CDR_LE_HEADER));
     println!("\"types\":[\n{}\n],", types.join(",\n"));
     println!("\"constants\":{{");
-    println!(
-        "{}:{},",
-        json_str(&FootForces::ros_type()),
-        constants(&status)
-    );
-    println!(
-        "{}:{},",
-        json_str(&DiagnosticStatus::ros_type()),
-        constants(&level)
-    );
+    println!("{}:{},", json_str(&FootForces::ros_type()), constants(&status));
+    println!("{}:{},", json_str(&DiagnosticStatus::ros_type()), constants(&level));
     println!("{}:{}", json_str(&Marker::ros_type()), constants(&marker));
     println!("}},");
     println!("\"samples\":[\n{}\n]", samples.join(",\n"));
@@ -455,19 +436,10 @@ mod field_types {
         fn serialize_unit_struct(self, name: &'static str) -> Result<Value, Error> {
             Err(unsupported(name))
         }
-        fn serialize_unit_variant(
-            self,
-            name: &'static str,
-            _: u32,
-            _: &'static str,
-        ) -> Result<Value, Error> {
+        fn serialize_unit_variant(self, name: &'static str, _: u32, _: &'static str) -> Result<Value, Error> {
             Err(unsupported(name))
         }
-        fn serialize_newtype_struct<T: ?Sized + Serialize>(
-            self,
-            _: &'static str,
-            value: &T,
-        ) -> Result<Value, Error> {
+        fn serialize_newtype_struct<T: ?Sized + Serialize>(self, _: &'static str, value: &T) -> Result<Value, Error> {
             value.serialize(self)
         }
         fn serialize_newtype_variant<T: ?Sized + Serialize>(
@@ -485,11 +457,7 @@ mod field_types {
         fn serialize_tuple(self, len: usize) -> Result<Seq, Error> {
             Ok(Seq(Vec::with_capacity(len)))
         }
-        fn serialize_tuple_struct(
-            self,
-            name: &'static str,
-            _: usize,
-        ) -> Result<Self::SerializeTupleStruct, Error> {
+        fn serialize_tuple_struct(self, name: &'static str, _: usize) -> Result<Self::SerializeTupleStruct, Error> {
             Err(unsupported(name))
         }
         fn serialize_tuple_variant(
@@ -544,11 +512,7 @@ mod field_types {
     impl ser::SerializeStruct for Struct {
         type Ok = Value;
         type Error = Error;
-        fn serialize_field<T: ?Sized + Serialize>(
-            &mut self,
-            key: &'static str,
-            value: &T,
-        ) -> Result<(), Error> {
+        fn serialize_field<T: ?Sized + Serialize>(&mut self, key: &'static str, value: &T) -> Result<(), Error> {
             self.0.insert(key.to_owned(), value.serialize(Types)?);
             Ok(())
         }

@@ -26,9 +26,7 @@ fn split_nanos(nanos: i64) -> (i32, u32) {
 }
 
 /// `builtin_interfaces/msg/Time`: a point in time (ROS time, normally since the Unix epoch).
-#[derive(
-    Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord,
-)]
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Time {
     /// Whole seconds, in seconds (s); negative before the epoch.
     pub sec: i32,
@@ -77,9 +75,7 @@ impl From<ros2_client::ROSTime> for Time {
 }
 
 /// `builtin_interfaces/msg/Duration`: a signed time span.
-#[derive(
-    Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord,
-)]
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Duration {
     /// Whole seconds, in seconds (s), floored (negative for negative spans).
     pub sec: i32,
@@ -135,14 +131,7 @@ mod tests {
 
     #[test]
     fn nanos_round_trip_including_negative() {
-        for n in [
-            0,
-            1,
-            -1,
-            1_500_000_000,
-            -1_500_000_000,
-            1_700_000_000_123_456_789,
-        ] {
+        for n in [0, 1, -1, 1_500_000_000, -1_500_000_000, 1_700_000_000_123_456_789] {
             assert_eq!(Time::from_nanos(n).to_nanos(), n);
             assert_eq!(Duration::from_nanos(n).to_nanos(), n);
         }

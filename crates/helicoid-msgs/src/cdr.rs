@@ -53,10 +53,7 @@ impl std::fmt::Display for DecodeError {
             }
             Self::Cdr(e) => write!(f, "CDR decoding failed: {e}"),
             Self::TrailingBytes { consumed, len } => {
-                write!(
-                    f,
-                    "CDR body of {len} bytes has the message in only {consumed}"
-                )
+                write!(f, "CDR body of {len} bytes has the message in only {consumed}")
             }
         }
     }
@@ -104,15 +101,10 @@ pub fn from_payload<T: DeserializeOwned>(payload: &[u8]) -> Result<T, DecodeErro
     let rep_id = match id {
         Some(RepresentationIdentifier::CDR_LE) => RepresentationIdentifier::CDR_LE,
         Some(RepresentationIdentifier::CDR_BE) => RepresentationIdentifier::CDR_BE,
-        _ => {
-            return Err(DecodeError::UnsupportedEncapsulation([
-                payload[0], payload[1],
-            ]))
-        }
+        _ => return Err(DecodeError::UnsupportedEncapsulation([payload[0], payload[1]])),
     };
     let body = &payload[HEADER_LEN..];
-    let (msg, consumed) =
-        deserialize_from_cdr_with_rep_id(body, rep_id).map_err(DecodeError::Cdr)?;
+    let (msg, consumed) = deserialize_from_cdr_with_rep_id(body, rep_id).map_err(DecodeError::Cdr)?;
     if body.len() > consumed + 3 {
         return Err(DecodeError::TrailingBytes {
             consumed,

@@ -52,11 +52,7 @@ ros_message!(Vector3, "geometry_msgs", "Vector3");
 
 impl Vector3 {
     /// The zero vector.
-    pub const ZERO: Vector3 = Vector3 {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-    };
+    pub const ZERO: Vector3 = Vector3 { x: 0.0, y: 0.0, z: 0.0 };
 
     /// A vector from its components.
     pub const fn new(x: f64, y: f64, z: f64) -> Self {

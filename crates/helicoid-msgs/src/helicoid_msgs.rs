@@ -116,10 +116,7 @@ impl FootForces {
 
     /// The `.msg` name of a status value (e.g. `"STATUS_SOLVED"`), if it is one.
     pub fn status_name(status: u8) -> Option<&'static str> {
-        Self::STATUSES
-            .iter()
-            .find(|(_, v)| *v == status)
-            .map(|(n, _)| *n)
+        Self::STATUSES.iter().find(|(_, v)| *v == status).map(|(n, _)| *n)
     }
 }
 

@@ -62,9 +62,6 @@ mod tests {
                 3, 0, 0, 0, b'a', b'b', 0, // frame_id: length with NUL, bytes, NUL
             ]
         );
-        assert_eq!(
-            cdr::from_payload::<Header>(&cdr::to_payload(&h).unwrap()).unwrap(),
-            h
-        );
+        assert_eq!(cdr::from_payload::<Header>(&cdr::to_payload(&h).unwrap()).unwrap(), h);
     }
 }

@@ -15,7 +15,9 @@ use helicoid_msgs::{FootForces, RosMessage};
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::node::{run, RunOptions};
 use helicoid_node::rt;
-use ros2_client::{dds::rustdds::DomainParticipantBuilder, Context, Name as RosName, NodeName, NodeOptions, QosProfile};
+use ros2_client::{
+    dds::rustdds::DomainParticipantBuilder, Context, Name as RosName, NodeName, NodeOptions, QosProfile,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -59,7 +61,10 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(if bench { 60.0 } else { 2.0 });
-    let domain: u16 = std::env::var("HELICOID_BENCH_DOMAIN").ok().and_then(|s| s.parse().ok()).unwrap_or(97);
+    let domain: u16 = std::env::var("HELICOID_BENCH_DOMAIN")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(97);
     let prefix = format!("hlclat{}_", std::process::id());
 
     let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
@@ -74,17 +79,39 @@ fn main() {
     let node_trace = trace.clone();
     let node_stop = Arc::clone(&stop);
     let node = std::thread::spawn(move || {
-        run(node_cfg, RunOptions { config_path: None, duration_s: Some(seconds + 3.0), trace_path: Some(node_trace) }, node_stop)
+        run(
+            node_cfg,
+            RunOptions {
+                config_path: None,
+                duration_s: Some(seconds + 3.0),
+                trace_path: Some(node_trace),
+            },
+            node_stop,
+        )
     });
 
     // DDS subscriber on its own participant.
-    let participant = DomainParticipantBuilder::new(domain).with_only_networks([std::net::Ipv4Addr::LOCALHOST]).build().unwrap();
+    let participant = DomainParticipantBuilder::new(domain)
+        .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
+        .build()
+        .unwrap();
     let ctx = Context::from_domain_participant(participant).unwrap();
-    let mut ros_node = ctx.new_node(NodeName::new("/", "latency_probe").unwrap(), NodeOptions::new().enable_rosout(false)).unwrap();
+    let mut ros_node = ctx
+        .new_node(
+            NodeName::new("/", "latency_probe").unwrap(),
+            NodeOptions::new().enable_rosout(false),
+        )
+        .unwrap();
     let qos = QosProfile::subscription_default()
         .reliability_best_effort()
         .history(ros2_client::qos::History::KeepLast { depth: 16 });
-    let topic = ros_node.create_topic(&RosName::new("/", "foot_forces").unwrap(), FootForces::type_name(), &qos).unwrap();
+    let topic = ros_node
+        .create_topic(
+            &RosName::new("/", "foot_forces").unwrap(),
+            FootForces::type_name(),
+            &qos,
+        )
+        .unwrap();
     let dds_sub = ros_node.create_subscription::<FootForces>(&topic, Some(qos)).unwrap();
     let done = Arc::new(AtomicBool::new(false));
     let dds_done = Arc::clone(&done);
@@ -199,7 +226,11 @@ fn main() {
     let iox_lat = percentiles(iox.clone());
     let dds_lat = percentiles(dds.clone());
     let st = summary.stats;
-    println!("latency benchmark: {seconds} s at 1 kHz, {} node ticks measured, {} overruns in the whole run", span.len(), st.overruns);
+    println!(
+        "latency benchmark: {seconds} s at 1 kHz, {} node ticks measured, {} overruns in the whole run",
+        span.len(),
+        st.overruns
+    );
     println!();
     println!("| µs | p50 | p99 | p99.9 | max |");
     println!("|---|---|---|---|---|");
@@ -207,10 +238,20 @@ fn main() {
     row("bare loop wake-up lateness", bare_wake);
     row("node wake-up lateness", node_wake);
     row("node compute per tick", compute);
-    row(&format!("input → iceoryx2 output, input published {} µs before the tick ({} samples)", LEAD_NS / 1000, iox.len()), iox_lat);
+    row(
+        &format!(
+            "input → iceoryx2 output, input published {} µs before the tick ({} samples)",
+            LEAD_NS / 1000,
+            iox.len()
+        ),
+        iox_lat,
+    );
     row("input published → tick wake-up that took it", percentiles(iox_wait));
     row("tick wake-up → iceoryx2 output received", percentiles(iox_tick));
-    row(&format!("input → DDS /foot_forces, same ({} samples)", dds.len()), dds_lat);
+    row(
+        &format!("input → DDS /foot_forces, same ({} samples)", dds.len()),
+        dds_lat,
+    );
     println!();
     println!(
         "node / bare wake-up: p50 {:.2}x, p99 {:.2}x, p99.9 {:.2}x",
@@ -219,7 +260,12 @@ fn main() {
         node_wake[2] / bare_wake[2]
     );
     let names = helicoid_node::result::OutputStatus::ALL.map(|s| s.as_str());
-    let counts: Vec<String> = names.iter().zip(st.status_counts).filter(|(_, c)| *c > 0).map(|(n, c)| format!("{n} {c}")).collect();
+    let counts: Vec<String> = names
+        .iter()
+        .zip(st.status_counts)
+        .filter(|(_, c)| *c > 0)
+        .map(|(n, c)| format!("{n} {c}"))
+        .collect();
     println!("statuses over the whole run: {}", counts.join(", "));
     // SAFETY: every port of the prefix is gone (node joined, subscribers dropped).
     unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };

@@ -113,10 +113,7 @@ fn main() {
         domain_id: Some(domain),
         localhost_only: true,
         frame_id: "base_link".into(),
-        foot_forces_qos: QosConfig {
-            reliability,
-            depth: 1,
-        },
+        foot_forces_qos: QosConfig { reliability, depth: 1 },
         diagnostics_rate_hz: 2.0,
         ..RosConfig::default()
     };
@@ -131,9 +128,7 @@ fn main() {
             std::process::exit(1);
         }
     };
-    println!(
-        "{{\"event\": \"started\", \"domain\": {domain}, \"rate_hz\": {rate}, \"seconds\": {seconds}}}"
-    );
+    println!("{{\"event\": \"started\", \"domain\": {domain}, \"rate_hz\": {rate}, \"seconds\": {seconds}}}");
     std::thread::sleep(Duration::from_secs_f64(wait));
     let period = Duration::from_secs_f64(1.0 / rate);
     let n = (rate * seconds).round().max(1.0) as u64;

@@ -70,7 +70,12 @@ fn range(key: &str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
     if value.is_finite() && value >= min && value <= max {
         Ok(())
     } else {
-        Err(ConfigError::Range { key: key.to_owned(), value, min, max })
+        Err(ConfigError::Range {
+            key: key.to_owned(),
+            value,
+            min,
+            max,
+        })
     }
 }
 
@@ -147,7 +152,12 @@ pub struct ContactDefaults {
 
 impl Default for ContactDefaults {
     fn default() -> Self {
-        ContactDefaults { mu: 0.6, friction_safety: 0.9, normal_min: 2.0, normal_max: 150.0 }
+        ContactDefaults {
+            mu: 0.6,
+            friction_safety: 0.9,
+            normal_min: 2.0,
+            normal_max: 150.0,
+        }
     }
 }
 
@@ -261,7 +271,13 @@ pub struct RealtimeConfig {
 
 impl Default for RealtimeConfig {
     fn default() -> Self {
-        RealtimeConfig { lock_memory: false, priority: 0, cpu: None, timer_slack_ns: Some(1), spin_us: 0.0 }
+        RealtimeConfig {
+            lock_memory: false,
+            priority: 0,
+            cpu: None,
+            timer_slack_ns: Some(1),
+            spin_us: 0.0,
+        }
     }
 }
 
@@ -288,8 +304,10 @@ impl NodeConfig {
 
     /// Reads, parses and validates a file.
     pub fn load(path: &Path) -> Result<NodeConfig, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ConfigError::Read { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
         NodeConfig::from_yaml(&text)
     }
 
@@ -305,24 +323,40 @@ impl NodeConfig {
         if self.legs.list.is_empty() || self.legs.list.len() > helicoid::DEFAULT_CAPACITY {
             return Err(ConfigError::Invalid {
                 key: "legs.list".into(),
-                message: format!("{} legs; 1 to {} are supported", self.legs.list.len(), helicoid::DEFAULT_CAPACITY),
+                message: format!(
+                    "{} legs; 1 to {} are supported",
+                    self.legs.list.len(),
+                    helicoid::DEFAULT_CAPACITY
+                ),
             });
         }
         for (i, leg) in self.legs.list.iter().enumerate() {
             if self.legs.list[..i].iter().any(|l| l.name == leg.name) {
-                return Err(ConfigError::Invalid { key: format!("legs.list[{i}].name"), message: format!("duplicate name {:?}", leg.name) });
+                return Err(ConfigError::Invalid {
+                    key: format!("legs.list[{i}].name"),
+                    message: format!("duplicate name {:?}", leg.name),
+                });
             }
         }
         self.leg_contacts()?;
         self.allocator.validate()?;
         self.ros.validate()?;
-        for (key, name) in [("ipc.contact_state_service", &self.ipc.contact_state_service), ("ipc.foot_forces_service", &self.ipc.foot_forces_service)] {
+        for (key, name) in [
+            ("ipc.contact_state_service", &self.ipc.contact_state_service),
+            ("ipc.foot_forces_service", &self.ipc.foot_forces_service),
+        ] {
             if name.is_empty() || name.len() > 200 || name.chars().any(|ch| ch.is_whitespace() || ch.is_control()) {
-                return Err(ConfigError::Invalid { key: key.into(), message: format!("{name:?} is not a valid service name") });
+                return Err(ConfigError::Invalid {
+                    key: key.into(),
+                    message: format!("{name:?} is not a valid service name"),
+                });
             }
         }
         if self.ipc.contact_state_service == self.ipc.foot_forces_service {
-            return Err(ConfigError::Invalid { key: "ipc.foot_forces_service".into(), message: "must differ from ipc.contact_state_service".into() });
+            return Err(ConfigError::Invalid {
+                key: "ipc.foot_forces_service".into(),
+                message: "must differ from ipc.contact_state_service".into(),
+            });
         }
         let r = &self.realtime;
         range("realtime.priority", r.priority as f64, 0.0, 99.0)?;
@@ -347,8 +381,18 @@ impl NodeConfig {
                     message: format!("longer than {} bytes", helicoid::contact::NAME_CAPACITY),
                 })?;
                 let overrides = [leg.mu, leg.friction_safety, leg.normal_min, leg.normal_max];
-                d.contact(i, name, nalgebra::Vector3::zeros(), nalgebra::Vector3::z(), true, overrides)
-                    .map_err(|e| ConfigError::Invalid { key: format!("{key} ({})", leg.name), message: strip_site(e, i) })
+                d.contact(
+                    i,
+                    name,
+                    nalgebra::Vector3::zeros(),
+                    nalgebra::Vector3::z(),
+                    true,
+                    overrides,
+                )
+                .map_err(|e| ConfigError::Invalid {
+                    key: format!("{key} ({})", leg.name),
+                    message: strip_site(e, i),
+                })
             })
             .collect()
     }
@@ -356,9 +400,17 @@ impl NodeConfig {
     /// The live part of this configuration. Call on a validated config.
     pub fn live(&self) -> Result<Live, ConfigError> {
         let legs = self.leg_contacts()?;
-        let mut arr = [Contact::at("", nalgebra::Vector3::zeros()).map_err(|e| ConfigError::Invalid { key: "legs".into(), message: e.to_string() })?; helicoid::DEFAULT_CAPACITY];
+        let mut arr = [Contact::at("", nalgebra::Vector3::zeros()).map_err(|e| ConfigError::Invalid {
+            key: "legs".into(),
+            message: e.to_string(),
+        })?; helicoid::DEFAULT_CAPACITY];
         arr[..legs.len()].copy_from_slice(&legs);
-        Ok(Live { legs: arr, leg_count: legs.len(), allocator: self.allocator, control: self.control })
+        Ok(Live {
+            legs: arr,
+            leg_count: legs.len(),
+            allocator: self.allocator,
+            control: self.control,
+        })
     }
 
     /// The first field that differs from `running` and needs a restart, if any.
@@ -428,14 +480,42 @@ mod tests {
     #[test]
     fn bad_configs_are_refused() {
         let cases = [
-            ("unknown", "control: {rate: 5}\nlegs: {list: [{name: a}]}", "unknown field `rate`"),
+            (
+                "unknown",
+                "control: {rate: 5}\nlegs: {list: [{name: a}]}",
+                "unknown field `rate`",
+            ),
             ("no legs", "legs: {list: []}", "legs.list: 0 legs"),
-            ("dup", "legs: {list: [{name: a}, {name: a}]}", "legs.list[1].name: duplicate name"),
-            ("limits", "legs: {list: [{name: a, normal_min: 9, normal_max: 1}]}", "legs.list[0] (a): normal_min = 9 N is greater than normal_max = 1 N"),
-            ("mu", "legs: {list: [{name: a, mu: .nan}]}", "legs.list[0] (a): mu is not finite"),
-            ("budget", "legs: {list: [{name: a}]}\nallocator: {time_budget_us: 0}", "allocator.time_budget_us = 0.0"),
-            ("prio", "legs: {list: [{name: a}]}\nrealtime: {priority: 120}", "realtime.priority = 120.0"),
-            ("services", "legs: {list: [{name: a}]}\nipc: {contact_state_service: x, foot_forces_service: x}", "ipc.foot_forces_service: must differ"),
+            (
+                "dup",
+                "legs: {list: [{name: a}, {name: a}]}",
+                "legs.list[1].name: duplicate name",
+            ),
+            (
+                "limits",
+                "legs: {list: [{name: a, normal_min: 9, normal_max: 1}]}",
+                "legs.list[0] (a): normal_min = 9 N is greater than normal_max = 1 N",
+            ),
+            (
+                "mu",
+                "legs: {list: [{name: a, mu: .nan}]}",
+                "legs.list[0] (a): mu is not finite",
+            ),
+            (
+                "budget",
+                "legs: {list: [{name: a}]}\nallocator: {time_budget_us: 0}",
+                "allocator.time_budget_us = 0.0",
+            ),
+            (
+                "prio",
+                "legs: {list: [{name: a}]}\nrealtime: {priority: 120}",
+                "realtime.priority = 120.0",
+            ),
+            (
+                "services",
+                "legs: {list: [{name: a}]}\nipc: {contact_state_service: x, foot_forces_service: x}",
+                "ipc.foot_forces_service: must differ",
+            ),
         ];
         for (what, text, needle) in cases {
             let e = NodeConfig::from_yaml(text).unwrap_err().to_string();

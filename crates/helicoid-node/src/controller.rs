@@ -173,7 +173,14 @@ impl Controller {
         rejected |= self.newest_rejected;
         self.newest_rejected = rejected;
         let Some(good) = self.last_good else {
-            *out = TickResult { status: if rejected { OutputStatus::RejectedInput } else { OutputStatus::NoInput }, ..TickResult::default() };
+            *out = TickResult {
+                status: if rejected {
+                    OutputStatus::RejectedInput
+                } else {
+                    OutputStatus::NoInput
+                },
+                ..TickResult::default()
+            };
             self.fill_legs(out);
             self.stamp(out, now_ns, wall_ns);
             return;
@@ -226,7 +233,10 @@ impl Controller {
             return Admission::Reject(SampleFault::Payload(e));
         }
         if s.contact_count as usize != self.live.leg_count {
-            return Admission::Reject(SampleFault::ContactCount { got: s.contact_count, legs: self.live.leg_count });
+            return Admission::Reject(SampleFault::ContactCount {
+                got: s.contact_count,
+                legs: self.live.leg_count,
+            });
         }
         let future_ns = (self.live.control.future_tolerance_ms * 1e6) as u64;
         if s.stamp_ns > now_ns.saturating_add(future_ns) {
@@ -251,7 +261,13 @@ impl Controller {
     }
 
     /// Builds the contact set from the sample and the legs, and allocates.
-    fn compute(&mut self, s: &ContactState, now_ns: u64, wall_ns: i64, out: &mut TickResult) -> Result<(), SampleFault> {
+    fn compute(
+        &mut self,
+        s: &ContactState,
+        now_ns: u64,
+        wall_ns: i64,
+        out: &mut TickResult,
+    ) -> Result<(), SampleFault> {
         self.set.clear();
         for i in 0..self.live.leg_count {
             let p = &s.contacts[i];
@@ -259,7 +275,11 @@ impl Controller {
             c.position = Vector3::from(p.position);
             let n = Vector3::from(p.normal);
             // A swing foot may carry no normal.
-            c.normal = if p.is_in_contact() || n.norm() > helicoid_ipc::MIN_NORMAL_NORM { n } else { Vector3::z() };
+            c.normal = if p.is_in_contact() || n.norm() > helicoid_ipc::MIN_NORMAL_NORM {
+                n
+            } else {
+                Vector3::z()
+            };
             c.in_contact = p.is_in_contact();
             if let Some(mu) = p.mu_override() {
                 c.mu = mu;
@@ -267,7 +287,10 @@ impl Controller {
             self.set.push(c).map_err(SampleFault::Value)?;
         }
         let w = Wrench::new(Vector3::from(s.wrench_force), Vector3::from(s.wrench_torque));
-        let report = self.allocator.allocate(&self.set, &w, &mut self.out).map_err(SampleFault::Value)?;
+        let report = self
+            .allocator
+            .allocate(&self.set, &w, &mut self.out)
+            .map_err(SampleFault::Value)?;
         let a = &self.out;
         out.status = report.status.into();
         out.input_sequence = s.sequence;
@@ -292,8 +315,15 @@ impl Controller {
         self.stamp(out, now_ns, wall_ns);
         if !finite(out) {
             // Cannot happen for validated input; never let it reach the wire.
-            let zero = TickResult { status: OutputStatus::SolverFailed, ..TickResult::default() };
-            *out = TickResult { input_sequence: s.sequence, input_stamp_ns: s.stamp_ns, ..zero };
+            let zero = TickResult {
+                status: OutputStatus::SolverFailed,
+                ..TickResult::default()
+            };
+            *out = TickResult {
+                input_sequence: s.sequence,
+                input_stamp_ns: s.stamp_ns,
+                ..zero
+            };
             self.fill_legs(out);
             self.stamp(out, now_ns, wall_ns);
         }
@@ -330,7 +360,10 @@ fn warm_up(allocator: &mut Allocator<MAX_CONTACTS>, live: &Live) {
     let weight: f64 = live.legs[..n].iter().map(|c| c.normal_max).sum::<f64>() * 0.5;
     for lateral in [0.3, 5.0] {
         // Strong enough to need interaction forces, then beyond every cone.
-        let w = Wrench::new(Vector3::new(lateral * weight * 0.5, 0.0, weight), Vector3::new(0.0, 0.0, 0.3));
+        let w = Wrench::new(
+            Vector3::new(lateral * weight * 0.5, 0.0, weight),
+            Vector3::new(0.0, 0.0, 0.3),
+        );
         let _ = allocator.allocate(&set, &w, &mut out);
     }
 }
@@ -348,7 +381,11 @@ fn finite(r: &TickResult) -> bool {
         && v(&r.interaction)
         && v(&r.positions)
         && r.normal_force.iter().chain(&r.utilization).all(|x| x.is_finite())
-        && r.residual.force.iter().chain(r.residual.torque.iter()).all(|x| x.is_finite())
+        && r.residual
+            .force
+            .iter()
+            .chain(r.residual.torque.iter())
+            .all(|x| x.is_finite())
         && r.solve_time_us.is_finite()
 }
 
@@ -368,7 +405,11 @@ mod tests {
     }
 
     fn sample(base: &ContactState, seq: u64, stamp: u64) -> ContactState {
-        ContactState { sequence: seq, stamp_ns: stamp, ..*base }
+        ContactState {
+            sequence: seq,
+            stamp_ns: stamp,
+            ..*base
+        }
     }
 
     fn total_z(r: &TickResult) -> f64 {
@@ -414,7 +455,11 @@ mod tests {
         assert_eq!(c.counters().stale, 1);
         assert!((total_z(&out) - 196.2).abs() < 1e-6, "the stale sample was used");
         // After a timeout, sequence 1 is a restarted publisher.
-        let restarted = ContactState { sequence: 1, stamp_ns: 200 * MS, ..heavier };
+        let restarted = ContactState {
+            sequence: 1,
+            stamp_ns: 200 * MS,
+            ..heavier
+        };
         c.step(Some(&restarted), 200 * MS, 0, &mut out);
         assert_eq!(c.counters().restarts, 1);
         assert!((total_z(&out) - 300.0).abs() < 1e-6);
@@ -479,7 +524,11 @@ mod tests {
         tripod.contacts[0].has_mu = 1;
         tripod.contacts[0].mu = 0.2;
         c.step(Some(&tripod), 10 * MS, 0, &mut out);
-        assert!(matches!(out.status, OutputStatus::Solved | OutputStatus::Degraded), "{:?}", out.status);
+        assert!(
+            matches!(out.status, OutputStatus::Solved | OutputStatus::Degraded),
+            "{:?}",
+            out.status
+        );
         for i in [1, 3, 5] {
             assert_eq!(out.forces[i], Vector3::zeros());
             assert!(!out.in_contact[i]);
@@ -495,13 +544,21 @@ mod tests {
         let mut push = sample(&s, 1, 10 * MS);
         push.wrench_force[1] = 60.0;
         c.step(Some(&push), 10 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::FastPath, "60 N sideways on μ s = 0.54 is inside the cones");
+        assert_eq!(
+            out.status,
+            OutputStatus::FastPath,
+            "60 N sideways on μ s = 0.54 is inside the cones"
+        );
         let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
         cfg.allocator.time_budget_us = 1e5;
         cfg.legs.defaults.mu = 0.2;
         cfg.allocator.solver.tol_feas = 1e-8;
         c.apply_live(&cfg.live().unwrap()).unwrap();
         c.step(Some(&sample(&push, 2, 11 * MS)), 11 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::Degraded, "60 N sideways on μ s = 0.18 cannot be met");
+        assert_eq!(
+            out.status,
+            OutputStatus::Degraded,
+            "60 N sideways on μ s = 0.18 cannot be met"
+        );
     }
 }

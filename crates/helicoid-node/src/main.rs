@@ -53,7 +53,11 @@ enum Command {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run { config, duration, trace } => {
+        Command::Run {
+            config,
+            duration,
+            trace,
+        } => {
             let cfg = match &config {
                 Some(path) => NodeConfig::load(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
                 None => NodeConfig::from_yaml(DEFAULT_CONFIG).map_err(|e| anyhow::anyhow!("embedded config: {e}"))?,
@@ -68,7 +72,11 @@ fn run(cli: Cli) -> Result<()> {
                 cfg.ipc.contact_state_service,
                 cfg.ipc.foot_forces_service
             );
-            let opts = RunOptions { config_path: config, duration_s: duration, trace_path: trace };
+            let opts = RunOptions {
+                config_path: config,
+                duration_s: duration,
+                trace_path: trace,
+            };
             let summary = helicoid_node::node::run(cfg, opts, stop)?;
             let s = summary.stats;
             tracing::info!(
@@ -94,7 +102,11 @@ fn run(cli: Cli) -> Result<()> {
         Command::Solve { scenario, json } => {
             let out = helicoid_node::solve::solve_file(&scenario)
                 .map_err(|e| anyhow::anyhow!("{}: {}", scenario.display(), e))?;
-            let text = if json { serde_json::to_string(&out)? + "\n" } else { helicoid_node::solve::table(&out) };
+            let text = if json {
+                serde_json::to_string(&out)? + "\n"
+            } else {
+                helicoid_node::solve::table(&out)
+            };
             write_stdout(&text)
         }
     }
@@ -114,7 +126,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=error,ros2_client=warn")),
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=error,ros2_client=warn")),
         )
         .with_writer(std::io::stderr)
         .init();

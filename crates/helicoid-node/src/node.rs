@@ -91,29 +91,51 @@ pub fn fill_setpoints(r: &TickResult, out: &mut ForceSetpoints) {
 pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, NodeError> {
     cfg.validate()?;
     let mut controller = Controller::new(&cfg)?;
-    let sub = ContactStateSubscriber::new(&service(&cfg, &cfg.ipc.contact_state_service, ServiceConfig::contact_state()))?;
-    let publ = ForceSetpointsPublisher::new(&service(&cfg, &cfg.ipc.foot_forces_service, ServiceConfig::foot_forces()))?;
+    let sub = ContactStateSubscriber::new(&service(
+        &cfg,
+        &cfg.ipc.contact_state_service,
+        ServiceConfig::contact_state(),
+    ))?;
+    let publ = ForceSetpointsPublisher::new(&service(
+        &cfg,
+        &cfg.ipc.foot_forces_service,
+        ServiceConfig::foot_forces(),
+    ))?;
 
     let (results_in, results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
     let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
-    let (live_in, live_out) = triple_buffer::TripleBuffer::new(&controller.live().clone()).split();
+    let (live_in, live_out) = triple_buffer::TripleBuffer::new(controller.live()).split();
     let counters = Arc::new(ReloadCounters::default());
 
     let ros_stop = Arc::new(AtomicBool::new(false));
-    let ros = crate::ros::RosOutput::spawn(&cfg.ros, &cfg.legs.names(), results_out, stats_out, Arc::clone(&ros_stop))?;
+    let ros = crate::ros::RosOutput::spawn(
+        &cfg.ros,
+        &cfg.legs.names(),
+        results_out,
+        stats_out,
+        Arc::clone(&ros_stop),
+    )?;
 
     let reload_stop = Arc::new(AtomicBool::new(false));
     let reloader = match &opts.config_path {
         Some(p) => Some(
-            reload::spawn(Watcher::new(p.clone(), cfg.clone()), live_in, Arc::clone(&counters), Some(ros.logger()), Arc::clone(&reload_stop))
-                .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
+            reload::spawn(
+                Watcher::new(p.clone(), cfg.clone()),
+                live_in,
+                Arc::clone(&counters),
+                Some(ros.logger()),
+                Arc::clone(&reload_stop),
+            )
+            .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
         ),
         None => None,
     };
 
     let loop_cfg = LoopParams {
         period_ns: (1e9 / cfg.control.rate_hz).round() as u64,
-        stats_every: ((cfg.control.stats_period_ms / 1e3) * cfg.control.rate_hz).round().max(1.0) as u64,
+        stats_every: ((cfg.control.stats_period_ms / 1e3) * cfg.control.rate_hz)
+            .round()
+            .max(1.0) as u64,
         rate_hz: cfg.control.rate_hz,
         realtime: cfg.realtime,
         duration_ns: opts.duration_s.map(|s| (s * 1e9) as u64),
@@ -124,11 +146,20 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let handle = std::thread::Builder::new()
         .name("helicoid-rt".into())
         .spawn(move || {
-            let mut io = LoopIo { sub, publ, results_in, stats_in, live_out, counters: rt_counters };
+            let mut io = LoopIo {
+                sub,
+                publ,
+                results_in,
+                stats_in,
+                live_out,
+                counters: rt_counters,
+            };
             run_loop(&mut controller, &mut io, &loop_cfg, &rt_stop)
         })
         .map_err(|e| NodeError::Thread(format!("helicoid-rt: {e}")))?;
-    let (stats, trace) = handle.join().map_err(|_| NodeError::Thread("helicoid-rt panicked".into()))?;
+    let (stats, trace) = handle
+        .join()
+        .map_err(|_| NodeError::Thread("helicoid-rt panicked".into()))?;
 
     reload_stop.store(true, Ordering::Relaxed);
     if let Some(r) = reloader {
@@ -177,11 +208,23 @@ fn write_trace(path: &PathBuf, t: &Trace) -> std::io::Result<()> {
 
 /// The loop. Everything it touches per tick is preallocated; see the README for the
 /// one allocation iceoryx2's `loan` makes and the one Clarabel's `solve` makes.
-fn run_loop(ctrl: &mut Controller, io: &mut LoopIo, p: &LoopParams, stop: &AtomicBool) -> (StatsSnapshot, Option<Trace>) {
+fn run_loop(
+    ctrl: &mut Controller,
+    io: &mut LoopIo,
+    p: &LoopParams,
+    stop: &AtomicBool,
+) -> (StatsSnapshot, Option<Trace>) {
     let outcome = rt::setup(&p.realtime);
-    let mut trace: Option<Trace> = p.duration_ns.filter(|_| p.trace).map(|d| Vec::with_capacity((d / p.period_ns) as usize + 16));
+    let mut trace: Option<Trace> = p
+        .duration_ns
+        .filter(|_| p.trace)
+        .map(|d| Vec::with_capacity((d / p.period_ns) as usize + 16));
     let (mut wake, mut compute, mut age) = (Histogram::new(), Histogram::new(), Histogram::new());
-    let mut snap = StatsSnapshot { rate_hz: p.rate_hz, realtime: outcome.flags(), ..StatsSnapshot::default() };
+    let mut snap = StatsSnapshot {
+        rate_hz: p.rate_hz,
+        realtime: outcome.flags(),
+        ..StatsSnapshot::default()
+    };
     let mut result = TickResult::default();
     let mut setpoints = ForceSetpoints::default();
     let spin_ns = (p.realtime.spin_us * 1e3) as u64;
@@ -232,7 +275,11 @@ fn run_loop(ctrl: &mut Controller, io: &mut LoopIo, p: &LoopParams, stop: &Atomi
         snap.status_counts[result.status as usize] += 1;
         wake.record(late);
         compute.record(done - woke);
-        let input_age = if result.input_stamp_ns > 0 { woke.saturating_sub(result.input_stamp_ns) } else { 0 };
+        let input_age = if result.input_stamp_ns > 0 {
+            woke.saturating_sub(result.input_stamp_ns)
+        } else {
+            0
+        };
         if result.status != OutputStatus::NoInput {
             age.record(input_age);
         }

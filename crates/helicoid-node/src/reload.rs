@@ -54,7 +54,12 @@ impl Watcher {
     pub fn new(path: PathBuf, running: NodeConfig) -> Watcher {
         let last_seen = Self::stat(&path);
         let last_text_hash = std::fs::read_to_string(&path).map(|t| hash(&t)).unwrap_or(0);
-        Watcher { path, running, last_seen, last_text_hash }
+        Watcher {
+            path,
+            running,
+            last_seen,
+            last_text_hash,
+        }
     }
 
     fn stat(path: &PathBuf) -> Option<(SystemTime, u64, u64)> {
@@ -74,7 +79,10 @@ impl Watcher {
             Ok(t) => t,
             Err(e) => {
                 return (
-                    Outcome::Rejected(format!("config {}: {e}; keeping the running configuration", self.path.display())),
+                    Outcome::Rejected(format!(
+                        "config {}: {e}; keeping the running configuration",
+                        self.path.display()
+                    )),
                     None,
                 )
             }
@@ -85,7 +93,13 @@ impl Watcher {
         }
         self.last_text_hash = h;
         let reject = |msg: String| {
-            (Outcome::Rejected(format!("config {} refused: {msg}; keeping the running configuration", self.path.display())), None)
+            (
+                Outcome::Rejected(format!(
+                    "config {} refused: {msg}; keeping the running configuration",
+                    self.path.display()
+                )),
+                None,
+            )
         };
         let cfg = match NodeConfig::from_yaml(&text) {
             Ok(c) => c,
@@ -110,30 +124,32 @@ pub fn spawn(
     rosout: Option<RosLogger>,
     stop: Arc<AtomicBool>,
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
-    std::thread::Builder::new().name("helicoid-reload".into()).spawn(move || {
-        while !stop.load(Ordering::Relaxed) {
-            match watcher.poll() {
-                (Outcome::Applied, Some(live)) => {
-                    live_in.write(live);
-                    counters.applied.fetch_add(1, Ordering::Relaxed);
-                    let line = format!("config {} reloaded: live parameters updated", watcher.path.display());
-                    tracing::info!("{line}");
-                    if let Some(l) = &rosout {
-                        l.log(LogLevel::Info, line);
+    std::thread::Builder::new()
+        .name("helicoid-reload".into())
+        .spawn(move || {
+            while !stop.load(Ordering::Relaxed) {
+                match watcher.poll() {
+                    (Outcome::Applied, Some(live)) => {
+                        live_in.write(live);
+                        counters.applied.fetch_add(1, Ordering::Relaxed);
+                        let line = format!("config {} reloaded: live parameters updated", watcher.path.display());
+                        tracing::info!("{line}");
+                        if let Some(l) = &rosout {
+                            l.log(LogLevel::Info, line);
+                        }
                     }
-                }
-                (Outcome::Rejected(line), _) => {
-                    counters.rejected.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!("{line}");
-                    if let Some(l) = &rosout {
-                        l.log(LogLevel::Warn, line);
+                    (Outcome::Rejected(line), _) => {
+                        counters.rejected.fetch_add(1, Ordering::Relaxed);
+                        tracing::warn!("{line}");
+                        if let Some(l) = &rosout {
+                            l.log(LogLevel::Warn, line);
+                        }
                     }
+                    _ => {}
                 }
-                _ => {}
+                std::thread::sleep(POLL);
             }
-            std::thread::sleep(POLL);
-        }
-    })
+        })
 }
 
 #[cfg(test)]
@@ -164,7 +180,10 @@ mod tests {
 
         write(&path, &DEFAULT_CONFIG.replace("rate_hz: 1000.0", "rate_hz: 500.0"));
         let (o, live) = w.poll();
-        assert!(matches!(&o, Outcome::Rejected(l) if l.contains("control.rate_hz changed and needs a restart")), "{o:?}");
+        assert!(
+            matches!(&o, Outcome::Rejected(l) if l.contains("control.rate_hz changed and needs a restart")),
+            "{o:?}"
+        );
         assert!(live.is_none());
 
         write(&path, &DEFAULT_CONFIG[..DEFAULT_CONFIG.len() / 3]);
@@ -172,7 +191,10 @@ mod tests {
         write(&path, "\u{0}\u{1}garbage: [[[");
         assert!(matches!(w.poll().0, Outcome::Rejected(_)), "garbage");
         std::fs::remove_file(&path).unwrap();
-        assert!(matches!(w.poll().0, Outcome::Rejected(l) if l.contains("keeping the running configuration")), "deleted");
+        assert!(
+            matches!(w.poll().0, Outcome::Rejected(l) if l.contains("keeping the running configuration")),
+            "deleted"
+        );
         write(&path, &DEFAULT_CONFIG.replace("normal_max: 150.0", "normal_max: 120.0"));
         assert_eq!(w.poll().0, Outcome::Applied, "recovers once the file is valid again");
         std::fs::remove_dir_all(&dir).unwrap();

@@ -32,10 +32,14 @@ pub fn wall_ns() -> i64 {
 /// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns`, with clock_nanosleep and
 /// TIMER_ABSTIME (no drift), resuming after signals. Real-time safe.
 pub fn sleep_until_ns(deadline_ns: u64) {
-    let ts = libc::timespec { tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t, tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long };
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
     loop {
         // SAFETY: ts is valid; the remainder pointer may be null with TIMER_ABSTIME.
-        let rc = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
+        let rc =
+            unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
         if rc != libc::EINTR {
             return;
         }
@@ -71,11 +75,16 @@ pub fn setup(cfg: &RealtimeConfig) -> RealtimeOutcome {
         if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0 {
             out.locked = true;
         } else {
-            tracing::warn!("realtime.lock_memory: mlockall refused ({}); continuing unlocked", std::io::Error::last_os_error());
+            tracing::warn!(
+                "realtime.lock_memory: mlockall refused ({}); continuing unlocked",
+                std::io::Error::last_os_error()
+            );
         }
     }
     if cfg.priority > 0 {
-        let param = libc::sched_param { sched_priority: cfg.priority as i32 };
+        let param = libc::sched_param {
+            sched_priority: cfg.priority as i32,
+        };
         // SAFETY: param is valid; pid 0 is the calling thread.
         if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
             out.fifo = true;
@@ -99,7 +108,10 @@ pub fn setup(cfg: &RealtimeConfig) -> RealtimeOutcome {
             }
         }
         if !out.pinned {
-            tracing::warn!("realtime.cpu: pinning to CPU {cpu} refused ({}); continuing unpinned", std::io::Error::last_os_error());
+            tracing::warn!(
+                "realtime.cpu: pinning to CPU {cpu} refused ({}); continuing unpinned",
+                std::io::Error::last_os_error()
+            );
         }
     }
     if let Some(ns) = cfg.timer_slack_ns {
@@ -120,7 +132,10 @@ mod tests {
     #[test]
     fn refused_settings_do_not_abort() {
         // CPU 100000 does not exist: warns, carries on.
-        let cfg = RealtimeConfig { cpu: Some(100_000), ..RealtimeConfig::default() };
+        let cfg = RealtimeConfig {
+            cpu: Some(100_000),
+            ..RealtimeConfig::default()
+        };
         let out = setup(&cfg);
         assert!(!out.pinned);
         assert!(out.slack);

@@ -116,7 +116,10 @@ pub const OFFLINE_TIME_BUDGET_US: f64 = 100_000.0;
 impl Scenario {
     /// The allocator settings this scenario runs with.
     pub fn allocator_config(&self) -> AllocatorConfig {
-        self.allocator.unwrap_or(AllocatorConfig { time_budget_us: OFFLINE_TIME_BUDGET_US, ..AllocatorConfig::default() })
+        self.allocator.unwrap_or(AllocatorConfig {
+            time_budget_us: OFFLINE_TIME_BUDGET_US,
+            ..AllocatorConfig::default()
+        })
     }
 
     /// Parses YAML (JSON is accepted too, being YAML).
@@ -126,8 +129,10 @@ impl Scenario {
 
     /// Reads a file: `.json` as JSON, anything else as YAML.
     pub fn load(path: &Path) -> Result<Scenario, ScenarioError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|source| ScenarioError::Read { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
         if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
             Ok(serde_json::from_str(&text)?)
         } else {
@@ -139,23 +144,39 @@ impl Scenario {
     pub fn build<const N: usize>(&self) -> Result<(ContactSet<N>, Wrench), ScenarioError> {
         self.allocator_config().validate()?;
         if self.contacts.len() > N {
-            return Err(ScenarioError::TooMany { count: self.contacts.len(), capacity: N });
+            return Err(ScenarioError::TooMany {
+                count: self.contacts.len(),
+                capacity: N,
+            });
         }
         let mut set = ContactSet::new();
         let d = &self.defaults;
         for (i, c) in self.contacts.iter().enumerate() {
             let where_ = format!("contacts[{i}] ({}): ", c.name);
-            let invalid = |source| ScenarioError::Invalid { where_: where_.clone(), source };
+            let invalid = |source| ScenarioError::Invalid {
+                where_: where_.clone(),
+                source,
+            };
             let name = Name::new(&c.name).ok_or(invalid(InputError::NameTooLong { site: Site::Contact(i) }))?;
             let overrides = [c.mu, c.friction_safety, c.normal_min, c.normal_max];
             let normal = Vector3::from(c.normal.unwrap_or([0.0, 0.0, 1.0]));
             let contact = d
-                .contact(i, name, Vector3::from(c.position), normal, c.in_contact.unwrap_or(true), overrides)
+                .contact(
+                    i,
+                    name,
+                    Vector3::from(c.position),
+                    normal,
+                    c.in_contact.unwrap_or(true),
+                    overrides,
+                )
                 .map_err(invalid)?;
             set.push(contact).map_err(invalid)?;
         }
         let w = Wrench::new(Vector3::from(self.wrench.force), Vector3::from(self.wrench.torque));
-        w.validate().map_err(|source| ScenarioError::Invalid { where_: String::new(), source })?;
+        w.validate().map_err(|source| ScenarioError::Invalid {
+            where_: String::new(),
+            source,
+        })?;
         Ok((set, w))
     }
 }
@@ -176,15 +197,32 @@ mod tests {
 
     #[test]
     fn errors_name_the_field() {
-        let e = Scenario::from_yaml(&OK.replace("mu: 0.4", "mu: -0.4")).unwrap().build::<8>().unwrap_err();
-        assert!(e.to_string().starts_with("contacts[0] (a): contact 0: mu = -0.4 must be greater than 0"), "{e}");
-        let e = Scenario::from_yaml(&OK.replace("mu: 0.4", "mu: .nan")).unwrap().build::<8>().unwrap_err();
+        let e = Scenario::from_yaml(&OK.replace("mu: 0.4", "mu: -0.4"))
+            .unwrap()
+            .build::<8>()
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("contacts[0] (a): contact 0: mu = -0.4 must be greater than 0"),
+            "{e}"
+        );
+        let e = Scenario::from_yaml(&OK.replace("mu: 0.4", "mu: .nan"))
+            .unwrap()
+            .build::<8>()
+            .unwrap_err();
         assert!(e.to_string().contains("mu is not finite"), "{e}");
         let e = Scenario::from_yaml(&OK.replace("mu: 0.4", "muu: 0.4")).unwrap_err();
         assert!(e.to_string().contains("unknown field `muu`"), "{e}");
         let e = Scenario::from_yaml(OK).unwrap().build::<1>().unwrap_err();
         assert_eq!(e.to_string(), "contacts: 2 contacts exceed the capacity of 1");
-        let e = Scenario::from_yaml(&OK.replace("mu: 0.4", "normal_min: 9, normal_max: 3")).unwrap().build::<8>().unwrap_err();
-        assert!(e.to_string().contains("normal_min = 9 N is greater than normal_max = 3 N"), "{e}");
+        let e = Scenario::from_yaml(&OK.replace("mu: 0.4", "normal_min: 9, normal_max: 3"))
+            .unwrap()
+            .build::<8>()
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("normal_min = 9 N is greater than normal_max = 3 N"),
+            "{e}"
+        );
     }
 }

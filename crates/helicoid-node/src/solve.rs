@@ -28,13 +28,27 @@ pub struct ScrewOut {
 impl From<Screw> for ScrewOut {
     fn from(s: Screw) -> Self {
         match s {
-            Screw::Zero => ScrewOut { kind: "zero", direction: [0.0; 3], point: [0.0; 3], pitch: 0.0, magnitude: 0.0 },
-            Screw::Translation { direction } => {
-                ScrewOut { kind: "translation", direction: direction.into(), point: [0.0; 3], pitch: 0.0, magnitude: 0.0 }
-            }
-            Screw::Helix { u, l, h, rho } => {
-                ScrewOut { kind: "helix", direction: u.into(), point: rho.into(), pitch: h, magnitude: l }
-            }
+            Screw::Zero => ScrewOut {
+                kind: "zero",
+                direction: [0.0; 3],
+                point: [0.0; 3],
+                pitch: 0.0,
+                magnitude: 0.0,
+            },
+            Screw::Translation { direction } => ScrewOut {
+                kind: "translation",
+                direction: direction.into(),
+                point: [0.0; 3],
+                pitch: 0.0,
+                magnitude: 0.0,
+            },
+            Screw::Helix { u, l, h, rho } => ScrewOut {
+                kind: "helix",
+                direction: u.into(),
+                point: rho.into(),
+                pitch: h,
+                magnitude: l,
+            },
         }
     }
 }
@@ -91,13 +105,19 @@ pub fn solve_file(path: &Path) -> Result<SolveOutput, ScenarioError> {
 /// problem, so that the reported time is the steady-state time of the node).
 pub fn solve(scenario: &Scenario) -> Result<SolveOutput, ScenarioError> {
     let (set, w) = scenario.build::<CAPACITY>()?;
-    let mut alloc: Allocator<CAPACITY> =
-        Allocator::with_contacts(&scenario.allocator_config(), set.len().max(1)).map_err(|e| match e {
+    let mut alloc: Allocator<CAPACITY> = Allocator::with_contacts(&scenario.allocator_config(), set.len().max(1))
+        .map_err(|e| match e {
             helicoid_qp::SetupError::Config(c) => ScenarioError::Allocator(c),
-            other => ScenarioError::Read { path: "solver".into(), source: std::io::Error::other(other.to_string()) },
+            other => ScenarioError::Read {
+                path: "solver".into(),
+                source: std::io::Error::other(other.to_string()),
+            },
         })?;
     let mut out: Allocation<CAPACITY> = Allocation::default();
-    let invalid = |source| ScenarioError::Invalid { where_: String::new(), source };
+    let invalid = |source| ScenarioError::Invalid {
+        where_: String::new(),
+        source,
+    };
     // One allocation to warm caches and page in the solver, as the node does before
     // its loop starts; the second is reported, as a tick of the running node would be.
     alloc.allocate(&set, &w, &mut out).map_err(invalid)?;
@@ -117,7 +137,10 @@ fn output(set: &helicoid::ContactSet<CAPACITY>, out: &Allocation<CAPACITY>, r: &
         interaction: v(&out.interaction),
         normal_force: out.normal_force[..n].to_vec(),
         utilization: out.utilization[..n].to_vec(),
-        residual: WrenchOut { force: r.residual.force.into(), torque: r.residual.torque.into() },
+        residual: WrenchOut {
+            force: r.residual.force.into(),
+            torque: r.residual.torque.into(),
+        },
         rank: match out.field.solvability {
             Solvability::Full => 6,
             Solvability::Deficient { rank, .. } => rank,
@@ -156,11 +179,23 @@ pub fn table(o: &SolveOutput) -> String {
             o.utilization[i]
         );
     }
-    let _ = writeln!(s, "residual force {} N   torque {} N·m", f3(&o.residual.force), f3(&o.residual.torque));
+    let _ = writeln!(
+        s,
+        "residual force {} N   torque {} N·m",
+        f3(&o.residual.force),
+        f3(&o.residual.torque)
+    );
     let a = &o.screw_axis;
     let _ = write!(s, "screw axis: {}", a.kind);
     if a.kind == "helix" {
-        let _ = write!(s, "  u {}  point {} m  pitch {:.4} m  L {:.3} N/m", f3(&a.direction), f3(&a.point), a.pitch, a.magnitude);
+        let _ = write!(
+            s,
+            "  u {}  point {} m  pitch {:.4} m  L {:.3} N/m",
+            f3(&a.direction),
+            f3(&a.point),
+            a.pitch,
+            a.magnitude
+        );
     } else if a.kind == "translation" {
         let _ = write!(s, "  direction {}", f3(&a.direction));
     }

@@ -31,7 +31,11 @@ impl Default for Histogram {
 impl Histogram {
     /// An empty histogram.
     pub const fn new() -> Self {
-        Histogram { counts: [0; SUB * OCTAVES], total: 0, max: 0 }
+        Histogram {
+            counts: [0; SUB * OCTAVES],
+            total: 0,
+            max: 0,
+        }
     }
 
     fn index(v: u64) -> usize {
@@ -111,7 +115,10 @@ mod tests {
             let lo = Histogram::lower_bound(i);
             assert!(lo <= v || i == SUB * OCTAVES - 1);
             let clamped = i == SUB * OCTAVES - 1;
-            assert!(v < 64 || clamped || (v - lo) as f64 / v as f64 <= 1.0 / SUB as f64 + 1e-12, "{v} {lo}");
+            assert!(
+                v < 64 || clamped || (v - lo) as f64 / v as f64 <= 1.0 / SUB as f64 + 1e-12,
+                "{v} {lo}"
+            );
         }
     }
 

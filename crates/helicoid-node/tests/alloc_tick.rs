@@ -5,7 +5,9 @@
 //! iceoryx2 `publish` (its per-loan `Arc`, upstream eclipse-iceoryx/iceoryx2#101) and
 //! one per Clarabel `solve()` (its timer map). Everything else allocates nothing.
 
-use helicoid_ipc::{ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
+use helicoid_ipc::{
+    ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig,
+};
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::controller::Controller;
 use helicoid_node::node::fill_setpoints;
@@ -112,7 +114,11 @@ fn the_tick_allocates_only_what_is_documented() {
     let allocs = ALLOCS.load(Ordering::Relaxed);
     println!("{publishes} ticks, {solves} solves, {allocs} allocations");
     assert!(solves > 1500, "the solver path was exercised ({solves})");
-    assert_eq!(allocs, publishes + solves, "allocations beyond one per publish and one per solve");
+    assert_eq!(
+        allocs,
+        publishes + solves,
+        "allocations beyond one per publish and one per solve"
+    );
     drop((publisher, sub, out_pub));
     // SAFETY: unique prefix, every port of it dropped above.
     unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };

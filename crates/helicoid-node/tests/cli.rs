@@ -8,8 +8,16 @@ fn root() -> PathBuf {
 }
 
 fn solve(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_helicoid")).arg("solve").args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    let out = Command::new(env!("CARGO_BIN_EXE_helicoid"))
+        .arg("solve")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 fn json(path: &Path) -> serde_json::Value {
@@ -33,7 +41,15 @@ fn every_shipped_scenario_solves_with_the_expected_status() {
         assert_eq!(v["status"], status, "{name}");
         let forces = v["forces"].as_array().unwrap();
         assert_eq!(forces.len(), 6, "{name}");
-        for key in ["equilibrating", "interaction", "utilization", "residual", "iterations", "solve_time_us", "screw_axis"] {
+        for key in [
+            "equilibrating",
+            "interaction",
+            "utilization",
+            "residual",
+            "iterations",
+            "solve_time_us",
+            "screw_axis",
+        ] {
             assert!(!v[key].is_null(), "{name}: {key} missing");
         }
         // Swing contacts carry zeros; utilisation stays within the cone.
@@ -41,7 +57,10 @@ fn every_shipped_scenario_solves_with_the_expected_status() {
             if v["in_contact"][i] == false {
                 assert_eq!(f, &serde_json::json!([0.0, 0.0, 0.0]));
             }
-            assert!(v["utilization"][i].as_f64().unwrap() <= 1.0 + 1e-6, "{name}: contact {i}");
+            assert!(
+                v["utilization"][i].as_f64().unwrap() <= 1.0 + 1e-6,
+                "{name}: contact {i}"
+            );
         }
         // The table form works too.
         let (code, table, _) = solve(&[path.to_str().unwrap()]);
@@ -71,20 +90,62 @@ fn tempdir() -> PathBuf {
 fn bad_input_exits_non_zero_with_one_line_naming_the_field() {
     let base = "wrench: {force: [0, 0, 30]}\ncontacts:\n  - {name: a, position: [0.3, 0, 0]}\n  - {name: b, position: [-0.3, 0.2, 0]}\n  - {name: c, position: [-0.3, -0.2, 0]}\n";
     let dir = tempdir();
-    let many: String = (0..9).map(|i| format!("  - {{name: f{i}, position: [{i}, 0, 0]}}\n")).collect();
+    let many: String = (0..9)
+        .map(|i| format!("  - {{name: f{i}, position: [{i}, 0, 0]}}\n"))
+        .collect();
     let cases: Vec<(&str, String, &str)> = vec![
         ("unparsable", "wrench: [".into(), "helicoid: "),
-        ("unknown field", base.replace("name: a,", "name: a, colour: red,"), "unknown field `colour`"),
-        ("nan position", base.replace("[0.3, 0, 0]", "[.nan, 0, 0]"), "position is not finite"),
-        ("infinite wrench", base.replace("[0, 0, 30]", "[0, 0, .inf]"), "wrench: force is not finite"),
-        ("absurd wrench", base.replace("[0, 0, 30]", "[0, 0, 1e30]"), "wrench: force = 1e30 is outside"),
-        ("mu zero", base.replace("name: a,", "name: a, mu: 0,"), "mu = 0.0 must be greater than 0"),
-        ("mu negative", base.replace("name: a,", "name: a, mu: -0.5,"), "mu = -0.5 must be greater than 0"),
-        ("limits inverted", base.replace("name: b,", "name: b, normal_min: 50, normal_max: 10,"), "normal_min = 50 N is greater than normal_max = 10 N"),
-        ("zero normal", base.replace("name: c,", "name: c, normal: [0, 0, 0],"), "contacts[2] (c): contact 2: normal is zero"),
-        ("too many", format!("wrench: {{force: [0, 0, 30]}}\ncontacts:\n{many}"), "9 contacts exceed the capacity of 8"),
+        (
+            "unknown field",
+            base.replace("name: a,", "name: a, colour: red,"),
+            "unknown field `colour`",
+        ),
+        (
+            "nan position",
+            base.replace("[0.3, 0, 0]", "[.nan, 0, 0]"),
+            "position is not finite",
+        ),
+        (
+            "infinite wrench",
+            base.replace("[0, 0, 30]", "[0, 0, .inf]"),
+            "wrench: force is not finite",
+        ),
+        (
+            "absurd wrench",
+            base.replace("[0, 0, 30]", "[0, 0, 1e30]"),
+            "wrench: force = 1e30 is outside",
+        ),
+        (
+            "mu zero",
+            base.replace("name: a,", "name: a, mu: 0,"),
+            "mu = 0.0 must be greater than 0",
+        ),
+        (
+            "mu negative",
+            base.replace("name: a,", "name: a, mu: -0.5,"),
+            "mu = -0.5 must be greater than 0",
+        ),
+        (
+            "limits inverted",
+            base.replace("name: b,", "name: b, normal_min: 50, normal_max: 10,"),
+            "normal_min = 50 N is greater than normal_max = 10 N",
+        ),
+        (
+            "zero normal",
+            base.replace("name: c,", "name: c, normal: [0, 0, 0],"),
+            "contacts[2] (c): contact 2: normal is zero",
+        ),
+        (
+            "too many",
+            format!("wrench: {{force: [0, 0, 30]}}\ncontacts:\n{many}"),
+            "9 contacts exceed the capacity of 8",
+        ),
         ("missing wrench", "contacts: []".into(), "missing field `wrench`"),
-        ("bad budget", format!("{base}allocator: {{time_budget_us: -3}}"), "allocator.time_budget_us = -3.0 is outside"),
+        (
+            "bad budget",
+            format!("{base}allocator: {{time_budget_us: -3}}"),
+            "allocator.time_budget_us = -3.0 is outside",
+        ),
     ];
     for (what, text, needle) in cases {
         let path = dir.join("bad.yaml");

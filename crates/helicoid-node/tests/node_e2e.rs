@@ -107,7 +107,13 @@ fn sample(seq: u64, lateral: f64) -> ContactState {
 }
 
 /// Publishes at ~500 Hz for `dur`, returning the outputs read meanwhile.
-fn drive(p: &ContactStatePublisher, out: &mut ForceSetpointsSubscriber, seq: &mut u64, lateral: f64, dur: Duration) -> Vec<ForceSetpoints> {
+fn drive(
+    p: &ContactStatePublisher,
+    out: &mut ForceSetpointsSubscriber,
+    seq: &mut u64,
+    lateral: f64,
+    dur: Duration,
+) -> Vec<ForceSetpoints> {
     let mut got = vec![];
     let end = Instant::now() + dur;
     while Instant::now() < end {
@@ -177,7 +183,11 @@ fn serves_forces_then_times_out_and_ramps_then_resumes_after_a_publisher_restart
     let mut seq = 0;
     let got = drive(&p, &mut out, &mut seq, 0.0, Duration::from_millis(400));
     let resumed: Vec<_> = got.iter().filter(|s| status(s) == "fast_path").collect();
-    assert!(resumed.len() > 30, "did not resume: {:?}", got.iter().map(status).collect::<Vec<_>>());
+    assert!(
+        resumed.len() > 30,
+        "did not resume: {:?}",
+        got.iter().map(status).collect::<Vec<_>>()
+    );
     assert!(resumed.last().unwrap().input_sequence <= seq);
 
     let prefix = node.prefix.clone();
@@ -215,7 +225,11 @@ fn bad_samples_are_rejected_and_the_node_keeps_its_rate() {
         got.extend(collect(&mut out, Duration::from_millis(0)));
     }
     got.extend(collect(&mut out, Duration::from_millis(20)));
-    assert!(got.iter().any(|s| status(s) == "rejected_input"), "{:?}", got.iter().map(status).collect::<Vec<_>>());
+    assert!(
+        got.iter().any(|s| status(s) == "rejected_input"),
+        "{:?}",
+        got.iter().map(status).collect::<Vec<_>>()
+    );
     for s in &got {
         assert!(s.forces.iter().flatten().all(|x| x.is_finite()));
         if status(s) == "rejected_input" {
@@ -223,8 +237,16 @@ fn bad_samples_are_rejected_and_the_node_keeps_its_rate() {
         }
     }
     // The output never paused (the subscriber's queue of 4 may drop some between reads).
-    let worst = got.windows(2).map(|w| w[1].stamp_ns.saturating_sub(w[0].stamp_ns)).max().unwrap_or(u64::MAX);
-    assert!(got.len() > 10 && worst < 50_000_000, "{} outputs, worst gap {worst} ns", got.len());
+    let worst = got
+        .windows(2)
+        .map(|w| w[1].stamp_ns.saturating_sub(w[0].stamp_ns))
+        .max()
+        .unwrap_or(u64::MAX);
+    assert!(
+        got.len() > 10 && worst < 50_000_000,
+        "{} outputs, worst gap {worst} ns",
+        got.len()
+    );
     let prefix = node.prefix.clone();
     let (code, err) = node.stop();
     drop((p, out));
@@ -264,7 +286,12 @@ fn hot_reload_changes_friction_within_100_ms_and_refuses_restart_fields() {
     assert!(worst < 50_000_000, "a gap of {worst} ns in the output");
 
     // A rate change needs a restart: refused, the running config stays.
-    std::fs::write(&path, text.replace("mu: 0.6 ", "mu: 0.2 ").replace("rate_hz: 1000.0", "rate_hz: 250.0")).unwrap();
+    std::fs::write(
+        &path,
+        text.replace("mu: 0.6 ", "mu: 0.2 ")
+            .replace("rate_hz: 1000.0", "rate_hz: 250.0"),
+    )
+    .unwrap();
     let got = drive(&p, &mut out, &mut seq, 60.0, Duration::from_millis(200));
     assert_eq!(status(got.last().unwrap()), "degraded");
     // Garbage: refused too; still running.
@@ -283,13 +310,21 @@ fn hot_reload_changes_friction_within_100_ms_and_refuses_restart_fields() {
 
 #[test]
 fn check_config_validates_offline() {
-    let ok = Command::new(env!("CARGO_BIN_EXE_helicoid")).args(["check-config"]).arg(root().join("config/hexapod.yaml")).output().unwrap();
+    let ok = Command::new(env!("CARGO_BIN_EXE_helicoid"))
+        .args(["check-config"])
+        .arg(root().join("config/hexapod.yaml"))
+        .output()
+        .unwrap();
     assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
     let dir = std::env::temp_dir().join(format!("helicoid-check-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.yaml");
     std::fs::write(&bad, DEFAULT.replace("normal_max: 150.0", "normal_max: -1.0")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_helicoid")).args(["check-config"]).arg(&bad).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_helicoid"))
+        .args(["check-config"])
+        .arg(&bad)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("normal_max"), "{err}");
@@ -306,13 +341,31 @@ fn root() -> &'static Path {
 #[test]
 fn foot_forces_reach_a_ros2_client_subscriber() {
     use helicoid_msgs::{FootForces, RosMessage};
-    use ros2_client::{dds::rustdds::DomainParticipantBuilder, Context, Name as RosName, NodeName, NodeOptions, QosProfile};
+    use ros2_client::{
+        dds::rustdds::DomainParticipantBuilder, Context, Name as RosName, NodeName, NodeOptions, QosProfile,
+    };
     const DOMAIN: u16 = 64;
-    let participant = DomainParticipantBuilder::new(DOMAIN).with_only_networks([std::net::Ipv4Addr::LOCALHOST]).build().unwrap();
+    let participant = DomainParticipantBuilder::new(DOMAIN)
+        .with_only_networks([std::net::Ipv4Addr::LOCALHOST])
+        .build()
+        .unwrap();
     let ctx = Context::from_domain_participant(participant).unwrap();
-    let mut ros = ctx.new_node(NodeName::new("/", "e2e_listener").unwrap(), NodeOptions::new().enable_rosout(false)).unwrap();
-    let qos = QosProfile::subscription_default().reliability_best_effort().history(ros2_client::qos::History::KeepLast { depth: 32 });
-    let topic = ros.create_topic(&RosName::new("/", "foot_forces").unwrap(), FootForces::type_name(), &qos).unwrap();
+    let mut ros = ctx
+        .new_node(
+            NodeName::new("/", "e2e_listener").unwrap(),
+            NodeOptions::new().enable_rosout(false),
+        )
+        .unwrap();
+    let qos = QosProfile::subscription_default()
+        .reliability_best_effort()
+        .history(ros2_client::qos::History::KeepLast { depth: 32 });
+    let topic = ros
+        .create_topic(
+            &RosName::new("/", "foot_forces").unwrap(),
+            FootForces::type_name(),
+            &qos,
+        )
+        .unwrap();
     let sub = ros.create_subscription::<FootForces>(&topic, Some(qos)).unwrap();
 
     let node = Node::start("ros", DOMAIN, DEFAULT);
@@ -327,11 +380,17 @@ fn foot_forces_reach_a_ros2_client_subscriber() {
             got.push(m);
         }
     }
-    let served: Vec<_> = got.iter().filter(|m| m.status == FootForces::STATUS_FAST_PATH).collect();
+    let served: Vec<_> = got
+        .iter()
+        .filter(|m| m.status == FootForces::STATUS_FAST_PATH)
+        .collect();
     assert!(served.len() >= 20, "{} FootForces received over DDS", got.len());
     let m = served.last().unwrap();
     assert_eq!(m.header.frame_id, "base_link");
-    assert_eq!(m.contacts.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["lf", "lm", "lr", "rf", "rm", "rr"]);
+    assert_eq!(
+        m.contacts.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(),
+        ["lf", "lm", "lr", "rf", "rm", "rr"]
+    );
     let fy: f64 = m.contacts.iter().map(|c| c.force.y).sum();
     let fz: f64 = m.contacts.iter().map(|c| c.force.z).sum();
     assert!((fy - 10.0).abs() < 1e-6 && (fz - 196.2).abs() < 1e-6, "{fy} {fz}");

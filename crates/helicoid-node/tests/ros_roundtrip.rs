@@ -18,8 +18,7 @@ use helicoid_node::{
 };
 use nalgebra::Vector3;
 use ros2_client::{
-    dds::rustdds::DomainParticipantBuilder, Context, Log, Name as RosName, NodeName, NodeOptions,
-    QosProfile,
+    dds::rustdds::DomainParticipantBuilder, Context, Log, Name as RosName, NodeName, NodeOptions, QosProfile,
 };
 
 const DOMAIN: u16 = 171;
@@ -93,9 +92,7 @@ fn foot_forces_diagnostics_and_rosout_reach_a_ros2_client_subscriber() {
     let diag_sub = node
         .create_subscription::<DiagnosticArray>(&diag_topic, Some(reliable.clone()))
         .unwrap();
-    let rosout_sub = node
-        .create_subscription::<Log>(&ctx.get_rosout_topic(), None)
-        .unwrap();
+    let rosout_sub = node.create_subscription::<Log>(&ctx.get_rosout_topic(), None).unwrap();
 
     let cfg = RosConfig {
         domain_id: Some(DOMAIN),
@@ -182,17 +179,10 @@ fn foot_forces_diagnostics_and_rosout_reach_a_ros2_client_subscriber() {
     let counts = logger.counts();
     eprintln!("publisher counts: {counts:?}");
 
-    assert!(
-        forces.len() >= 50,
-        "only {} FootForces received",
-        forces.len()
-    );
+    assert!(forces.len() >= 50, "only {} FootForces received", forces.len());
     assert!(!diags.is_empty(), "no DiagnosticArray received");
     assert!(!logs.is_empty(), "no /rosout record received");
-    assert!(
-        final_seen,
-        "the final FootForces (input_timeout) was not received"
-    );
+    assert!(final_seen, "the final FootForces (input_timeout) was not received");
     assert_eq!(counts.publish_errors, 0);
     // Decimated to 200 Hz while fed at ~1 kHz: far fewer messages than ticks.
     assert!(

@@ -7,7 +7,9 @@
 //! allocator's code; every instance's forces are cross-checked between them.
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 use helicoid::{Contact, ContactSet, EquilibratingOperator, Wrench};
 use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig, Status};
 use nalgebra::{DMatrix, Rotation3, Vector3};
@@ -16,8 +18,14 @@ use std::hint::black_box;
 use std::time::Instant;
 
 const N: usize = 8;
-const FEET: [[f64; 3]; 6] =
-    [[0.25, 0.15, -0.12], [0.0, 0.2, -0.12], [-0.25, 0.15, -0.12], [0.25, -0.15, -0.12], [0.0, -0.2, -0.12], [-0.25, -0.15, -0.12]];
+const FEET: [[f64; 3]; 6] = [
+    [0.25, 0.15, -0.12],
+    [0.0, 0.2, -0.12],
+    [-0.25, 0.15, -0.12],
+    [0.25, -0.15, -0.12],
+    [0.0, -0.2, -0.12],
+    [-0.25, -0.15, -0.12],
+];
 const TRIPOD_A: [bool; 6] = [true, false, true, false, true, false];
 const TRIPOD_B: [bool; 6] = [false, true, false, true, false, true];
 
@@ -43,7 +51,8 @@ struct Instance {
 fn hexapod(stance: [bool; 6], mu: [f64; 6], normal: Vector3<f64>, rng: &mut Rng) -> ContactSet<N> {
     let mut set = ContactSet::new();
     for i in 0..6 {
-        let p = Vector3::from(FEET[i]) + Vector3::new(rng.range(-0.02, 0.02), rng.range(-0.02, 0.02), rng.range(-0.01, 0.01));
+        let p = Vector3::from(FEET[i])
+            + Vector3::new(rng.range(-0.02, 0.02), rng.range(-0.02, 0.02), rng.range(-0.01, 0.01));
         let mut c = Contact::at("foot", p).unwrap();
         c.normal = normal;
         c.mu = mu[i];
@@ -56,32 +65,51 @@ fn hexapod(stance: [bool; 6], mu: [f64; 6], normal: Vector3<f64>, rng: &mut Rng)
 }
 
 fn gravity(tilt: f64, rng: &mut Rng) -> Vector3<f64> {
-    Rotation3::new(Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0).normalize() * tilt) * Vector3::new(0.0, 0.0, 196.2)
+    Rotation3::new(Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0).normalize() * tilt)
+        * Vector3::new(0.0, 0.0, 196.2)
 }
 
 fn nominal(rng: &mut Rng) -> Instance {
-    let stance = if rng.next() < 0.5 { [true; 6] } else if rng.next() < 0.5 { TRIPOD_A } else { TRIPOD_B };
+    let stance = if rng.next() < 0.5 {
+        [true; 6]
+    } else if rng.next() < 0.5 {
+        TRIPOD_A
+    } else {
+        TRIPOD_B
+    };
     let set = hexapod(stance, [0.6; 6], Vector3::z(), rng);
-    let q = Vector3::new(0.0, 0.0, 196.2) + Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-10.0, 10.0));
+    let q = Vector3::new(0.0, 0.0, 196.2)
+        + Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-10.0, 10.0));
     let t = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-0.5, 0.5));
-    Instance { set, w: Wrench::new(q, t) }
+    Instance {
+        set,
+        w: Wrench::new(q, t),
+    }
 }
 
 fn stressed(rng: &mut Rng) -> Instance {
     let low = rng.range(0.2, 0.35);
     let mu = [0.8, low, 0.8, 0.8, low, 0.8];
     let set = hexapod([true; 6], mu, Vector3::z(), rng);
-    let q = gravity(rng.range(10f64, 22.0).to_radians(), rng) + Vector3::new(rng.range(-25.0, 25.0), rng.range(-25.0, 25.0), 0.0);
+    let q = gravity(rng.range(10f64, 22.0).to_radians(), rng)
+        + Vector3::new(rng.range(-25.0, 25.0), rng.range(-25.0, 25.0), 0.0);
     let t = Vector3::new(rng.range(-4.0, 4.0), rng.range(-4.0, 4.0), rng.range(-2.0, 2.0));
-    Instance { set, w: Wrench::new(q, t) }
+    Instance {
+        set,
+        w: Wrench::new(q, t),
+    }
 }
 
 fn tripod(rng: &mut Rng) -> Instance {
     let stance = if rng.next() < 0.5 { TRIPOD_A } else { TRIPOD_B };
     let set = hexapod(stance, [rng.range(0.3, 0.6); 6], Vector3::z(), rng);
-    let q = gravity(rng.range(5f64, 15.0).to_radians(), rng) + Vector3::new(rng.range(-15.0, 15.0), rng.range(-15.0, 15.0), 0.0);
+    let q = gravity(rng.range(5f64, 15.0).to_radians(), rng)
+        + Vector3::new(rng.range(-15.0, 15.0), rng.range(-15.0, 15.0), 0.0);
     let t = Vector3::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(-1.0, 1.0));
-    Instance { set, w: Wrench::new(q, t) }
+    Instance {
+        set,
+        w: Wrench::new(q, t),
+    }
 }
 
 fn stance_contacts(set: &ContactSet<N>) -> Vec<Contact> {
@@ -91,7 +119,11 @@ fn stance_contacts(set: &ContactSet<N>) -> Vec<Contact> {
 fn eq_forces(set: &ContactSet<N>, w: &Wrench) -> Vec<Vector3<f64>> {
     let mut f = [Vector3::zeros(); N];
     EquilibratingOperator::new(set).field(w, &mut f).unwrap();
-    set.iter().zip(f).filter(|(c, _)| c.in_contact).map(|(_, f)| f).collect()
+    set.iter()
+        .zip(f)
+        .filter(|(c, _)| c.in_contact)
+        .map(|(_, f)| f)
+        .collect()
 }
 
 /// (a) The full 3n-variable program, built from triplets and solved by a fresh
@@ -137,7 +169,11 @@ fn fresh_solve(inst: &Instance) -> (Vec<f64>, SolverStatus, u32) {
     let settings: DefaultSettings<f64> = DefaultSettingsBuilder::default().verbose(false).build().unwrap();
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
     solver.solve();
-    (solver.solution.x.clone(), solver.solution.status, solver.info.iterations)
+    (
+        solver.solution.x.clone(),
+        solver.solution.status,
+        solver.info.iterations,
+    )
 }
 
 /// (b) The null-space form on persistent solvers, one per stance pattern.
@@ -163,7 +199,9 @@ impl NullSpace {
         let vt = svd.v_t.unwrap();
         // Null-space rows of Vᵀ: singular values are not sorted, so take the complement.
         let smax = svd.singular_values.max();
-        let range: Vec<usize> = (0..svd.singular_values.len()).filter(|&k| svd.singular_values[k] > 1e-9 * smax).collect();
+        let range: Vec<usize> = (0..svd.singular_values.len())
+            .filter(|&k| svd.singular_values[k] > 1e-9 * smax)
+            .collect();
         let full = vt.nrows();
         // Complete Vᵀ to a square basis when G is wide (thin SVD gives 6 rows).
         let mut basis = DMatrix::<f64>::identity(3 * n, 3 * n);
@@ -171,7 +209,10 @@ impl NullSpace {
         let _ = full;
         basis -= r.transpose() * &r;
         let eig = basis.symmetric_eigen();
-        let cols: Vec<_> = (0..3 * n).filter(|&k| eig.eigenvalues[k] > 0.5).map(|k| eig.eigenvectors.column(k).into_owned()).collect();
+        let cols: Vec<_> = (0..3 * n)
+            .filter(|&k| eig.eigenvalues[k] > 0.5)
+            .map(|k| eig.eigenvectors.column(k).into_owned())
+            .collect();
         let bmat = DMatrix::from_columns(&cols);
         let m = bmat.ncols();
         let rows = 5 * n;
@@ -212,14 +253,26 @@ impl NullSpace {
             let am = CscMatrix::new(rows, m, colptr, rowval, a.clone());
             let mut cones = vec![SupportedConeT::NonnegativeConeT(2 * n)];
             cones.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
-            let solver = DefaultSolver::new(&CscMatrix::identity(m), &vec![0.0; m], &am, &b, &cones, Self::settings()).unwrap();
+            let solver = DefaultSolver::new(
+                &CscMatrix::identity(m),
+                &vec![0.0; m],
+                &am,
+                &b,
+                &cones,
+                Self::settings(),
+            )
+            .unwrap();
             (solver, m)
         });
         let (solver, _) = entry;
         solver.update_A(&a).unwrap();
         solver.update_b(&b).unwrap();
         solver.solve();
-        (solver.solution.x.clone(), solver.solution.status, solver.info.iterations)
+        (
+            solver.solution.x.clone(),
+            solver.solution.status,
+            solver.info.iterations,
+        )
     }
 }
 
@@ -250,7 +303,8 @@ fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` passes nothing: then run small.
     let quick = !std::env::args().any(|a| a == "--bench");
     let count = if quick { 50 } else { 3000 };
-    let sets: [(&str, fn(&mut Rng) -> Instance); 3] = [("nominal", nominal), ("stressed", stressed), ("tripod", tripod)];
+    let sets: [(&str, fn(&mut Rng) -> Instance); 3] =
+        [("nominal", nominal), ("stressed", stressed), ("tripod", tripod)];
     println!("| set | method | p50 µs | p99 µs | max µs | iterations mean / max | statuses |");
     println!("|---|---|---|---|---|---|---|");
     let mut summary = Vec::new();
@@ -259,7 +313,9 @@ fn main() {
         let instances: Vec<Instance> = (0..count).map(|_| gen(&mut rng)).collect();
         let mut alloc: Allocator<N> = Allocator::with_contacts(&AllocatorConfig::default(), 6).unwrap();
         let mut out: Allocation<N> = Allocation::default();
-        let mut ns = NullSpace { solvers: HashMap::new() };
+        let mut ns = NullSpace {
+            solvers: HashMap::new(),
+        };
         // Warm up every path once.
         for inst in instances.iter().take(20) {
             let _ = alloc.allocate(&inst.set, &inst.w, &mut out);
@@ -272,7 +328,9 @@ fn main() {
         for inst in &instances {
             // Interleave the three methods so machine noise hits them alike.
             let t0 = Instant::now();
-            let r = alloc.allocate(black_box(&inst.set), black_box(&inst.w), &mut out).unwrap();
+            let r = alloc
+                .allocate(black_box(&inst.set), black_box(&inst.w), &mut out)
+                .unwrap();
             t_ours.push(t0.elapsed().as_secs_f64() * 1e6);
             i_ours.push(r.iterations);
             *statuses.entry(r.status.as_str()).or_default() += 1;
@@ -311,7 +369,13 @@ fn main() {
                 s.p50, s.p99, s.max, s.iters_mean, s.iters_max
             );
         }
-        summary.push((name, fresh.p99 / ours.p99, nsp.p99 / ours.p99, fresh.p50 / ours.p50, worst_disagreement));
+        summary.push((
+            name,
+            fresh.p99 / ours.p99,
+            nsp.p99 / ours.p99,
+            fresh.p50 / ours.p50,
+            worst_disagreement,
+        ));
     }
     println!("\nratios (baseline / helicoid)");
     println!("| set | (a) p50 | (a) p99 | (b) p99 | max force difference to (a), N |");

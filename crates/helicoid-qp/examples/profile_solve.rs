@@ -7,7 +7,14 @@ use std::time::Instant;
 
 fn main() {
     let repeats: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(20000);
-    let feet = [[0.25, 0.15], [0.0, 0.2], [-0.25, 0.15], [0.25, -0.15], [0.0, -0.2], [-0.25, -0.15]];
+    let feet = [
+        [0.25, 0.15],
+        [0.0, 0.2],
+        [-0.25, 0.15],
+        [0.25, -0.15],
+        [0.0, -0.2],
+        [-0.25, -0.15],
+    ];
     let mu = [0.8, 0.25, 0.8, 0.8, 0.25, 0.8];
     let mut set: ContactSet = ContactSet::new();
     for (p, m) in feet.iter().zip(mu) {
@@ -29,5 +36,9 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     println!("{:?}", last.unwrap());
-    println!("p50 {:.2} µs  p99 {:.2} µs", times[repeats / 2], times[repeats * 99 / 100]);
+    println!(
+        "p50 {:.2} µs  p99 {:.2} µs",
+        times[repeats / 2],
+        times[repeats * 99 / 100]
+    );
 }

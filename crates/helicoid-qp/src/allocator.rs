@@ -247,9 +247,15 @@ impl Program {
     /// Writes the data into the solver and solves. Allocates once inside Clarabel
     /// (its timer map).
     fn solve(&mut self) -> Result<(), SetupError> {
-        self.solver.update_q(&self.q).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
-        self.solver.update_A(&self.a).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
-        self.solver.update_b(&self.b).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.solver
+            .update_q(&self.q)
+            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.solver
+            .update_A(&self.a)
+            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.solver
+            .update_b(&self.b)
+            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
         self.solver.solve();
         Ok(())
     }
@@ -286,7 +292,7 @@ impl<const N: usize> Allocator<N> {
         let primary = Program::build(contacts, false, &vec![1.0; 3 * contacts], s.clone())?;
         let degraded = Program::build(contacts, true, &Self::degraded_p(config, contacts), s)?;
         let mut a = Allocator {
-            config: config.clone(),
+            config: *config,
             n: contacts,
             primary,
             degraded,
@@ -326,10 +332,15 @@ impl<const N: usize> Allocator<N> {
         config.validate()?;
         let s = settings(config);
         for prog in [&mut self.primary, &mut self.degraded] {
-            prog.solver.update_settings(s.clone()).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+            prog.solver
+                .update_settings(s.clone())
+                .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
         }
-        self.degraded.solver.update_P(&Self::degraded_p(config, self.n)).map_err(|e| SetupError::Solver(format!("{e:?}")))?;
-        self.config = config.clone();
+        self.degraded
+            .solver
+            .update_P(&Self::degraded_p(config, self.n))
+            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.config = *config;
         Ok(())
     }
 
@@ -352,13 +363,18 @@ impl<const N: usize> Allocator<N> {
         let mut f_eq = [Vector3::zeros(); N];
         out.field = op.field(wrench, &mut f_eq)?;
         let budget_ns = (self.config.time_budget_us * 1e3) as u64;
-        self.deadline_ns.store(self.epoch.elapsed().as_nanos() as u64 + budget_ns, Ordering::Relaxed);
+        self.deadline_ns
+            .store(self.epoch.elapsed().as_nanos() as u64 + budget_ns, Ordering::Relaxed);
 
         let mut iterations = 0;
         let mut solver_status = None;
         let full = out.field.solvability.is_full();
         let fast = !self.config.friction_cones
-            || full && contacts.iter().zip(&f_eq).all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 0.0);
+            || full
+                && contacts
+                    .iter()
+                    .zip(&f_eq)
+                    .all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 0.0);
         let (status, stage) = if fast {
             out.forces = f_eq;
             (Status::FastPath, Stage::Field)
@@ -433,7 +449,11 @@ impl<const N: usize> Allocator<N> {
     fn load(&mut self, contacts: &ContactSet<N>, w: &Wrench, f_eq: &Forces<N>, degraded: bool) {
         let eps = self.config.regularization;
         let n = self.n;
-        let prog = if degraded { &mut self.degraded } else { &mut self.primary };
+        let prog = if degraded {
+            &mut self.degraded
+        } else {
+            &mut self.primary
+        };
         let (a, b, q) = (&mut prog.a, &mut prog.b, &mut prog.q);
         b[..3].copy_from_slice(w.force.as_slice());
         b[3..6].copy_from_slice(w.torque.as_slice());
@@ -481,7 +501,11 @@ impl<const N: usize> Allocator<N> {
     }
 
     fn run(&mut self, degraded: bool, iterations: &mut u32, status: &mut Option<SolverStatus>) -> SolverStatus {
-        let prog = if degraded { &mut self.degraded } else { &mut self.primary };
+        let prog = if degraded {
+            &mut self.degraded
+        } else {
+            &mut self.primary
+        };
         // The data have the pattern and sizes the solver was built with: the
         // updates cannot fail; treat a refusal as a numerical error all the same.
         let st = match prog.solve() {
@@ -494,10 +518,18 @@ impl<const N: usize> Allocator<N> {
     }
 
     fn read(&self, degraded: bool, contacts: &ContactSet<N>, out: &mut Forces<N>) {
-        let x = if degraded { &self.degraded.solver.solution.x } else { &self.primary.solver.solution.x };
+        let x = if degraded {
+            &self.degraded.solver.solution.x
+        } else {
+            &self.primary.solver.solution.x
+        };
         for i in 0..N {
             let stance = i < self.n && contacts.get(i).is_some_and(|c| c.in_contact);
-            out[i] = if stance { Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]) } else { Vector3::zeros() };
+            out[i] = if stance {
+                Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2])
+            } else {
+                Vector3::zeros()
+            };
         }
     }
 
@@ -519,10 +551,16 @@ impl<const N: usize> Allocator<N> {
         };
         let mut iterate = [Vector3::zeros(); N];
         self.read(degraded, contacts, &mut iterate);
-        let scale = contacts.iter().map(|c| if c.in_contact { c.normal_max } else { 0.0 }).fold(1.0, f64::max);
+        let scale = contacts
+            .iter()
+            .map(|c| if c.in_contact { c.normal_max } else { 0.0 })
+            .fold(1.0, f64::max);
         let finite = iterate.iter().all(|v| v.iter().all(|x| x.is_finite()));
         let feasible = finite
-            && contacts.iter().zip(&iterate).all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 1e-6 * scale);
+            && contacts
+                .iter()
+                .zip(&iterate)
+                .all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 1e-6 * scale);
         let balanced = degraded || {
             let r = contacts.resultant(&iterate) - contacts.resultant(f_eq);
             r.max_abs() <= 1e-6 * scale
@@ -531,7 +569,11 @@ impl<const N: usize> Allocator<N> {
             *out = iterate;
         } else {
             for (i, c) in contacts.iter().enumerate() {
-                out[i] = if c.in_contact { cone::clip(c, &f_eq[i]) } else { Vector3::zeros() };
+                out[i] = if c.in_contact {
+                    cone::clip(c, &f_eq[i])
+                } else {
+                    Vector3::zeros()
+                };
             }
         }
         (status, Stage::Fallback)
@@ -540,7 +582,11 @@ impl<const N: usize> Allocator<N> {
     /// Clarabel's dual solution z and slacks s of the last solve of the primary
     /// (`degraded = false`) or degraded stage, for optimality checks.
     pub fn last_dual(&self, degraded: bool) -> (&[f64], &[f64], &[f64]) {
-        let s = if degraded { &self.degraded.solver.solution } else { &self.primary.solver.solution };
+        let s = if degraded {
+            &self.degraded.solver.solution
+        } else {
+            &self.primary.solver.solution
+        };
         (&s.x, &s.z, &s.s)
     }
 }

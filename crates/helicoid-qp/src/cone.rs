@@ -51,7 +51,9 @@ pub fn utilization(c: &Contact, f: &Vector3<f64>) -> f64 {
 /// negative inside.
 pub fn violation(c: &Contact, f: &Vector3<f64>) -> f64 {
     let (fn_, ft) = split(c, f);
-    (ft.norm() - c.usable_mu() * fn_).max(c.normal_min - fn_).max(fn_ - c.normal_max)
+    (ft.norm() - c.usable_mu() * fn_)
+        .max(c.normal_min - fn_)
+        .max(fn_ - c.normal_max)
 }
 
 /// The nearest-in-spirit force inside the cone and limits: the normal component
@@ -84,7 +86,12 @@ mod tests {
 
     #[test]
     fn tangents_are_orthonormal() {
-        for n in [Vector3::z(), -Vector3::z(), Vector3::x(), Vector3::new(0.3, -0.5, 0.8).normalize()] {
+        for n in [
+            Vector3::z(),
+            -Vector3::z(),
+            Vector3::x(),
+            Vector3::new(0.3, -0.5, 0.8).normalize(),
+        ] {
             let (t1, t2) = tangents(&n);
             assert!(t1.dot(&t2).abs() < 1e-15 && t1.dot(&n).abs() < 1e-15 && t2.dot(&n).abs() < 1e-15);
             assert!((t1.norm() - 1.0).abs() < 1e-15 && (t2.norm() - 1.0).abs() < 1e-15);

@@ -78,14 +78,26 @@ pub struct WrenchPriorities {
 
 impl Default for WrenchPriorities {
     fn default() -> Self {
-        WrenchPriorities { force_z: 1000.0, torque_xy: 100.0, force_xy: 10.0, torque_z: 1.0 }
+        WrenchPriorities {
+            force_z: 1000.0,
+            torque_xy: 100.0,
+            force_xy: 10.0,
+            torque_z: 1.0,
+        }
     }
 }
 
 impl WrenchPriorities {
     /// The weights in wrench order (Fx, Fy, Fz, Tx, Ty, Tz).
     pub fn weights(&self) -> [f64; 6] {
-        [self.force_xy, self.force_xy, self.force_z, self.torque_xy, self.torque_xy, self.torque_z]
+        [
+            self.force_xy,
+            self.force_xy,
+            self.force_z,
+            self.torque_xy,
+            self.torque_xy,
+            self.torque_z,
+        ]
     }
 }
 
@@ -111,7 +123,13 @@ impl Default for SolverConfig {
         // Tuned on the hexapod benchmark (see the README): refinement off and 1e-7
         // tolerances are ~1.6x faster than Clarabel's defaults and still meet the
         // 1e-6 relative equilibrium and cone accuracy.
-        SolverConfig { max_iter: 50, tol_feas: 1e-7, tol_gap_abs: 1e-7, tol_gap_rel: 1e-7, iterative_refinement: false }
+        SolverConfig {
+            max_iter: 50,
+            tol_feas: 1e-7,
+            tol_gap_abs: 1e-7,
+            tol_gap_rel: 1e-7,
+            iterative_refinement: false,
+        }
     }
 }
 

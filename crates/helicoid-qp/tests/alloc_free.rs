@@ -39,7 +39,14 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn hexapod(mu: [f64; 6]) -> ContactSet {
-    let feet = [[0.25, 0.15], [0.0, 0.2], [-0.25, 0.15], [0.25, -0.15], [0.0, -0.2], [-0.25, -0.15]];
+    let feet = [
+        [0.25, 0.15],
+        [0.0, 0.2],
+        [-0.25, 0.15],
+        [0.25, -0.15],
+        [0.0, -0.2],
+        [-0.25, -0.15],
+    ];
     let mut set = ContactSet::new();
     for (p, m) in feet.iter().zip(mu) {
         let mut c = Contact::at("foot", Vector3::new(p[0], p[1], -0.12)).unwrap();

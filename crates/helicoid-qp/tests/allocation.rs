@@ -95,7 +95,11 @@ fn ice_on_a_slope_needs_interaction_forces_and_is_optimal() {
     let mut f_eq = [Vector3::zeros(); CAP];
     op.field(&w, &mut f_eq).unwrap();
     for i in [1, 4] {
-        assert!(cone::utilization(set.get(i).unwrap(), &f_eq[i]) > 1.2, "{}", cone::utilization(set.get(i).unwrap(), &f_eq[i]));
+        assert!(
+            cone::utilization(set.get(i).unwrap(), &f_eq[i]) > 1.2,
+            "{}",
+            cone::utilization(set.get(i).unwrap(), &f_eq[i])
+        );
         assert!((out.utilization[i] - 1.0).abs() < 1e-4, "{}", out.utilization[i]);
     }
     // The equilibrating part of the answer is the field; the interaction part moved it.
@@ -196,7 +200,10 @@ fn more_contacts_than_the_programs_hold_is_an_error() {
     let mut alloc: Allocator<CAP> = Allocator::with_contacts(&relaxed(), 4).unwrap();
     let mut out = Allocation::default();
     let w = Wrench::new(Vector3::new(0.0, 0.0, 100.0), Vector3::zeros());
-    assert_eq!(alloc.allocate(&set, &w, &mut out), Err(helicoid::InputError::TooManyContacts { capacity: 4 }));
+    assert_eq!(
+        alloc.allocate(&set, &w, &mut out),
+        Err(helicoid::InputError::TooManyContacts { capacity: 4 })
+    );
     assert!(Allocator::<CAP>::with_contacts(&relaxed(), 9).is_err());
     assert!(Allocator::<CAP>::with_contacts(&relaxed(), 0).is_err());
 }
@@ -231,20 +238,35 @@ struct Case {
 fn feasible_case() -> impl Strategy<Value = Case> {
     (
         stance(),
-        prop::collection::vec((0.0..35f64, 0.0..6.28f64, 0.2..1.2f64, 0.05..0.95f64, 0.0..0.95f64, 0.0..6.28f64), 6),
+        prop::collection::vec(
+            (
+                0.0..35f64,
+                0.0..std::f64::consts::TAU,
+                0.2..1.2f64,
+                0.05..0.95f64,
+                0.0..0.95f64,
+                0.0..std::f64::consts::TAU,
+            ),
+            6,
+        ),
         prop::array::uniform3(-0.03..0.03f64),
     )
         .prop_map(|(st, legs, jitter)| {
             let mut set = ContactSet::new();
             let mut f = [Vector3::zeros(); CAP];
             for (i, (p, l)) in HEXAPOD.iter().zip(&legs).enumerate() {
-                let mut c = helicoid::Contact::at("foot", Vector3::from(*p) + Vector3::from(jitter) * (i as f64 - 2.5)).unwrap();
+                let mut c = helicoid::Contact::at("foot", Vector3::from(*p) + Vector3::from(jitter) * (i as f64 - 2.5))
+                    .unwrap();
                 c.normal = slope_normal(l.0.to_radians(), l.1);
                 c.mu = l.2;
                 c.normal_min = 2.0;
                 c.normal_max = 150.0;
                 c.in_contact = st[i];
-                f[i] = if st[i] { inside_force(&c, l.3, l.4, l.5) } else { Vector3::zeros() };
+                f[i] = if st[i] {
+                    inside_force(&c, l.3, l.4, l.5)
+                } else {
+                    Vector3::zeros()
+                };
                 set.push(c).unwrap();
             }
             let w = set.resultant(&f);

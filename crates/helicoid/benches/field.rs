@@ -68,7 +68,11 @@ fn out_dir() -> PathBuf {
 }
 
 fn median_ns(id: &str, n: usize) -> Option<f64> {
-    let p = out_dir().join("field").join(id).join(n.to_string()).join("new/estimates.json");
+    let p = out_dir()
+        .join("field")
+        .join(id)
+        .join(n.to_string())
+        .join("new/estimates.json");
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()?;
     v["median"]["point_estimate"].as_f64()
 }
@@ -96,6 +100,11 @@ fn main() {
         ) else {
             continue;
         };
-        println!("| {n} | {cf:.1} | {cs:.1} | {ch:.1} | {svd:.1} | {:.1}x | {:.1}x | {:.1}x |", ch / cf, svd / cf, svd / cs);
+        println!(
+            "| {n} | {cf:.1} | {cs:.1} | {ch:.1} | {svd:.1} | {:.1}x | {:.1}x | {:.1}x |",
+            ch / cf,
+            svd / cf,
+            svd / cs
+        );
     }
 }

@@ -6,7 +6,14 @@ use std::hint::black_box;
 
 fn main() {
     let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100_000);
-    let feet = [[0.25, 0.15, -0.12], [0.0, 0.2, -0.1], [-0.25, 0.15, -0.12], [0.25, -0.15, -0.11], [0.0, -0.2, -0.12], [-0.25, -0.15, -0.12]];
+    let feet = [
+        [0.25, 0.15, -0.12],
+        [0.0, 0.2, -0.1],
+        [-0.25, 0.15, -0.12],
+        [0.25, -0.15, -0.11],
+        [0.0, -0.2, -0.12],
+        [-0.25, -0.15, -0.12],
+    ];
     let mut set: ContactSet = ContactSet::new();
     for p in feet {
         set.push(Contact::at("f", Vector3::from(p)).unwrap()).unwrap();

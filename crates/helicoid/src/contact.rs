@@ -205,7 +205,10 @@ impl Name {
         }
         let mut bytes = [0u8; NAME_CAPACITY];
         bytes[..b.len()].copy_from_slice(b);
-        Some(Name { len: b.len() as u8, bytes })
+        Some(Name {
+            len: b.len() as u8,
+            bytes,
+        })
     }
 
     /// The name as a string slice.
@@ -285,7 +288,11 @@ impl Contact {
         check_scalar(site, Field::NormalMin, self.normal_min, 0.0, FORCE_LIMIT)?;
         check_scalar(site, Field::NormalMax, self.normal_max, 0.0, FORCE_LIMIT)?;
         if self.normal_min > self.normal_max {
-            return Err(InputError::LimitsInverted { site, min: self.normal_min, max: self.normal_max });
+            return Err(InputError::LimitsInverted {
+                site,
+                min: self.normal_min,
+                max: self.normal_max,
+            });
         }
         Ok(self)
     }
@@ -352,7 +359,10 @@ impl<const N: usize> Default for ContactSet<N> {
 }
 
 const EMPTY_CONTACT: Contact = Contact {
-    name: Name { len: 0, bytes: [0; NAME_CAPACITY] },
+    name: Name {
+        len: 0,
+        bytes: [0; NAME_CAPACITY],
+    },
     position: Vector3::new(0.0, 0.0, 0.0),
     normal: Vector3::new(0.0, 0.0, 1.0),
     mu: 0.5,
@@ -368,7 +378,10 @@ impl<const N: usize> ContactSet<N> {
 
     /// An empty set.
     pub const fn new() -> Self {
-        ContactSet { contacts: [EMPTY_CONTACT; N], len: 0 }
+        ContactSet {
+            contacts: [EMPTY_CONTACT; N],
+            len: 0,
+        }
     }
 
     /// A set holding `contacts` in order, each validated.
@@ -482,7 +495,13 @@ pub(crate) fn check_scalar(site: Site, field: Field, v: f64, min: f64, max: f64)
         return Err(InputError::NonFinite { site, field });
     }
     if v < min || v > max {
-        return Err(InputError::OutOfRange { site, field, value: v, min, max });
+        return Err(InputError::OutOfRange {
+            site,
+            field,
+            value: v,
+            min,
+            max,
+        });
     }
     Ok(())
 }
@@ -503,14 +522,23 @@ pub(crate) fn check_vector(site: Site, field: Field, v: &Vector3<f64>, limit: f6
         return Err(InputError::NonFinite { site, field });
     }
     if value > limit {
-        return Err(InputError::OutOfRange { site, field, value, min: -limit, max: limit });
+        return Err(InputError::OutOfRange {
+            site,
+            field,
+            value,
+            min: -limit,
+            max: limit,
+        });
     }
     Ok(())
 }
 
 fn unit_normal(site: Site, n: &Vector3<f64>) -> Result<Vector3<f64>, InputError> {
     if !n.iter().all(|x| x.is_finite()) {
-        return Err(InputError::NonFinite { site, field: Field::Normal });
+        return Err(InputError::NonFinite {
+            site,
+            field: Field::Normal,
+        });
     }
     let len = n.norm();
     // |n| ≤ √3·max|n_k|, so a finite vector has a finite norm unless it is ~1e308.
@@ -545,7 +573,13 @@ mod tests {
         k.normal = Vector3::new(0.0, 1e-9, 0.0);
         assert_eq!(k.validated(4), Err(InputError::ZeroNormal { site: Site::Contact(4) }));
         k.normal = Vector3::new(f64::NAN, 0.0, 1.0);
-        assert!(matches!(k.validated(0), Err(InputError::NonFinite { field: Field::Normal, .. })));
+        assert!(matches!(
+            k.validated(0),
+            Err(InputError::NonFinite {
+                field: Field::Normal,
+                ..
+            })
+        ));
     }
 
     #[test]
@@ -587,7 +621,11 @@ mod tests {
         let w = Wrench::new(Vector3::new(0.0, f64::NAN, 0.0), Vector3::zeros());
         assert_eq!(w.validate().unwrap_err().to_string(), "wrench: force is not finite");
         let w = Wrench::new(Vector3::zeros(), Vector3::new(1e30, 0.0, 0.0));
-        assert!(w.validate().unwrap_err().to_string().starts_with("wrench: torque = 1e30 is outside"));
+        assert!(w
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("wrench: torque = 1e30 is outside"));
     }
 
     #[test]
@@ -607,6 +645,9 @@ mod tests {
         let w = s.resultant(&f);
         assert_eq!(w.force, Vector3::new(0.0, 0.0, 2.0));
         assert_eq!(w.torque, Vector3::new(0.0, -2.0, 0.0));
-        assert!(matches!(s.set_stance(7, true), Err(InputError::NoSuchContact { index: 7, len: 2 })));
+        assert!(matches!(
+            s.set_stance(7, true),
+            Err(InputError::NoSuchContact { index: 7, len: 2 })
+        ));
     }
 }

@@ -50,7 +50,11 @@ pub const LENGTH_TOLERANCE: f64 = 1.0e-9;
 /// as zero and the field as a pure translation (the pitch is infinite).
 pub const TRANSLATION_TOLERANCE: f64 = 1.0e-12;
 
-const AXES: [Vector3<f64>; 3] = [Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0), Vector3::new(0.0, 0.0, 1.0)];
+const AXES: [Vector3<f64>; 3] = [
+    Vector3::new(1.0, 0.0, 0.0),
+    Vector3::new(0.0, 1.0, 0.0),
+    Vector3::new(0.0, 0.0, 1.0),
+];
 
 /// Wrench directions that no force on the stance contacts can produce.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -208,7 +212,11 @@ impl<const N: usize> EquilibratingOperator<N> {
         if n == 0 {
             op.solvability = Solvability::Deficient {
                 rank: 0,
-                unreachable: Unreachable { force: true, moment_axes: AXES, moment_axis_count: 3 },
+                unreachable: Unreachable {
+                    force: true,
+                    moment_axes: AXES,
+                    moment_axis_count: 3,
+                },
             };
             return op;
         }
@@ -239,7 +247,11 @@ impl<const N: usize> EquilibratingOperator<N> {
             // Coincident contacts (or one contact): moments about r̄ are unreachable.
             op.solvability = Solvability::Deficient {
                 rank: 3,
-                unreachable: Unreachable { force: false, moment_axes: AXES, moment_axis_count: 3 },
+                unreachable: Unreachable {
+                    force: false,
+                    moment_axes: AXES,
+                    moment_axis_count: 3,
+                },
             };
             return op;
         }
@@ -253,7 +265,10 @@ impl<const N: usize> EquilibratingOperator<N> {
             op.inv_n_i = Matrix3::new(ca, cb, cc, cb, cd, ce, cc, ce, cf) / det;
             return op;
         }
-        op.deficient_inverse(Matrix3::new(a, b, c, b, d, e, c, e, f), length_floor * length_floor * nf);
+        op.deficient_inverse(
+            Matrix3::new(a, b, c, b, d, e, c, e, f),
+            length_floor * length_floor * nf,
+        );
         op
     }
 
@@ -281,7 +296,11 @@ impl<const N: usize> EquilibratingOperator<N> {
         } else {
             Solvability::Deficient {
                 rank: 6 - count,
-                unreachable: Unreachable { force: false, moment_axes: axes, moment_axis_count: count },
+                unreachable: Unreachable {
+                    force: false,
+                    moment_axes: axes,
+                    moment_axis_count: count,
+                },
             }
         };
     }
@@ -323,7 +342,11 @@ impl<const N: usize> EquilibratingOperator<N> {
         }
         let q = w.force / self.n as f64;
         for i in 0..N {
-            out[i] = if self.stance[i] { q + omega.cross(&self.d[i]) } else { Vector3::zeros() };
+            out[i] = if self.stance[i] {
+                q + omega.cross(&self.d[i])
+            } else {
+                Vector3::zeros()
+            };
         }
         omega
     }
@@ -342,7 +365,11 @@ impl<const N: usize> EquilibratingOperator<N> {
     pub fn field(&self, w: &Wrench, out: &mut Forces<N>) -> Result<Field, InputError> {
         w.validate()?;
         let omega = self.forces_unchecked(w, out);
-        let residual = if self.solvability.is_full() { Wrench::zero() } else { *w - self.resultant(out) };
+        let residual = if self.solvability.is_full() {
+            Wrench::zero()
+        } else {
+            *w - self.resultant(out)
+        };
         Ok(Field {
             stance_count: self.n,
             centroid: self.centroid,
@@ -357,13 +384,26 @@ impl<const N: usize> EquilibratingOperator<N> {
     #[inline]
     pub fn screw(&self, q: &Vector3<f64>, omega: &Vector3<f64>) -> Screw {
         let l = omega.norm();
-        let qn = if self.n == 0 { Vector3::zeros() } else { q / self.n as f64 };
+        let qn = if self.n == 0 {
+            Vector3::zeros()
+        } else {
+            q / self.n as f64
+        };
         let qn_len = qn.norm();
         if self.n == 0 || l * self.spread <= TRANSLATION_TOLERANCE * qn_len || l == 0.0 {
-            return if qn_len == 0.0 { Screw::Zero } else { Screw::Translation { direction: qn / qn_len } };
+            return if qn_len == 0.0 {
+                Screw::Zero
+            } else {
+                Screw::Translation { direction: qn / qn_len }
+            };
         }
         let u = omega / l;
-        Screw::Helix { u, l, h: u.dot(&qn) / l, rho: self.centroid + u.cross(&qn) / l }
+        Screw::Helix {
+            u,
+            l,
+            h: u.dot(&qn) / l,
+            rho: self.centroid + u.cross(&qn) / l,
+        }
     }
 
     /// The net wrench of `forces` over the stance contacts. Real-time safe.
@@ -393,7 +433,10 @@ impl<const N: usize> EquilibratingOperator<N> {
     ) -> Result<(), InputError> {
         for (i, v) in f.iter().enumerate() {
             if !v.iter().all(|x| x.is_finite()) {
-                return Err(InputError::NonFinite { site: Site::Contact(i), field: Quantity::Forces });
+                return Err(InputError::NonFinite {
+                    site: Site::Contact(i),
+                    field: Quantity::Forces,
+                });
             }
             if !(i < self.len && self.stance[i]) && *v != Vector3::zeros() {
                 return Err(InputError::ForceOnSwingContact { site: Site::Contact(i) });
@@ -426,7 +469,10 @@ mod tests {
     use crate::contact::Contact;
 
     fn set<const N: usize>(pts: &[[f64; 3]]) -> ContactSet<N> {
-        let v: Vec<Contact> = pts.iter().map(|p| Contact::at("p", Vector3::from(*p)).unwrap()).collect();
+        let v: Vec<Contact> = pts
+            .iter()
+            .map(|p| Contact::at("p", Vector3::from(*p)).unwrap())
+            .collect();
         ContactSet::from_contacts(&v).unwrap()
     }
 
@@ -463,7 +509,9 @@ mod tests {
         let w = Wrench::new(Vector3::zeros(), Vector3::new(3.0, 2.0, 1.0));
         let mut f = [Vector3::zeros(); 4];
         let field = equilibrating_field(&s, &w, &mut f).unwrap();
-        let Solvability::Deficient { rank: 5, unreachable } = field.solvability else { panic!() };
+        let Solvability::Deficient { rank: 5, unreachable } = field.solvability else {
+            panic!()
+        };
         assert_eq!(unreachable.moment_axis_count, 1);
         assert!((unreachable.moment_axes[0].x.abs() - 1.0).abs() < 1e-12);
         assert!((field.residual.torque - Vector3::new(3.0, 0.0, 0.0)).norm() < 1e-12);
@@ -498,7 +546,10 @@ mod tests {
         let s: ContactSet<4> = set(&[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]);
         let w = Wrench::new(Vector3::new(0.0, f64::NAN, 1.0), Vector3::zeros());
         let mut f = [Vector3::repeat(7.0); 4];
-        assert!(matches!(equilibrating_field(&s, &w, &mut f), Err(InputError::NonFinite { .. })));
+        assert!(matches!(
+            equilibrating_field(&s, &w, &mut f),
+            Err(InputError::NonFinite { .. })
+        ));
         assert_eq!(f[0], Vector3::repeat(7.0));
     }
 
@@ -510,7 +561,9 @@ mod tests {
         let w = Wrench::new(q, Vector3::zeros());
         let mut f = [Vector3::zeros(); 4];
         let field = equilibrating_field(&s, &w, &mut f).unwrap();
-        let Screw::Translation { direction } = field.screw else { panic!("{:?}", field.screw) };
+        let Screw::Translation { direction } = field.screw else {
+            panic!("{:?}", field.screw)
+        };
         assert!((direction - q.normalize()).norm() < 1e-15);
         assert_eq!(field.screw.point_nearest_origin(), None);
     }

@@ -29,7 +29,11 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3};
 
 /// The stance contacts' indices in `set`, in order.
 pub fn stance_indices<const N: usize>(set: &ContactSet<N>) -> Vec<usize> {
-    set.iter().enumerate().filter(|(_, c)| c.in_contact).map(|(i, _)| i).collect()
+    set.iter()
+        .enumerate()
+        .filter(|(_, c)| c.in_contact)
+        .map(|(i, _)| i)
+        .collect()
 }
 
 /// The grasp matrix G (6 × 3n over the stance contacts, in stance order):
@@ -140,7 +144,10 @@ mod tests {
     use crate::contact::Contact;
 
     fn set(pts: &[[f64; 3]]) -> ContactSet {
-        let v: Vec<Contact> = pts.iter().map(|p| Contact::at("p", Vector3::from(*p)).unwrap()).collect();
+        let v: Vec<Contact> = pts
+            .iter()
+            .map(|p| Contact::at("p", Vector3::from(*p)).unwrap())
+            .collect();
         ContactSet::from_contacts(&v).unwrap()
     }
 

@@ -28,7 +28,9 @@ fn vec3(range: f64) -> impl Strategy<Value = Vector3<f64>> {
 }
 
 fn unit() -> impl Strategy<Value = Unit<Vector3<f64>>> {
-    vec3(1.0).prop_filter("non-zero", |v| v.norm() > 0.1).prop_map(Unit::new_normalize)
+    vec3(1.0)
+        .prop_filter("non-zero", |v| v.norm() > 0.1)
+        .prop_map(Unit::new_normalize)
 }
 
 /// General 3-D sets of 3 to 8 contacts within a 1 m cube.
@@ -38,20 +40,30 @@ fn general() -> impl Strategy<Value = Vec<Vector3<f64>>> {
 
 /// Coplanar sets in a random plane through a random point.
 fn coplanar() -> impl Strategy<Value = Vec<Vector3<f64>>> {
-    (prop::collection::vec(prop::array::uniform2(-0.5..0.5f64), 3..=CAP), unit(), vec3(0.3)).prop_map(
-        |(uv, n, c)| {
+    (
+        prop::collection::vec(prop::array::uniform2(-0.5..0.5f64), 3..=CAP),
+        unit(),
+        vec3(0.3),
+    )
+        .prop_map(|(uv, n, c)| {
             let rot = Rotation3::rotation_between(&Vector3::z(), &n).unwrap_or_else(Rotation3::identity);
             uv.iter().map(|p| c + rot * Vector3::new(p[0], p[1], 0.0)).collect()
-        },
-    )
+        })
 }
 
 /// Nearly collinear sets: along a random line, with perpendicular scatter of
 /// 1e-3 to 1e-2 of their length (I conditioned up to about 1e6).
 fn nearly_collinear() -> impl Strategy<Value = Vec<Vector3<f64>>> {
-    (prop::collection::vec((-0.5..0.5f64, vec3(1.0)), 3..=CAP), unit(), 1e-3..1e-2f64).prop_map(|(pts, dir, eps)| {
-        pts.iter().map(|(t, jitter)| dir.into_inner() * *t + (jitter - dir.into_inner() * dir.dot(jitter)) * eps).collect()
-    })
+    (
+        prop::collection::vec((-0.5..0.5f64, vec3(1.0)), 3..=CAP),
+        unit(),
+        1e-3..1e-2f64,
+    )
+        .prop_map(|(pts, dir, eps)| {
+            pts.iter()
+                .map(|(t, jitter)| dir.into_inner() * *t + (jitter - dir.into_inner() * dir.dot(jitter)) * eps)
+                .collect()
+        })
 }
 
 /// General sets 1e3 m from the origin.
@@ -78,14 +90,20 @@ fn check_against_reference(points: &[Vector3<f64>], w: &Wrench) -> Result<(), Te
     let scale_f = q_ref.amax().max(1e-300);
     let g = common::grasp(points);
     let scale_w = (g.abs() * q_ref.abs()).amax().max(wv.amax());
-    prop_assert!(ref_res <= 1e-10 * scale_w, "reference residual {ref_res:e} (scale {scale_w:e})");
+    prop_assert!(
+        ref_res <= 1e-10 * scale_w,
+        "reference residual {ref_res:e} (scale {scale_w:e})"
+    );
     let q = flat(&f, n);
     let err = (&q - &q_ref).amax();
     prop_assert!(err <= 1e-9 * scale_f, "force error {err:e} relative to {scale_f:e}");
 
     // Equilibrium.
     let res = (&g * &q - &wv).amax();
-    prop_assert!(res <= 1e-9 * scale_w, "equilibrium residual {res:e} (scale {scale_w:e})");
+    prop_assert!(
+        res <= 1e-9 * scale_w,
+        "equilibrium residual {res:e} (scale {scale_w:e})"
+    );
 
     // No interaction components: (F_i − F_j)·(r_i − r_j) = 0 for every pair.
     for i in 0..n {
@@ -120,9 +138,15 @@ fn check_against_reference(points: &[Vector3<f64>], w: &Wrench) -> Result<(), Te
     prop_assert!((flat(&eq, n) - eq_ref).amax() <= 1e-9 * scale_any);
     prop_assert!((flat(&eq, n) + flat(&int, n) - &any_v).amax() <= 1e-12 * scale_any);
     let ortho = flat(&eq, n).dot(&flat(&int, n));
-    prop_assert!(ortho.abs() <= 1e-9 * scale_any * scale_any * n as f64, "parts not orthogonal: {ortho:e}");
+    prop_assert!(
+        ortho.abs() <= 1e-9 * scale_any * scale_any * n as f64,
+        "parts not orthogonal: {ortho:e}"
+    );
     let int_res = (&g * flat(&int, n)).amax();
-    prop_assert!(int_res <= 1e-9 * (g.abs() * any_v.abs()).amax(), "interaction resultant {int_res:e}");
+    prop_assert!(
+        int_res <= 1e-9 * (g.abs() * any_v.abs()).amax(),
+        "interaction resultant {int_res:e}"
+    );
     Ok(())
 }
 
@@ -254,16 +278,26 @@ fn general_position_2d(uv: &[[f64; 2]]) -> bool {
 /// ρ = u × Q/(nL) = (−30,−30,0)/18 = (−5/3,−5/3,0).
 #[test]
 fn worked_example_three_contacts() {
-    let set = set_of(&[Vector3::new(2.0, 0.0, 0.0), Vector3::new(-1.0, 1.0, 0.0), Vector3::new(-1.0, -1.0, 0.0)]);
+    let set = set_of(&[
+        Vector3::new(2.0, 0.0, 0.0),
+        Vector3::new(-1.0, 1.0, 0.0),
+        Vector3::new(-1.0, -1.0, 0.0),
+    ]);
     let w = Wrench::new(Vector3::new(0.0, 0.0, 30.0), Vector3::new(4.0, -12.0, 16.0));
     let mut f = [Vector3::zeros(); CAP];
     let field = equilibrating_field(&set, &w, &mut f).unwrap();
-    let expect = [Vector3::new(0.0, 4.0, 14.0), Vector3::new(-2.0, -2.0, 10.0), Vector3::new(2.0, -2.0, 6.0)];
+    let expect = [
+        Vector3::new(0.0, 4.0, 14.0),
+        Vector3::new(-2.0, -2.0, 10.0),
+        Vector3::new(2.0, -2.0, 6.0),
+    ];
     for i in 0..3 {
         assert!((f[i] - expect[i]).norm() < 1e-12, "F{} = {:?}", i + 1, f[i]);
     }
     assert!((field.omega - Vector3::new(2.0, -2.0, 2.0)).norm() < 1e-12);
-    let Screw::Helix { u, l, h, rho } = field.screw else { panic!("{:?}", field.screw) };
+    let Screw::Helix { u, l, h, rho } = field.screw else {
+        panic!("{:?}", field.screw)
+    };
     assert!((l - 2.0 * 3f64.sqrt()).abs() < 1e-12);
     assert!((u - Vector3::new(1.0, -1.0, 1.0) / 3f64.sqrt()).norm() < 1e-12);
     assert!((h - 5.0 / 3.0).abs() < 1e-12);
@@ -284,9 +318,16 @@ fn worked_example_four_contacts() {
     let mut f = [Vector3::zeros(); CAP];
     let field = equilibrating_field(&set, &w, &mut f).unwrap();
     for (i, fz) in [13.0, 9.0, 11.0, 7.0].iter().enumerate() {
-        assert!((f[i] - Vector3::new(0.0, 0.0, *fz)).norm() < 1e-12, "F{} = {:?}", i + 1, f[i]);
+        assert!(
+            (f[i] - Vector3::new(0.0, 0.0, *fz)).norm() < 1e-12,
+            "F{} = {:?}",
+            i + 1,
+            f[i]
+        );
     }
-    let Screw::Helix { l, h, rho, .. } = field.screw else { panic!("{:?}", field.screw) };
+    let Screw::Helix { l, h, rho, .. } = field.screw else {
+        panic!("{:?}", field.screw)
+    };
     assert!((l - 5f64.sqrt()).abs() < 1e-12);
     assert!(h.abs() < 1e-12);
     assert!((rho - Vector3::new(-2.0, -4.0, 0.0)).norm() < 1e-12);
@@ -299,7 +340,11 @@ fn worked_example_four_contacts() {
 /// same pairwise check the property tests use.
 #[test]
 fn interaction_component_is_detected() {
-    let pts = [Vector3::new(1.0, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0)];
+    let pts = [
+        Vector3::new(1.0, 0.0, 0.0),
+        Vector3::new(-1.0, 0.0, 0.0),
+        Vector3::new(0.0, 1.0, 0.0),
+    ];
     let set = set_of(&pts);
     let w = Wrench::new(Vector3::new(0.0, 0.0, 30.0), Vector3::zeros());
     let mut f = [Vector3::zeros(); CAP];

@@ -163,10 +163,7 @@ impl RosConfig {
     }
 
     /// [`validate`](Self::validate) with the environment given as a lookup function.
-    pub fn validate_with_env(
-        &self,
-        env: &dyn Fn(&str) -> Option<String>,
-    ) -> Result<(), RosConfigError> {
+    pub fn validate_with_env(&self, env: &dyn Fn(&str) -> Option<String>) -> Result<(), RosConfigError> {
         if let Err(e) = NodeName::new("/", &self.node_name) {
             return Err(RosConfigError::new(
                 "node_name",
@@ -227,11 +224,7 @@ impl RosConfig {
                 ));
             }
         }
-        let topics = [
-            &self.foot_forces_topic,
-            &self.diagnostics_topic,
-            &self.markers_topic,
-        ];
+        let topics = [&self.foot_forces_topic, &self.diagnostics_topic, &self.markers_topic];
         if topics[0] == topics[1] || topics[0] == topics[2] {
             return Err(RosConfigError::new(
                 "foot_forces_topic",
@@ -253,11 +246,7 @@ impl RosConfig {
         if let Some(r) = self.publish_rate_hz {
             check_rate("publish_rate_hz", r, MAX_PUBLISH_RATE_HZ)?;
         }
-        check_rate(
-            "diagnostics_rate_hz",
-            self.diagnostics_rate_hz,
-            MAX_SIDE_RATE_HZ,
-        )?;
+        check_rate("diagnostics_rate_hz", self.diagnostics_rate_hz, MAX_SIDE_RATE_HZ)?;
         check_rate("markers_rate_hz", self.markers_rate_hz, MAX_SIDE_RATE_HZ)?;
         check_range(
             "marker_force_scale_m_per_n",
@@ -266,12 +255,7 @@ impl RosConfig {
             "m/N",
         )?;
         check_range("marker_cone_height_m", self.marker_cone_height_m, 10.0, "m")?;
-        check_range(
-            "marker_axis_length_m",
-            self.marker_axis_length_m,
-            100.0,
-            "m",
-        )?;
+        check_range("marker_axis_length_m", self.marker_axis_length_m, 100.0, "m")?;
         Ok(())
     }
 
@@ -301,8 +285,7 @@ impl RosConfig {
     pub fn effective_localhost_only_with_env(&self, env: &dyn Fn(&str) -> Option<String>) -> bool {
         self.localhost_only
             || env("ROS_LOCALHOST_ONLY").is_some_and(|v| v.trim() == "1")
-            || env("ROS_AUTOMATIC_DISCOVERY_RANGE")
-                .is_some_and(|v| v.trim().eq_ignore_ascii_case("LOCALHOST"))
+            || env("ROS_AUTOMATIC_DISCOVERY_RANGE").is_some_and(|v| v.trim().eq_ignore_ascii_case("LOCALHOST"))
     }
 }
 
@@ -331,10 +314,7 @@ fn check_rate(key: &'static str, v: f64, max: f64) -> Result<(), RosConfigError>
     if v.is_finite() && v > 0.0 && v <= max {
         Ok(())
     } else {
-        Err(RosConfigError::new(
-            key,
-            format!("{v} Hz is outside (0, {max}]"),
-        ))
+        Err(RosConfigError::new(key, format!("{v} Hz is outside (0, {max}]")))
     }
 }
 
@@ -342,10 +322,7 @@ fn check_range(key: &'static str, v: f64, max: f64, unit: &str) -> Result<(), Ro
     if v.is_finite() && v > 0.0 && v <= max {
         Ok(())
     } else {
-        Err(RosConfigError::new(
-            key,
-            format!("{v} {unit} is outside (0, {max}]"),
-        ))
+        Err(RosConfigError::new(key, format!("{v} {unit} is outside (0, {max}]")))
     }
 }
 

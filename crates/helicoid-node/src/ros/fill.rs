@@ -243,8 +243,7 @@ impl DiagnosticsBuilder {
         }
         let stalled_for = now.saturating_duration_since(self.last_progress.unwrap_or(now));
         let prev = self.prev.unwrap_or_default();
-        let grew =
-            |i: OutputStatus| stats.status_counts[i as usize] > prev.status_counts[i as usize];
+        let grew = |i: OutputStatus| stats.status_counts[i as usize] > prev.status_counts[i as usize];
 
         // The loop.
         let mut reasons: Vec<String> = Vec::new();
@@ -332,14 +331,8 @@ impl DiagnosticsBuilder {
         values.push(kv("last status", latest.status.as_str()));
         values.push(kv("last iterations", latest.iterations));
         values.push(kv("last solve time (µs)", fmt_f(latest.solve_time_us)));
-        values.push(kv(
-            "last residual force (N)",
-            fmt_f(latest.residual.force.norm()),
-        ));
-        values.push(kv(
-            "last residual torque (N m)",
-            fmt_f(latest.residual.torque.norm()),
-        ));
+        values.push(kv("last residual force (N)", fmt_f(latest.residual.force.norm())));
+        values.push(kv("last residual torque (N m)", fmt_f(latest.residual.torque.norm())));
         let alloc_status = DiagnosticStatus {
             level: alloc_level,
             name: ALLOCATOR_STATUS_NAME.into(),
@@ -395,11 +388,7 @@ pub struct MarkerBuilder {
 
 fn utilization_color(u: f64) -> ColorRGBA {
     // Green inside the cone, through yellow at 0.8, red at the boundary and beyond.
-    let u = if u.is_finite() {
-        u.clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
+    let u = if u.is_finite() { u.clamp(0.0, 1.0) } else { 1.0 };
     if u <= 0.8 {
         ColorRGBA::new((u / 0.8) as f32, 0.85, 0.1, 1.0)
     } else {
@@ -478,15 +467,12 @@ impl MarkerBuilder {
                 let unit = normal.norm();
                 if mu.is_finite() && mu > 0.0 && (unit - 1.0).abs() < 1e-3 {
                     let nrm = normal / unit;
-                    let height = s
-                        .cone_height_m
-                        .max(r.normal_force[i] * s.force_scale_m_per_n);
+                    let height = s.cone_height_m.max(r.normal_force[i] * s.force_scale_m_per_n);
                     let radius = mu * height;
                     let (a, b) = perpendicular_basis(&nrm);
                     let centre = p + nrm * height;
                     let rim = |k: usize| {
-                        let phi = std::f64::consts::TAU * (k % CONE_SEGMENTS) as f64
-                            / CONE_SEGMENTS as f64;
+                        let phi = std::f64::consts::TAU * (k % CONE_SEGMENTS) as f64 / CONE_SEGMENTS as f64;
                         p3(&(centre + (a * phi.cos() + b * phi.sin()) * radius))
                     };
                     let mut cone = self.base(stamp, NS_CONES, id, Marker::TRIANGLE_LIST);

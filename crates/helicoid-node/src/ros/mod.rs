@@ -36,8 +36,8 @@ mod config;
 pub mod fill;
 
 pub use config::{
-    check_absolute_name, QosConfig, Reliability, RosConfig, RosConfigError, MAX_DOMAIN_ID,
-    MAX_PUBLISH_RATE_HZ, MAX_SIDE_RATE_HZ,
+    check_absolute_name, QosConfig, Reliability, RosConfig, RosConfigError, MAX_DOMAIN_ID, MAX_PUBLISH_RATE_HZ,
+    MAX_SIDE_RATE_HZ,
 };
 pub use fill::PublisherCounts;
 
@@ -52,9 +52,7 @@ use std::{
     time::{Duration, Instant},
 };
 
-use helicoid_msgs::{
-    diagnostic_msgs::DiagnosticArray, visualization_msgs::MarkerArray, FootForces, RosMessage,
-};
+use helicoid_msgs::{diagnostic_msgs::DiagnosticArray, visualization_msgs::MarkerArray, FootForces, RosMessage};
 use ros2_client::{
     dds::rustdds::DomainParticipantBuilder,
     qos::{History, WhenFull},
@@ -249,15 +247,12 @@ fn setup(cfg: &RosConfig, domain_id: u16, localhost: bool) -> Result<Setup, RosE
     let mut node = context
         .new_node(
             node_name,
-            NodeOptions::new()
-                .enable_rosout(true)
-                .start_parameter_services(false),
+            NodeOptions::new().enable_rosout(true).start_parameter_services(false),
         )
         .map_err(|e| create_err(format!("node {fq_name}"), e))?;
 
-    let topic_name = |key: &str, t: &str| {
-        check_absolute_name(t).map_err(|reason| create_err(format!("topic {key} {t}"), reason))
-    };
+    let topic_name =
+        |key: &str, t: &str| check_absolute_name(t).map_err(|reason| create_err(format!("topic {key} {t}"), reason));
     let ff_name = topic_name("foot_forces_topic", &cfg.foot_forces_topic)?;
     let diag_name = topic_name("diagnostics_topic", &cfg.diagnostics_topic)?;
     let markers_name = topic_name("markers_topic", &cfg.markers_topic)?;
@@ -482,10 +477,7 @@ fn run(
     // serialises straight from it (no clone, no per-tick allocation of our own).
     // `Publisher<M>` is covariant in `M`, so the `&'static` publisher serves short borrows.
     let ff: &Publisher<&FootForces> = &ff_pub;
-    let mut diag = DiagnosticsBuilder::new(
-        &fq_name,
-        period(cfg.diagnostics_rate_hz).max(Duration::from_secs(1)),
-    );
+    let mut diag = DiagnosticsBuilder::new(&fq_name, period(cfg.diagnostics_rate_hz).max(Duration::from_secs(1)));
     let mut markers = MarkerBuilder::new(
         &cfg.frame_id,
         MarkerSettings {
@@ -563,13 +555,7 @@ fn run(
         if now >= next_diag {
             advance(&mut next_diag, diag_period, now);
             let own = counters.snapshot();
-            let arr = diag.build(
-                now,
-                fill::wall_now(),
-                stats.read(),
-                results.output_buffer(),
-                &own,
-            );
+            let arr = diag.build(now, fill::wall_now(), stats.read(), results.output_buffer(), &own);
             match diag_pub.publish(arr) {
                 Ok(()) => {
                     counters.diagnostics.fetch_add(1, Ordering::Relaxed);

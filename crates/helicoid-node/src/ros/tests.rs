@@ -5,8 +5,7 @@ use std::time::{Duration, Instant};
 
 use helicoid::{Name, Screw, Wrench};
 use helicoid_msgs::{
-    builtin_interfaces::Time, diagnostic_msgs::DiagnosticStatus, visualization_msgs::Marker,
-    FootForces,
+    builtin_interfaces::Time, diagnostic_msgs::DiagnosticStatus, visualization_msgs::Marker, FootForces,
 };
 use nalgebra::Vector3;
 
@@ -15,10 +14,7 @@ use super::*;
 use crate::result::{OutputStatus, StatsSnapshot, TickResult};
 
 fn env_of(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
-    let m: HashMap<String, String> = pairs
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
+    let m: HashMap<String, String> = pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
     move |k: &str| m.get(k).cloned()
 }
 
@@ -48,8 +44,7 @@ fn defaults_are_valid_and_documented_values() {
 
 #[test]
 fn yaml_round_trip_defaults_and_unknown_keys() {
-    let c: RosConfig =
-        serde_norway::from_str("domain_id: 7\nfoot_forces_qos: {reliability: reliable}\n").unwrap();
+    let c: RosConfig = serde_norway::from_str("domain_id: 7\nfoot_forces_qos: {reliability: reliable}\n").unwrap();
     assert_eq!(c.domain_id, Some(7));
     assert_eq!(c.foot_forces_qos.reliability, Reliability::Reliable);
     assert_eq!(c.foot_forces_qos.depth, 1);
@@ -58,9 +53,7 @@ fn yaml_round_trip_defaults_and_unknown_keys() {
     assert_eq!(back, c);
     assert!(serde_norway::from_str::<RosConfig>("domian_id: 3\n").is_err());
     assert!(serde_norway::from_str::<RosConfig>("foot_forces_qos: {depht: 3}\n").is_err());
-    assert!(
-        serde_norway::from_str::<RosConfig>("foot_forces_qos: {reliability: sometimes}\n").is_err()
-    );
+    assert!(serde_norway::from_str::<RosConfig>("foot_forces_qos: {reliability: sometimes}\n").is_err());
 }
 
 fn err_of(c: &RosConfig) -> RosConfigError {
@@ -352,29 +345,17 @@ fn valid_variants_pass() {
 fn domain_id_and_localhost_from_env() {
     let c = RosConfig::default();
     assert_eq!(c.effective_domain_id_with_env(&no_env), 0);
-    assert_eq!(
-        c.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", "42")])),
-        42
-    );
-    assert_eq!(
-        c.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", " 7 ")])),
-        7
-    );
-    assert_eq!(
-        c.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", "")])),
-        0
-    );
-    c.validate_with_env(&env_of(&[("ROS_DOMAIN_ID", "")]))
-        .unwrap();
+    assert_eq!(c.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", "42")])), 42);
+    assert_eq!(c.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", " 7 ")])), 7);
+    assert_eq!(c.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", "")])), 0);
+    c.validate_with_env(&env_of(&[("ROS_DOMAIN_ID", "")])).unwrap();
     let bad = env_of(&[("ROS_DOMAIN_ID", "300")]);
     assert_eq!(c.effective_domain_id_with_env(&bad), 0);
     let e = c.validate_with_env(&bad).unwrap_err();
     assert_eq!(e.key, "domain_id");
     assert!(e.to_string().contains("ROS_DOMAIN_ID"), "{e}");
     assert_eq!(
-        c.validate_with_env(&env_of(&[("ROS_DOMAIN_ID", "x")]))
-            .unwrap_err()
-            .key,
+        c.validate_with_env(&env_of(&[("ROS_DOMAIN_ID", "x")])).unwrap_err().key,
         "domain_id"
     );
     // The configuration wins over the environment, which is then not checked.
@@ -382,23 +363,14 @@ fn domain_id_and_localhost_from_env() {
         domain_id: Some(5),
         ..c.clone()
     };
-    assert_eq!(
-        set.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", "42")])),
-        5
-    );
+    assert_eq!(set.effective_domain_id_with_env(&env_of(&[("ROS_DOMAIN_ID", "42")])), 5);
     set.validate_with_env(&bad).unwrap();
 
     assert!(!c.effective_localhost_only_with_env(&no_env));
     assert!(c.effective_localhost_only_with_env(&env_of(&[("ROS_LOCALHOST_ONLY", "1")])));
     assert!(!c.effective_localhost_only_with_env(&env_of(&[("ROS_LOCALHOST_ONLY", "0")])));
-    assert!(c.effective_localhost_only_with_env(&env_of(&[(
-        "ROS_AUTOMATIC_DISCOVERY_RANGE",
-        "LOCALHOST"
-    )])));
-    assert!(!c.effective_localhost_only_with_env(&env_of(&[(
-        "ROS_AUTOMATIC_DISCOVERY_RANGE",
-        "SUBNET"
-    )])));
+    assert!(c.effective_localhost_only_with_env(&env_of(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")])));
+    assert!(!c.effective_localhost_only_with_env(&env_of(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")])));
     let lo = RosConfig {
         localhost_only: true,
         ..c
@@ -524,14 +496,8 @@ fn foot_forces_are_filled_field_by_field() {
         } else {
             assert!(c.in_contact);
             assert_eq!(<[f64; 3]>::from(c.force), <[f64; 3]>::from(r.forces[i]));
-            assert_eq!(
-                <[f64; 3]>::from(c.equilibrating),
-                <[f64; 3]>::from(r.equilibrating[i])
-            );
-            assert_eq!(
-                <[f64; 3]>::from(c.interaction),
-                <[f64; 3]>::from(r.interaction[i])
-            );
+            assert_eq!(<[f64; 3]>::from(c.equilibrating), <[f64; 3]>::from(r.equilibrating[i]));
+            assert_eq!(<[f64; 3]>::from(c.interaction), <[f64; 3]>::from(r.interaction[i]));
             assert_eq!(c.normal_force, r.normal_force[i]);
             assert_eq!(c.friction_utilization, r.utilization[i]);
         }
@@ -542,10 +508,7 @@ fn foot_forces_are_filled_field_by_field() {
     assert!(!f.name_mismatch);
     // The message round-trips through CDR as it goes on the wire.
     let bytes = helicoid_msgs::cdr::to_payload(m).unwrap();
-    assert_eq!(
-        &helicoid_msgs::cdr::from_payload::<FootForces>(&bytes).unwrap(),
-        m
-    );
+    assert_eq!(&helicoid_msgs::cdr::from_payload::<FootForces>(&bytes).unwrap(), m);
 }
 
 #[test]
@@ -588,11 +551,7 @@ fn refilling_reuses_the_buffers_and_clears_missing_contacts() {
     // Default (no input yet): zero forces, status no_input.
     f.fill(&TickResult::default());
     assert_eq!(f.msg().status, FootForces::STATUS_NO_INPUT);
-    assert!(f
-        .msg()
-        .contacts
-        .iter()
-        .all(|c| !c.in_contact && c.force.z == 0.0));
+    assert!(f.msg().contacts.iter().all(|c| !c.in_contact && c.force.z == 0.0));
 }
 
 #[test]
@@ -635,26 +594,14 @@ fn diagnostics_levels_and_keys() {
     let mut r = sample_result();
     r.tick = 0;
     // No tick yet: ERROR.
-    let a = b.build(
-        t0,
-        Time::ZERO,
-        &StatsSnapshot::default(),
-        &TickResult::default(),
-        &own,
-    );
+    let a = b.build(t0, Time::ZERO, &StatsSnapshot::default(), &TickResult::default(), &own);
     assert_eq!(a.status.len(), 2);
     assert_eq!(a.status[0].name, LOOP_STATUS_NAME);
     assert_eq!(a.status[1].name, ALLOCATOR_STATUS_NAME);
     assert_eq!(a.status[0].level, DiagnosticStatus::ERROR);
     // Ticking, status solved: OK, with every statistic.
     r.tick = 1000;
-    let a = b.build(
-        t0 + Duration::from_millis(500),
-        Time::ZERO,
-        &stats(1000, 0),
-        &r,
-        &own,
-    );
+    let a = b.build(t0 + Duration::from_millis(500), Time::ZERO, &stats(1000, 0), &r, &own);
     let l = &a.status[0];
     assert_eq!(l.level, DiagnosticStatus::OK, "{}", l.message);
     assert_eq!(l.hardware_id, "/helicoid");
@@ -687,29 +634,13 @@ fn diagnostics_levels_and_keys() {
     }
     // Overruns grew: WARN.
     r.tick = 2000;
-    let a = b.build(
-        t0 + Duration::from_millis(1500),
-        Time::ZERO,
-        &stats(2000, 3),
-        &r,
-        &own,
-    );
+    let a = b.build(t0 + Duration::from_millis(1500), Time::ZERO, &stats(2000, 3), &r, &own);
     assert_eq!(a.status[0].level, DiagnosticStatus::WARN);
-    assert!(
-        a.status[0].message.contains("3 overruns"),
-        "{}",
-        a.status[0].message
-    );
+    assert!(a.status[0].message.contains("3 overruns"), "{}", a.status[0].message);
     // Same overrun count, but an input timeout: WARN.
     r.tick = 3000;
     r.status = OutputStatus::InputTimeout;
-    let a = b.build(
-        t0 + Duration::from_millis(2500),
-        Time::ZERO,
-        &stats(3000, 3),
-        &r,
-        &own,
-    );
+    let a = b.build(t0 + Duration::from_millis(2500), Time::ZERO, &stats(3000, 3), &r, &own);
     assert_eq!(a.status[0].level, DiagnosticStatus::WARN);
     assert!(a.status[0].message.contains("input_timeout"));
     // Timeouts counted by the allocator: its status WARNs.

@@ -18,7 +18,13 @@ pub const HEXAPOD: [[f64; 3]; 6] = [
 
 /// Contacts at `points` with normals tilted by `tilt` (rad) about `axis`, limits
 /// [fmin, fmax] N and friction `mu`.
-pub fn contacts(points: &[Vector3<f64>], normals: &[Vector3<f64>], mu: &[f64], fmin: f64, fmax: f64) -> ContactSet<CAP> {
+pub fn contacts(
+    points: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    mu: &[f64],
+    fmin: f64,
+    fmax: f64,
+) -> ContactSet<CAP> {
     let mut set = ContactSet::new();
     for i in 0..points.len() {
         let mut c = Contact::at("foot", points[i]).unwrap();
@@ -48,6 +54,12 @@ pub fn inside_force(c: &Contact, frac_n: f64, frac_t: f64, phi: f64) -> Vector3<
 
 pub fn max_rel_residual(set: &ContactSet<CAP>, f: &Forces<CAP>, w: &Wrench) -> f64 {
     let r = set.resultant(f) - *w;
-    let scale = set.iter().zip(f).map(|(c, v)| v.norm() * (1.0 + c.position.norm())).sum::<f64>().max(w.max_abs()).max(1.0);
+    let scale = set
+        .iter()
+        .zip(f)
+        .map(|(c, v)| v.norm() * (1.0 + c.position.norm()))
+        .sum::<f64>()
+        .max(w.max_abs())
+        .max(1.0);
     r.max_abs() / scale
 }

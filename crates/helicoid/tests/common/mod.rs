@@ -21,7 +21,9 @@ pub fn grasp(r: &[Vector3<f64>]) -> DMatrix<f64> {
 pub fn min_norm_cholesky_refined(r: &[Vector3<f64>], w: &DVector<f64>) -> (DVector<f64>, f64) {
     let g = grasp(r);
     let ggt = &g * g.transpose();
-    let chol = ggt.cholesky().expect("G Gᵀ is positive definite for a full-rank reference set");
+    let chol = ggt
+        .cholesky()
+        .expect("G Gᵀ is positive definite for a full-rank reference set");
     let mut y = chol.solve(w);
     let mut q = g.transpose() * &y;
     for _ in 0..4 {
