@@ -13,14 +13,25 @@ struct Node {
     child: Child,
     dir: PathBuf,
     prefix: String,
+    _serial: std::sync::MutexGuard<'static, ()>,
 }
+
+/// One node process at a time: five 1 kHz nodes at once on a 2-core machine would
+/// test the machine, not the node.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 impl Node {
     fn start(name: &str, domain: u16, config: &str) -> Node {
+        let guard = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
         let prefix = format!("hlc{}{}_", name, std::process::id());
         let dir = std::env::temp_dir().join(format!("helicoid-e2e-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let text = config.replace("ipc:\n", &format!("ipc:\n  prefix: {prefix}\n"));
+        // These tests check behaviour, not timing: a solver budget that a loaded test
+        // machine cannot miss, so that statuses are the allocator's, not `timeout`.
+        let text = config
+            .replace("ipc:\n", &format!("ipc:\n  prefix: {prefix}\n"))
+            .replace("time_budget_us: 500.0", "time_budget_us: 100000.0");
+        assert!(text.contains("time_budget_us: 100000.0"));
         std::fs::write(dir.join("node.yaml"), text).unwrap();
         // stderr to a file: an unread pipe could fill up and stall the node's logging.
         let log = std::fs::File::create(dir.join("stderr.log")).unwrap();
@@ -33,7 +44,7 @@ impl Node {
             .stderr(log)
             .spawn()
             .unwrap();
-        Node { child, dir, prefix }
+        Node { child, dir, prefix, _serial: guard }
     }
 
     fn config_path(&self) -> PathBuf {
