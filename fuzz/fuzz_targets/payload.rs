@@ -1,0 +1,41 @@
+//! Arbitrary bytes as an iceoryx2 ContactState through validation and the node's
+//! controller: no panic, every published value finite.
+#![no_main]
+
+use helicoid_ipc::ContactState;
+use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
+use helicoid_node::controller::Controller;
+use helicoid_node::result::TickResult;
+use libfuzzer_sys::fuzz_target;
+use std::cell::RefCell;
+
+thread_local! {
+    static CTRL: RefCell<(Controller, u64)> = RefCell::new((Controller::new(&NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap()).unwrap(), 0));
+}
+
+fuzz_target!(|data: &[u8]| {
+    let size = std::mem::size_of::<ContactState>();
+    if data.len() < size {
+        return;
+    }
+    // SAFETY: ContactState is plain old data of f64, u64, u32 and u8 fields (repr(C),
+    // no padding, every bit pattern a valid value); read unaligned from the input.
+    let s: ContactState = unsafe { std::ptr::read_unaligned(data.as_ptr() as *const ContactState) };
+    let _ = s.validate();
+    CTRL.with(|c| {
+        let (ctrl, now) = &mut *c.borrow_mut();
+        *now += 1_000_000;
+        let mut out = TickResult::default();
+        ctrl.step(Some(&s), *now, 0, &mut out);
+        let finite = |v: &nalgebra::Vector3<f64>| v.iter().all(|x| x.is_finite());
+        assert!(out
+            .forces
+            .iter()
+            .chain(&out.equilibrating)
+            .chain(&out.interaction)
+            .chain(&out.positions)
+            .all(finite));
+        assert!(out.normal_force.iter().chain(&out.utilization).all(|x| x.is_finite()));
+        assert!(finite(&out.residual.force) && finite(&out.residual.torque));
+    });
+});
