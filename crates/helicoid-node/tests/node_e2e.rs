@@ -44,7 +44,12 @@ impl Node {
             .stderr(log)
             .spawn()
             .unwrap();
-        Node { child, dir, prefix, _serial: guard }
+        Node {
+            child,
+            dir,
+            prefix,
+            _serial: guard,
+        }
     }
 
     fn config_path(&self) -> PathBuf {
