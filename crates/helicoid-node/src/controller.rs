@@ -94,8 +94,6 @@ pub struct Controller {
     /// The newest sample was rejected: `rejected_input` until a valid one arrives.
     newest_rejected: bool,
     counters: Counters,
-    /// The last fault in full, for logs outside the real-time thread.
-    pub last_fault: Option<SampleFault>,
 }
 
 impl Controller {
@@ -114,7 +112,6 @@ impl Controller {
             last_sequence: None,
             newest_rejected: false,
             counters: Counters::default(),
-            last_fault: None,
         })
     }
 
@@ -225,7 +222,6 @@ impl Controller {
             SampleFault::Value(_) => SampleFaultCode::Value,
             SampleFault::FutureStamp => SampleFaultCode::FutureStamp,
         });
-        self.last_fault = Some(f);
     }
 
     fn admit(&mut self, s: &ContactState, now_ns: u64, timeout_ns: u64, timed_out: bool) -> Admission {
