@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+#[path = "common/bad_input.rs"]
+mod matrix;
+
 const DEFAULT: &str = include_str!("../../../config/hexapod.yaml");
 
 struct Node {
@@ -215,59 +218,137 @@ fn serves_forces_then_times_out_and_ramps_then_resumes_after_a_publisher_restart
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// Publishes samples made by `make(seq)` at ~500 Hz for `dur`, returning the outputs
+/// read meanwhile.
+fn drive_with(
+    p: &ContactStatePublisher,
+    out: &mut ForceSetpointsSubscriber,
+    seq: &mut u64,
+    dur: Duration,
+    mut make: impl FnMut(u64) -> ContactState,
+) -> Vec<ForceSetpoints> {
+    let mut got = vec![];
+    let end = Instant::now() + dur;
+    while Instant::now() < end {
+        *seq += 1;
+        p.publish(&make(*seq)).unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+        while let Some(s) = out.next_sample().unwrap() {
+            got.push(s);
+        }
+    }
+    got
+}
+
+/// Every payload row of the bad-input matrix, sent to the node process over iceoryx2
+/// between valid samples: each gets its status on the output, every output number
+/// is finite, swing feet carry nothing, and the output never pauses.
 #[test]
-fn bad_samples_are_rejected_and_the_node_keeps_its_rate() {
+fn every_bad_input_row_through_the_node_process_keeps_it_at_rate() {
+    use matrix::{NodeOnly, WEIGHT};
     let node = Node::start("bad", 62, DEFAULT);
     let mut out = output(&node);
     let p = publisher(&node);
     let mut seq = 0;
-    drive(&p, &mut out, &mut seq, 0.0, Duration::from_millis(200));
-    let mut bad = sample(seq + 1, 0.0);
-    bad.wrench_force[2] = f64::NAN;
-    let t0 = Instant::now();
-    let mut got = vec![];
-    // Mostly bad samples, a good one every 20 ms so the input never times out.
-    let mut k = 0;
-    while t0.elapsed() < Duration::from_millis(300) {
-        k += 1;
-        if k % 10 == 0 {
-            seq += 1;
-            p.publish(&sample(seq, 0.0)).unwrap();
-        } else {
-            bad.stamp_ns = helicoid_ipc::monotonic_now_ns();
-            p.publish(&bad).unwrap();
-        }
-        std::thread::sleep(Duration::from_millis(2));
-        got.extend(collect(&mut out, Duration::from_millis(0)));
+    let mut all = drive(&p, &mut out, &mut seq, 0.0, Duration::from_millis(300));
+    let mut rows: Vec<(String, ContactState, Vec<&str>, bool)> = vec![];
+    for c in matrix::cases() {
+        let (expect, keeps_forces) = match c.node {
+            matrix::Node::Ok(allowed) => (allowed.to_vec(), false),
+            matrix::Node::Reject(_) => (vec!["rejected_input"], true),
+            matrix::Node::Config { .. } => continue,
+        };
+        rows.push((c.name.into(), matrix::payload(&c, 0, 0), expect, keeps_forces));
     }
-    got.extend(collect(&mut out, Duration::from_millis(20)));
-    assert!(
-        got.iter().any(|s| status(s) == "rejected_input"),
-        "{:?}",
-        got.iter().map(status).collect::<Vec<_>>()
-    );
-    for s in &got {
-        assert!(s.forces.iter().flatten().all(|x| x.is_finite()));
-        if status(s) == "rejected_input" {
-            assert!((total_z(s) - 196.2).abs() < 1e-6, "the last good answer is kept");
+    // Node-only rows: damaged relative to the sequence at send time (below).
+    let node_only = matrix::node_only();
+    let mut checked = 0;
+    for k in 0..rows.len() + node_only.len() {
+        let (name, expect, keeps) = if k < rows.len() {
+            (rows[k].0.clone(), rows[k].2.clone(), rows[k].3)
+        } else {
+            let (n, _, e) = node_only[k - rows.len()];
+            let expect = match e {
+                NodeOnly::Reject(_) => vec!["rejected_input"],
+                NodeOnly::Stale => vec!["fast_path"],
+            };
+            (n.to_string(), expect, true)
+        };
+        // 25 ms of the row (shorter than the 50 ms input timeout), then valid input.
+        let last_good = seq;
+        let got = drive_with(&p, &mut out, &mut seq, Duration::from_millis(25), |sq| {
+            let now = helicoid_ipc::monotonic_now_ns();
+            if k < rows.len() {
+                ContactState {
+                    sequence: sq,
+                    stamp_ns: now,
+                    ..rows[k].1
+                }
+            } else {
+                matrix::damaged(node_only[k - rows.len()].1, sq, last_good, now)
+            }
+        });
+        let after = drive(&p, &mut out, &mut seq, 0.0, Duration::from_millis(40));
+        let statuses: Vec<&str> = got.iter().map(status).collect();
+        // The outputs of the window: the row's status, after (at most) the valid
+        // sample's fast_path still in flight.
+        assert!(
+            statuses.iter().all(|s| *s == "fast_path" || expect.contains(s)),
+            "{name}: {statuses:?}, expected {expect:?}"
+        );
+        if !got.is_empty() && !(expect == ["fast_path"] && statuses.iter().all(|s| *s == "fast_path")) {
+            assert!(statuses.iter().any(|s| expect.contains(s)), "{name}: {statuses:?}");
         }
+        checked += !got.is_empty() as usize;
+        for s in &got {
+            if keeps {
+                assert!((total_z(s) - WEIGHT).abs() < 1e-6, "{name}: the sample was used");
+            }
+            for i in 0..s.contact_count as usize {
+                if s.in_contact[i] == 0 {
+                    assert_eq!(s.forces[i], [0.0; 3], "{name}: swing foot {i} loaded");
+                } else if status(s) != "rejected_input" {
+                    assert!(s.utilization[i] <= 1.0 + 1e-6, "{name}: foot {i} outside its cone");
+                }
+            }
+        }
+        assert!(
+            after.iter().rev().take(3).all(|s| status(s) == "fast_path"),
+            "{name}: not back to fast_path: {:?}",
+            after.iter().map(status).collect::<Vec<_>>()
+        );
+        all.extend(got);
+        all.extend(after);
+    }
+    assert!(
+        checked * 10 >= (rows.len() + node_only.len()) * 9,
+        "only {checked} rows saw outputs"
+    );
+    for s in &all {
+        let nums = s.forces.iter().flatten().chain(&s.normal_force).chain(&s.utilization);
+        assert!(nums
+            .chain(&s.residual_force)
+            .chain(&s.residual_torque)
+            .all(|x| x.is_finite()));
+        assert!(s.solve_time_us.is_finite());
     }
     // The output never paused (the subscriber's queue of 4 may drop some between reads).
-    let worst = got
+    let worst = all
         .windows(2)
         .map(|w| w[1].stamp_ns.saturating_sub(w[0].stamp_ns))
         .max()
         .unwrap_or(u64::MAX);
     assert!(
-        got.len() > 10 && worst < 50_000_000,
+        all.len() > 100 && worst < 50_000_000,
         "{} outputs, worst gap {worst} ns",
-        got.len()
+        all.len()
     );
     let prefix = node.prefix.clone();
     let (code, err) = node.stop();
     drop((p, out));
     cleanup(&prefix);
     assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
 }
 
 #[test]
