@@ -4,21 +4,42 @@
 #   payload   arbitrary bytes as an iceoryx2 ContactState through the node's controller
 #   scenario  arbitrary text as a `helicoid solve` scenario
 # Usage: launch_scripts/fuzz.sh [seconds per target, default 60] [target ...]
+# Environment: FUZZ_SANITIZER=address (default) | none  (none builds faster; the test
+# command uses it for its short run: the fuzzed code is safe Rust apart from one
+# read_unaligned of plain old data).
 # cargo-fuzz needs nightly features; RUSTC_BOOTSTRAP=1 lets the stable toolchain
-# provide them. The first build takes several minutes (sanitizer-instrumented deps).
+# provide them. The first build takes several minutes (instrumented dependencies).
+# Exits non-zero on the first failing target; its reproducer is in fuzz/artifacts/.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 SECONDS_EACH="${1:-60}"
 shift || true
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(allocate payload scenario)
-command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
+SANITIZER="${FUZZ_SANITIZER:-address}"
+export PATH="$HOME/.cargo/bin:$PATH"
+command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --version 0.13.2 --locked
 cd "$ROOT/fuzz"
 export RUSTC_BOOTSTRAP=1
+summary=()
 for t in "${TARGETS[@]}"; do
     mkdir -p "corpus/$t"
     seeds=()
     [ -d "seeds/$t" ] && seeds=("seeds/$t")
-    echo "== fuzz $t for ${SECONDS_EACH} s ==" >&2
-    cargo fuzz run -O "$t" "corpus/$t" "${seeds[@]}" -- -max_total_time="$SECONDS_EACH" -rss_limit_mb=4096
+    echo "== fuzz $t for ${SECONDS_EACH} s (sanitizer $SANITIZER) ==" >&2
+    log="$(mktemp)"
+    set +e
+    cargo fuzz run -O -s "$SANITIZER" "$t" "corpus/$t" "${seeds[@]}" -- \
+        -max_total_time="$SECONDS_EACH" -rss_limit_mb=4096 -print_final_stats=1 2>&1 | tee "$log" | grep -v '^#[0-9]' >&2
+    rc=${PIPESTATUS[0]}
+    set -e
+    done_line="$(grep -E '^Done [0-9]+ runs' "$log" | tail -1 || true)"
+    rm -f "$log"
+    if [ "$rc" -ne 0 ]; then
+        echo "fuzz $t FAILED (exit $rc); reproducer under fuzz/artifacts/$t/" >&2
+        exit "$rc"
+    fi
+    summary+=("$t: ${done_line:-no summary}, corpus $(ls "corpus/$t" | wc -l) inputs")
 done
+echo "== fuzz summary ==" >&2
+printf '%s\n' "${summary[@]}" >&2

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test of helicoid: the Rust workspace (unit, property and
 # integration tests, release profile) and the cross-process tests under tests/
-# (Python: iceoryx2 and Cyclone DDS peers), in a virtual environment it creates.
+# (Python: iceoryx2 and Cyclone DDS peers), in a virtual environment it creates,
+# then a short bounded fuzz run of every libFuzzer target (FUZZ_SECONDS each,
+# default 20; 0 skips it; launch_scripts/fuzz.sh runs longer ones).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -17,4 +19,9 @@ set +e
 rc=$?
 set -e
 # pytest exits 5 when it collects nothing: that is not a pass.
-exit $rc
+[ $rc -eq 0 ] || exit $rc
+FUZZ_SECONDS="${FUZZ_SECONDS:-20}"
+if [ "$FUZZ_SECONDS" != 0 ]; then
+    echo "== fuzz (${FUZZ_SECONDS} s per target) =="
+    FUZZ_SANITIZER="${FUZZ_SANITIZER:-none}" "$ROOT/launch_scripts/fuzz.sh" "$FUZZ_SECONDS"
+fi

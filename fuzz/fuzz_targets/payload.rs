@@ -1,5 +1,7 @@
 //! Arbitrary bytes as an iceoryx2 ContactState through validation and the node's
-//! controller: no panic, every published value finite.
+//! controller: no panic, every published value finite, stance forces inside their
+//! cones whenever the status promises it. A byte after the payload steers half of the
+//! inputs past the stamp, sequence and contact-count checks into the allocator.
 #![no_main]
 
 use helicoid_ipc::ContactState;
@@ -20,11 +22,19 @@ fuzz_target!(|data: &[u8]| {
     }
     // SAFETY: ContactState is plain old data of f64, u64, u32 and u8 fields (repr(C),
     // no padding, every bit pattern a valid value); read unaligned from the input.
-    let s: ContactState = unsafe { std::ptr::read_unaligned(data.as_ptr() as *const ContactState) };
+    let mut s: ContactState = unsafe { std::ptr::read_unaligned(data.as_ptr() as *const ContactState) };
     let _ = s.validate();
+    let steer = data.get(size).copied().unwrap_or(0);
     CTRL.with(|c| {
         let (ctrl, now) = &mut *c.borrow_mut();
         *now += 1_000_000;
+        if steer & 1 == 1 {
+            s.stamp_ns = *now;
+            s.sequence = *now;
+        }
+        if steer & 2 == 2 {
+            s.contact_count = 6;
+        }
         let mut out = TickResult::default();
         ctrl.step(Some(&s), *now, 0, &mut out);
         let finite = |v: &nalgebra::Vector3<f64>| v.iter().all(|x| x.is_finite());
@@ -37,5 +47,16 @@ fuzz_target!(|data: &[u8]| {
             .all(finite));
         assert!(out.normal_force.iter().chain(&out.utilization).all(|x| x.is_finite()));
         assert!(finite(&out.residual.force) && finite(&out.residual.torque));
+        assert!(out.solve_time_us.is_finite());
+        use helicoid_node::result::OutputStatus::{Degraded, FastPath, Solved};
+        if matches!(out.status, FastPath | Solved | Degraded) {
+            for i in 0..out.contact_count {
+                if out.in_contact[i] {
+                    assert!(out.utilization[i] <= 1.0 + 1e-5, "{:?}", out);
+                } else {
+                    assert_eq!(out.forces[i], nalgebra::Vector3::zeros());
+                }
+            }
+        }
     });
 });

@@ -507,12 +507,12 @@ pub(crate) fn check_scalar(site: Site, field: Field, v: f64, min: f64, max: f64)
 }
 
 fn check_positive(site: Site, field: Field, v: f64, max: f64) -> Result<(), InputError> {
-    check_scalar(site, field, v, f64::NEG_INFINITY, max)?;
-    if v > 0.0 {
-        Ok(())
-    } else {
-        Err(InputError::NotPositive { site, field, value: v })
+    if v.is_finite() && v <= 0.0 {
+        return Err(InputError::NotPositive { site, field, value: v });
     }
+    // NaN and ±∞ fall through to NonFinite; the range reads [0, max], its lower end
+    // exclusive as NotPositive says.
+    check_scalar(site, field, v, 0.0, max)
 }
 
 #[inline]
