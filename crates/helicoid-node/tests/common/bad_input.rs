@@ -253,6 +253,12 @@ pub fn cases() -> Vec<Case> {
             Node::Ok(DEGRADED),
         ),
         case(
+            "no contacts at all",
+            |f, _, _| f.clear(),
+            Lib::Ok(DEGRADED),
+            Node::Reject(SampleFaultCode::ContactCount),
+        ),
+        case(
             "1 stance contact",
             |f, _, _| f.iter_mut().skip(1).for_each(|foot| foot.stance = false),
             Lib::Ok(DEGRADED),
