@@ -12,6 +12,14 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+/// Largest cone or limit violation of a solved force left as the solver gave it, N
+/// per N of `normal_max` (at least 1 N); beyond it the force is clipped.
+pub const CLIP_TOL: f64 = 1e-6;
+
+/// Largest residual |w − G F| (per component, relative to the largest component of
+/// w, at least 1 N or N·m) of a `Solved` answer after clipping into the cones.
+pub const SOLVED_RESIDUAL_TOL: f64 = 1e-6;
+
 /// How an allocation ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Status {
@@ -409,10 +417,21 @@ impl<const N: usize> Allocator<N> {
         };
         self.deadline_ns.store(u64::MAX, Ordering::Relaxed);
 
-        // Analysis of the final forces.
+        // Analysis of the final forces. Clarabel's tolerances are relative to the
+        // problem's scale: with an extreme demand (say 1e4 N·m on a nearly frictionless
+        // foot, found by fuzzing) a solved stage can leave a force outside its cone by
+        // more than its usual ~1e-7 N. A force outside by more than CLIP_TOL is clipped
+        // into its cone and limits, so that the promise of `Solved` and `Degraded`
+        // holds; a primary answer whose equilibrium the clip spoiled is `Degraded`.
+        let solved_stage = matches!(stage, Stage::Primary | Stage::Degraded);
+        let mut clipped = false;
         let mut max_violation = f64::NEG_INFINITY;
         for (i, c) in contacts.iter().enumerate() {
             if c.in_contact {
+                if solved_stage && cone::violation(c, &out.forces[i]) > CLIP_TOL * c.normal_max.max(1.0) {
+                    out.forces[i] = cone::clip(c, &out.forces[i]);
+                    clipped = true;
+                }
                 let (fn_, _) = cone::split(c, &out.forces[i]);
                 out.normal_force[i] = fn_;
                 out.utilization[i] = cone::utilization(c, &out.forces[i]);
@@ -434,6 +453,14 @@ impl<const N: usize> Allocator<N> {
         // Forces are finite and only on stance contacts, so decompose cannot fail.
         op.decompose(&out.forces, &mut out.equilibrating, &mut out.interaction)?;
         let residual = *wrench - op.resultant(&out.forces);
+        let status = if clipped
+            && status == Status::Solved
+            && residual.max_abs() > SOLVED_RESIDUAL_TOL * wrench.max_abs().max(1.0)
+        {
+            Status::Degraded
+        } else {
+            status
+        };
         Ok(Report {
             status,
             stage,

@@ -49,6 +49,8 @@ mod allocator;
 pub mod cone;
 mod config;
 
-pub use allocator::{clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, Status};
+pub use allocator::{
+    clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, Status, CLIP_TOL, SOLVED_RESIDUAL_TOL,
+};
 pub use clarabel::solver::SolverStatus;
 pub use config::{AllocatorConfig, ConfigError, SolverConfig, WrenchPriorities};

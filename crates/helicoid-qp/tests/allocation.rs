@@ -127,6 +127,37 @@ fn downward_pull_is_infeasible_and_degraded_keeps_the_cones() {
     assert!(out.forces.iter().all(|v| v.iter().all(|x| x.is_finite())));
 }
 
+/// Found by the `allocate` fuzz target: one nearly frictionless foot (μ s ≈ 2e-7, at
+/// most 0.15 N) asked for 8578 N·m of yaw. Clarabel's tolerance, relative to that
+/// scale, left the degraded answer 0.27 mN outside the cone; the allocator clips it.
+#[test]
+fn an_extreme_demand_on_a_nearly_frictionless_foot_stays_inside_the_cone() {
+    let c = helicoid::Contact {
+        name: Default::default(),
+        position: Vector3::new(2.705689811944757e-305, 3.0517578125e-5, 0.0004767922794117647),
+        normal: Vector3::new(0.00023839613970588235, 0.0004767922794117647, 0.00014684340533088235),
+        mu: 0.0004767922794117647,
+        friction_safety: 0.0004767922794117647,
+        normal_min: 1.1391278118307234e-302,
+        normal_max: 0.1484375,
+        in_contact: true,
+    };
+    let mut set: ContactSet<CAP> = ContactSet::new();
+    set.push(c).unwrap();
+    let w = Wrench::new(
+        Vector3::new(0.0004767924017423548, 0.0004767922226086884, 0.00047679227918706943),
+        Vector3::new(0.0004767922794117647, 0.0004767922794117647, -8577.50588235317),
+    );
+    let mut alloc: Allocator<CAP> = Allocator::new(&relaxed()).unwrap();
+    let mut out = Allocation::default();
+    let r = alloc.allocate(&set, &w, &mut out).unwrap();
+    assert_eq!(r.status, Status::Degraded, "{r:?}");
+    let k = set.get(0).unwrap();
+    // Within the clip tolerance (1e-6 N per N of normal_max, at least 1 N), not 2.7e-4 N.
+    assert!(cone::violation(k, &out.forces[0]) <= 1e-6, "{r:?} {:?}", out.forces[0]);
+    assert!(r.max_violation <= 1e-6, "{r:?}");
+}
+
 #[test]
 fn vertical_force_has_priority_over_yaw() {
     // A yaw moment beyond what friction allows, with weight support that is feasible.
