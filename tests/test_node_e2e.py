@@ -6,89 +6,11 @@ Each test isolates itself: its own iceoryx2 prefix, DDS domain and loopback-only
 discovery; every process is stopped at the end."""
 
 import json
-import os
-import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "python"))
-
-import helicoid_ipc as hi  # noqa: E402
-
-BIN = ROOT / "target" / "release" / "helicoid"
-CONFIG = (ROOT / "config" / "hexapod.yaml").read_text()
-
-
-@pytest.fixture(scope="module", autouse=True)
-def built():
-    if not BIN.exists():
-        subprocess.run(["cargo", "build", "--release", "-p", "helicoid-node"], cwd=ROOT, check=True)
-
-
-class Node:
-    def __init__(self, tmp_path, name, domain):
-        self.prefix = f"hlcpy{name}{os.getpid()}_"
-        self.domain = domain
-        cfg = tmp_path / "node.yaml"
-        cfg.write_text(CONFIG.replace("ipc:\n", f"ipc:\n  prefix: {self.prefix}\n"))
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_LOCALHOST_ONLY="1")
-        # stderr to a file: an unread pipe could fill up and stall the node's logging.
-        self.log_path = tmp_path / "stderr.log"
-        self.log = open(self.log_path, "w")
-        self.proc = subprocess.Popen(
-            [str(BIN), "run", "--config", str(cfg)],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=self.log,
-        )
-
-    def stop(self):
-        self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            self.log.close()
-            pytest.fail(f"node did not stop on SIGTERM: {self.log_path.read_text()[-2000:]}")
-        self.log.close()
-        return self.proc.returncode, self.log_path.read_text()
-
-
-def _with_prefix(cfg, prefix):
-    import dataclasses
-
-    return dataclasses.replace(cfg, prefix=prefix)
-
-
-def subscriber(domain, count, timeout, extra=()):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
-    return subprocess.Popen(
-        [sys.executable, "-m", "helicoid_dds.subscribe_foot_forces", "--domain", str(domain), "--count", str(count), "--timeout", str(timeout), *extra],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-
-
-FEET = [(0.25, 0.15, -0.12), (0.0, 0.2, -0.12), (-0.25, 0.15, -0.12), (0.25, -0.15, -0.12), (0.0, -0.2, -0.12), (-0.25, -0.15, -0.12)]
-
-
-def state(seq, lateral=0.0, swing=(), mu=None):
-    s = hi.ContactState.new()
-    s.contact_count = 6
-    for i, p in enumerate(FEET):
-        s.set_contact(i, p, (0.0, 0.0, 1.0), in_contact=i not in swing, mu=(mu or {}).get(i))
-    s.sequence = seq
-    s.stamp_ns = time.monotonic_ns()
-    s.wrench_force[:] = [0.0, lateral, 196.2]
-    return s
+from helicoid_testing import FEET, Node, built, hi, state, subscriber, with_prefix  # noqa: F401 (built: autouse fixture)
 
 
 def test_python_publisher_node_cyclone_subscriber(tmp_path):
@@ -97,7 +19,7 @@ def test_python_publisher_node_cyclone_subscriber(tmp_path):
     pub = None
     try:
         sub = subscriber(141, 20, 40)
-        pub = hi.ContactStatePublisher(_with_prefix(hi.ServiceConfig.contact_state(), node.prefix))
+        pub = hi.ContactStatePublisher(with_prefix(hi.ServiceConfig.contact_state(), node.prefix))
         # Tripod stance, a lateral push and ice under leg 0: the node must read every
         # field the Python side wrote to give the answer checked below.
         seq = 0

@@ -135,14 +135,20 @@ pub struct ReceiveStats {
     pub last_sequence: Option<u64>,
 }
 
-fn make_node(cfg: &ServiceConfig, name: &str) -> Result<Node<IpcService>, IpcError> {
+/// The iceoryx2 global config with `prefix` as its global prefix (`None`: unchanged).
+pub(crate) fn config_with_prefix(prefix: Option<&str>) -> Result<Config, IpcError> {
     let mut config = Config::global_config().clone();
-    if let Some(prefix) = &cfg.prefix {
+    if let Some(prefix) = prefix {
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|reason| IpcError::InvalidPrefix {
-            prefix: prefix.clone(),
+            prefix: prefix.to_owned(),
             reason,
         })?;
     }
+    Ok(config)
+}
+
+fn make_node(cfg: &ServiceConfig, name: &str) -> Result<Node<IpcService>, IpcError> {
+    let config = config_with_prefix(cfg.prefix.as_deref())?;
     let mode = if cfg.handle_signals {
         SignalHandlingMode::HandleTerminationRequests
     } else {

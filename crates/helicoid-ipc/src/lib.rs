@@ -92,15 +92,23 @@
 //! heap operation; `publish` makes exactly one small allocation and one free (iceoryx2 0.10's
 //! per-loan `Arc`, upstream #101), so a tick that must not allocate should publish from another
 //! thread. Connection changes (a peer port appearing or leaving) allocate and map memory once.
+//!
+//! # Dead peers
+//!
+//! A peer killed with SIGKILL leaves its iceoryx2 resources (files, shared memory, its ports in
+//! the service) until some process creates or drops an iceoryx2 node. [`remove_dead_nodes`]
+//! removes them on demand, from a non-real-time thread (the node sweeps once a second).
 
 #![warn(missing_docs)]
 
+pub mod cleanup;
 pub mod client;
 mod clock;
 pub mod config;
 mod payload;
 mod validate;
 
+pub use cleanup::{remove_dead_nodes, DeadNode, SweepError, SweepReport};
 pub use client::{
     ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher, ForceSetpointsSubscriber, IpcError,
     IpcService, LatestSubscriber, Payload, ReceiveStats, SamplePublisher,

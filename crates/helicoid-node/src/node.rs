@@ -4,7 +4,8 @@
 //!
 //! Threads: `helicoid-rt` (the loop: no locks shared with other threads, no blocking
 //! calls; results leave through wait-free single-slot buffers), `helicoid-ros` (the
-//! ROS 2 publisher, [`crate::ros`]), `helicoid-reload` (hot reload), plus RustDDS's own.
+//! ROS 2 publisher, [`crate::ros`]), `helicoid-reload` (hot reload), `helicoid-sweep`
+//! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
 
 use crate::config::{ConfigError, Live, NodeConfig};
 use crate::controller::Controller;
@@ -16,6 +17,7 @@ use helicoid_ipc::{ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublish
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Duration;
 
 /// Setup failures of the node.
 #[derive(Debug, thiserror::Error)]
@@ -131,6 +133,10 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         None => None,
     };
 
+    let sweep_stop = Arc::new(AtomicBool::new(false));
+    let sweeper = spawn_sweeper(cfg.ipc.prefix.clone(), Some(ros.logger()), Arc::clone(&sweep_stop))
+        .map_err(|e| NodeError::Thread(format!("helicoid-sweep: {e}")))?;
+
     let loop_cfg = LoopParams {
         period_ns: (1e9 / cfg.control.rate_hz).round() as u64,
         stats_every: ((cfg.control.stats_period_ms / 1e3) * cfg.control.rate_hz)
@@ -162,9 +168,11 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         .map_err(|_| NodeError::Thread("helicoid-rt panicked".into()))?;
 
     reload_stop.store(true, Ordering::Relaxed);
+    sweep_stop.store(true, Ordering::Relaxed);
     if let Some(r) = reloader {
         let _ = r.join();
     }
+    let _ = sweeper.join();
     // The loop's final result is already in the slot; Release pairs with the ROS
     // thread's Acquire so that it sees it.
     ros_stop.store(true, Ordering::Release);
@@ -173,6 +181,73 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         write_trace(path, &trace).map_err(|e| NodeError::Thread(format!("trace {}: {e}", path.display())))?;
     }
     Ok(RunSummary { stats })
+}
+
+/// How often `helicoid-sweep` looks for dead iceoryx2 peers.
+pub const DEAD_NODE_SWEEP_PERIOD: Duration = Duration::from_secs(1);
+
+/// Starts `helicoid-sweep`: every [`DEAD_NODE_SWEEP_PERIOD`] it removes the stale iceoryx2
+/// resources of dead nodes under `prefix` ([`helicoid_ipc::remove_dead_nodes`]), so that a
+/// publisher or consumer killed with SIGKILL that never comes back does not keep its port in
+/// the services (counted against their publisher and subscriber limits), its shared memory
+/// mapped by the loop, or its files. iceoryx2 itself does that only when a node is created or
+/// dropped, which the running node never does. Each removed node is logged (tracing and
+/// `/rosout`); failures are logged when they change. Not real-time: file-system work on its
+/// own thread; the loop's ports see the change at their next send or receive.
+fn spawn_sweeper(
+    prefix: Option<String>,
+    rosout: Option<crate::ros::RosLogger>,
+    stop: Arc<AtomicBool>,
+) -> std::io::Result<std::thread::JoinHandle<()>> {
+    use crate::ros::LogLevel;
+    const STEP: Duration = Duration::from_millis(50);
+    std::thread::Builder::new()
+        .name("helicoid-sweep".into())
+        .spawn(move || {
+            let log = |level: LogLevel, line: String| {
+                match level {
+                    LogLevel::Info => tracing::info!("{line}"),
+                    _ => tracing::warn!("{line}"),
+                }
+                if let Some(l) = &rosout {
+                    l.log(level, line);
+                }
+            };
+            let mut last_problem = String::new();
+            'sweeps: loop {
+                let mut waited = Duration::ZERO;
+                while waited < DEAD_NODE_SWEEP_PERIOD {
+                    if stop.load(Ordering::Relaxed) {
+                        break 'sweeps;
+                    }
+                    std::thread::sleep(STEP);
+                    waited += STEP;
+                }
+                let problem = match helicoid_ipc::remove_dead_nodes(prefix.as_deref()) {
+                    Ok(report) => {
+                        for dead in &report.removed {
+                            log(
+                                LogLevel::Info,
+                                format!("iceoryx2: removed the stale resources of dead node {dead}"),
+                            );
+                        }
+                        if report.failed > 0 {
+                            format!(
+                                "iceoryx2: the stale resources of {} dead node(s) could not be removed",
+                                report.failed
+                            )
+                        } else {
+                            String::new()
+                        }
+                    }
+                    Err(e) => format!("iceoryx2: cannot look for dead nodes: {e}"),
+                };
+                if problem != last_problem && !problem.is_empty() {
+                    log(LogLevel::Warn, problem.clone());
+                }
+                last_problem = problem;
+            }
+        })
 }
 
 struct LoopParams {
