@@ -2,13 +2,15 @@
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::node::RunOptions;
+use helicoid_node::result::{OutputStatus, StatsSnapshot};
 
 /// helicoid: force allocation for walking robots (Kumar & Waldron's helicoidal
 /// equilibrating field plus friction-cone interaction forces).
@@ -35,6 +37,11 @@ enum Command {
         /// Needs --duration.
         #[arg(long, requires = "duration")]
         trace: Option<PathBuf>,
+        /// Write the final loop statistics as one JSON object to this file at exit (the
+        /// `StatsSnapshot` fields, `status` with the tick count per status name,
+        /// `stopped_by` "signal" or "duration", `run_s`). Written to FILE.tmp, then renamed.
+        #[arg(long)]
+        summary: Option<PathBuf>,
     },
     /// Validates a node configuration file and exits (0 when valid).
     CheckConfig {
@@ -57,6 +64,7 @@ fn run(cli: Cli) -> Result<()> {
             config,
             duration,
             trace,
+            summary: summary_path,
         } => {
             let cfg = match &config {
                 Some(path) => NodeConfig::load(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
@@ -77,8 +85,13 @@ fn run(cli: Cli) -> Result<()> {
                 duration_s: duration,
                 trace_path: trace,
             };
-            let summary = helicoid_node::node::run(cfg, opts, stop)?;
+            let started = std::time::Instant::now();
+            let summary = helicoid_node::node::run(cfg, opts, Arc::clone(&stop))?;
             let s = summary.stats;
+            if let Some(path) = &summary_path {
+                let report = FinalReport::new(&s, stop.load(Ordering::Relaxed), started.elapsed().as_secs_f64());
+                write_summary(path, &report).map_err(|e| anyhow::anyhow!("--summary {}: {e}", path.display()))?;
+            }
             tracing::info!(
                 "stopped after {} ticks: {} overruns, {} rejected and {} stale samples; wake-up p99 {:.1} µs, compute p99 {:.1} µs",
                 s.ticks,
@@ -110,6 +123,46 @@ fn run(cli: Cli) -> Result<()> {
             write_stdout(&text)
         }
     }
+}
+
+/// What `helicoid run --summary FILE` writes at exit.
+#[derive(serde::Serialize)]
+struct FinalReport<'a> {
+    /// The loop's final statistics, their fields at the top level.
+    #[serde(flatten)]
+    stats: &'a StatsSnapshot,
+    /// Ticks per status name (the same numbers as `status_counts`, by name).
+    status: BTreeMap<&'static str, u64>,
+    /// "signal" (SIGINT/SIGTERM) or "duration" (`--duration` elapsed).
+    stopped_by: &'static str,
+    /// Wall time of the run including setup and shutdown, s (an upper bound of the
+    /// loop's own time).
+    run_s: f64,
+}
+
+impl<'a> FinalReport<'a> {
+    fn new(stats: &'a StatsSnapshot, signalled: bool, run_s: f64) -> Self {
+        FinalReport {
+            stats,
+            status: OutputStatus::ALL
+                .iter()
+                .map(|st| (st.as_str(), stats.status_counts[*st as usize]))
+                .collect(),
+            stopped_by: if signalled { "signal" } else { "duration" },
+            run_s,
+        }
+    }
+}
+
+/// Writes `report` as JSON to `path.tmp` and renames it to `path`, so that a reader
+/// never sees a partial file.
+fn write_summary(path: &Path, report: &FinalReport<'_>) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    let text = serde_json::to_string_pretty(report).map_err(std::io::Error::other)? + "\n";
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, path)
 }
 
 /// Writes to stdout; a closed pipe (`helicoid solve ... | head`) is not an error.

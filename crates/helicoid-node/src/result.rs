@@ -160,8 +160,9 @@ impl Default for TickResult {
 }
 
 /// Loop statistics published on `/diagnostics`: a snapshot the real-time thread
-/// writes every few hundred ticks. Percentiles in µs.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// writes every few hundred ticks. Percentiles in µs. Serialised as one JSON object
+/// with these field names by `helicoid run --summary FILE`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct StatsSnapshot {
     /// Ticks run since start.
     pub ticks: u64,

@@ -1,0 +1,961 @@
+//! Soak-test input for `helicoid run`: a synthetic hexapod publishing `ContactState` at a
+//! steady rate, cycling through gaits, slopes, friction and wrenches, with faults injected
+//! at a low rate; it also watches the node's iceoryx2 output mirror (`ForceSetpoints`).
+//!
+//! ```text
+//! cargo run --release -p helicoid-node --example soak_publisher -- --prefix P \
+//!     [--rate HZ (1000)] [--seconds S (until SIGINT/SIGTERM)] [--mass KG (20)] \
+//!     [--seed N (1)] [--fault-period-s S (5)] [--fault-gap-ms MS (5)] \
+//!     [--start-delay-s S (1)] [--window-s S (60)] [--report FILE] [--windows FILE]
+//! ```
+//!
+//! **Input.** Six feet in the order of `config/hexapod.yaml` (lf, lm, lr, rf, rm, rr), one
+//! sample per period on absolute deadlines (`clock_nanosleep`, missed periods skipped and
+//! counted). A 25.3 s programme repeats: stand on six feet (3 s, configured μ), tripod
+//! alternation (5 s, 300 ms half cycles with 30 ms on six feet), ripple (5 s, four feet,
+//! swing pairs change every 250 ms), wave (5 s, five feet, 200 ms per swing leg), slope
+//! (4 s: six feet, then tripod, per-foot μ 0.45–0.6), ice (3 s, middle feet on μ 0.1), two
+//! diagonal feet (0.3 s, rank-deficient: degraded). The ground is a plane whose tilt rises to
+//! 15° and whose direction turns once a minute, with ±3° per-foot unevenness; outside the
+//! stand phase every foot carries a μ override varying in [0.35, 0.9]. The wrench is the
+//! weight (±15 %) plus sinusoidal longitudinal/lateral pushes (0.15/0.2 m g) and roll, pitch
+//! and yaw torques; every 9 s a 0.9 m g lateral shove for 400 ms asks for more than any cone
+//! allows (degraded).
+//!
+//! **Faults**, one every `--fault-period-s` on average (uniform in 0.5–1.5 ×), kinds in turn:
+//! NaN in the wrench, ∞ in a foot position, unknown version, wrong contact count, μ override
+//! 20, stamp 20 ms in the future (these six are *invalid*: the node must count each in
+//! "rejected samples"), a repeated sequence number and a stamp 80 ms old (*stale*: "stale
+//! samples"), a pause of 80–200 ms (longer than the 50 ms input timeout: `input_timeout`) and a
+//! pause followed by a sequence starting again at 1 ("publisher restarts"). Each invalid or
+//! stale sample is sent alone between two `--fault-gap-ms` gaps, so that the node, which reads
+//! only the newest sample per tick, sees it.
+//!
+//! **Mirror.** Every period it drains the node's `helicoid/foot_forces` (`ForceSetpoints`,
+//! whose `stamp_ns` is the tick's wake-up time). From the first 2000 stamps it finds the phase
+//! of the node's deadline grid (the node's deadlines are start + k·period): the densest 1/1000
+//! period bin of stamp mod period, walked back to the first empty bin. Then per output: wake-up
+//! lateness ≈ (stamp − phase) mod period (unambiguous below 0.9 period; biased low by the
+//! smallest lateness in the calibration, ~1–3 µs), its grid index (so that first to last
+//! output spans exactly ticks + overruns periods), status, allocation time and input age.
+//! Publishing starts `--start-delay-s` after the first output is seen (the node's `no_input`
+//! path), or after 60 s without one. Start it before the node to see the node's first tick;
+//! stop the node first to see its last.
+//!
+//! **Output.** `--windows FILE`: one JSON line per `--window-s` (publisher clock): samples and
+//! faults sent, mirror outputs received and missing (grid periods without an output: node
+//! overruns plus mirror losses), status mix, lateness / allocation / input-age p50, p99,
+//! p99.9, max (µs). `--report FILE` (and one line on stderr) at exit: samples sent by stance,
+//! gait phase, beyond the cones and with μ overrides; `faults` (carried out: per kind,
+//! invalid, stale, restarts, pauses, silent ms, the `input_timeout` ticks the pauses should
+//! cause) and `faults_before_node_stop` (the same for faults over before the node's last
+//! output: what the node must have counted); `rejected_runs` (runs of `rejected_input` on the
+//! mirror, those no invalid sample explains, invalid samples with no run seen); publisher
+//! wake-up lateness and skipped periods; mirror totals. Exit 0 on SIGINT/SIGTERM or after
+//! `--seconds`, 1 on an iceoryx2 setup error, 2 on bad arguments.
+
+use std::f64::consts::PI;
+use std::fs::File;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use helicoid_ipc::{
+    monotonic_now_ns, ContactSample, ContactState, ContactStatePublisher, ForceSetpointsSubscriber, ServiceConfig,
+};
+use helicoid_node::rt::sleep_until_ns;
+use helicoid_node::stats::Histogram;
+use serde_json::{json, Value};
+
+const STATUS_NAMES: [&str; 8] = [
+    "fast_path",
+    "solved",
+    "degraded",
+    "timeout",
+    "input_timeout",
+    "no_input",
+    "rejected_input",
+    "solver_failed",
+];
+
+/// Feet of the reference hexapod, payload order lf, lm, lr, rf, rm, rr (m, body frame).
+const FEET: [[f64; 2]; 6] = [
+    [0.25, 0.15],
+    [0.0, 0.2],
+    [-0.25, 0.15],
+    [0.25, -0.15],
+    [0.0, -0.2],
+    [-0.25, -0.15],
+];
+const FOOT_Z: f64 = -0.12;
+const G: f64 = 9.81;
+/// The node's `control.input_timeout_ms` (config/hexapod.yaml), for the expected
+/// `input_timeout` ticks of a pause.
+const INPUT_TIMEOUT_MS: f64 = 50.0;
+
+struct Args {
+    rate: f64,
+    seconds: Option<f64>,
+    mass: f64,
+    seed: u64,
+    fault_period_s: f64,
+    fault_gap_ms: f64,
+    start_delay_s: f64,
+    window_s: f64,
+    report: Option<PathBuf>,
+    windows: Option<PathBuf>,
+    prefix: Option<String>,
+}
+
+const USAGE: &str = "usage: soak_publisher [--prefix P] [--rate HZ] [--seconds S] [--mass KG] [--seed N] \
+                     [--fault-period-s S] [--fault-gap-ms MS] [--start-delay-s S] [--window-s S] \
+                     [--report FILE] [--windows FILE]";
+
+fn parse() -> Result<Args, String> {
+    let mut a = Args {
+        rate: 1000.0,
+        seconds: None,
+        mass: 20.0,
+        seed: 1,
+        fault_period_s: 5.0,
+        fault_gap_ms: 5.0,
+        start_delay_s: 1.0,
+        window_s: 60.0,
+        report: None,
+        windows: None,
+        prefix: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(flag) = it.next() {
+        let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
+        fn num<T: std::str::FromStr>(flag: &str, v: String) -> Result<T, String>
+        where
+            T::Err: std::fmt::Display,
+        {
+            v.parse().map_err(|e| format!("{flag}: {e}"))
+        }
+        match flag.as_str() {
+            "--rate" => a.rate = num(&flag, value()?)?,
+            "--seconds" => a.seconds = Some(num(&flag, value()?)?),
+            "--mass" => a.mass = num(&flag, value()?)?,
+            "--seed" => a.seed = num(&flag, value()?)?,
+            "--fault-period-s" => a.fault_period_s = num(&flag, value()?)?,
+            "--fault-gap-ms" => a.fault_gap_ms = num(&flag, value()?)?,
+            "--start-delay-s" => a.start_delay_s = num(&flag, value()?)?,
+            "--window-s" => a.window_s = num(&flag, value()?)?,
+            "--report" => a.report = Some(value()?.into()),
+            "--windows" => a.windows = Some(value()?.into()),
+            "--prefix" => a.prefix = Some(value()?),
+            "-h" | "--help" => return Err(USAGE.into()),
+            other => return Err(format!("unknown argument {other}\n{USAGE}")),
+        }
+    }
+    let positive = |v: f64| v > 0.0 && v.is_finite();
+    if !(positive(a.rate) && a.rate <= 10_000.0) {
+        return Err("--rate must be in (0, 10000]".into());
+    }
+    if !(positive(a.mass) && positive(a.fault_period_s) && positive(a.window_s)) {
+        return Err("--mass, --fault-period-s and --window-s must be > 0".into());
+    }
+    if !(a.fault_gap_ms >= 0.0 && a.start_delay_s >= 0.0 && a.seconds.is_none_or(|s| s >= 0.0)) {
+        return Err("--fault-gap-ms, --start-delay-s and --seconds must be >= 0".into());
+    }
+    Ok(a)
+}
+
+/// xorshift64*: deterministic faults for a given seed.
+struct Rng(u64);
+
+impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    fn unit(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The synthetic robot
+// ---------------------------------------------------------------------------------------------
+
+/// What a generated sample exercised (counted in the report).
+#[derive(Clone, Copy)]
+struct Shape {
+    stance: usize,
+    phase: &'static str,
+    beyond_cones: bool,
+    mu_override: bool,
+}
+
+const PHASES: [(&str, f64); 7] = [
+    ("stand", 3.0),
+    ("tripod", 5.0),
+    ("ripple", 5.0),
+    ("wave", 5.0),
+    ("slope", 4.0),
+    ("ice", 3.0),
+    ("two_feet", 0.3),
+];
+
+fn stance_of(phase: &str, tp: f64) -> [bool; 6] {
+    let all = [true; 6];
+    match phase {
+        "stand" | "ice" => all,
+        "tripod" => {
+            // 300 ms half cycles; the first 30 ms of each on all six feet.
+            let half = (tp / 0.3).floor() as u64;
+            if tp - half as f64 * 0.3 < 0.03 {
+                return all;
+            }
+            let a = half.is_multiple_of(2); // A = lf, lr, rm; B = lm, rf, rr
+            [a, !a, a, !a, a, !a]
+        }
+        "ripple" => {
+            // Two feet (one per side) in swing, the pair changing every 250 ms.
+            const PAIRS: [(usize, usize); 3] = [(0, 4), (2, 3), (1, 5)];
+            let (i, j) = PAIRS[(tp / 0.25).floor() as usize % 3];
+            let mut s = all;
+            s[i] = false;
+            s[j] = false;
+            s
+        }
+        "wave" => {
+            const ORDER: [usize; 6] = [2, 1, 0, 5, 4, 3];
+            let mut s = all;
+            s[ORDER[(tp / 0.2).floor() as usize % 6]] = false;
+            s
+        }
+        "slope" => {
+            if tp < 2.0 {
+                all
+            } else {
+                stance_of("tripod", tp - 2.0)
+            }
+        }
+        _ => [true, false, false, false, false, true], // two diagonal feet: lf, rr
+    }
+}
+
+/// Fills `s` (contacts, wrench) for time `t` s since publishing began.
+fn generate(t: f64, mass: f64, s: &mut ContactState) -> Shape {
+    let cycle: f64 = PHASES.iter().map(|p| p.1).sum();
+    let mut tc = t % cycle;
+    let mut phase = PHASES[0].0;
+    for (name, d) in PHASES {
+        if tc < d {
+            phase = name;
+            break;
+        }
+        tc -= d;
+    }
+    let stance = stance_of(phase, tc);
+    let wave = |period: f64, off: f64| (2.0 * PI * t / period + off).sin();
+
+    // Ground plane z = FOOT_Z + gx x + gy y: tilt up to 15°, direction turning once a minute.
+    let tilt = (15f64).to_radians() * wave(47.0, 0.0).powi(2);
+    let dir = 2.0 * PI * t / 60.0;
+    let (gx, gy) = (tilt.tan() * dir.cos(), tilt.tan() * dir.sin());
+
+    s.contact_count = 6;
+    let mut mu_override = false;
+    for (i, xy) in FEET.iter().enumerate() {
+        let fi = i as f64;
+        // Stance feet drift back and forth as the body walks over them.
+        let x = xy[0] + 0.03 * wave(0.6, fi);
+        let y = xy[1] + 0.01 * wave(0.9, 2.0 * fi);
+        let z = FOOT_Z + gx * x + gy * y;
+        // Per-foot unevenness of ±3°.
+        let bump = (3f64).to_radians();
+        let n = [
+            -gx + bump * wave(7.0 + fi, fi),
+            -gy + bump * wave(5.0 + fi, 3.0 * fi),
+            1.0,
+        ];
+        let norm = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let mut c = ContactSample::stance([x, y, z], [n[0] / norm, n[1] / norm, n[2] / norm]);
+        if !stance[i] {
+            c = ContactSample {
+                in_contact: 0,
+                position: [x, y, z + 0.05],
+                ..c
+            };
+        }
+        let mu = match phase {
+            "stand" => None,
+            "ice" if i == 1 || i == 4 => Some(0.1),
+            "slope" => Some(0.45 + 0.15 * wave(11.0, fi).abs()),
+            _ => Some(0.625 + 0.275 * wave(13.0 + 2.0 * fi, fi)),
+        };
+        if let Some(mu) = mu {
+            c.has_mu = 1;
+            c.mu = mu;
+            mu_override = true;
+        }
+        s.contacts[i] = c;
+    }
+    for c in s.contacts.iter_mut().skip(6) {
+        *c = ContactSample::ZERO;
+    }
+
+    let mg = mass * G;
+    // A 0.9 m g lateral shove for 400 ms every 9 s, alternating sides: beyond every cone.
+    let shove_k = (t / 9.0).floor();
+    let shove = t - shove_k * 9.0 < 0.4 && t > 1.0;
+    let shove_y = if shove {
+        0.9 * mg * if (shove_k as u64).is_multiple_of(2) { 1.0 } else { -1.0 }
+    } else {
+        0.0
+    };
+    s.wrench_force = [
+        0.15 * mg * wave(3.7, 0.0),
+        0.2 * mg * wave(5.3, 1.0) + shove_y,
+        mg * (1.0 + 0.15 * wave(2.9, 2.0)),
+    ];
+    s.wrench_torque = [
+        0.02 * mg * wave(4.1, 0.5),
+        0.03 * mg * wave(6.7, 1.5),
+        0.01 * mg * wave(3.1, 2.5),
+    ];
+    Shape {
+        stance: stance.iter().filter(|&&b| b).count(),
+        phase,
+        beyond_cones: shove,
+        mu_override,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Faults
+// ---------------------------------------------------------------------------------------------
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Fault {
+    Nan,
+    Inf,
+    BadVersion,
+    BadCount,
+    BadMu,
+    FutureStamp,
+    Repeat,
+    OldStamp,
+    Pause,
+    Restart,
+}
+
+impl Fault {
+    const ALL: [Fault; 10] = [
+        Fault::Nan,
+        Fault::Inf,
+        Fault::BadVersion,
+        Fault::BadCount,
+        Fault::BadMu,
+        Fault::FutureStamp,
+        Fault::Repeat,
+        Fault::OldStamp,
+        Fault::Pause,
+        Fault::Restart,
+    ];
+    fn name(self) -> &'static str {
+        match self {
+            Fault::Nan => "nan",
+            Fault::Inf => "inf",
+            Fault::BadVersion => "bad_version",
+            Fault::BadCount => "bad_count",
+            Fault::BadMu => "bad_mu",
+            Fault::FutureStamp => "future_stamp",
+            Fault::Repeat => "repeated_sequence",
+            Fault::OldStamp => "old_stamp",
+            Fault::Pause => "pause",
+            Fault::Restart => "restart",
+        }
+    }
+    fn invalid(self) -> bool {
+        matches!(
+            self,
+            Fault::Nan | Fault::Inf | Fault::BadVersion | Fault::BadCount | Fault::BadMu | Fault::FutureStamp
+        )
+    }
+    fn stale(self) -> bool {
+        matches!(self, Fault::Repeat | Fault::OldStamp)
+    }
+}
+
+/// What the publisher does this period.
+enum Mode {
+    Normal,
+    /// Publish nothing until `until`; then send `then` (if any) and gap again.
+    Gap {
+        until: u64,
+        then: Option<Fault>,
+    },
+    /// Publish nothing until `until`; then (restart) begin the sequence again. `since`:
+    /// when the last sample before the pause was sent.
+    Pause {
+        until: u64,
+        since: u64,
+        restart: bool,
+    },
+}
+
+/// A fault carried out: its kind, when its effect on the node is over (the gap after an
+/// invalid or stale sample, or the resumption after a pause) and, for pauses, how long
+/// no sample was sent (ns).
+#[derive(Clone, Copy)]
+struct Event {
+    kind: Fault,
+    start_ns: u64,
+    end_ns: u64,
+    silent_ns: u64,
+}
+
+/// Totals over a list of fault events: counts per kind, invalid, stale, restarts, pauses
+/// and the `input_timeout` ticks the pauses should cause at `rate` Hz with a 50 ms timeout.
+fn fault_summary(events: &[Event], rate: f64, timeout_ms: f64) -> Value {
+    let mut per = [0u64; 10];
+    let mut silent_ms = 0.0;
+    let mut expected = 0.0;
+    for e in events {
+        per[e.kind as usize] += 1;
+        if matches!(e.kind, Fault::Pause | Fault::Restart) {
+            let ms = e.silent_ns as f64 / 1e6;
+            silent_ms += ms;
+            expected += (ms - timeout_ms).max(0.0) * rate / 1e3;
+        }
+    }
+    let sum = |f: fn(Fault) -> bool| {
+        Fault::ALL
+            .iter()
+            .filter(|k| f(**k))
+            .map(|k| per[*k as usize])
+            .sum::<u64>()
+    };
+    json!({
+        "by_kind": Value::Object(Fault::ALL.iter().map(|f| (f.name().to_string(), json!(per[*f as usize]))).collect()),
+        "invalid": sum(Fault::invalid),
+        "stale": sum(Fault::stale),
+        "restarts": per[Fault::Restart as usize],
+        "pauses": per[Fault::Pause as usize] + per[Fault::Restart as usize],
+        "silent_ms": silent_ms,
+        "expected_input_timeout_ticks": expected.round(),
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// The mirror monitor
+// ---------------------------------------------------------------------------------------------
+
+const CALIBRATION: usize = 2000;
+const PHASE_BINS: u64 = 1000;
+
+#[derive(Clone, Copy)]
+struct Window {
+    received: u64,
+    missing: u64,
+    /// Missing periods just before an `input_timeout` output (node overruns or mirror losses
+    /// inside a pause).
+    missing_in_timeout: u64,
+    status: [u64; 8],
+    lateness: Histogram,
+    solve: Histogram,
+    age: Histogram,
+}
+
+impl Window {
+    fn new() -> Self {
+        Window {
+            received: 0,
+            missing: 0,
+            missing_in_timeout: 0,
+            status: [0; 8],
+            lateness: Histogram::new(),
+            solve: Histogram::new(),
+            age: Histogram::new(),
+        }
+    }
+    fn json(&self) -> Value {
+        json!({
+            "received": self.received,
+            "missing": self.missing,
+            "missing_in_timeout": self.missing_in_timeout,
+            "status": status_map(&self.status),
+            "lateness_us": self.lateness.summary_us(),
+            "solve_us": self.solve.summary_us(),
+            "input_age_us": self.age.summary_us(),
+        })
+    }
+}
+
+fn status_map(c: &[u64; 8]) -> Value {
+    Value::Object(
+        STATUS_NAMES
+            .iter()
+            .zip(c)
+            .map(|(n, v)| (n.to_string(), json!(v)))
+            .collect(),
+    )
+}
+
+struct Mirror {
+    sub: ForceSetpointsSubscriber,
+    period: u64,
+    calib: Vec<u64>,
+    phase: Option<u64>,
+    first_stamp: Option<u64>,
+    last_stamp: u64,
+    last_idx: Option<u64>,
+    received: u64,
+    errors: u64,
+    total: Window,
+    window: Window,
+    last_status: u32,
+    /// Stamps of the outputs that began a run of `rejected_input` (at most EPISODES kept).
+    rejected_starts: Vec<u64>,
+}
+
+const EPISODES: usize = 65536;
+
+impl Mirror {
+    /// Grid index and wake-up lateness (ns) of an output stamp. Lateness is measured from
+    /// the estimated phase less a tenth of a period, so that a stamp slightly before the
+    /// estimate (a lateness smaller than any in the calibration) reads as 0, not as a
+    /// period; unambiguous up to 0.9 periods.
+    fn locate(&self, stamp: u64) -> (u64, u64) {
+        let margin = self.period / 10;
+        let shifted = stamp + margin + self.period - self.phase.unwrap_or(0);
+        (shifted / self.period, (shifted % self.period).saturating_sub(margin))
+    }
+
+    /// Takes every queued output. Returns the number taken.
+    fn drain(&mut self) -> u64 {
+        let mut n = 0;
+        loop {
+            let out = match self.sub.next_sample() {
+                Ok(Some(o)) => o,
+                Ok(None) => break,
+                Err(_) => {
+                    self.errors += 1;
+                    break;
+                }
+            };
+            n += 1;
+            self.received += 1;
+            if out.status == 6 && self.last_status != 6 && self.rejected_starts.len() < EPISODES {
+                self.rejected_starts.push(out.stamp_ns);
+            }
+            self.last_status = out.status;
+            self.first_stamp.get_or_insert(out.stamp_ns);
+            self.last_stamp = out.stamp_ns;
+            let st = (out.status as usize).min(7);
+            for w in [&mut self.total, &mut self.window] {
+                w.received += 1;
+                w.status[st] += 1;
+                if out.status != 5 && out.input_stamp_ns > 0 {
+                    w.age.record(out.stamp_ns.saturating_sub(out.input_stamp_ns));
+                }
+                if out.iterations > 0 || out.solve_time_us > 0.0 {
+                    w.solve.record((out.solve_time_us * 1e3) as u64);
+                }
+            }
+            match self.phase {
+                None => {
+                    self.calib.push(out.stamp_ns);
+                    if self.calib.len() >= CALIBRATION {
+                        self.calibrate();
+                    }
+                }
+                Some(_) => {
+                    let (idx, late) = self.locate(out.stamp_ns);
+                    let missing = self.last_idx.map_or(0, |p| idx.saturating_sub(p + 1));
+                    self.last_idx = Some(idx);
+                    for w in [&mut self.total, &mut self.window] {
+                        w.lateness.record(late);
+                        w.missing += missing;
+                        if out.status == 4 {
+                            w.missing_in_timeout += missing;
+                        }
+                    }
+                }
+            }
+        }
+        n
+    }
+
+    /// The phase of the node's deadline grid: the densest bin of stamp mod period, walked
+    /// back to the first empty bin (the smallest lateness).
+    fn calibrate(&mut self) {
+        let bin = (self.period / PHASE_BINS).max(1);
+        let bins = self.period.div_ceil(bin) as usize;
+        let mut counts = vec![0u32; bins];
+        for s in &self.calib {
+            counts[((s % self.period) / bin) as usize] += 1;
+        }
+        let mode = (0..bins).max_by_key(|&i| counts[i]).unwrap_or(0);
+        let mut start = mode;
+        for _ in 0..bins / 10 {
+            let prev = (start + bins - 1) % bins;
+            if counts[prev] == 0 {
+                break;
+            }
+            start = prev;
+        }
+        self.phase = Some(start as u64 * bin);
+        // Account for the calibration outputs now that the grid is known.
+        let stamps = std::mem::take(&mut self.calib);
+        let mut prev: Option<u64> = None;
+        for s in stamps {
+            let (idx, late) = self.locate(s);
+            let missing = prev.map_or(0, |p| idx.saturating_sub(p + 1));
+            prev = Some(idx);
+            for w in [&mut self.total, &mut self.window] {
+                w.lateness.record(late);
+                w.missing += missing;
+            }
+        }
+        self.last_idx = prev;
+    }
+
+    fn json(&self) -> Value {
+        let periods = match (self.first_stamp, self.last_idx) {
+            (Some(f), Some(l)) => Some(l + 1 - self.locate(f).0),
+            _ => None,
+        };
+        json!({
+            "received": self.received,
+            "receive_errors": self.errors,
+            "first_stamp_ns": self.first_stamp,
+            "last_stamp_ns": self.last_stamp,
+            "span_s": self.first_stamp.map(|f| (self.last_stamp - f) as f64 / 1e9),
+            "grid_phase_ns": self.phase,
+            "grid_periods": periods,
+            "totals": self.total.json(),
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The loop
+// ---------------------------------------------------------------------------------------------
+
+#[derive(Default)]
+struct Counts {
+    published: u64,
+    valid: u64,
+    publish_errors: u64,
+    faults: [u64; 10],
+    stance: [u64; 7],
+    phases: [u64; 7],
+    beyond_cones: u64,
+    mu_override: u64,
+    skipped_periods: u64,
+}
+
+impl Counts {
+    fn faults_json(&self) -> Value {
+        Value::Object(
+            Fault::ALL
+                .iter()
+                .map(|f| (f.name().to_string(), json!(self.faults[*f as usize])))
+                .collect(),
+        )
+    }
+}
+
+fn corrupt(kind: Fault, s: &mut ContactState, now: u64) {
+    match kind {
+        Fault::Nan => s.wrench_force[1] = f64::NAN,
+        Fault::Inf => s.contacts[2].position[0] = f64::INFINITY,
+        Fault::BadVersion => s.version = 99,
+        Fault::BadCount => s.contact_count = 5,
+        Fault::BadMu => {
+            for c in s.contacts.iter_mut().take(6) {
+                c.has_mu = 1;
+                c.mu = 20.0;
+            }
+        }
+        Fault::FutureStamp => s.stamp_ns = now + 20_000_000,
+        Fault::OldStamp => s.stamp_ns = now.saturating_sub(80_000_000),
+        Fault::Repeat | Fault::Pause | Fault::Restart => {}
+    }
+}
+
+fn main() -> ExitCode {
+    let args = match parse() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&stop)) {
+            eprintln!("soak_publisher: signal handler: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    let with_prefix = |c: ServiceConfig| match &args.prefix {
+        Some(p) => c.prefix(p.clone()),
+        None => c,
+    };
+    let (publisher, sub) = match (
+        ContactStatePublisher::new(&with_prefix(ServiceConfig::contact_state())),
+        ForceSetpointsSubscriber::new(&with_prefix(ServiceConfig::foot_forces())),
+    ) {
+        (Ok(p), Ok(s)) => (p, s),
+        (Err(e), _) | (_, Err(e)) => {
+            eprintln!("soak_publisher: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let mut windows = match args.windows.as_ref().map(File::create).transpose() {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("soak_publisher: --windows: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+
+    let period = (1e9 / args.rate).round() as u64;
+    let mut mirror = Mirror {
+        sub,
+        period,
+        calib: Vec::with_capacity(CALIBRATION),
+        phase: None,
+        first_stamp: None,
+        last_stamp: 0,
+        last_idx: None,
+        received: 0,
+        errors: 0,
+        total: Window::new(),
+        window: Window::new(),
+        last_status: 5,
+        rejected_starts: Vec::with_capacity(EPISODES),
+    };
+    let mut rng = Rng::new(args.seed);
+    let mut counts = Counts::default();
+    let mut win_counts = Counts::default();
+    let mut late = Histogram::new();
+    let launch = monotonic_now_ns();
+    let end = args.seconds.map(|s| launch + (s * 1e9) as u64);
+    let window_ns = (args.window_s * 1e9) as u64;
+    let gap_ns = (args.fault_gap_ms * 1e6) as u64;
+    let fault_period_ns = args.fault_period_s * 1e9;
+    let mut publish_from: Option<u64> = None;
+    let mut next_window = launch + window_ns;
+    let mut next_fault = 0u64;
+    let mut fault_turn = 0usize;
+    let mut mode = Mode::Normal;
+    let mut state = ContactState::standing_hexapod(args.mass);
+    let mut seq = 0u64;
+    let mut last_sent = 0u64;
+    let mut events: Vec<Event> = Vec::with_capacity(4096);
+    let mut deadline = launch + period;
+
+    loop {
+        sleep_until_ns(deadline);
+        let now = monotonic_now_ns();
+        late.record(now.saturating_sub(deadline));
+        mirror.drain();
+        if now >= next_window {
+            let line = json!({
+                "t_s": (now - launch) as f64 / 1e9,
+                "published": win_counts.published,
+                "faults": win_counts.faults_json(),
+                "mirror": mirror.window.json(),
+            });
+            if let Some(w) = windows.as_mut() {
+                let _ = writeln!(w, "{line}").and_then(|()| w.flush());
+            }
+            mirror.window = Window::new();
+            win_counts = Counts::default();
+            next_window += window_ns;
+        }
+        if stop.load(Ordering::Relaxed) || end.is_some_and(|e| now >= e) {
+            break;
+        }
+
+        // Start once the node is ticking (its first output seen) plus the delay.
+        if publish_from.is_none() && (mirror.first_stamp.is_some() || now >= launch + 60_000_000_000) {
+            let start = now + (args.start_delay_s * 1e9) as u64;
+            publish_from = Some(start);
+            next_fault = start + (fault_period_ns * (0.5 + rng.unit())) as u64;
+        }
+        if let Some(start) = publish_from.filter(|&s| now >= s) {
+            let t = (now - start) as f64 / 1e9;
+            // What to send this period.
+            let send: Option<Option<Fault>> = match mode {
+                Mode::Gap { until, then } if now >= until => {
+                    mode = match then {
+                        Some(_) => Mode::Gap {
+                            until: now + gap_ns,
+                            then: None,
+                        },
+                        None => Mode::Normal,
+                    };
+                    Some(then)
+                }
+                Mode::Pause { until, since, restart } if now >= until => {
+                    let kind = if restart { Fault::Restart } else { Fault::Pause };
+                    if restart {
+                        seq = 0;
+                    }
+                    counts.faults[kind as usize] += 1;
+                    win_counts.faults[kind as usize] += 1;
+                    events.push(Event {
+                        kind,
+                        start_ns: since,
+                        end_ns: now,
+                        silent_ns: now - since,
+                    });
+                    mode = Mode::Normal;
+                    Some(None)
+                }
+                Mode::Gap { .. } | Mode::Pause { .. } => None,
+                Mode::Normal if now >= next_fault => {
+                    let kind = Fault::ALL[fault_turn % Fault::ALL.len()];
+                    fault_turn += 1;
+                    next_fault = now + (fault_period_ns * (0.5 + rng.unit())) as u64;
+                    match kind {
+                        Fault::Pause | Fault::Restart => {
+                            let ms = 80.0 + 120.0 * rng.unit();
+                            mode = Mode::Pause {
+                                until: now + (ms * 1e6) as u64,
+                                since: last_sent,
+                                restart: kind == Fault::Restart,
+                            };
+                        }
+                        _ => {
+                            mode = Mode::Gap {
+                                until: now + gap_ns,
+                                then: Some(kind),
+                            }
+                        }
+                    }
+                    None
+                }
+                Mode::Normal => Some(None),
+            };
+            if let Some(fault) = send {
+                let shape = generate(t, args.mass, &mut state);
+                state.version = helicoid_ipc::CONTACT_STATE_VERSION;
+                if fault != Some(Fault::Repeat) {
+                    seq += 1;
+                }
+                state.sequence = seq.max(1);
+                let stamp = monotonic_now_ns();
+                state.stamp_ns = stamp;
+                match fault {
+                    Some(kind) => {
+                        corrupt(kind, &mut state, stamp);
+                        counts.faults[kind as usize] += 1;
+                        win_counts.faults[kind as usize] += 1;
+                        events.push(Event {
+                            kind,
+                            start_ns: stamp,
+                            end_ns: stamp + gap_ns,
+                            silent_ns: 0,
+                        });
+                    }
+                    None => {
+                        for c in [&mut counts, &mut win_counts] {
+                            c.valid += 1;
+                            c.stance[shape.stance] += 1;
+                            c.phases[PHASES.iter().position(|p| p.0 == shape.phase).unwrap_or(0)] += 1;
+                            c.beyond_cones += shape.beyond_cones as u64;
+                            c.mu_override += shape.mu_override as u64;
+                        }
+                    }
+                }
+                match publisher.publish(&state) {
+                    Ok(_) => {
+                        counts.published += 1;
+                        win_counts.published += 1;
+                        last_sent = stamp;
+                    }
+                    Err(_) => counts.publish_errors += 1,
+                }
+            }
+        }
+
+        // Next deadline; skip (and count) periods this process overslept.
+        deadline += period;
+        let after = monotonic_now_ns();
+        if after > deadline {
+            let missed = (after - deadline) / period + 1;
+            counts.skipped_periods += missed;
+            deadline += missed * period;
+        }
+    }
+    // The node's last outputs (it is stopped first).
+    mirror.drain();
+    let elapsed = (monotonic_now_ns() - launch) as f64 / 1e9;
+    let publishing_s = publish_from.map_or(0.0, |p| (monotonic_now_ns().saturating_sub(p)) as f64 / 1e9);
+    // Faults whose effect ended before the node's last output: the ones it must have counted.
+    let before_stop: Vec<Event> = events
+        .iter()
+        .filter(|e| mirror.first_stamp.is_some() && e.end_ns <= mirror.last_stamp)
+        .copied()
+        .collect();
+    // Runs of rejected_input on the mirror that no invalid sample explains: the node rejected a
+    // valid sample (or a fault's window is too narrow); and invalid samples with no run seen
+    // (mirror losses, or the node never saw the sample as the newest).
+    let invalid: Vec<&Event> = events.iter().filter(|e| e.kind.invalid()).collect();
+    let explains = |e: &Event, t: u64| t + 20_000_000 >= e.start_ns && t <= e.end_ns + 5_000_000;
+    let unexplained: Vec<u64> = mirror
+        .rejected_starts
+        .iter()
+        .copied()
+        .filter(|&t| !invalid.iter().any(|e| explains(e, t)))
+        .collect();
+    let unseen = invalid
+        .iter()
+        .filter(|e| e.end_ns <= mirror.last_stamp && !mirror.rejected_starts.iter().any(|&t| explains(e, t)))
+        .count();
+    let report = json!({
+        "elapsed_s": elapsed,
+        "publishing_s": publishing_s,
+        "rate_hz": args.rate,
+        "seed": args.seed,
+        "mass_kg": args.mass,
+        "published": counts.published,
+        "valid": counts.valid,
+        "publish_errors": counts.publish_errors,
+        "faults": fault_summary(&events, args.rate, INPUT_TIMEOUT_MS),
+        "faults_before_node_stop": fault_summary(&before_stop, args.rate, INPUT_TIMEOUT_MS),
+        "valid_by_stance": Value::Object((0..7).filter(|&k| counts.stance[k] > 0)
+            .map(|k| (format!("{k}_feet"), json!(counts.stance[k]))).collect()),
+        "valid_by_phase": Value::Object(PHASES.iter().enumerate()
+            .map(|(i, p)| (p.0.to_string(), json!(counts.phases[i]))).collect()),
+        "valid_beyond_cones": counts.beyond_cones,
+        "valid_with_mu_override": counts.mu_override,
+        "publisher_wake_late_us": late.summary_us(),
+        "publisher_skipped_periods": counts.skipped_periods,
+        "mirror": mirror.json(),
+        "rejected_runs": {
+            "seen": mirror.rejected_starts.len(),
+            "unexplained": unexplained.len(),
+            "unexplained_at_s": unexplained.iter().take(50)
+                .map(|t| t.saturating_sub(mirror.first_stamp.unwrap_or(0)) as f64 / 1e9).collect::<Vec<_>>(),
+            "invalid_without_run": unseen,
+        },
+    });
+    let f = &report["faults"];
+    eprintln!(
+        "soak_publisher: {} samples in {:.1} s ({} valid, {} invalid, {} stale, {} pauses, {} restarts); mirror {} outputs",
+        counts.published, elapsed, counts.valid, f["invalid"], f["stale"], f["pauses"], f["restarts"], mirror.received
+    );
+    if let Some(path) = &args.report {
+        let text = serde_json::to_string_pretty(&report).unwrap_or_default() + "\n";
+        if let Err(e) = std::fs::write(path, text) {
+            eprintln!("soak_publisher: --report {}: {e}", path.display());
+            return ExitCode::FAILURE;
+        }
+    }
+    ExitCode::SUCCESS
+}
