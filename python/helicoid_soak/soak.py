@@ -387,6 +387,7 @@ def analyse(raw: dict, out: Path, limits: Limits) -> dict:
         if pub:
             mir = pub['mirror']
             acct.update({'mirror_received': mir['received'], 'mirror_missing': mir['totals']['missing'],
+                         'mirror_late_ge_0_9_period': mir['totals'].get('late_ge_0_9_period'),
                          'mirror_grid_periods': mir['grid_periods'], 'mirror_span_s': mir['span_s'],
                          'mirror_span_x_rate_plus_1': mir['span_s'] * rate + 1 if mir['span_s'] is not None else None})
         if ff_end:
@@ -467,6 +468,7 @@ def analyse(raw: dict, out: Path, limits: Limits) -> dict:
         if k < len(pubwin):
             m = pubwin[k]['mirror']
             w['mirror'] = {'received': m['received'], 'missing': m['missing'],
+                           'late_ge_0_9_period': m.get('late_ge_0_9_period'),
                            'wakeup_lateness_us': m['lateness_us'], 'allocation_us': m['solve_us'],
                            'input_age_us': m['input_age_us']}
         wins.append(w)
@@ -608,7 +610,8 @@ def summary_text(rep: dict) -> str:
         L.append(f"ticks {a['ticks']} = status sum {a['sum_status_counts']}; ticks + overruns "
                  f"{a['ticks_plus_overruns']} vs mirror periods {a.get('mirror_grid_periods')} "
                  f"({_q(a.get('mirror_span_s'))} s); overruns {a['overruns']}; mirror received "
-                 f"{a.get('mirror_received')}, missing {a.get('mirror_missing')}; /foot_forces "
+                 f"{a.get('mirror_received')}, missing {a.get('mirror_missing')} (woken >= 0.9 period late: "
+                 f"{a.get('mirror_late_ge_0_9_period')}); /foot_forces "
                  f"{a.get('foot_forces_received')} ({(a.get('foot_forces_fraction') or 0):.2%})")
     if 'status' in rep:
         L.append('status: ' + ', '.join(f"{n} {v['ticks']} ({v['fraction']:.2%})" for n, v in rep['status'].items()))
@@ -621,7 +624,8 @@ def summary_text(rep: dict) -> str:
                  f"{n.get('stale_samples')} / {f['stale']}, restarts {n.get('input_restarts')} / {f['restarts']}, "
                  f"input_timeout ticks {n.get('input_timeout_ticks')} / expected {f['expected_input_timeout_ticks']:.0f}")
     L.append('window          ticks  overruns  ovr/min  cum wake p99  cum comp p99  mirror wake p99/p99.9/max  '
-             'alloc p99  RSS KiB  load1')
+             'alloc p99  RSS KiB  load1   (µs; "cum": the node\'s since start; mirror lateness saturates at '
+             '0.9 period)')
     for w in rep['windows']:
         mw = w.get('mirror', {})
         lat = mw.get('wakeup_lateness_us', [None] * 4)

@@ -35,9 +35,11 @@
 //! whose `stamp_ns` is the tick's wake-up time). From the first 2000 stamps it finds the phase
 //! of the node's deadline grid (the node's deadlines are start + k·period): the densest 1/1000
 //! period bin of stamp mod period, walked back to the first empty bin. Then per output: wake-up
-//! lateness ≈ (stamp − phase) mod period (unambiguous below 0.9 period; biased low by the
-//! smallest lateness in the calibration, ~1–3 µs), its grid index (so that first to last
-//! output spans exactly ticks + overruns periods), status, allocation time and input age.
+//! lateness ≈ (stamp − phase) mod period (unambiguous below 0.9 period, so the lateness
+//! percentiles saturate there: a later wake-up is recorded as 0 and counted in
+//! `late_ge_0_9_period`; biased low by the smallest lateness in the calibration, ~1–3 µs),
+//! its grid index (so that first to last output spans exactly ticks + overruns periods, and
+//! received + missing = those periods), status, allocation time and input age.
 //! Publishing starts `--start-delay-s` after the first output is seen (the node's `no_input`
 //! path), or after 60 s without one. Start it before the node to see the node's first tick;
 //! stop the node first to see its last.
@@ -460,6 +462,8 @@ struct Window {
     /// Missing periods just before an `input_timeout` output (node overruns or mirror losses
     /// inside a pause).
     missing_in_timeout: u64,
+    /// Outputs woken 0.9 period late or more (recorded as lateness 0; see `locate`).
+    late_wrapped: u64,
     status: [u64; 8],
     lateness: Histogram,
     solve: Histogram,
@@ -472,6 +476,7 @@ impl Window {
             received: 0,
             missing: 0,
             missing_in_timeout: 0,
+            late_wrapped: 0,
             status: [0; 8],
             lateness: Histogram::new(),
             solve: Histogram::new(),
@@ -483,6 +488,7 @@ impl Window {
             "received": self.received,
             "missing": self.missing,
             "missing_in_timeout": self.missing_in_timeout,
+            "late_ge_0_9_period": self.late_wrapped,
             "status": status_map(&self.status),
             "lateness_us": self.lateness.summary_us(),
             "solve_us": self.solve.summary_us(),
@@ -572,10 +578,17 @@ impl Mirror {
                 Some(_) => {
                     let (idx, late) = self.locate(out.stamp_ns);
                     let missing = self.last_idx.map_or(0, |p| idx.saturating_sub(p + 1));
+                    // Same slot as the previous output: that one woke 0.9 period late or more,
+                    // was put one slot ahead and counted a missing period that was not.
+                    let wrapped = self.last_idx == Some(idx);
                     self.last_idx = Some(idx);
                     for w in [&mut self.total, &mut self.window] {
                         w.lateness.record(late);
                         w.missing += missing;
+                        if wrapped {
+                            w.missing = w.missing.saturating_sub(1);
+                            w.late_wrapped += 1;
+                        }
                         if out.status == 4 {
                             w.missing_in_timeout += missing;
                         }
@@ -611,10 +624,15 @@ impl Mirror {
         for s in stamps {
             let (idx, late) = self.locate(s);
             let missing = prev.map_or(0, |p| idx.saturating_sub(p + 1));
+            let wrapped = prev == Some(idx);
             prev = Some(idx);
             for w in [&mut self.total, &mut self.window] {
                 w.lateness.record(late);
                 w.missing += missing;
+                if wrapped {
+                    w.missing = w.missing.saturating_sub(1);
+                    w.late_wrapped += 1;
+                }
             }
         }
         self.last_idx = prev;
