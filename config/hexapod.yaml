@@ -13,8 +13,8 @@ control:
 
 legs:
   defaults:                  # live
-    mu: 0.6                  # friction coefficient (0, 10]
-    friction_safety: 0.9     # usable cone mu * s, s in (0, 1]
+    mu: 0.6                  # friction coefficient [0.001, 10]
+    friction_safety: 0.9     # usable cone mu * s, s in [0.01, 1]
     normal_min: 2.0          # N, lowest normal force in stance
     normal_max: 150.0        # N, highest normal force in stance
   list:                      # payload order: contact i of the input is leg i

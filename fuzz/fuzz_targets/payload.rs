@@ -50,9 +50,15 @@ fuzz_target!(|data: &[u8]| {
         assert!(out.solve_time_us.is_finite());
         use helicoid_node::result::OutputStatus::{Degraded, FastPath, Solved};
         if matches!(out.status, FastPath | Solved | Degraded) {
+            // The default config's limits: 2 to 150 N; the allocator's tolerance.
+            let tol = 1e-5 * 150.0;
             for i in 0..out.contact_count {
                 if out.in_contact[i] {
-                    assert!(out.utilization[i] <= 1.0 + 1e-5, "{:?}", out);
+                    let (f, n) = (out.forces[i], out.normals[i]);
+                    let fn_ = n.dot(&f);
+                    let ft = (f - n * fn_).norm();
+                    assert!(ft - out.usable_mu[i] * fn_ <= tol, "cone {i}: {:?}", out);
+                    assert!((2.0 - tol..=150.0 + tol).contains(&fn_), "limits {i}: {:?}", out);
                 } else {
                     assert_eq!(out.forces[i], nalgebra::Vector3::zeros());
                 }

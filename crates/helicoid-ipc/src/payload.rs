@@ -66,7 +66,7 @@ pub struct ContactSample {
     pub has_mu: u8,
     /// Explicit padding, write zeros.
     pub _pad: [u8; 6],
-    /// Friction coefficient override, used only when `has_mu != 0`. Must be finite and >= 0.
+    /// Friction coefficient override, used only when `has_mu != 0`. Must be finite and >= 0 here; the allocator accepts [0.001, 10] and rejects the rest.
     pub mu: f64,
 }
 

@@ -140,9 +140,9 @@ impl Default for ControlConfig {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ContactDefaults {
-    /// Friction coefficient μ, in (0, 10]. Live.
+    /// Friction coefficient μ, in [0.001, 10]. Live.
     pub mu: f64,
-    /// Friction safety factor s, in (0, 1]. Live.
+    /// Friction safety factor s, in [0.01, 1]. Live.
     pub friction_safety: f64,
     /// Lowest normal force in stance, N, in [0, normal_max]. Live.
     pub normal_min: f64,

@@ -129,10 +129,12 @@ fn downward_pull_is_infeasible_and_degraded_keeps_the_cones() {
 
 /// Found by the `allocate` fuzz target: one nearly frictionless foot (μ s ≈ 2e-7, at
 /// most 0.15 N) asked for 8578 N·m of yaw. Clarabel's tolerance, relative to that
-/// scale, left the degraded answer 0.27 mN outside the cone; the allocator clips it.
+/// scale, left the degraded answer 0.27 mN outside the cone. Such a μ is now refused
+/// (below `MU_MIN`); at the smallest accepted μ s the allocator still keeps the cone,
+/// clipping what the solver leaves outside.
 #[test]
 fn an_extreme_demand_on_a_nearly_frictionless_foot_stays_inside_the_cone() {
-    let c = helicoid::Contact {
+    let mut c = helicoid::Contact {
         name: Default::default(),
         position: Vector3::new(2.705689811944757e-305, 3.0517578125e-5, 0.0004767922794117647),
         normal: Vector3::new(0.00023839613970588235, 0.0004767922794117647, 0.00014684340533088235),
@@ -143,6 +145,15 @@ fn an_extreme_demand_on_a_nearly_frictionless_foot_stays_inside_the_cone() {
         in_contact: true,
     };
     let mut set: ContactSet<CAP> = ContactSet::new();
+    assert!(matches!(
+        set.push(c),
+        Err(helicoid::InputError::OutOfRange {
+            field: helicoid::Quantity::Mu,
+            ..
+        })
+    ));
+    c.mu = helicoid::MU_MIN;
+    c.friction_safety = helicoid::FRICTION_SAFETY_MIN;
     set.push(c).unwrap();
     let w = Wrench::new(
         Vector3::new(0.0004767924017423548, 0.0004767922226086884, 0.00047679227918706943),
@@ -153,7 +164,7 @@ fn an_extreme_demand_on_a_nearly_frictionless_foot_stays_inside_the_cone() {
     let r = alloc.allocate(&set, &w, &mut out).unwrap();
     assert_eq!(r.status, Status::Degraded, "{r:?}");
     let k = set.get(0).unwrap();
-    // Within the clip tolerance (1e-6 N per N of normal_max, at least 1 N), not 2.7e-4 N.
+    // Within the clip tolerance (1e-6 N per N of normal_max, at least 1 N).
     assert!(cone::violation(k, &out.forces[0]) <= 1e-6, "{r:?} {:?}", out.forces[0]);
     assert!(r.max_violation <= 1e-6, "{r:?}");
 }

@@ -36,6 +36,12 @@ pub const TORQUE_LIMIT: f64 = 1.0e13;
 /// Largest accepted friction coefficient. Real contacts stay below about 2; a larger
 /// value is a configuration mistake, not a very sticky floor.
 pub const MU_LIMIT: f64 = 10.0;
+/// Smallest accepted friction coefficient. Lubricated steel and wet ice stay above
+/// about 0.01; below this a value is corrupt, and it would make the friction
+/// utilisation ‖F_t‖/(μ s F_n) of numerically zero tangential forces meaningless.
+pub const MU_MIN: f64 = 1.0e-3;
+/// Smallest accepted friction safety factor s (the usable cone is μ·s).
+pub const FRICTION_SAFETY_MIN: f64 = 1.0e-2;
 /// A normal shorter than this (before normalisation) is refused as zero.
 pub const NORMAL_MIN_NORM: f64 = 1.0e-6;
 /// Longest contact name, bytes of UTF-8.
@@ -240,9 +246,9 @@ pub struct Contact {
     /// Outward surface normal n_i (pointing from the ground into the foot), body
     /// frame. Any non-zero length on input; stored normalised.
     pub normal: Vector3<f64>,
-    /// Coulomb friction coefficient μ_i, in (0, [`MU_LIMIT`]].
+    /// Coulomb friction coefficient μ_i, in [[`MU_MIN`], [`MU_LIMIT`]].
     pub mu: f64,
-    /// Friction safety factor s in (0, 1]: the usable cone is μ·s.
+    /// Friction safety factor s in [[`FRICTION_SAFETY_MIN`], 1]: the usable cone is μ·s.
     pub friction_safety: f64,
     /// Lowest normal force while in stance, N, in [0, normal_max].
     pub normal_min: f64,
@@ -283,8 +289,14 @@ impl Contact {
         let site = Site::Contact(index);
         check_vector(site, Field::Position, &self.position, POSITION_LIMIT)?;
         self.normal = unit_normal(site, &self.normal)?;
-        check_positive(site, Field::Mu, self.mu, MU_LIMIT)?;
-        check_positive(site, Field::FrictionSafety, self.friction_safety, 1.0)?;
+        check_positive(site, Field::Mu, self.mu, MU_MIN, MU_LIMIT)?;
+        check_positive(
+            site,
+            Field::FrictionSafety,
+            self.friction_safety,
+            FRICTION_SAFETY_MIN,
+            1.0,
+        )?;
         check_scalar(site, Field::NormalMin, self.normal_min, 0.0, FORCE_LIMIT)?;
         check_scalar(site, Field::NormalMax, self.normal_max, 0.0, FORCE_LIMIT)?;
         if self.normal_min > self.normal_max {
@@ -506,13 +518,13 @@ pub(crate) fn check_scalar(site: Site, field: Field, v: f64, min: f64, max: f64)
     Ok(())
 }
 
-fn check_positive(site: Site, field: Field, v: f64, max: f64) -> Result<(), InputError> {
+/// A quantity that must be positive and within [min, max]: ≤ 0 is `NotPositive`,
+/// NaN and ±∞ `NonFinite`, the rest outside the range `OutOfRange`.
+fn check_positive(site: Site, field: Field, v: f64, min: f64, max: f64) -> Result<(), InputError> {
     if v.is_finite() && v <= 0.0 {
         return Err(InputError::NotPositive { site, field, value: v });
     }
-    // NaN and ±∞ fall through to NonFinite; the range reads [0, max], its lower end
-    // exclusive as NotPositive says.
-    check_scalar(site, field, v, 0.0, max)
+    check_scalar(site, field, v, min, max)
 }
 
 #[inline]

@@ -47,7 +47,7 @@ pub mod interaction;
 
 pub use contact::{
     Contact, ContactSet, Field as Quantity, Forces, InputError, Name, Site, Wrench, DEFAULT_CAPACITY, FORCE_LIMIT,
-    MU_LIMIT, POSITION_LIMIT, TORQUE_LIMIT,
+    FRICTION_SAFETY_MIN, MU_LIMIT, MU_MIN, POSITION_LIMIT, TORQUE_LIMIT,
 };
 pub use field::{
     equilibrating_field, EquilibratingOperator, Field, Screw, Solvability, Unreachable, CONDITION_LIMIT,

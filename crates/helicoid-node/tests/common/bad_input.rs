@@ -286,7 +286,13 @@ pub fn cases() -> Vec<Case> {
         case(
             "μ = 1e6",
             |f, _, _| f[0].mu = Some(1e6),
-            Lib::Err("contact 0: mu = 1000000.0 is outside [0.0, 10.0]"),
+            Lib::Err("contact 0: mu = 1000000.0 is outside [0.001, 10.0]"),
+            Node::Reject(Value),
+        ),
+        case(
+            "μ = 1e-300",
+            |f, _, _| f[0].mu = Some(1e-300),
+            Lib::Err("contact 0: mu = 1e-300 is outside [0.001, 10.0]"),
             Node::Reject(Value),
         ),
         case(
