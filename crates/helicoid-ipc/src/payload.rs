@@ -244,7 +244,8 @@ pub struct ForceSetpoints {
     pub input_sequence: u64,
     /// `stamp_ns` of that input.
     pub input_stamp_ns: u64,
-    /// Allocator's `CLOCK_MONOTONIC` time in ns when the result was produced.
+    /// Allocator's `CLOCK_MONOTONIC` time in ns when the tick read its input (a few µs
+    /// after the tick's wake-up; the result follows within the tick).
     pub stamp_ns: u64,
     /// Force the ground exerts on the robot at each contact, N, body frame.
     pub forces: [[f64; 3]; 8],

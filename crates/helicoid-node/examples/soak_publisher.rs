@@ -32,7 +32,8 @@
 //! only the newest sample per tick, sees it.
 //!
 //! **Mirror.** Every period it drains the node's `helicoid/foot_forces` (`ForceSetpoints`,
-//! whose `stamp_ns` is the tick's wake-up time). From the first 2000 stamps it finds the phase
+//! whose `stamp_ns` is the time the tick read its input, a few µs after its wake-up). From the
+//! first 2000 stamps it finds the phase
 //! of the node's deadline grid (the node's deadlines are start + k·period): the densest 1/1000
 //! period bin of stamp mod period, walked back to the first empty bin. Then per output: wake-up
 //! lateness ≈ (stamp − phase) mod period (unambiguous below 0.9 period, so the lateness
@@ -67,20 +68,10 @@ use std::sync::Arc;
 use helicoid_ipc::{
     monotonic_now_ns, ContactSample, ContactState, ContactStatePublisher, ForceSetpointsSubscriber, ServiceConfig,
 };
+use helicoid_node::result::OutputStatus;
 use helicoid_node::rt::sleep_until_ns;
 use helicoid_node::stats::Histogram;
 use serde_json::{json, Value};
-
-const STATUS_NAMES: [&str; 8] = [
-    "fast_path",
-    "solved",
-    "degraded",
-    "timeout",
-    "input_timeout",
-    "no_input",
-    "rejected_input",
-    "solver_failed",
-];
 
 /// Feet of the reference hexapod, payload order lf, lm, lr, rf, rm, rr (m, body frame).
 const FEET: [[f64; 2]; 6] = [
@@ -499,10 +490,10 @@ impl Window {
 
 fn status_map(c: &[u64; 8]) -> Value {
     Value::Object(
-        STATUS_NAMES
+        OutputStatus::ALL
             .iter()
             .zip(c)
-            .map(|(n, v)| (n.to_string(), json!(v)))
+            .map(|(s, v)| (s.as_str().to_string(), json!(v)))
             .collect(),
     )
 }

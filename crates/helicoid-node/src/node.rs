@@ -335,8 +335,11 @@ fn run_loop(
                 None
             }
         };
-        // update
-        ctrl.step(sample.as_ref(), woke, rt::wall_ns(), &mut result);
+        // update. The sample is judged (age, stamps from the future) and the result
+        // stamped at the time it was read, not at the wake-up: a loop preempted between
+        // the two must not take a sample published meanwhile for one from the future.
+        let read = rt::now_ns();
+        ctrl.step(sample.as_ref(), read, rt::wall_ns(), &mut result);
         result.tick = ticks;
         // write
         fill_setpoints(&result, &mut setpoints);
@@ -351,7 +354,7 @@ fn run_loop(
         wake.record(late);
         compute.record(done - woke);
         let input_age = if result.input_stamp_ns > 0 {
-            woke.saturating_sub(result.input_stamp_ns)
+            read.saturating_sub(result.input_stamp_ns)
         } else {
             0
         };

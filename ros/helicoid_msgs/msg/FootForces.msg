@@ -1,4 +1,5 @@
-# Per-foot force setpoints published by helicoid on /foot_forces, one message per control tick.
+# Per-foot force setpoints published by helicoid on /foot_forces, one message per control tick
+# (under load the publisher thread sends the newest tick's result and skips older ones).
 #
 # All positions, vectors and wrenches are expressed in the body-fixed frame named by
 # header.frame_id; moments are taken about the origin of that frame. Forces are ground
