@@ -109,7 +109,13 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let (live_in, live_out) = triple_buffer::TripleBuffer::new(controller.live()).split();
     let counters = Arc::new(ReloadCounters::default());
 
-    let ros_stop = Arc::new(AtomicBool::new(false));
+    let (ros_stop, reload_stop, sweep_stop) = (
+        Arc::new(AtomicBool::new(false)),
+        Arc::new(AtomicBool::new(false)),
+        Arc::new(AtomicBool::new(false)),
+    );
+    // A setup step that fails, or a panicking loop, stops the threads already started.
+    let _stop_helpers = StopOnDrop([&ros_stop, &reload_stop, &sweep_stop].map(Arc::clone));
     let ros = crate::ros::RosOutput::spawn(
         &cfg.ros,
         &cfg.legs.names(),
@@ -118,7 +124,6 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         Arc::clone(&ros_stop),
     )?;
 
-    let reload_stop = Arc::new(AtomicBool::new(false));
     let reloader = match &opts.config_path {
         Some(p) => Some(
             reload::spawn(
@@ -133,7 +138,6 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         None => None,
     };
 
-    let sweep_stop = Arc::new(AtomicBool::new(false));
     let sweeper = spawn_sweeper(cfg.ipc.prefix.clone(), Some(ros.logger()), Arc::clone(&sweep_stop))
         .map_err(|e| NodeError::Thread(format!("helicoid-sweep: {e}")))?;
 
@@ -248,6 +252,18 @@ fn spawn_sweeper(
                 last_problem = problem;
             }
         })
+}
+
+/// Sets its flags when dropped: the helper threads' stop flags, so that an early return
+/// from [`run`] does not leave them running.
+struct StopOnDrop([Arc<AtomicBool>; 3]);
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        for f in &self.0 {
+            f.store(true, Ordering::Release);
+        }
+    }
 }
 
 struct LoopParams {
