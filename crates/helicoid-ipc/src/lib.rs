@@ -117,7 +117,7 @@ pub use clock::{age_ns, monotonic_now_ns};
 pub use config::{remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE};
 pub use payload::{
     ContactSample, ContactState, ForceSetpoints, SetpointStatus, CONTACT_STATE_TYPE_NAME, CONTACT_STATE_VERSION,
-    FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, MAX_CONTACTS,
+    FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, HEXAPOD_FEET, MAX_CONTACTS,
 };
 pub use validate::{Field, PayloadError, MIN_NORMAL_NORM};
 

@@ -142,6 +142,17 @@ impl Default for ContactState {
     }
 }
 
+/// The feet of the reference hexapod standing, m, body frame, in the leg order of
+/// `config/hexapod.yaml` (lf, lm, lr, rf, rm, rr).
+pub const HEXAPOD_FEET: [[f64; 3]; 6] = [
+    [0.25, 0.15, -0.12],
+    [0.0, 0.2, -0.12],
+    [-0.25, 0.15, -0.12],
+    [0.25, -0.15, -0.12],
+    [0.0, -0.2, -0.12],
+    [-0.25, -0.15, -0.12],
+];
+
 impl ContactState {
     /// The valid contact entries (`contacts[..contact_count]`, clamped to [`MAX_CONTACTS`]).
     pub fn active_contacts(&self) -> &[ContactSample] {
@@ -154,19 +165,11 @@ impl ContactState {
     /// m, normals +z, wrench (0, 0, `mass_kg`·9.81) N and zero moment. Used by the examples and
     /// tests.
     pub fn standing_hexapod(mass_kg: f64) -> Self {
-        const FEET: [[f64; 3]; 6] = [
-            [0.25, 0.15, -0.12],
-            [0.0, 0.2, -0.12],
-            [-0.25, 0.15, -0.12],
-            [0.25, -0.15, -0.12],
-            [0.0, -0.2, -0.12],
-            [-0.25, -0.15, -0.12],
-        ];
         let mut s = Self {
-            contact_count: FEET.len() as u32,
+            contact_count: HEXAPOD_FEET.len() as u32,
             ..Self::default()
         };
-        for (c, p) in s.contacts.iter_mut().zip(FEET) {
+        for (c, p) in s.contacts.iter_mut().zip(HEXAPOD_FEET) {
             *c = ContactSample::stance(p, [0.0, 0.0, 1.0]);
         }
         s.wrench_force = [0.0, 0.0, mass_kg * 9.81];

@@ -74,15 +74,8 @@ use helicoid_node::stats::Histogram;
 use serde_json::{json, Value};
 
 /// Feet of the reference hexapod, payload order lf, lm, lr, rf, rm, rr (m, body frame).
-const FEET: [[f64; 2]; 6] = [
-    [0.25, 0.15],
-    [0.0, 0.2],
-    [-0.25, 0.15],
-    [0.25, -0.15],
-    [0.0, -0.2],
-    [-0.25, -0.15],
-];
-const FOOT_Z: f64 = -0.12;
+const FEET: [[f64; 3]; 6] = helicoid_ipc::HEXAPOD_FEET;
+const FOOT_Z: f64 = FEET[0][2];
 const G: f64 = 9.81;
 /// The node's `control.input_timeout_ms` (config/hexapod.yaml), for the expected
 /// `input_timeout` ticks of a pause.
@@ -542,7 +535,8 @@ impl Mirror {
             };
             n += 1;
             self.received += 1;
-            if out.status == 6 && self.last_status != 6 && self.rejected_starts.len() < EPISODES {
+            let rejected = OutputStatus::RejectedInput as u32;
+            if out.status == rejected && self.last_status != rejected && self.rejected_starts.len() < EPISODES {
                 self.rejected_starts.push(out.stamp_ns);
             }
             self.last_status = out.status;
@@ -552,7 +546,7 @@ impl Mirror {
             for w in [&mut self.total, &mut self.window] {
                 w.received += 1;
                 w.status[st] += 1;
-                if out.status != 5 && out.input_stamp_ns > 0 {
+                if out.status != OutputStatus::NoInput as u32 && out.input_stamp_ns > 0 {
                     w.age.record(out.stamp_ns.saturating_sub(out.input_stamp_ns));
                 }
                 if out.iterations > 0 || out.solve_time_us > 0.0 {
@@ -566,25 +560,7 @@ impl Mirror {
                         self.calibrate();
                     }
                 }
-                Some(_) => {
-                    let (idx, late) = self.locate(out.stamp_ns);
-                    let missing = self.last_idx.map_or(0, |p| idx.saturating_sub(p + 1));
-                    // Same slot as the previous output: that one woke 0.9 period late or more,
-                    // was put one slot ahead and counted a missing period that was not.
-                    let wrapped = self.last_idx == Some(idx);
-                    self.last_idx = Some(idx);
-                    for w in [&mut self.total, &mut self.window] {
-                        w.lateness.record(late);
-                        w.missing += missing;
-                        if wrapped {
-                            w.missing = w.missing.saturating_sub(1);
-                            w.late_wrapped += 1;
-                        }
-                        if out.status == 4 {
-                            w.missing_in_timeout += missing;
-                        }
-                    }
-                }
+                Some(_) => self.account(out.stamp_ns, out.status == OutputStatus::InputTimeout as u32),
             }
         }
         n
@@ -610,23 +586,32 @@ impl Mirror {
         }
         self.phase = Some(start as u64 * bin);
         // Account for the calibration outputs now that the grid is known.
-        let stamps = std::mem::take(&mut self.calib);
-        let mut prev: Option<u64> = None;
-        for s in stamps {
-            let (idx, late) = self.locate(s);
-            let missing = prev.map_or(0, |p| idx.saturating_sub(p + 1));
-            let wrapped = prev == Some(idx);
-            prev = Some(idx);
-            for w in [&mut self.total, &mut self.window] {
-                w.lateness.record(late);
-                w.missing += missing;
-                if wrapped {
-                    w.missing = w.missing.saturating_sub(1);
-                    w.late_wrapped += 1;
-                }
+        self.last_idx = None;
+        for s in std::mem::take(&mut self.calib) {
+            self.account(s, false);
+        }
+    }
+
+    /// Places one output stamped `stamp` on the grid: its lateness, and the periods
+    /// missing since the previous output (counted as in an input timeout if `in_timeout`).
+    fn account(&mut self, stamp: u64, in_timeout: bool) {
+        let (idx, late) = self.locate(stamp);
+        let missing = self.last_idx.map_or(0, |p| idx.saturating_sub(p + 1));
+        // Same slot as the previous output: that one woke 0.9 period late or more,
+        // was put one slot ahead and counted a missing period that was not.
+        let wrapped = self.last_idx == Some(idx);
+        self.last_idx = Some(idx);
+        for w in [&mut self.total, &mut self.window] {
+            w.lateness.record(late);
+            w.missing += missing;
+            if wrapped {
+                w.missing = w.missing.saturating_sub(1);
+                w.late_wrapped += 1;
+            }
+            if in_timeout {
+                w.missing_in_timeout += missing;
             }
         }
-        self.last_idx = prev;
     }
 
     fn json(&self) -> Value {

@@ -9,14 +9,7 @@ use helicoid_ipc::{ContactSample, ContactState};
 use helicoid_node::controller::SampleFaultCode;
 
 /// The hexapod's feet (config/hexapod.yaml leg order), m.
-pub const FEET: [[f64; 3]; 6] = [
-    [0.25, 0.15, -0.12],
-    [0.0, 0.2, -0.12],
-    [-0.25, 0.15, -0.12],
-    [0.25, -0.15, -0.12],
-    [0.0, -0.2, -0.12],
-    [-0.25, -0.15, -0.12],
-];
+pub const FEET: [[f64; 3]; 6] = helicoid_ipc::HEXAPOD_FEET;
 /// Its weight, N.
 pub const WEIGHT: f64 = 196.2;
 
