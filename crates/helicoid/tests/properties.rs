@@ -38,10 +38,12 @@ fn general() -> impl Strategy<Value = Vec<Vector3<f64>>> {
     prop::collection::vec(vec3(0.5), 3..=CAP)
 }
 
-/// Coplanar sets in a random plane through a random point.
+/// Coplanar sets in a random plane through a random point, in general position
+/// within the plane (nearly collinear sets are their own family below).
 fn coplanar() -> impl Strategy<Value = Vec<Vector3<f64>>> {
     (
-        prop::collection::vec(prop::array::uniform2(-0.5..0.5f64), 3..=CAP),
+        prop::collection::vec(prop::array::uniform2(-0.5..0.5f64), 3..=CAP)
+            .prop_filter("general position", |uv| general_position_2d(uv)),
         unit(),
         vec3(0.3),
     )
@@ -89,6 +91,14 @@ fn check_against_reference(points: &[Vector3<f64>], w: &Wrench) -> Result<(), Te
     let (q_ref, ref_res) = common::min_norm_cholesky_refined(points, &wv);
     let scale_f = q_ref.amax().max(1e-300);
     let g = common::grasp(points);
+    // Every check holds to what the conditioning allows: 1e-9 relative, or the
+    // first-order bound ε κ(G Gᵀ) for ill-conditioned sets (a CI run drew nearly
+    // collinear triples with κ ≈ 5e9 whose results were off by 2e-9 to 6e-9).
+    let kappa = {
+        let e = (&g * g.transpose()).symmetric_eigen().eigenvalues;
+        e.amax() / e.amin()
+    };
+    let tol = 1e-9f64.max(f64::EPSILON * kappa);
     let scale_w = (g.abs() * q_ref.abs()).amax().max(wv.amax());
     prop_assert!(
         ref_res <= 1e-10 * scale_w,
@@ -96,21 +106,21 @@ fn check_against_reference(points: &[Vector3<f64>], w: &Wrench) -> Result<(), Te
     );
     let q = flat(&f, n);
     let err = (&q - &q_ref).amax();
-    prop_assert!(err <= 1e-9 * scale_f, "force error {err:e} relative to {scale_f:e}");
+    prop_assert!(
+        err <= tol * scale_f,
+        "force error {err:e} relative to {scale_f:e} (κ {kappa:e})"
+    );
 
     // Equilibrium.
     let res = (&g * &q - &wv).amax();
-    prop_assert!(
-        res <= 1e-9 * scale_w,
-        "equilibrium residual {res:e} (scale {scale_w:e})"
-    );
+    prop_assert!(res <= tol * scale_w, "equilibrium residual {res:e} (scale {scale_w:e})");
 
     // No interaction components: (F_i − F_j)·(r_i − r_j) = 0 for every pair.
     for i in 0..n {
         for j in i + 1..n {
             let dr = points[i] - points[j];
             let dot = (f[i] - f[j]).dot(&dr);
-            prop_assert!(dot.abs() <= 1e-9 * scale_f * dr.norm(), "pair ({i},{j}): {dot:e}");
+            prop_assert!(dot.abs() <= tol * scale_f * dr.norm(), "pair ({i},{j}): {dot:e}");
         }
     }
 
@@ -118,16 +128,19 @@ fn check_against_reference(points: &[Vector3<f64>], w: &Wrench) -> Result<(), Te
     if let Screw::Helix { u, l, h, rho } = field.screw {
         for i in 0..n {
             let fi = (u * h + u.cross(&(points[i] - rho))) * l;
-            prop_assert!((fi - f[i]).amax() <= 1e-8 * scale_f, "screw at {i}");
+            prop_assert!((fi - f[i]).amax() <= 10.0 * tol * scale_f, "screw at {i}");
         }
     }
 
     // Decomposition of an arbitrary force vector: the equilibrating part is the
     // reference minimum-norm solution for the vector's own resultant, the parts are
     // orthogonal and sum back, the interaction part has zero resultant.
+    // (At least 1 N: a zero wrench gives scale_f = 1e-300, and forces of 1e-301 N would
+    // test subnormal arithmetic, not the decomposition; found by a CI run.)
     let mut any = [Vector3::zeros(); CAP];
     for (i, v) in any[..n].iter_mut().enumerate() {
-        *v = f[i] + Vector3::new(3.0 * i as f64 - 7.0, (i * i) as f64 - 5.0, 11.0 - 2.0 * i as f64) * (scale_f / 10.0);
+        let pattern = Vector3::new(3.0 * i as f64 - 7.0, (i * i) as f64 - 5.0, 11.0 - 2.0 * i as f64);
+        *v = f[i] + pattern * (scale_f.max(1.0) / 10.0);
     }
     let op = EquilibratingOperator::new(&set);
     let (mut eq, mut int) = ([Vector3::zeros(); CAP], [Vector3::zeros(); CAP]);
@@ -135,16 +148,20 @@ fn check_against_reference(points: &[Vector3<f64>], w: &Wrench) -> Result<(), Te
     let any_v = flat(&any, n);
     let scale_any = any_v.amax();
     let (eq_ref, _) = common::min_norm_cholesky_refined(points, &(&g * &any_v));
-    prop_assert!((flat(&eq, n) - eq_ref).amax() <= 1e-9 * scale_any);
+    let err_any = (flat(&eq, n) - eq_ref).amax();
+    prop_assert!(
+        err_any <= tol * scale_any,
+        "decomposition error {err_any:e} (κ {kappa:e})"
+    );
     prop_assert!((flat(&eq, n) + flat(&int, n) - &any_v).amax() <= 1e-12 * scale_any);
     let ortho = flat(&eq, n).dot(&flat(&int, n));
     prop_assert!(
-        ortho.abs() <= 1e-9 * scale_any * scale_any * n as f64,
+        ortho.abs() <= tol * scale_any * scale_any * n as f64,
         "parts not orthogonal: {ortho:e}"
     );
     let int_res = (&g * flat(&int, n)).amax();
     prop_assert!(
-        int_res <= 1e-9 * (g.abs() * any_v.abs()).amax(),
+        int_res <= tol * (g.abs() * any_v.abs()).amax(),
         "interaction resultant {int_res:e}"
     );
     Ok(())
