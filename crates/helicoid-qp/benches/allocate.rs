@@ -6,6 +6,9 @@
 //! Baselines (a) and (b) are written here from the problem statement, not from the
 //! allocator's code; every instance's forces are cross-checked between them.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -18,14 +21,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 const N: usize = 8;
-const FEET: [[f64; 3]; 6] = [
-    [0.25, 0.15, -0.12],
-    [0.0, 0.2, -0.12],
-    [-0.25, 0.15, -0.12],
-    [0.25, -0.15, -0.12],
-    [0.0, -0.2, -0.12],
-    [-0.25, -0.15, -0.12],
-];
+const FEET: [[f64; 3]; 6] = common::HEXAPOD;
 const TRIPOD_A: [bool; 6] = [true, false, true, false, true, false];
 const TRIPOD_B: [bool; 6] = [false, true, false, true, false, true];
 

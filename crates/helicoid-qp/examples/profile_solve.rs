@@ -1,29 +1,16 @@
 //! Repeats one stressed hexapod allocation, for profiling: `cargo run --release
 //! -p helicoid-qp --example profile_solve -- [repeats]`.
-use helicoid::{Contact, ContactSet, Wrench};
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use helicoid::Wrench;
 use helicoid_qp::{Allocation, Allocator, AllocatorConfig};
 use nalgebra::Vector3;
 use std::time::Instant;
 
 fn main() {
     let repeats: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(20000);
-    let feet = [
-        [0.25, 0.15],
-        [0.0, 0.2],
-        [-0.25, 0.15],
-        [0.25, -0.15],
-        [0.0, -0.2],
-        [-0.25, -0.15],
-    ];
-    let mu = [0.8, 0.25, 0.8, 0.8, 0.25, 0.8];
-    let mut set: ContactSet = ContactSet::new();
-    for (p, m) in feet.iter().zip(mu) {
-        let mut c = Contact::at("foot", Vector3::new(p[0], p[1], -0.12)).unwrap();
-        c.mu = m;
-        c.normal_min = 2.0;
-        c.normal_max = 150.0;
-        set.push(c).unwrap();
-    }
+    let set = common::hexapod_with_mu([0.8, 0.25, 0.8, 0.8, 0.25, 0.8], 2.0);
     let w = Wrench::new(Vector3::new(20.0, 55.0, 190.0), Vector3::new(2.0, -1.0, 1.0));
     let mut alloc: Allocator = Allocator::new(&AllocatorConfig::default()).unwrap();
     let mut out = Allocation::default();

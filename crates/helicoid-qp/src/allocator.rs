@@ -428,14 +428,16 @@ impl<const N: usize> Allocator<N> {
         let mut max_violation = f64::NEG_INFINITY;
         for (i, c) in contacts.iter().enumerate() {
             if c.in_contact {
-                if solved_stage && cone::violation(c, &out.forces[i]) > CLIP_TOL * c.normal_max.max(1.0) {
+                let mut violation = cone::violation(c, &out.forces[i]);
+                if solved_stage && violation > CLIP_TOL * c.normal_max.max(1.0) {
                     out.forces[i] = cone::clip(c, &out.forces[i]);
+                    violation = cone::violation(c, &out.forces[i]);
                     clipped = true;
                 }
                 let (fn_, _) = cone::split(c, &out.forces[i]);
                 out.normal_force[i] = fn_;
                 out.utilization[i] = cone::utilization(c, &out.forces[i]);
-                max_violation = max_violation.max(cone::violation(c, &out.forces[i]));
+                max_violation = max_violation.max(violation);
             } else {
                 out.forces[i] = Vector3::zeros();
                 out.normal_force[i] = 0.0;

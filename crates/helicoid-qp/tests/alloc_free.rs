@@ -1,7 +1,9 @@
 //! Heap allocations per allocation, counted by a global allocator: the fast path
 //! makes none; a solve makes what Clarabel makes (documented in the README).
 
-use helicoid::{Contact, ContactSet, Wrench};
+mod common;
+
+use helicoid::{ContactSet, Wrench};
 use helicoid_qp::{Allocation, Allocator, AllocatorConfig, Status};
 use nalgebra::Vector3;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -39,22 +41,7 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn hexapod(mu: [f64; 6]) -> ContactSet {
-    let feet = [
-        [0.25, 0.15],
-        [0.0, 0.2],
-        [-0.25, 0.15],
-        [0.25, -0.15],
-        [0.0, -0.2],
-        [-0.25, -0.15],
-    ];
-    let mut set = ContactSet::new();
-    for (p, m) in feet.iter().zip(mu) {
-        let mut c = Contact::at("foot", Vector3::new(p[0], p[1], -0.12)).unwrap();
-        c.mu = m;
-        c.normal_max = 150.0;
-        set.push(c).unwrap();
-    }
-    set
+    common::hexapod_with_mu(mu, 0.0)
 }
 
 /// One test function: the counter is global, so nothing else may run beside it.

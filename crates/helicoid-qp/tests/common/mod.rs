@@ -16,6 +16,20 @@ pub const HEXAPOD: [[f64; 3]; 6] = [
     [-0.25, -0.15, -0.12],
 ];
 
+/// The hexapod standing on flat ground (normals +z), μ per foot, normal force in
+/// [`normal_min`, 150] N.
+pub fn hexapod_with_mu(mu: [f64; 6], normal_min: f64) -> ContactSet<CAP> {
+    let mut set = ContactSet::new();
+    for (p, m) in HEXAPOD.iter().zip(mu) {
+        let mut c = Contact::at("foot", Vector3::from(*p)).unwrap();
+        c.mu = m;
+        c.normal_min = normal_min;
+        c.normal_max = 150.0;
+        set.push(c).unwrap();
+    }
+    set
+}
+
 /// Contacts at `points` with normals tilted by `tilt` (rad) about `axis`, limits
 /// [fmin, fmax] N and friction `mu`.
 pub fn contacts(
