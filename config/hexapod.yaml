@@ -2,6 +2,9 @@
 # `helicoid run --config config/hexapod.yaml`; `helicoid check-config FILE` validates
 # a file offline. Fields marked "live" take effect while running (hot reload, within
 # 100 ms); the others need a restart and a changed value is refused with a log line.
+# Every field is also a ROS 2 parameter of the node with its dotted name (legs.defaults.mu,
+# allocator.time_budget_us; a leg's overrides are legs.<name>.mu ...): live ones can be set
+# (same validation, last valid change wins), the others are read-only.
 
 control:
   rate_hz: 1000.0            # loop rate, Hz [1, 10000]
@@ -45,11 +48,13 @@ ipc:
   contact_state_service: helicoid/contact_state   # input (ContactState)
   foot_forces_service: helicoid/foot_forces       # output mirror (ForceSetpoints)
 
-ros:
+ros:                         # restart; every field is also a ROS 2 parameter (live ones writable)
   node_name: helicoid
   namespace: /
   frame_id: base_link
   foot_forces_topic: /foot_forces
+  foot_forces_qos: {reliability: reliable, depth: 1}   # matches default-QoS and sensor-data subscribers
+  parameters: read_write     # ROS 2 parameter services: read_write, read_only (sets refused) or off
 
 realtime:
   lock_memory: false         # mlockall; warns when refused

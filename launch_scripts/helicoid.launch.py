@@ -9,9 +9,11 @@ helicoid-node``). The node is not a colcon package: it is started as a plain pro
 its contact state from iceoryx2 (``ipc.*`` in the config) and publishes ``/foot_forces``
 (helicoid_msgs/msg/FootForces), ``/diagnostics``, ``/helicoid/markers`` and ``/rosout`` over
 DDS. It reads ROS_DOMAIN_ID (unless the config sets ``ros.domain_id``) and
-ROS_LOCALHOST_ONLY / ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST like any ROS 2 node. To echo the
-messages with ``ros2 topic echo /foot_forces``, build and source ``ros/helicoid_msgs``
-(colcon) first. Stopping the launch (Ctrl-C) sends SIGINT: the node finishes its tick,
+ROS_LOCALHOST_ONLY / ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST like any ROS 2 node, and serves
+the standard parameter services (``ros2 param list /helicoid``; live fields are writable). To
+echo the messages with ``ros2 topic echo /foot_forces``, build and source ``ros/helicoid_msgs``
+(colcon) first. The ``launch`` packages have no PyPI wheels, so this file is not run by the
+tests (they only check that it compiles and starts ``helicoid run --config``). Stopping the launch (Ctrl-C) sends SIGINT: the node finishes its tick,
 publishes a last time and exits.
 """
 

@@ -1,7 +1,16 @@
 #!/usr/bin/env bash
 # Creates (once) the Python virtual environment used by the cross-process tests
-# and the reference simulator: .venv at the repository root.
-# Re-running is cheap: it only installs what tests/requirements.txt lists and is missing.
+# and the reference simulator: .venv at the repository root ($HELICOID_VENV overrides).
+#
+#   launch_scripts/setup_venv.sh [extra-requirements.txt...]     # prints the venv's path
+#
+# Installs tests/requirements.txt, ros/requirements.txt (ROS 2 Jazzy: rclpy + Fast DDS and the
+# rosidl build tools, from PyPI wheels) and the extra files, then builds the type support of
+# ros/helicoid_msgs into the venv (launch_scripts/setup_ros.sh). ROS is always part of the
+# venv: tests/ use rclpy and helicoid_msgs in-process. Processes get the rest of the ROS
+# environment from launch_scripts/ros_env.sh (shell) or python/helicoid_ros (Python).
+# Re-running is cheap: pip runs only when the requirement files changed (a hash stamp), the
+# build only when ros/helicoid_msgs changed (its own stamp). A fresh venv takes about a minute.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${HELICOID_VENV:-$ROOT/.venv}"
@@ -9,16 +18,17 @@ PY="${PYTHON:-python3}"
 if [ ! -x "$VENV/bin/python" ]; then
     echo "setup_venv: creating $VENV" >&2
     "$PY" -m venv "$VENV"
-    "$VENV/bin/python" -m pip install --quiet --upgrade pip
+    "$VENV/bin/python" -m pip install --quiet --upgrade pip >&2
 fi
-REQS=("$ROOT/tests/requirements.txt")
+REQS=("$ROOT/tests/requirements.txt" "$ROOT/ros/requirements.txt")
 for extra in "$@"; do REQS+=("$extra"); done
 STAMP="$VENV/.helicoid-reqs"
 WANT="$(cat "${REQS[@]}" | sha256sum | cut -d' ' -f1)"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$WANT" ]; then
     args=()
     for r in "${REQS[@]}"; do args+=(-r "$r"); done
-    "$VENV/bin/python" -m pip install --quiet "${args[@]}"
+    "$VENV/bin/python" -m pip install --quiet "${args[@]}" >&2
     echo "$WANT" > "$STAMP"
 fi
+"$ROOT/launch_scripts/setup_ros.sh" "$VENV" >&2
 echo "$VENV"

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test of helicoid: the Rust workspace (unit, property and
 # integration tests, release profile) and the cross-process tests under tests/
-# (Python: iceoryx2 and Cyclone DDS peers), in a virtual environment it creates,
+# (Python: iceoryx2, Cyclone DDS and rclpy peers), in a virtual environment it creates
+# (with ROS 2 Jazzy from PyPI and helicoid_msgs built into it, see setup_venv.sh; pytest runs
+# with launch_scripts/ros_env.sh, so tests import rclpy and helicoid_msgs in-process),
 # then a short bounded fuzz run of every libFuzzer target (FUZZ_SECONDS each,
 # default 20; 0 skips it; launch_scripts/fuzz.sh runs longer ones).
 set -euo pipefail
@@ -13,6 +15,7 @@ echo "== cross-process tests =="
 EXTRA=()
 [ -f "$ROOT/sim/requirements.txt" ] && EXTRA+=("$ROOT/sim/requirements.txt")
 VENV="$("$ROOT/launch_scripts/setup_venv.sh" "${EXTRA[@]}")"
+source "$ROOT/launch_scripts/ros_env.sh" "$VENV"
 cargo build --release --locked --workspace --bins --examples
 set +e
 "$VENV/bin/python" -m pytest -q tests

@@ -12,8 +12,11 @@ Run as a script (the helper processes; one JSON object per stdout line, flushed)
         second, and "done" with the totals on SIGTERM/SIGINT
 
     python tests/helicoid_testing.py publish --prefix P [--rate 500] [--seconds 600]
+            [--lateral N] [--swing I,J] [--record PATH]
         {"event": "ready", "t": ...} after the first sample, and on SIGTERM/SIGINT or the end
         {"event": "done", "sent": n, "errors": n, "max_gap_ms": x, "seconds": s}
+        `state(seq, lateral, swing)` each period; --record writes {"sequence": [first, last],
+        "stamp_ns": [...]} (the stamp of every sequence number sent) to PATH before "done"
     python tests/helicoid_testing.py mirror --prefix P [--seconds 600]
         {"event": "ready"} once subscribed, then a line per status change, per gap of more than
         50 ms between the node's output stamps, and once a second:
@@ -108,9 +111,11 @@ def node_config(prefix, extra=None):
 class Node:
     """`helicoid run --config tmp_path/node{tag}.yaml` with its own iceoryx2 prefix (given, or
     one of its own) and ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log.
-    localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface."""
+    localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface. `env`:
+    further environment variables, a value of None removes the variable (applied last)."""
 
-    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag=""):
+    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None):
+        extra_env = env
         self.prefix = prefix or f"hlcpy{name}{os.getpid()}_"
         self.domain = domain
         self.config_path = tmp_path / f"node{tag}.yaml"
@@ -122,6 +127,11 @@ class Node:
         else:
             env.pop("ROS_LOCALHOST_ONLY", None)
             env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+        for k, v in (extra_env or {}).items():
+            if v is None:
+                env.pop(k, None)
+            else:
+                env[k] = str(v)
         # stderr to a file: an unread pipe could fill up and stall the node's logging.
         self.log_path = tmp_path / f"stderr{tag}.log"
         self.log = open(self.log_path, "w")
@@ -456,10 +466,15 @@ def _publish(a):
     sent = errors = 0
     max_gap = 0.0
     seq = 0
+    swing = tuple(int(i) for i in a.swing.split(",") if i != "") if a.swing else ()
+    stamps = []
     while not flag["stop"] and time.monotonic() - start < a.seconds:
         seq += 1
         try:
-            pub.publish(state(seq))
+            s = state(seq, lateral=a.lateral, swing=swing)
+            if a.record:
+                stamps.append(s.stamp_ns)
+            pub.publish(s)
             sent += 1
         except Exception as e:  # noqa: BLE001 - counted and reported
             errors += 1
@@ -477,6 +492,11 @@ def _publish(a):
             time.sleep(delay)
         elif delay < -0.1:
             next_t = time.monotonic()
+    if a.record:
+        tmp = a.record + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump({"sequence": [1, seq], "stamp_ns": stamps}, f)
+        os.replace(tmp, a.record)
     _emit(event="done", sent=sent, errors=errors, max_gap_ms=round(max_gap * 1e3, 1), seconds=round(time.monotonic() - start, 3))
     pub.close()
 
@@ -572,6 +592,9 @@ def main(argv=None):
     ap.add_argument("--rate", type=float, default=500.0, help="publish, bareloop: Hz")
     ap.add_argument("--priority", type=int, default=50, help="bareloop: SCHED_FIFO priority")
     ap.add_argument("--seconds", type=float, default=600.0)
+    ap.add_argument("--lateral", type=float, default=0.0, help="publish: lateral push (N, +y)")
+    ap.add_argument("--swing", default="", help="publish: swing legs, comma-separated indices")
+    ap.add_argument("--record", default=None, help="publish: write the stamp of every sequence here")
     a = ap.parse_args(argv)
     {"publish": _publish, "mirror": _mirror, "bareloop": _bareloop}[a.mode](a)
     return 0

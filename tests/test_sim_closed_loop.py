@@ -1,11 +1,16 @@
 """Closed loop with the reference simulator (sim/): MuJoCo hexapod <-> helicoid node, lockstep.
 
 The simulator publishes contact state over iceoryx2 and reads the forces from ROS 2
-``/foot_forces`` over Cyclone DDS (an independent DDS stack), one physics step per answer, so
-the runs are deterministic up to the node's solver time budget. Each run starts its own node
-(``target/release/helicoid``, built by ``launch_scripts/test_all.sh``) with a copy of
-config/hexapod.yaml: a unique iceoryx2 prefix, a DDS domain of its own, loopback-only DDS;
-the node is always stopped at the end (SIGINT, then SIGKILL).
+``/foot_forces`` as a real ROS 2 node (rclpy on Fast DDS, node ``helicoid_sim``, a
+default-QoS subscription: reliable, keep last 10), the case of a user's ROS 2 simulator;
+one physics step per answer, so the runs are deterministic up to the node's solver time
+budget. One short run reads the same topic over Cyclone DDS instead (the independent DDS
+stack the simulator used before, ``--transport dds``) and one through the rclpy
+executor's ``spin_once`` (the waiter the simulator falls back to), so that every way in
+stays tested. Each run starts its own node (``target/release/helicoid``, built by
+``launch_scripts/test_all.sh``) with a copy of config/hexapod.yaml: a unique iceoryx2
+prefix, the DDS domain of the test, loopback-only DDS; the node is always stopped at the
+end (SIGINT, then SIGKILL).
 
 Stated thresholds (``sim/helicoid_sim/checks.py``, friction-cone stage on):
 
@@ -17,10 +22,15 @@ Stated thresholds (``sim/helicoid_sim/checks.py``, friction-cone stage on):
   <= 0.25 N mean and <= 1.5 N at the 99th percentile;
 * the detector itself: the same slope with the equilibrating forces alone
   (``allocator.friction_cones: false``) must slip more than 1 mm; otherwise the slip check
-  above would prove nothing.
+  above would prove nothing;
+* over Cyclone DDS and with the executor waiter: the standing-on-the-slope criteria, 1 s.
 
-Needs the packages of sim/requirements.txt (mujoco) in the test venv:
-``launch_scripts/setup_venv.sh sim/requirements.txt``.
+Every run also asserts that its answers came through the transport it names (the reader's
+message count grew, the answers' sequence numbers reached the run's last step).
+
+Needs the packages of sim/requirements.txt (mujoco, cyclonedds) and ROS 2 (rclpy,
+helicoid_msgs) in the test venv: ``launch_scripts/setup_venv.sh sim/requirements.txt``,
+pytest run by that venv's python (``launch_scripts/test_all.sh``).
 """
 
 import os
@@ -40,46 +50,90 @@ except ImportError:  # a clear failure, not a skip: the simulator is part of the
     pytest.fail("mujoco is not installed in this venv: run "
                 "`launch_scripts/setup_venv.sh sim/requirements.txt`", pytrace=False)
 
+try:
+    import rclpy  # noqa: F401
+    from helicoid_msgs.msg import FootForces  # noqa: F401
+except ImportError as e:
+    pytest.fail(f"rclpy / helicoid_msgs not importable ({e}): run pytest with the venv of "
+                "`launch_scripts/setup_venv.sh` (launch_scripts/test_all.sh does)", pytrace=False)
+
 from helicoid_sim import checks  # noqa: E402
+from helicoid_sim.model import LEGS  # noqa: E402
 from helicoid_sim.node import DEFAULT_BINARY  # noqa: E402
 from helicoid_sim.runner import RunSettings, Session  # noqa: E402
 from helicoid_sim.scenarios import all_scenarios, shortened  # noqa: E402
+from helicoid_sim.transport import DdsForcesIn, RclpyForcesIn  # noqa: E402
 
-# A DDS domain of our own: random per session (other runs on the machine pick others).
-DOMAIN = random.Random(os.getpid() ^ time.time_ns()).randrange(120, 230)
+# DDS domains of our own, 150-160 (used nowhere else in tests/): one for the rclpy node (one
+# rclpy context per process, so every rclpy run here shares it) and one for Cyclone DDS,
+# drawn per session so that parallel runs on the machine are unlikely to meet.
+ROS_DOMAIN, DDS_DOMAIN = random.Random(os.getpid() ^ time.time_ns()).sample(range(150, 161), 2)
+# rclpy's Node() imports lark 0.12, which imports the deprecated sre_parse / sre_constants.
+pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
+
+
+def _need_binary():
+    if not os.path.exists(DEFAULT_BINARY):
+        pytest.fail(f"{DEFAULT_BINARY} missing: cargo build --release -p helicoid-node", pytrace=False)
 
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory):
-    if not os.path.exists(DEFAULT_BINARY):
-        pytest.fail(f"{DEFAULT_BINARY} missing: cargo build --release -p helicoid-node", pytrace=False)
+    """The default: the rclpy transport."""
+    _need_binary()
     out = tmp_path_factory.mktemp("sim")
-    s = Session(RunSettings(transport="dds", mode="lockstep", domain_id=DOMAIN,
-                            out_dir=str(out), plots=False))
+    s = Session(RunSettings(mode="lockstep", domain_id=ROS_DOMAIN, out_dir=str(out), plots=False))
+    assert s.s.transport == "ros2", "the simulator's default transport is the rclpy node"
     yield s
     s.close()
 
 
 def _run(session, name, duration, variant="cones"):
     sc = shortened(all_scenarios()[name], duration)
+    fin = session.forces_in
+    before = getattr(fin, "received", 0)
     r = session.run(sc, variant)
+    fin = session.forces_in
     m = r.metrics
-    print(f"{variant} {name}: " + ", ".join(f"{k} {m[k]:.4g}" for k in (
+    print(f"{variant} {name} over {fin.name}: " + ", ".join(f"{k} {m[k]:.4g}" for k in (
         "slip_mm", "slip_foot_mm", "ferr_mean_N", "ferr_p99_N", "ferr_max_N", "util_cmd",
-        "pos_err_mm", "ori_err_deg", "misses", "fell", "wall_s")))
+        "pos_err_mm", "ori_err_deg", "misses", "fell", "wall_s", "wait_ms")))
+    # the answers came through this reader, at least one per physics step
+    assert fin.name == session.s.transport
+    assert m["sim_s"] == pytest.approx(duration)
+    assert fin.received - before >= len(r.recorder.t), f"fewer answers over {fin.name} than steps"
     return m
 
 
 def test_slope_standing_does_not_slip(session):
     m = _run(session, "slope", 3.0)
+    assert isinstance(session.forces_in, RclpyForcesIn) and session.forces_in.waiter == "waitset"
     assert checks.failures("slope", m) == []
-    assert m["sim_s"] == pytest.approx(3.0)
+
+
+def test_the_simulator_is_a_ros2_node_with_the_default_qos(session):
+    """What the runs above went through: an rclpy node named helicoid_sim on the test's
+    domain, subscribed to /foot_forces with rclpy's default QoS (reliable, keep last 10,
+    volatile), which matches the node's reliable writer."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    if session.forces_in is None:
+        _run(session, "slope", 0.2)
+    fin = session.forces_in
+    node, sub = fin._node, fin._sub
+    assert node.get_name() == "helicoid_sim"
+    assert node.context.get_domain_id() == ROS_DOMAIN
+    assert sub.topic_name == "/foot_forces"
+    q = sub.qos_profile
+    assert (q.reliability, q.history, q.depth, q.durability) == (
+        ReliabilityPolicy.RELIABLE, HistoryPolicy.KEEP_LAST, 10, DurabilityPolicy.VOLATILE)
+    assert ("helicoid_sim", "/") in node.get_node_names_and_namespaces()
+    assert fin.received > 0
 
 
 def test_tripod_walk_tracks_forces_without_slipping(session):
     m = _run(session, "walk_flat", 3.0)
     assert checks.failures("walk_flat", m) == []
-    assert m["sim_s"] == pytest.approx(3.0)
     # it walked: the reference moved ~0.2 m and the body followed it within 2 cm
     assert m["pos_err_mm"] < 20.0
 
@@ -89,3 +143,31 @@ def test_equilibrating_forces_alone_slip_on_the_slope(session):
     assert m["misses"] == 0
     assert m["slip_mm"] > checks.SLIP_TOTAL_MM["stand"], "the slip detector saw nothing"
     assert checks.failures("slope", m, variant="cones") != []
+
+
+def test_cyclone_dds_reader_closes_the_loop_too(tmp_path):
+    """The same topic over the other DDS stack (Cyclone DDS, best effort keep last 1)."""
+    _need_binary()
+    s = Session(RunSettings(transport="dds", mode="lockstep", domain_id=DDS_DOMAIN,
+                            out_dir=str(tmp_path), plots=False))
+    try:
+        m = _run(s, "slope", 1.0)
+        assert isinstance(s.forces_in, DdsForcesIn)
+    finally:
+        s.close()
+    assert checks.failures("slope", m) == []
+
+
+def test_rclpy_executor_waiter_closes_the_loop_too(session, tmp_path):
+    """The fallback way of waiting (SingleThreadedExecutor.spin_once), a second rclpy node
+    of this process on the same domain."""
+    _need_binary()
+    fin = RclpyForcesIn(LEGS, ROS_DOMAIN, node_name="helicoid_sim_executor", waiter="executor")
+    s = Session(RunSettings(transport="ros2", ros2_waiter="executor", mode="lockstep",
+                            domain_id=ROS_DOMAIN, out_dir=str(tmp_path), plots=False), forces_in=fin)
+    try:
+        assert fin.waiter == "executor"
+        m = _run(s, "slope", 1.0)
+    finally:
+        s.close()
+    assert checks.failures("slope", m) == []

@@ -1,15 +1,17 @@
 """Command line of the reference simulator.
 
-    python sim/run.py --scenario walk_flat                # one scenario, lockstep, DDS
+    python sim/run.py --scenario walk_flat                # one scenario, lockstep, ROS 2 (rclpy)
     python sim/run.py --all --compare --out out/sim       # every scenario, cones vs eq-only
     python sim/run.py --list
 
 Each scenario runs against its own freshly started node (``target/release/helicoid``,
 config/hexapod.yaml with a unique iceoryx2 prefix, the DDS domain of --domain-id /
-ROS_DOMAIN_ID, loopback-only DDS). Prints the summary table(s); writes summary.md,
-results.json, node logs and PNG plots to --out. Exit status: 0, or 1 when --check finds a
-failed criterion (a fall, missed answers, slip or force error over the thresholds of
-``checks``), 2 on bad arguments or when the node could not be run.
+ROS_DOMAIN_ID, loopback-only DDS); the answers come from /foot_forces through an rclpy
+node (--transport ros2, the default: run with the venv's python), Cyclone DDS (dds) or
+iceoryx2. Prints the summary table(s); writes summary.md, results.json, node logs and PNG
+plots to --out. Exit status: 0, or 1 when --check finds a failed criterion (a fall,
+missed answers, slip or force error over the thresholds of ``checks``), 2 on bad arguments
+or when the node could not be run.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeError
 from .runner import RunSettings, run_suite, write_outputs
 from .scenarios import DEFAULT_SET, all_scenarios, shortened
 from .simulator import SimOptions
+from .transport import TRANSPORTS
 
 
 def main(argv=None) -> int:
@@ -43,9 +46,14 @@ def main(argv=None) -> int:
     p.add_argument("--realtime-factor", type=float, default=1.0, metavar="F",
                    help="real time: simulated seconds per wall second (below 1 on a slow "
                         "machine; default 1)")
-    p.add_argument("--transport", choices=("dds", "iceoryx2"), default="dds",
-                   help="where the forces come from: ROS 2 /foot_forces over Cyclone DDS "
-                        "(default) or the node's iceoryx2 mirror")
+    p.add_argument("--transport", choices=TRANSPORTS, default="ros2",
+                   help="where the forces come from: ros2 (default): ROS 2 /foot_forces read "
+                        "by an rclpy node (Fast DDS, default QoS); dds: the same topic over "
+                        "Cyclone DDS (no ROS); iceoryx2: the node's iceoryx2 mirror")
+    p.add_argument("--ros2-waiter", choices=("waitset", "executor"), default="waitset",
+                   help="--transport ros2: how the rclpy node waits for /foot_forces: its own "
+                        "rcl wait set, every queued message taken per wake-up (default), or "
+                        "a SingleThreadedExecutor's spin_once (one callback per call, slower)")
     p.add_argument("--duration", type=float, default=None, help="override every scenario's duration, s")
     p.add_argument("--out", default=None, help="output folder (summary, plots, logs)")
     p.add_argument("--no-plots", action="store_true")
@@ -86,8 +94,9 @@ def main(argv=None) -> int:
     out = a.out
     if out is None and not a.no_plots:
         out = os.path.join("out", "sim", time.strftime("%Y%m%d-%H%M%S"))
-    settings = RunSettings(transport=a.transport, mode=a.mode, domain_id=domain, binary=a.node,
-                           config=a.config, out_dir=out, plots=not a.no_plots,
+    settings = RunSettings(transport=a.transport, ros2_waiter=a.ros2_waiter, mode=a.mode,
+                           domain_id=domain, binary=a.node, config=a.config, out_dir=out,
+                           plots=not a.no_plots,
                            options=SimOptions(mu_override=not a.no_mu_override,
                                               contact_damping=a.contact_damping if a.contact_damping > 0 else None,
                                               realtime_factor=a.realtime_factor))

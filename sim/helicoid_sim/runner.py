@@ -15,7 +15,7 @@ from . import metrics
 from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeProcess, unique_prefix
 from .scenarios import Scenario
 from .simulator import SimOptions, Simulator
-from .transport import ContactStateOut, DdsForcesIn, make_forces_in
+from .transport import ContactStateOut, ForcesIn, make_forces_in
 from .model import LEGS
 
 VARIANTS = {"cones": True, "eq": False}
@@ -24,7 +24,8 @@ VARIANT_LABEL = {"cones": "friction cones (shipped)", "eq": "equilibrating force
 
 @dataclass
 class RunSettings:
-    transport: str = "dds"  # or "iceoryx2"
+    transport: str = "ros2"  # rclpy node (default), "dds" (Cyclone DDS) or "iceoryx2"
+    ros2_waiter: str = "waitset"  # ros2: how the rclpy node waits ("waitset" or "executor")
     mode: str = "lockstep"  # or "realtime"
     domain_id: int = 0
     binary: str = DEFAULT_BINARY
@@ -48,20 +49,31 @@ class RunResult:
 
 
 class Session:
-    """Shares one DDS reader (and the sequence counter) across the runs of a process."""
+    """Shares one ``/foot_forces`` reader (the rclpy node "ros2" or the Cyclone DDS reader
+    "dds": discovery once) and the sequence counter across the runs of a process; the
+    iceoryx2 reader depends on each run's prefix and is made per run. ``forces_in``: a
+    reader of the caller's to use instead (closed with the session)."""
 
-    def __init__(self, settings: RunSettings):
+    SHARED = ("ros2", "dds")
+
+    def __init__(self, settings: RunSettings, forces_in: Optional[ForcesIn] = None):
         self.s = settings
         self.seq = 0
-        self._dds: Optional[DdsForcesIn] = None
+        self._shared: Optional[ForcesIn] = forces_in
         if settings.out_dir:
             os.makedirs(settings.out_dir, exist_ok=True)
 
+    @property
+    def forces_in(self) -> Optional[ForcesIn]:
+        """The shared reader (None before the first run, and for iceoryx2)."""
+        return self._shared
+
     def _forces_in(self, prefix: str):
-        if self.s.transport == "dds":
-            if self._dds is None:
-                self._dds = DdsForcesIn(LEGS, self.s.domain_id)
-            return self._dds, False
+        if self._shared is not None or self.s.transport in self.SHARED:
+            if self._shared is None:
+                self._shared = make_forces_in(self.s.transport, LEGS, None, self.s.domain_id,
+                                              ros2_waiter=self.s.ros2_waiter)
+            return self._shared, False
         return make_forces_in(self.s.transport, LEGS, prefix, self.s.domain_id), True
 
     def run(self, sc: Scenario, variant: str = "cones") -> RunResult:
@@ -104,9 +116,23 @@ class Session:
         return res
 
     def close(self) -> None:
-        if self._dds is not None:
-            self._dds.close()
-            self._dds = None
+        if self._shared is not None:
+            self._shared.close()
+            self._shared = None
+
+
+TRANSPORT_LABEL = {
+    "ros2": "ROS 2 /foot_forces, rclpy node (Fast DDS, default QoS)",
+    "dds": "ROS 2 /foot_forces, Cyclone DDS reader",
+    "iceoryx2": "the iceoryx2 mirror helicoid/foot_forces",
+}
+
+
+def transport_label(settings: RunSettings) -> str:
+    label = TRANSPORT_LABEL.get(settings.transport, settings.transport)
+    if settings.transport == "ros2" and settings.ros2_waiter != "waitset":
+        label += f", {settings.ros2_waiter} waiter"
+    return label
 
 
 def run_suite(scenarios: Sequence[Scenario], variants: Sequence[str], settings: RunSettings):
@@ -115,7 +141,7 @@ def run_suite(scenarios: Sequence[Scenario], variants: Sequence[str], settings: 
     results: Dict[str, Dict[str, RunResult]] = {v: {} for v in variants}
     try:
         for v in variants:
-            settings.log(f"== {VARIANT_LABEL[v]} ({settings.mode}, forces over {settings.transport}) ==")
+            settings.log(f"== {VARIANT_LABEL[v]} ({settings.mode}, forces over {transport_label(settings)}) ==")
             for sc in scenarios:
                 results[v][sc.name] = session.run(sc, v)
     finally:
@@ -128,7 +154,7 @@ def write_outputs(results, settings: RunSettings, scenarios: Sequence[Scenario])
     parts = []
     desc = "\n".join(f"- `{sc.name}`: {sc.description}" for sc in scenarios)
     for v, rs in results.items():
-        parts.append(f"### {VARIANT_LABEL[v]} ({settings.mode}, /foot_forces over {settings.transport})\n\n"
+        parts.append(f"### {VARIANT_LABEL[v]} ({settings.mode}, forces over {transport_label(settings)})\n\n"
                      + metrics.summary_table({n: r.metrics for n, r in rs.items()}))
     if "cones" in results and "eq" in results:
         parts.append("### side by side: friction cones vs equilibrating forces only\n\n" +

@@ -3,11 +3,17 @@
 * ``ContactStateOut``: publishes ``ContactState`` (contacts and desired body wrench, body
   frame) on the iceoryx2 service ``helicoid/contact_state``.
 * ``ForcesIn``: where the answers come from, normalised to :class:`Answer`:
-  ``DdsForcesIn`` (default) reads ROS 2 ``/foot_forces`` (helicoid_msgs/FootForces) with
-  Cyclone DDS, an independent DDS stack; ``IoxForcesIn`` reads the node's iceoryx2 mirror
-  ``helicoid/foot_forces`` (ForceSetpoints, same numbers, lower latency).
 
-Both ``ForcesIn`` classes offer ``latest()`` (non-blocking: the newest answer since the last
+  - ``RclpyForcesIn`` ("ros2", the default): a real ROS 2 node (rclpy, ROS 2 Jazzy with
+    Fast DDS, ``helicoid_sim``) subscribing to ``/foot_forces`` (helicoid_msgs/FootForces)
+    with the default QoS (reliable, keep last 10, volatile), the way a user's ROS 2
+    simulator does;
+  - ``DdsForcesIn`` ("dds"): the same topic read with Cyclone DDS (Python, no ROS), a
+    second, independent DDS stack (best effort, keep last 1);
+  - ``IoxForcesIn`` ("iceoryx2"): the node's iceoryx2 mirror ``helicoid/foot_forces``
+    (ForceSetpoints, same numbers, lower latency).
+
+Every ``ForcesIn`` offers ``latest()`` (non-blocking: the newest answer since the last
 call, or None) and ``wait_for(seq, timeout_s)`` (the newest answer to an input sequence
 >= seq, or None after the timeout).
 """
@@ -65,6 +71,34 @@ class Answer:
                       np.zeros(3), np.zeros(3))
 
 
+def answer_from_foot_forces(msg, order: Sequence[int]) -> Answer:
+    """A helicoid_msgs/FootForces message (rclpy or Cyclone DDS class: same field names) as
+    an :class:`Answer`, contacts in the simulator's order (``order[i]``: the index in
+    ``msg.contacts`` of the simulator's contact i)."""
+    cs = [msg.contacts[j] for j in order]
+    forces = np.array([[c.force.x, c.force.y, c.force.z] for c in cs])
+    r = msg.residual
+    return Answer(
+        seq=int(msg.input_sequence), status=int(msg.status), forces=forces,
+        normal=np.array([c.normal_force for c in cs]),
+        util=np.array([c.friction_utilization for c in cs]),
+        in_contact=np.array([bool(c.in_contact) for c in cs]),
+        residual_force=np.array([r.force.x, r.force.y, r.force.z]),
+        residual_torque=np.array([r.torque.x, r.torque.y, r.torque.z]),
+        solve_time_us=float(msg.solve_time_us), iterations=int(msg.iterations))
+
+
+def contact_order(msg, names: Sequence[str]) -> list:
+    """Index in ``msg.contacts`` of each of ``names`` (the node publishes its configured
+    order; the simulator matches by name, not by position)."""
+    got = [c.name for c in msg.contacts]
+    missing = [nm for nm in names if nm not in got]
+    if missing:
+        raise RuntimeError(f"/foot_forces has no contact named {', '.join(missing)} "
+                           f"(it has {', '.join(got)})")
+    return [got.index(nm) for nm in names]
+
+
 class ContactStateOut:
     """Publishes contact state + desired wrench (body frame) on iceoryx2."""
 
@@ -111,6 +145,9 @@ class ForcesIn:
 
     name = "?"
     poll_s = 50e-6
+    # answers received (ros2: every message; dds and iceoryx2 keep only the newest sample
+    # and count the ones taken)
+    received = 0
 
     def _take_newest(self) -> Optional[Answer]:
         raise NotImplementedError
@@ -151,6 +188,7 @@ class IoxForcesIn(ForcesIn):
         s = self._sub.latest()
         if s is None:
             return None
+        self.received += 1
         n = self.n
         forces = np.array([[s.forces[i][k] for k in range(3)] for i in range(n)])
         return Answer(
@@ -200,20 +238,10 @@ class DdsForcesIn(ForcesIn):
                 msg = s
         if msg is None:
             return None
+        self.received += 1
         if self._order is None:
-            got = [c.name for c in msg.contacts]
-            self._order = [got.index(nm) for nm in self.names]
-        cs = [msg.contacts[j] for j in self._order]
-        forces = np.array([[c.force.x, c.force.y, c.force.z] for c in cs])
-        r = msg.residual
-        return Answer(
-            seq=int(msg.input_sequence), status=int(msg.status), forces=forces,
-            normal=np.array([c.normal_force for c in cs]),
-            util=np.array([c.friction_utilization for c in cs]),
-            in_contact=np.array([bool(c.in_contact) for c in cs]),
-            residual_force=np.array([r.force.x, r.force.y, r.force.z]),
-            residual_torque=np.array([r.torque.x, r.torque.y, r.torque.z]),
-            solve_time_us=float(msg.solve_time_us), iterations=int(msg.iterations))
+            self._order = contact_order(msg, self.names)
+        return answer_from_foot_forces(msg, self._order)
 
     def _wait(self, s: float) -> None:
         self._ws.wait(max(int(s * 1e9), 1000))
@@ -227,10 +255,248 @@ class DdsForcesIn(ForcesIn):
             pass
 
 
+class _RclpyProcess:
+    """rclpy for this process: the default context, initialised once by the first
+    ``RclpyForcesIn`` (domain, discovery range) and shut down (``rclpy.try_shutdown``) when
+    the last one closes, or at exit. A context someone else initialised (a user's own
+    ``rclpy.init()``) is used as it is and left running."""
+
+    users = 0
+    owned = False
+    key: Optional[tuple] = None
+    _atexit = False
+
+    @classmethod
+    def acquire(cls, domain_id: int, localhost: bool) -> None:
+        try:
+            import rclpy
+            from rclpy.signals import SignalHandlerOptions
+            from helicoid_msgs.msg import FootForces  # noqa: F401
+        except ImportError as e:
+            raise RuntimeError(
+                f"--transport ros2 needs rclpy and helicoid_msgs ({e}): run the simulator with "
+                f"the project venv's python (launch_scripts/setup_venv.sh makes .venv; "
+                f"launch_scripts/run_scenario.sh does both), or pick --transport dds") from None
+
+        if cls.users == 0 and not rclpy.ok():
+            # rcl reads the discovery range from the environment in rcl_init (rclpy has no
+            # init option for it): set it for the init, then restore the caller's value
+            # (so that the processes the simulator starts later do not inherit it).
+            var = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+            saved = os.environ.get(var)
+            if localhost:
+                os.environ[var] = "LOCALHOST"
+            try:
+                # no rclpy signal handlers: Ctrl-C stays a KeyboardInterrupt, so that the
+                # runner's cleanup (stopping the node) runs
+                rclpy.init(args=[], domain_id=int(domain_id),
+                           signal_handler_options=SignalHandlerOptions.NO)
+            finally:
+                if saved is None:
+                    os.environ.pop(var, None)
+                else:
+                    os.environ[var] = saved
+            cls.owned, cls.key = True, (int(domain_id), bool(localhost))
+            if not cls._atexit:
+                import atexit
+
+                atexit.register(cls._at_exit)
+                cls._atexit = True
+        elif cls.users == 0:
+            cls.owned, cls.key = False, None  # a context of the caller's: not ours to stop
+        if cls.owned and cls.key != (int(domain_id), bool(localhost)):
+            raise RuntimeError(f"rclpy is already initialised in this process for domain "
+                               f"{cls.key[0]} (localhost only: {cls.key[1]}); asked for "
+                               f"{domain_id} ({bool(localhost)})")
+        if not cls.owned:
+            have = rclpy.get_default_context().get_domain_id()
+            if have != int(domain_id):
+                raise RuntimeError(f"rclpy was initialised by the caller for ROS domain {have}, "
+                                   f"the run asks for {domain_id}")
+        cls.users += 1
+
+    @classmethod
+    def release(cls) -> None:
+        cls.users = max(cls.users - 1, 0)
+        if cls.users == 0 and cls.owned:
+            import rclpy
+
+            rclpy.try_shutdown()
+            cls.owned, cls.key = False, None
+
+    @classmethod
+    def _at_exit(cls) -> None:
+        if cls.owned:
+            try:
+                import rclpy
+
+                rclpy.try_shutdown()
+            except Exception:
+                pass
+            cls.owned = False
+
+
+class RclpyForcesIn(ForcesIn):
+    """helicoid_msgs/FootForces from ROS 2 ``/foot_forces``, read by a real ROS 2 node
+    (rclpy, Fast DDS): node ``helicoid_sim``, one subscription with the ordinary default
+    QoS, ``create_subscription(FootForces, '/foot_forces', cb, 10)`` (reliable, keep last
+    10, volatile), what a user's ROS 2 simulator would write; with ``loopback`` the
+    discovery stays on this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``).
+
+    The callback keeps the newest message; it becomes an :class:`Answer` (contacts matched
+    by name) only when the simulator takes it. Waiting never spins the CPU; two ways:
+
+    * ``waiter="waitset"`` (default): the subscription in an rcl wait set of its own
+      (``WaitSet.wait(timeout)`` blocks in ``rcl_wait`` until a message is there; rclpy's
+      binding, the way ``rclpy.wait_for_message`` waits), then every queued message is
+      taken (``take_message``) and handed to the callback: one wake-up drains the queue.
+    * ``waiter="executor"``: a ``SingleThreadedExecutor`` with the node,
+      ``spin_once(timeout_sec=...)``, the documented API: it blocks the same way but runs
+      one callback per call and builds its wait set, a task and (with a timeout) a timer
+      on every call, ~0.2-0.3 ms more per message here (measured); with the node's ~1 kHz
+      that made lockstep ~20 % slower than over Cyclone DDS (9.7 s against 8.0 s for 4 s
+      of tripod walking, medians of 3; the wait set: 8.2 s). Used when rclpy has no wait
+      set binding.
+    """
+
+    name = "ros2"
+    poll_s = 5e-3  # a wait returns on arrival; this only bounds one wait
+
+    def __init__(self, names: Sequence[str], domain_id: int, topic: str = "/foot_forces",
+                 loopback: bool = True, node_name: str = "helicoid_sim",
+                 waiter: str = "waitset"):
+        if waiter not in ("waitset", "executor"):
+            raise ValueError(f"waiter {waiter!r}: waitset or executor")
+        _RclpyProcess.acquire(domain_id, loopback)
+        self._released = False
+        self._node = None
+        self._exec = None
+        self._ws = None
+        try:
+            import rclpy
+            from helicoid_msgs.msg import FootForces
+
+            self.names = list(names)
+            self.n = len(self.names)
+            self._order = None
+            self._msg = None  # newest message received
+            self._taken = None  # the message last handed out
+            self.received = 0  # messages received
+            self._node = rclpy.create_node(node_name)
+            self._sub = self._node.create_subscription(FootForces, topic, self._on_message, 10)
+            if waiter == "waitset":
+                try:
+                    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+                    self._ws = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self._node.context.handle)
+                except (ImportError, AttributeError, TypeError):
+                    waiter = "executor"
+            if waiter == "executor":
+                from rclpy.executors import SingleThreadedExecutor
+
+                self._exec = SingleThreadedExecutor(context=self._node.context)
+                self._exec.add_node(self._node)
+            self.waiter = waiter
+        except BaseException:
+            self.close()
+            raise
+
+    def _on_message(self, msg) -> None:
+        self._msg = msg
+        self.received += 1
+
+    # ------------------------------------------------------------ waiting
+    def _take_all(self) -> None:
+        """Every message queued in the subscription, to the callback (waitset waiter)."""
+        sub = self._sub
+        with sub.handle:
+            while True:
+                r = sub.handle.take_message(sub.msg_type, sub.raw)
+                if r is None:
+                    return
+                sub.callback(r[0])
+
+    def _wait(self, timeout_s: float) -> None:
+        """Blocks until at least one message arrived or timeout_s passed, and runs the
+        callback for what arrived (waitset: all of it; executor: one message)."""
+        if self._ws is not None:
+            ws = self._ws
+            ws.clear_entities()
+            ws.add_subscription(self._sub.handle)
+            ws.wait(max(int(timeout_s * 1e9), 0))
+            self._take_all()  # nothing when the wait timed out
+        else:
+            self._exec.spin_once(timeout_sec=timeout_s)
+
+    def _drain(self) -> None:
+        """Runs the callback for every message that has arrived, without waiting."""
+        if self._ws is not None:
+            self._take_all()
+            return
+        # spin_once(0) runs at most one callback; with unchanged arguments rclpy's executor
+        # resumes its previous wait, and that call comes back empty although more may be
+        # queued: stop only after two empty calls in a row.
+        empty = 0
+        while empty < 2:
+            c = self.received
+            self._exec.spin_once(timeout_sec=0.0)
+            empty = empty + 1 if self.received == c else 0
+
+    # ------------------------------------------------------------ ForcesIn
+    def _take_newest(self) -> Optional[Answer]:
+        msg = self._msg
+        if msg is None or msg is self._taken:
+            return None
+        self._taken = msg
+        if self._order is None:
+            self._order = contact_order(msg, self.names)
+        return answer_from_foot_forces(msg, self._order)
+
+    def latest(self) -> Optional[Answer]:
+        self._drain()
+        return self._take_newest()
+
+    def wait_for(self, seq: int, timeout_s: float) -> Optional[Answer]:
+        deadline = time.monotonic() + timeout_s
+        if self._ws is not None:
+            self._take_all()  # what arrived meanwhile (older answers, or already this one)
+        while True:
+            msg = self._msg
+            if msg is not None and msg is not self._taken and msg.input_sequence >= seq:
+                return self._take_newest()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            self._wait(min(left, self.poll_s))
+
+    def close(self) -> None:
+        """Destroys the node (and its executor); the last one out shuts rclpy down."""
+        try:
+            if self._exec is not None:
+                self._exec.shutdown()
+            if self._ws is not None:
+                self._ws.destroy_when_not_in_use()
+            if self._node is not None:
+                self._node.destroy_node()
+        finally:
+            self._exec = None
+            self._ws = None
+            self._node = None
+            if not self._released:
+                self._released = True
+                _RclpyProcess.release()
+
+
+TRANSPORTS = ("ros2", "dds", "iceoryx2")
+
+
 def make_forces_in(kind: str, names: Sequence[str], prefix: Optional[str], domain_id: int,
-                   topic: str = "/foot_forces", loopback: bool = True) -> ForcesIn:
+                   topic: str = "/foot_forces", loopback: bool = True,
+                   ros2_waiter: str = "waitset") -> ForcesIn:
+    if kind == "ros2":
+        return RclpyForcesIn(names, domain_id, topic, loopback, waiter=ros2_waiter)
     if kind == "dds":
         return DdsForcesIn(names, domain_id, topic, loopback)
     if kind == "iceoryx2":
         return IoxForcesIn(len(names), prefix)
-    raise ValueError(f"unknown transport {kind!r} (dds or iceoryx2)")
+    raise ValueError(f"unknown transport {kind!r} ({', '.join(TRANSPORTS)})")

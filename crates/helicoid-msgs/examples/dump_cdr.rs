@@ -8,7 +8,11 @@
 //!
 //! Output (one JSON object):
 //! * `encapsulation_header`: hex of the 4-byte header every payload starts with;
-//! * `types`: every message type of the crate with its ROS and DDS type names;
+//! * `types`: every message type of the crate with its ROS and DDS type names and its REP 2011
+//!   type hash;
+//! * `type_hashes`: `{ros_type: "RIHS01_..."}` of every type `type_description` describes
+//!   (the crate's messages and the rcl_interfaces, rmw_dds_common and service_msgs types the
+//!   node's endpoints carry), for the comparison with the hashes rosidl generates;
 //! * `constants`: the integer constants of FootForces, DiagnosticStatus and Marker;
 //! * `samples`: `{name, ros_type, value, field_types, cdr_hex}`, where `value` is the message
 //!   as JSON with the keys in struct field order (so the order can be checked too),
@@ -26,6 +30,7 @@ use helicoid_msgs::{
     geometry_msgs::{Point, Pose, Quaternion, Vector3, Wrench},
     sensor_msgs::CompressedImage,
     std_msgs::{ColorRGBA, Header},
+    type_description::TypeDescription,
     visualization_msgs::{Marker, MarkerArray, MeshFile, UVCoordinate},
     ContactForce, FootForces, RosMessage,
 };
@@ -232,12 +237,13 @@ fn sample<T: RosMessage>(name: &str, msg: &T) -> String {
     )
 }
 
-/// `{"ros_type": ..., "dds_type": ...}` of a type.
+/// `{"ros_type": ..., "dds_type": ..., "type_hash": ...}` of a type.
 fn type_entry<T: RosMessage>() -> String {
     format!(
-        "{{\"ros_type\":{},\"dds_type\":{}}}",
+        "{{\"ros_type\":{},\"dds_type\":{},\"type_hash\":\"{}\"}}",
         json_str(&T::ros_type()),
-        json_str(&T::type_name().dds_msg_type())
+        json_str(&T::type_name().dds_msg_type()),
+        T::type_hash().expect("every message of the crate is described")
     )
 }
 
@@ -316,6 +322,17 @@ fn main() {
     println!("{{");
     println!("\"encapsulation_header\":\"{}\",", hex(&cdr::CDR_LE_HEADER));
     println!("\"types\":[\n{}\n],", types.join(",\n"));
+    let hashes: Vec<String> = TypeDescription::ALL
+        .iter()
+        .map(|t| {
+            format!(
+                "{}:\"{}\"",
+                json_str(t.type_name),
+                t.hash().expect("a complete description")
+            )
+        })
+        .collect();
+    println!("\"type_hashes\":{{\n{}\n}},", hashes.join(",\n"));
     println!("\"constants\":{{");
     println!("{}:{},", json_str(&FootForces::ros_type()), constants(&status));
     println!("{}:{},", json_str(&DiagnosticStatus::ros_type()), constants(&level));

@@ -17,6 +17,9 @@
 //! Defaults follow the `.msg` defaults: zero, empty, `false`, except
 //! [`geometry_msgs::Quaternion`], which defaults to the identity (`w = 1`) as in ROS.
 //!
+//! [`type_description`] gives each type's REP 2011 description and RIHS01 hash, the hash
+//! every ROS 2 endpoint announces for its type.
+//!
 //! [`cdr`] serialises exactly as a `ros2_client::Publisher<T>` does on the wire (RustDDS's
 //! `CDRSerializerAdapter`, little endian) and adds the 4-byte encapsulation header
 //! `00 01 00 00` (CDR_LE) that the RTPS serialized payload carries.
@@ -61,6 +64,7 @@ pub mod geometry_msgs;
 pub mod helicoid_msgs;
 pub mod sensor_msgs;
 pub mod std_msgs;
+pub mod type_description;
 pub mod visualization_msgs;
 
 pub use crate::helicoid_msgs::{ContactForce, FootForces};
@@ -85,6 +89,12 @@ pub trait RosMessage: ros2_client::Message {
     /// The ROS 2 type string, `package/msg/Name` (as `ros2 topic info` shows it).
     fn ros_type() -> String {
         format!("{}/msg/{}", Self::PACKAGE, Self::NAME)
+    }
+
+    /// The type's REP 2011 hash (see [`type_description`]); every type of this crate is
+    /// described.
+    fn type_hash() -> Result<type_description::TypeHash, type_description::UnknownType> {
+        type_description::type_hash(&Self::ros_type())
     }
 }
 

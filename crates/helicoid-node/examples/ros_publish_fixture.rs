@@ -121,7 +121,7 @@ fn main() {
     let (mut results_in, results_out) = triple_buffer::triple_buffer(&TickResult::default());
     let (mut stats_in, stats_out) = triple_buffer::triple_buffer(&StatsSnapshot::default());
     let stop = Arc::new(AtomicBool::new(false));
-    let ros = match RosOutput::spawn(&cfg, &legs, results_out, stats_out, Arc::clone(&stop)) {
+    let ros = match RosOutput::spawn(&cfg, &legs, results_out, stats_out, None, Arc::clone(&stop)) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("ros_publish_fixture: {e}");

@@ -337,6 +337,20 @@ impl NodeConfig {
                     message: format!("duplicate name {:?}", leg.name),
                 });
             }
+            // The leg's parameters are `legs.<name>.<field>` (crate::params).
+            let token = !leg.name.is_empty()
+                && leg.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+                && !leg.name.starts_with(|c: char| c.is_ascii_digit());
+            if !token || leg.name == "defaults" || leg.name == "list" {
+                return Err(ConfigError::Invalid {
+                    key: format!("legs.list[{i}].name"),
+                    message: format!(
+                        "{:?}: a leg name is letters, digits and '_', not starting with a digit, \
+                         and not \"defaults\" or \"list\" (it names the ROS parameters legs.<name>.*)",
+                        leg.name
+                    ),
+                });
+            }
         }
         self.leg_contacts()?;
         self.allocator.validate()?;

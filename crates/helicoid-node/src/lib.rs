@@ -16,7 +16,9 @@
 
 pub mod config;
 pub mod controller;
+pub mod live;
 pub mod node;
+pub mod params;
 pub mod reload;
 pub mod result;
 pub mod ros;

@@ -4,11 +4,13 @@
 //!
 //! Threads: `helicoid-rt` (the loop: no locks shared with other threads, no blocking
 //! calls; results leave through wait-free single-slot buffers), `helicoid-ros` (the
-//! ROS 2 publisher, [`crate::ros`]), `helicoid-reload` (hot reload), `helicoid-sweep`
+//! ROS 2 publisher and parameter server, [`crate::ros`]), `helicoid-reload` (hot reload;
+//! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
 
 use crate::config::{ConfigError, Live, NodeConfig};
 use crate::controller::Controller;
+use crate::live::LiveConfig;
 use crate::reload::{self, ReloadCounters, Watcher};
 use crate::result::{OutputStatus, StatsSnapshot, TickResult};
 use crate::rt;
@@ -16,7 +18,7 @@ use crate::stats::Histogram;
 use helicoid_ipc::{ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// Setup failures of the node.
@@ -108,6 +110,9 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
     let (live_in, live_out) = triple_buffer::TripleBuffer::new(controller.live()).split();
     let counters = Arc::new(ReloadCounters::default());
+    // File edits (helicoid-reload) and parameter sets (helicoid-ros) change it; the loop
+    // only reads `live_out`.
+    let live = Arc::new(Mutex::new(LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters))));
 
     let (ros_stop, reload_stop, sweep_stop) = (
         Arc::new(AtomicBool::new(false)),
@@ -121,19 +126,14 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         &cfg.legs.names(),
         results_out,
         stats_out,
+        Some(Arc::clone(&live)),
         Arc::clone(&ros_stop),
     )?;
 
     let reloader = match &opts.config_path {
         Some(p) => Some(
-            reload::spawn(
-                Watcher::new(p.clone(), cfg.clone()),
-                live_in,
-                Arc::clone(&counters),
-                Some(ros.logger()),
-                Arc::clone(&reload_stop),
-            )
-            .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
+            reload::spawn(Watcher::new(p.clone()), Arc::clone(&live), Arc::clone(&reload_stop))
+                .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
         ),
         None => None,
     };

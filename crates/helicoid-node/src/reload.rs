@@ -1,25 +1,26 @@
-//! Hot reload: a non-real-time thread polls the config file every 20 ms. A valid
-//! change that touches only live fields is handed to the loop through a wait-free
-//! single-slot buffer and takes effect at the next tick; anything else (an invalid,
-//! truncated, deleted or garbage file, or a change that needs a restart) is refused
-//! with one log line and counted, and the previous configuration stays active.
+//! Hot reload: a non-real-time thread polls the config file every 20 ms. A valid new
+//! content goes to [`LiveConfig::file_changed`], which applies the live fields it changed
+//! (the loop takes them at its next tick) or refuses it; anything else (an unreadable,
+//! truncated, deleted or garbage file) is refused with one log line and counted, and the
+//! running configuration stays active.
 
-use crate::config::{Live, NodeConfig};
-use crate::ros::{LogLevel, RosLogger};
+use crate::config::NodeConfig;
+use crate::live::LiveConfig;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, SystemTime};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 /// How often the file is checked.
 pub const POLL: Duration = Duration::from_millis(20);
 
-/// Reload counters shared with the loop (for the statistics).
+/// Counters of configuration changes (file edits and parameter sets), shared with the loop
+/// (for the statistics).
 #[derive(Debug, Default)]
 pub struct ReloadCounters {
-    /// Reloads handed to the loop.
+    /// Changes handed to the loop.
     pub applied: AtomicU64,
-    /// Reloads refused.
+    /// Changes refused.
     pub rejected: AtomicU64,
 }
 
@@ -28,124 +29,85 @@ pub struct ReloadCounters {
 pub enum Outcome {
     /// Unchanged since the last look.
     Unchanged,
-    /// A valid live change, handed over.
-    Applied,
-    /// Refused, with the log line.
+    /// A new content that parses and validates on its own.
+    Read(Box<NodeConfig>),
+    /// Unreadable or invalid, with the log line.
     Rejected(String),
 }
 
-/// Watches one file against the configuration the node started with.
+/// Watches one file.
 pub struct Watcher {
     path: PathBuf,
-    running: NodeConfig,
-    last_seen: Option<(SystemTime, u64, u64)>,
-    last_text_hash: u64,
-}
-
-fn hash(text: &str) -> u64 {
-    use std::hash::{Hash, Hasher};
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    text.hash(&mut h);
-    h.finish()
+    last_text: Option<String>,
 }
 
 impl Watcher {
-    /// A watcher of `path`, whose content is `running` now.
-    pub fn new(path: PathBuf, running: NodeConfig) -> Watcher {
-        let last_seen = Self::stat(&path);
-        let last_text_hash = std::fs::read_to_string(&path).map(|t| hash(&t)).unwrap_or(0);
-        Watcher {
-            path,
-            running,
-            last_seen,
-            last_text_hash,
-        }
+    /// A watcher of `path`, whose content is in effect now.
+    pub fn new(path: PathBuf) -> Watcher {
+        let last_text = std::fs::read_to_string(&path).ok();
+        Watcher { path, last_text }
     }
 
-    fn stat(path: &PathBuf) -> Option<(SystemTime, u64, u64)> {
-        use std::os::unix::fs::MetadataExt;
-        let m = std::fs::metadata(path).ok()?;
-        Some((m.modified().ok()?, m.len(), m.ino()))
+    /// The file, as log lines name it.
+    pub fn path(&self) -> String {
+        self.path.display().to_string()
     }
 
-    /// Looks once; on a valid live change returns it.
-    pub fn poll(&mut self) -> (Outcome, Option<Live>) {
-        let seen = Self::stat(&self.path);
-        if seen == self.last_seen {
-            return (Outcome::Unchanged, None);
-        }
-        self.last_seen = seen;
+    /// Looks once. The file is read and compared every time: its metadata (time stamp,
+    /// size) can stay the same across an edit within the file system's time resolution.
+    pub fn poll(&mut self) -> Outcome {
         let text = match std::fs::read_to_string(&self.path) {
             Ok(t) => t,
             Err(e) => {
-                return (
-                    Outcome::Rejected(format!(
-                        "config {}: {e}; keeping the running configuration",
-                        self.path.display()
-                    )),
-                    None,
-                )
+                if self.last_text.take().is_none() {
+                    return Outcome::Unchanged; // still missing or unreadable: said once
+                }
+                return Outcome::Rejected(format!(
+                    "config {}: {e}; keeping the running configuration",
+                    self.path.display()
+                ));
             }
         };
-        let h = hash(&text);
-        if h == self.last_text_hash {
-            return (Outcome::Unchanged, None);
+        if self.last_text.as_deref() == Some(text.as_str()) {
+            return Outcome::Unchanged;
         }
-        self.last_text_hash = h;
-        let reject = |msg: String| {
-            (
-                Outcome::Rejected(format!(
-                    "config {} refused: {msg}; keeping the running configuration",
-                    self.path.display()
-                )),
-                None,
-            )
-        };
-        let cfg = match NodeConfig::from_yaml(&text) {
-            Ok(c) => c,
-            Err(e) => return reject(e.to_string().replace('\n', " ")),
-        };
-        if let Some(field) = cfg.restart_fields_differ(&self.running) {
-            return reject(format!("{field} changed and needs a restart"));
-        }
-        match cfg.live() {
-            Ok(live) => (Outcome::Applied, Some(live)),
-            Err(e) => reject(e.to_string()),
+        let cfg = NodeConfig::from_yaml(&text);
+        self.last_text = Some(text);
+        match cfg {
+            Ok(c) => Outcome::Read(Box::new(c)),
+            Err(e) => Outcome::Rejected(format!(
+                "config {} refused: {}; keeping the running configuration",
+                self.path.display(),
+                e.to_string().replace('\n', " ")
+            )),
         }
     }
 }
 
-/// Runs the watcher until `stop`: valid live changes go to `live_in`, every outcome
-/// is logged with tracing and to `/rosout` through `rosout`, and counted in `counters`.
+/// Runs the watcher until `stop`: every new content goes to `live`, which applies or
+/// refuses it, logs and counts.
 pub fn spawn(
     mut watcher: Watcher,
-    mut live_in: triple_buffer::Input<Live>,
-    counters: Arc<ReloadCounters>,
-    rosout: Option<RosLogger>,
+    live: Arc<Mutex<LiveConfig>>,
     stop: Arc<AtomicBool>,
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
     std::thread::Builder::new()
         .name("helicoid-reload".into())
         .spawn(move || {
             while !stop.load(Ordering::Relaxed) {
-                match watcher.poll() {
-                    (Outcome::Applied, Some(live)) => {
-                        live_in.write(live);
-                        counters.applied.fetch_add(1, Ordering::Relaxed);
-                        let line = format!("config {} reloaded: live parameters updated", watcher.path.display());
-                        tracing::info!("{line}");
-                        if let Some(l) = &rosout {
-                            l.log(LogLevel::Info, line);
+                let outcome = watcher.poll();
+                if outcome != Outcome::Unchanged {
+                    // A poisoned lock means the ROS thread panicked mid-change; the node is
+                    // stopping then, and nothing is applied any more.
+                    if let Ok(mut l) = live.lock() {
+                        match outcome {
+                            Outcome::Read(cfg) => {
+                                l.file_changed(&watcher.path(), *cfg);
+                            }
+                            Outcome::Rejected(line) => l.refused(line),
+                            Outcome::Unchanged => {}
                         }
                     }
-                    (Outcome::Rejected(line), _) => {
-                        counters.rejected.fetch_add(1, Ordering::Relaxed);
-                        tracing::warn!("{line}");
-                        if let Some(l) = &rosout {
-                            l.log(LogLevel::Warn, line);
-                        }
-                    }
-                    _ => {}
                 }
                 std::thread::sleep(POLL);
             }
@@ -156,47 +118,59 @@ pub fn spawn(
 mod tests {
     use super::*;
     use crate::config::DEFAULT_CONFIG;
-
-    fn write(path: &PathBuf, text: &str) {
-        // Ensure a new mtime/size even within the file system's time resolution.
-        std::thread::sleep(Duration::from_millis(15));
-        std::fs::write(path, text).unwrap();
-    }
+    use crate::live::FileOutcome;
 
     #[test]
-    fn live_changes_apply_and_others_are_refused() {
+    fn file_edits_are_seen_and_bad_files_refused() {
         let dir = std::env::temp_dir().join(format!("helicoid-reload-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("node.yaml");
         std::fs::write(&path, DEFAULT_CONFIG).unwrap();
         let running = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
-        let mut w = Watcher::new(path.clone(), running);
-        assert_eq!(w.poll().0, Outcome::Unchanged);
+        let (live_in, mut live_out) = triple_buffer::triple_buffer(&running.live().unwrap());
+        let counters = Arc::new(ReloadCounters::default());
+        let mut live = LiveConfig::new(running, live_in, Arc::clone(&counters));
+        let mut w = Watcher::new(path.clone());
+        assert_eq!(w.poll(), Outcome::Unchanged);
 
-        write(&path, &DEFAULT_CONFIG.replace("mu: 0.6 ", "mu: 0.3 "));
-        let (o, live) = w.poll();
-        assert_eq!(o, Outcome::Applied);
-        assert!((live.unwrap().legs[0].mu - 0.3).abs() < 1e-12);
-
-        write(&path, &DEFAULT_CONFIG.replace("rate_hz: 1000.0", "rate_hz: 500.0"));
-        let (o, live) = w.poll();
-        assert!(
-            matches!(&o, Outcome::Rejected(l) if l.contains("control.rate_hz changed and needs a restart")),
-            "{o:?}"
+        // Same size, written at once: seen (the content is compared, not the metadata).
+        std::fs::write(&path, DEFAULT_CONFIG.replace("mu: 0.6 ", "mu: 0.3 ")).unwrap();
+        let Outcome::Read(cfg) = w.poll() else {
+            panic!("not seen")
+        };
+        assert_eq!(
+            live.file_changed(&w.path(), *cfg),
+            FileOutcome::Applied(vec!["legs.defaults.mu".into()])
         );
-        assert!(live.is_none());
+        assert!((live_out.read().legs[0].mu - 0.3).abs() < 1e-12);
+        assert_eq!(w.poll(), Outcome::Unchanged);
 
-        write(&path, &DEFAULT_CONFIG[..DEFAULT_CONFIG.len() / 3]);
-        assert!(matches!(w.poll().0, Outcome::Rejected(_)), "truncated");
-        write(&path, "\u{0}\u{1}garbage: [[[");
-        assert!(matches!(w.poll().0, Outcome::Rejected(_)), "garbage");
+        std::fs::write(&path, DEFAULT_CONFIG.replace("rate_hz: 1000.0", "rate_hz: 500.0")).unwrap();
+        let Outcome::Read(cfg) = w.poll() else {
+            panic!("not seen")
+        };
+        assert!(matches!(live.file_changed(&w.path(), *cfg),
+            FileOutcome::Refused(l) if l.contains("control.rate_hz changed and needs a restart")));
+
+        std::fs::write(&path, &DEFAULT_CONFIG[..DEFAULT_CONFIG.len() / 3]).unwrap();
+        assert!(matches!(w.poll(), Outcome::Rejected(_)), "truncated");
+        std::fs::write(&path, "\u{0}\u{1}garbage: [[[").unwrap();
+        assert!(matches!(w.poll(), Outcome::Rejected(_)), "garbage");
         std::fs::remove_file(&path).unwrap();
         assert!(
-            matches!(w.poll().0, Outcome::Rejected(l) if l.contains("keeping the running configuration")),
+            matches!(w.poll(), Outcome::Rejected(l) if l.contains("keeping the running configuration")),
             "deleted"
         );
-        write(&path, &DEFAULT_CONFIG.replace("normal_max: 150.0", "normal_max: 120.0"));
-        assert_eq!(w.poll().0, Outcome::Applied, "recovers once the file is valid again");
+        assert_eq!(w.poll(), Outcome::Unchanged, "a missing file is reported once");
+        std::fs::write(&path, DEFAULT_CONFIG.replace("normal_max: 150.0", "normal_max: 120.0")).unwrap();
+        let Outcome::Read(cfg) = w.poll() else {
+            panic!("not seen")
+        };
+        assert!(
+            matches!(live.file_changed(&w.path(), *cfg), FileOutcome::Applied(_)),
+            "recovers once the file is valid again"
+        );
+        assert_eq!(live_out.read().legs[0].normal_max, 120.0);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -309,3 +309,93 @@ fn node_only_rows_have_their_outcome_in_the_node_controller() {
         seq += 2;
     }
 }
+
+/// A value of `tests/bad_parameter_sets.json`: `[type, text]`.
+fn parameter_value(kind: &str, text: &str) -> ros2_client::parameters::ParameterValue {
+    use ros2_client::parameters::ParameterValue as V;
+    let number = |t: &str| match t {
+        "nan" => f64::NAN,
+        "inf" => f64::INFINITY,
+        "-inf" => f64::NEG_INFINITY,
+        t => t.parse().unwrap_or_else(|e| panic!("{t}: {e}")),
+    };
+    match kind {
+        "double" => V::Double(number(text)),
+        "integer" => V::Integer(text.parse().unwrap_or_else(|e| panic!("{text}: {e}"))),
+        "bool" => V::Boolean(text == "true"),
+        "string" => V::String(text.into()),
+        "not_set" => V::NotSet,
+        other => panic!("unknown value type {other}"),
+    }
+}
+
+/// The parameter rows of the matrix through `LiveConfig`, the path a ROS 2 parameter set
+/// takes in the node (`tests/test_ros_rclpy.py` sends the same rows to the node process):
+/// refused rows give their reason and change nothing the loop sees; the others apply.
+#[test]
+fn every_parameter_row_has_its_outcome() {
+    use helicoid_node::{live::LiveConfig, reload::ReloadCounters};
+    use ros2_client::parameters::Parameter;
+    use std::sync::{atomic::Ordering, Arc};
+
+    let table: serde_json::Value =
+        serde_json::from_str(include_str!("../../../tests/bad_parameter_sets.json")).expect("the table");
+    let rows = table["rows"].as_array().expect("rows");
+    assert!(rows.len() >= 15);
+    let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+    for row in rows {
+        let name = row["name"].as_str().unwrap();
+        let sets: Vec<Parameter> = row["sets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| Parameter {
+                name: s[0].as_str().unwrap().into(),
+                value: parameter_value(s[1].as_str().unwrap(), s[2].as_str().unwrap()),
+            })
+            .collect();
+        let (live_in, mut live_out) = triple_buffer::triple_buffer(&cfg.live().unwrap());
+        let counters = Arc::new(ReloadCounters::default());
+        let mut live = LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters));
+        let before = *live_out.read();
+        let atomic = row["atomic"].as_bool().unwrap_or(false);
+        let results: Vec<Result<(), String>> = if atomic {
+            vec![live.set_parameters(&sets).map_err(|e| e.to_string())]
+        } else {
+            sets.iter()
+                .map(|p| live.set_parameters(std::slice::from_ref(p)).map_err(|e| e.to_string()))
+                .collect()
+        };
+        match row["refused"].as_str() {
+            Some(needle) => {
+                for r in &results {
+                    let reason = r.as_ref().expect_err(name);
+                    assert!(reason.contains(needle), "{name}: {reason:?} lacks {needle:?}");
+                }
+                assert_eq!(
+                    *live_out.read(),
+                    before,
+                    "{name}: a refused set changed the live parameters"
+                );
+                assert_eq!(live.running(), &cfg, "{name}");
+                assert_eq!(
+                    counters.rejected.load(Ordering::Relaxed),
+                    results.len() as u64,
+                    "{name}"
+                );
+            }
+            None => {
+                assert!(results.iter().all(Result::is_ok), "{name}: {results:?}");
+                assert_eq!(counters.applied.load(Ordering::Relaxed), results.len() as u64, "{name}");
+                for p in &sets {
+                    assert_eq!(
+                        helicoid_node::params::get(live.running(), &p.name).as_ref(),
+                        Some(&p.value),
+                        "{name}: {}",
+                        p.name
+                    );
+                }
+            }
+        }
+    }
+}

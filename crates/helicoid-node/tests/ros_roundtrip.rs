@@ -111,7 +111,7 @@ fn foot_forces_diagnostics_and_rosout_reach_a_ros2_client_subscriber() {
     let (mut rin, rout) = triple_buffer::triple_buffer(&TickResult::default());
     let (mut sin, sout) = triple_buffer::triple_buffer(&StatsSnapshot::default());
     let stop = Arc::new(AtomicBool::new(false));
-    let ros = RosOutput::spawn(&cfg, &legs, rout, sout, Arc::clone(&stop)).unwrap();
+    let ros = RosOutput::spawn(&cfg, &legs, rout, sout, None, Arc::clone(&stop)).unwrap();
     assert_eq!(ros.domain_id(), DOMAIN);
 
     // Feed results at 1 kHz until the subscriber has what it needs (bounded).

@@ -40,20 +40,36 @@ impl RosConfigError {
 #[serde(rename_all = "snake_case")]
 pub enum Reliability {
     /// Samples may be lost; `publish` never waits. A best-effort writer matches only
-    /// best-effort readers (ROS 2 "sensor data" QoS; `ros2 topic echo` adapts to it).
-    #[default]
+    /// best-effort readers (ROS 2 "sensor data" QoS): a subscriber with ROS 2's default
+    /// QoS (reliable) receives nothing from it.
     BestEffort,
-    /// Lost samples are repaired. Matches every subscriber. The writer never blocks: when
-    /// its send window is full `publish` fails at once (`WhenFull::Fail`) and the sample is
-    /// counted as a publish error.
+    /// Lost samples are repaired. Matches every subscriber, reliable or best effort (REP
+    /// 2003: publishers of sensor data offer reliable). The writer never blocks: with keep
+    /// last N it keeps the newest N samples, so a subscriber that stops acknowledging
+    /// (a stopped process) misses samples instead of holding up the others.
+    #[default]
     Reliable,
+}
+
+/// Who may read and write the node's ROS 2 parameters (the live fields of the YAML;
+/// [`crate::params`]).
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ParameterAccess {
+    /// The six parameter services are served; sets of live parameters are applied.
+    #[default]
+    ReadWrite,
+    /// The services are served, every set is refused (a robot on a shared network).
+    ReadOnly,
+    /// No parameter services and no `/parameter_events` from helicoid's parameters.
+    Off,
 }
 
 /// QoS of the `/foot_forces` topic. Durability is always volatile.
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
 #[serde(deny_unknown_fields, default)]
 pub struct QosConfig {
-    /// `best_effort` (default) or `reliable` (never blocking, see [`Reliability`]).
+    /// `reliable` (default; never blocking, see [`Reliability`]) or `best_effort`.
     pub reliability: Reliability,
     /// History depth (keep last), samples, 1..=1000. Default 1: only the newest answer matters.
     pub depth: u16,
@@ -62,7 +78,7 @@ pub struct QosConfig {
 impl Default for QosConfig {
     fn default() -> Self {
         QosConfig {
-            reliability: Reliability::BestEffort,
+            reliability: Reliability::Reliable,
             depth: 1,
         }
     }
@@ -107,7 +123,8 @@ pub struct RosConfig {
     pub diagnostics_topic: String,
     /// Topic of `visualization_msgs/msg/MarkerArray`, absolute. Default `/helicoid/markers`.
     pub markers_topic: String,
-    /// QoS of `foot_forces_topic`. Default best effort, depth 1.
+    /// QoS of `foot_forces_topic`. Default reliable, keep last 1, volatile: every
+    /// subscriber matches, the default-QoS ones and the sensor-data (best-effort) ones.
     pub foot_forces_qos: QosConfig,
     /// Highest rate of `foot_forces_topic`, Hz, in (0, 1000]. Unset (default): every new
     /// answer of the loop is published (the loop rate, at most about 1 kHz); set: the
@@ -126,6 +143,9 @@ pub struct RosConfig {
     /// Length of the drawn screw axis segment, centred on the axis point, m, in (0, 100].
     /// Default 1.
     pub marker_axis_length_m: f64,
+    /// ROS 2 parameters: `read_write` (default), `read_only` (every set refused) or `off`
+    /// (no parameter services).
+    pub parameters: ParameterAccess,
 }
 
 impl Default for RosConfig {
@@ -146,6 +166,7 @@ impl Default for RosConfig {
             marker_force_scale_m_per_n: 0.01,
             marker_cone_height_m: 0.1,
             marker_axis_length_m: 1.0,
+            parameters: ParameterAccess::ReadWrite,
         }
     }
 }

@@ -9,7 +9,14 @@
 //! * `visualization_msgs/msg/MarkerArray` on [`RosConfig::markers_topic`]: force arrows,
 //!   friction cones and the screw axis in [`RosConfig::frame_id`];
 //! * `rcl_interfaces/msg/Log` on `/rosout`, from [`RosOutput::log`] / [`RosLogger::log`]
-//!   (for other non-real-time threads: configuration reloads, start-up information).
+//!   (for other non-real-time threads: start-up information, removed iceoryx2 peers) and
+//!   from [`LiveConfig`] (configuration changes);
+//! * the ROS 2 parameter services and `/parameter_events` ([`params`]): the running
+//!   configuration as parameters, live fields writable ([`RosConfig::parameters`]).
+//!
+//! Every endpoint announces its type's REP 2011 hash in its USER_DATA, as ROS 2 Jazzy's
+//! rmw implementations do (`helicoid_msgs::type_description`; RustDDS is patched for it,
+//! `third_party/rustdds/PATCHES.md`).
 //!
 //! The real-time thread only writes the triple buffers (wait-free); it never touches DDS.
 //! Diagnostics, markers and `/rosout` are reliable with `WhenFull::Fail`, so no `publish`
@@ -24,7 +31,7 @@
 //! let (_stats_in, stats_out) = triple_buffer::triple_buffer(&StatsSnapshot::default());
 //! let stop = Arc::new(AtomicBool::new(false));
 //! let legs = vec!["lf".to_string(), "rf".into(), "lh".into(), "rh".into()];
-//! let ros = RosOutput::spawn(&RosConfig::default(), &legs, results_out, stats_out, stop.clone())?;
+//! let ros = RosOutput::spawn(&RosConfig::default(), &legs, results_out, stats_out, None, stop.clone())?;
 //! ros.log(LogLevel::Info, "helicoid: started");
 //! results_in.write(TickResult::default()); // the real-time loop, every tick
 //! stop.store(true, std::sync::atomic::Ordering::Release);
@@ -34,10 +41,11 @@
 
 mod config;
 pub mod fill;
+pub mod params;
 
 pub use config::{
-    check_absolute_name, QosConfig, Reliability, RosConfig, RosConfigError, MAX_DOMAIN_ID, MAX_PUBLISH_RATE_HZ,
-    MAX_SIDE_RATE_HZ,
+    check_absolute_name, ParameterAccess, QosConfig, Reliability, RosConfig, RosConfigError, MAX_DOMAIN_ID,
+    MAX_PUBLISH_RATE_HZ, MAX_SIDE_RATE_HZ,
 };
 pub use fill::PublisherCounts;
 
@@ -46,22 +54,30 @@ use std::{
     panic::Location,
     sync::{
         atomic::{AtomicBool, AtomicU64, Ordering},
-        mpsc, Arc,
+        mpsc, Arc, Mutex,
     },
     thread::JoinHandle,
     time::{Duration, Instant},
 };
 
-use helicoid_msgs::{diagnostic_msgs::DiagnosticArray, visualization_msgs::MarkerArray, FootForces, RosMessage};
+use helicoid_msgs::{
+    diagnostic_msgs::DiagnosticArray,
+    type_description::{endpoint_type_hashes, UnknownType},
+    visualization_msgs::MarkerArray,
+    FootForces, RosMessage,
+};
 use ros2_client::{
     dds::rustdds::DomainParticipantBuilder,
+    qos::Durability,
     qos::{History, WhenFull},
-    Context, Node, NodeName, NodeOptions, Publisher, QosProfile, RosoutRaw,
+    Context, Log, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
 };
 use triple_buffer::Output;
 
+use crate::live::{LiveConfig, Notice};
 use crate::result::{StatsSnapshot, TickResult, MAX_CONTACTS};
 use fill::{DiagnosticsBuilder, FootForcesFill, MarkerBuilder, MarkerSettings};
+use params::{ParamServer, PARAM_POLL};
 
 /// Name of the publisher thread.
 pub const THREAD_NAME: &str = "helicoid-ros";
@@ -121,6 +137,9 @@ pub enum RosError {
         /// The error of ros2-client / RustDDS.
         reason: String,
     },
+    /// A type the node publishes has no type description (a bug: every one is described).
+    #[error(transparent)]
+    TypeDescription(#[from] UnknownType),
     /// The thread could not be started.
     #[error("cannot start the {THREAD_NAME} thread: {0}")]
     Spawn(#[source] std::io::Error),
@@ -217,8 +236,22 @@ struct Setup {
     foot_forces: Publisher<&'static FootForces>,
     diagnostics: Publisher<DiagnosticArray>,
     markers: Publisher<MarkerArray>,
+    rosout: Publisher<Log>,
+    params: Option<ParamServer>,
+    live: Option<Arc<Mutex<LiveConfig>>>,
     logger_name: String,
     fq_name: String,
+}
+
+/// QoS of `/rosout`: rcl's (`rcl_qos_profile_rosout_default`): reliable, transient local,
+/// keep last 1000, lifespan 10 s, so that a burst of log lines reaches every subscriber and
+/// a late one still gets the recent lines. Never blocking (`WhenFull::Fail`).
+fn rosout_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .history(History::KeepLast { depth: 1000 })
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::TransientLocal)
+        .lifespan(Some(Duration::from_secs(10)))
 }
 
 /// QoS of diagnostics and markers: reliable without ever blocking (`WhenFull::Fail`),
@@ -229,7 +262,12 @@ fn side_qos(depth: usize) -> QosProfile {
         .reliability_reliable(WhenFull::Fail)
 }
 
-fn setup(cfg: &RosConfig, domain_id: u16, localhost: bool) -> Result<Setup, RosError> {
+fn setup(
+    cfg: &RosConfig,
+    domain_id: u16,
+    localhost: bool,
+    live: Option<Arc<Mutex<LiveConfig>>>,
+) -> Result<Setup, RosError> {
     let mut builder = DomainParticipantBuilder::new(domain_id);
     if localhost {
         builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
@@ -237,6 +275,11 @@ fn setup(cfg: &RosConfig, domain_id: u16, localhost: bool) -> Result<Setup, RosE
     let participant = builder
         .build()
         .map_err(|e| create_err(format!("DDS participant (domain {domain_id})"), e))?;
+    // REP 2011: every endpoint announces its type's hash in USER_DATA, as Jazzy's rmw
+    // implementations do (set before any endpoint exists: the context creates some).
+    for (dds_type, hash) in endpoint_type_hashes()? {
+        participant.set_endpoint_user_data_for_type(&dds_type, hash.user_data().into_bytes());
+    }
     let context = Context::from_domain_participant(participant)
         .map_err(|e| create_err(format!("ROS context (domain {domain_id})"), e))?;
     let node_name = NodeName::new(&cfg.namespace, &cfg.node_name)
@@ -244,11 +287,27 @@ fn setup(cfg: &RosConfig, domain_id: u16, localhost: bool) -> Result<Setup, RosE
     let fq_name = node_name.fully_qualified_name();
     // rcl's logger name: the fully qualified node name, '.'-separated, no leading dot.
     let logger_name = fq_name.trim_start_matches('/').replace('/', ".");
+    // ros2-client's own parameter services stay off: `params` serves them. Its parameter
+    // store only turns the changes `LiveConfig` reports into `/parameter_events`.
+    let serve_params = cfg.parameters != ParameterAccess::Off;
+    // `/rosout` is this node's own writer (`rosout_qos`): ros2-client's keeps only the
+    // newest line.
+    let mut options = NodeOptions::new()
+        .enable_rosout(false)
+        .start_parameter_services(false)
+        .allow_undeclared_parameters(true);
+    if let Some(l) = live.as_ref().filter(|_| serve_params) {
+        let running = l
+            .lock()
+            .map_err(|_| create_err("parameters", "the configuration lock is poisoned"))?
+            .running()
+            .clone();
+        for (name, value) in crate::params::flatten(&running) {
+            options = options.declare_parameter(&name, value);
+        }
+    }
     let mut node = context
-        .new_node(
-            node_name,
-            NodeOptions::new().enable_rosout(true).start_parameter_services(false),
-        )
+        .new_node(node_name, options)
         .map_err(|e| create_err(format!("node {fq_name}"), e))?;
 
     let topic_name =
@@ -276,12 +335,36 @@ fn setup(cfg: &RosConfig, domain_id: u16, localhost: bool) -> Result<Setup, RosE
     let markers = node
         .create_publisher(&markers_topic, Some(side_qos(1)))
         .map_err(|e| create_err(format!("publisher {}", cfg.markers_topic), e))?;
+    let rosout_name = Name::new("/", "rosout").map_err(|e| create_err("topic /rosout", e))?;
+    let rosout_topic = node
+        .create_topic(
+            &rosout_name,
+            MessageTypeName::new("rcl_interfaces", "Log"),
+            &rosout_qos(),
+        )
+        .map_err(|e| create_err("topic /rosout", e))?;
+    let rosout = node
+        .create_publisher(&rosout_topic, Some(rosout_qos()))
+        .map_err(|e| create_err("publisher /rosout", e))?;
+    let params = match live.as_ref().filter(|_| serve_params) {
+        Some(l) => Some(ParamServer::new(
+            &mut node,
+            context.domain_participant(),
+            &fq_name,
+            Arc::clone(l),
+            cfg.parameters,
+        )?),
+        None => None,
+    };
     Ok(Setup {
         node,
         _context: context,
         foot_forces,
         diagnostics,
         markers,
+        rosout,
+        params,
+        live,
         logger_name,
         fq_name,
     })
@@ -295,13 +378,16 @@ impl RosOutput {
     /// that stopped it.
     ///
     /// `leg_names` are the contacts in configuration order (the message's names, set once);
-    /// `results` and `stats` are the read ends of the loop's triple buffers; the thread
-    /// exits when `stop` becomes true, after publishing the newest result a last time.
+    /// `results` and `stats` are the read ends of the loop's triple buffers; `live`, the
+    /// running configuration, is served as parameters (unless [`RosConfig::parameters`] is
+    /// `off`) and its notices published; the thread exits when `stop` becomes true, after
+    /// publishing the newest result a last time.
     pub fn spawn(
         cfg: &RosConfig,
         leg_names: &[String],
         results: Output<TickResult>,
         stats: Output<StatsSnapshot>,
+        live: Option<Arc<Mutex<LiveConfig>>>,
         stop: Arc<AtomicBool>,
     ) -> Result<RosOutput, RosError> {
         cfg.validate()?;
@@ -320,7 +406,7 @@ impl RosOutput {
         let thread = std::thread::Builder::new()
             .name(THREAD_NAME.into())
             .spawn(move || {
-                let s = match setup(&cfg, domain_id, localhost) {
+                let s = match setup(&cfg, domain_id, localhost, live) {
                     Ok(s) => s,
                     Err(e) => {
                         let msg = e.to_string();
@@ -469,6 +555,9 @@ fn run(
         foot_forces: ff_pub,
         diagnostics: diag_pub,
         markers: markers_pub,
+        rosout: rosout_pub,
+        params: mut param_server,
+        live,
         logger_name,
         fq_name,
     } = s;
@@ -503,21 +592,58 @@ fn run(
         next_report: start + Duration::from_secs(1),
     };
     let mut warned_names = false;
+    let mut next_params = start;
+    let rosout = |errors: &mut ErrorReport, level: LogLevel, msg: &str, file: &str, line: u32| {
+        let record = Log {
+            stamp: ros2_client::builtin_interfaces::Time::now(),
+            level: ros2_client::ros2::LogLevel::from(level) as u8,
+            name: logger_name.clone(),
+            msg: msg.to_string(),
+            file: file.to_string(),
+            function: String::new(),
+            line,
+        };
+        match rosout_pub.publish(record) {
+            Ok(()) => {
+                counters.logs.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(e) => errors.record(counters, "rosout", e),
+        }
+    };
     loop {
         let stopping = stop.load(Ordering::Acquire);
         let now = Instant::now();
 
         while let Ok(rec) = logs.try_recv() {
-            node.rosout_raw(
-                ros2_client::builtin_interfaces::Time::now(),
-                rec.level,
-                &logger_name,
-                &rec.msg,
-                rec.file,
-                "",
-                rec.line,
-            );
-            counters.logs.fetch_add(1, Ordering::Relaxed);
+            rosout(&mut errors, rec.level, &rec.msg, rec.file, rec.line);
+        }
+
+        if now >= next_params {
+            advance(&mut next_params, PARAM_POLL, now);
+            if let Some(server) = &mut param_server {
+                for (what, e) in server.poll() {
+                    errors.record(counters, what, e);
+                }
+            }
+            let notices = live.as_ref().and_then(|l| l.lock().ok().map(|mut l| l.take_notices()));
+            if let Some((notices, dropped)) = notices {
+                counters.logs_dropped.fetch_add(dropped, Ordering::Relaxed);
+                for n in notices {
+                    match n {
+                        Notice::Log(level, msg) => rosout(&mut errors, level, &msg, file!(), line!()),
+                        // Without parameter services, no parameter events either.
+                        Notice::Changed(_) if param_server.is_none() => {}
+                        Notice::Changed(changed) => {
+                            for p in changed {
+                                // Publishes the change on /parameter_events.
+                                if let Err(e) = node.set_parameter(&p.name, p.value) {
+                                    errors.record(counters, "parameter_events", e);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
         }
 
         if results.update() {
@@ -590,9 +716,11 @@ fn run(
     errors.maybe_report(Instant::now());
     // Writers before the node, the node before the participant: RustDDS logs errors when a
     // writer outlives its participant's event loop.
+    drop(param_server);
     drop(ff_pub);
     drop(diag_pub);
     drop(markers_pub);
+    drop(rosout_pub);
     drop(node);
     drop(context);
 }

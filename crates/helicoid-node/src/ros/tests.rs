@@ -33,7 +33,7 @@ fn defaults_are_valid_and_documented_values() {
     assert_eq!(c.foot_forces_topic, "/foot_forces");
     assert_eq!(c.diagnostics_topic, "/diagnostics");
     assert_eq!(c.markers_topic, "/helicoid/markers");
-    assert_eq!(c.foot_forces_qos.reliability, Reliability::BestEffort);
+    assert_eq!(c.foot_forces_qos.reliability, Reliability::Reliable);
     assert_eq!(c.foot_forces_qos.depth, 1);
     assert_eq!(c.diagnostics_rate_hz, 1.0);
     assert_eq!(c.markers_rate_hz, 10.0);
@@ -44,9 +44,9 @@ fn defaults_are_valid_and_documented_values() {
 
 #[test]
 fn yaml_round_trip_defaults_and_unknown_keys() {
-    let c: RosConfig = serde_norway::from_str("domain_id: 7\nfoot_forces_qos: {reliability: reliable}\n").unwrap();
+    let c: RosConfig = serde_norway::from_str("domain_id: 7\nfoot_forces_qos: {reliability: best_effort}\n").unwrap();
     assert_eq!(c.domain_id, Some(7));
-    assert_eq!(c.foot_forces_qos.reliability, Reliability::Reliable);
+    assert_eq!(c.foot_forces_qos.reliability, Reliability::BestEffort);
     assert_eq!(c.foot_forces_qos.depth, 1);
     assert_eq!(c.node_name, "helicoid");
     let back: RosConfig = serde_norway::from_str(&serde_norway::to_string(&c).unwrap()).unwrap();
@@ -381,12 +381,16 @@ fn domain_id_and_localhost_from_env() {
 #[test]
 fn qos_profiles_never_block() {
     use ros2_client::qos::{History, Reliability as R, WhenFull};
-    let be = QosConfig::default().profile();
+    let be = QosConfig {
+        reliability: Reliability::BestEffort,
+        depth: 1,
+    }
+    .profile();
     assert_eq!(be.reliability, R::BestEffort);
     assert_eq!(be.history, History::KeepLast { depth: 1 });
     let rel = QosConfig {
-        reliability: Reliability::Reliable,
         depth: 5,
+        ..QosConfig::default()
     }
     .profile();
     assert_eq!(
@@ -770,7 +774,7 @@ fn spawn_rejects_bad_config_and_too_many_contacts() {
         domain_id: Some(0),
         ..Default::default()
     };
-    match RosOutput::spawn(&bad, &legs(), o, so, stop.clone()) {
+    match RosOutput::spawn(&bad, &legs(), o, so, None, stop.clone()) {
         Err(RosError::Config(e)) => assert_eq!(e.key, "markers_rate_hz"),
         other => panic!("{other:?}"),
     }
@@ -782,7 +786,7 @@ fn spawn_rejects_bad_config_and_too_many_contacts() {
         ..Default::default()
     };
     assert!(matches!(
-        RosOutput::spawn(&ok, &many, o, so, stop),
+        RosOutput::spawn(&ok, &many, o, so, None, stop),
         Err(RosError::TooManyContacts(9))
     ));
 }

@@ -1,0 +1,450 @@
+//! The six standard ROS 2 parameter services (`rcl_interfaces/srv`: `list_parameters`,
+//! `get_parameters`, `get_parameter_types`, `set_parameters`, `set_parameters_atomically`,
+//! `describe_parameters`) on `/<node>/...`, served by the `helicoid-ros` thread from the
+//! running configuration ([`crate::params`] names it, [`LiveConfig`] changes it), as rclcpp
+//! serves them: `set_parameters` applies each parameter on its own and answers one result
+//! each, `set_parameters_atomically` all or none. Requests are polled every
+//! [`PARAM_POLL`] and answered at once; the `helicoid-rt` loop never waits on them.
+//!
+//! A request can arrive before this side has discovered the client's reply reader (the
+//! client starts asking when it has discovered the service, not when the service has
+//! discovered it), and a reply written then would never reach it. As rmw_fastrtps does,
+//! such a reply waits until the reader is discovered (then one more poll, for the writer to
+//! match it), at most [`REPLY_WAIT`].
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use ros2_client::{
+    dds::rustdds::DomainParticipant,
+    parameters::{raw, Parameter, ParameterValue},
+    qos::{History, WhenFull},
+    rcl_interfaces::{
+        DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest, GetParameterTypesResponse,
+        GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
+        ListParametersResult, SetParametersAtomicallyResponse, SetParametersRequest, SetParametersResponse,
+    },
+    Gid, Name, Node, QosProfile, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
+};
+
+use super::{config::ParameterAccess, create_err, RosError};
+use crate::config::NodeConfig;
+use crate::live::LiveConfig;
+use crate::params::{self, ParamError, Range, Spec};
+
+/// How often the services are polled: a set takes effect within this plus one loop tick.
+pub const PARAM_POLL: Duration = Duration::from_millis(2);
+
+/// Longest a reply waits for this side to discover the client's reply reader.
+pub const REPLY_WAIT: Duration = Duration::from_secs(1);
+
+/// One service: its server, its reply topic and the replies waiting for their reader.
+struct Service<Req, Resp>
+where
+    Req: ros2_client::Message,
+    Resp: ros2_client::Message,
+{
+    server: Server<Req, Resp>,
+    what: &'static str,
+    reply_topic: String,
+    waiting: VecDeque<Waiting<Resp>>,
+}
+
+struct Waiting<Resp> {
+    id: RmwRequestId,
+    reply: Resp,
+    since: Instant,
+    reader_seen: Option<Instant>,
+}
+
+/// The client's reply reader, as discovery knows it: the reader whose GID the request
+/// names (Fast DDS clients name their reply reader), else any reader of the reply topic in
+/// the client's participant.
+fn reader_known(readers: &[(Gid, [u8; 12], String)], id: &RmwRequestId, reply_topic: &str) -> bool {
+    let prefix: [u8; 12] = std::array::from_fn(|i| id.writer_gid.as_bytes()[i]);
+    readers
+        .iter()
+        .any(|(gid, p, topic)| *gid == id.writer_gid || (*p == prefix && topic == reply_topic))
+}
+
+/// QoS of the service endpoints: ROS 2's `rmw_qos_profile_services_default` (reliable,
+/// volatile, keep last 10), never blocking.
+fn service_qos() -> QosProfile {
+    QosProfile::subscription_default()
+        .history(History::KeepLast { depth: 10 })
+        .reliability_reliable(WhenFull::Fail)
+}
+
+/// The parameter services of one node.
+pub struct ParamServer {
+    live: Arc<Mutex<LiveConfig>>,
+    participant: DomainParticipant,
+    writable: bool,
+    list: Service<ListParametersRequest, ListParametersResponse>,
+    get: Service<GetParametersRequest, GetParametersResponse>,
+    get_types: Service<GetParameterTypesRequest, GetParameterTypesResponse>,
+    set: Service<SetParametersRequest, SetParametersResponse>,
+    set_atomically: Service<SetParametersRequest, SetParametersAtomicallyResponse>,
+    describe: Service<DescribeParametersRequest, DescribeParametersResponse>,
+}
+
+fn service<Req, Resp>(
+    node: &mut Node,
+    fq_name: &str,
+    what: &'static str,
+    ty: &str,
+) -> Result<Service<Req, Resp>, RosError>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let name = Name::new(fq_name, what).map_err(|e| create_err(format!("service name {fq_name}/{what}"), e))?;
+    let server = node
+        .create_server(
+            ServiceMapping::Enhanced,
+            &name,
+            &ServiceTypeName::new("rcl_interfaces", ty),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(|e| create_err(format!("service {fq_name}/{what}"), e))?;
+    Ok(Service {
+        server,
+        what,
+        // The DDS topic of the replies (`name` is absolute): rr/<node>/<service>Reply.
+        reply_topic: format!("rr{fq_name}/{what}Reply"),
+        waiting: VecDeque::new(),
+    })
+}
+
+impl<Req, Resp> Service<Req, Resp>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    /// Answers the requests waiting with `answer` (replies whose reader is unknown wait).
+    fn serve(
+        &mut self,
+        readers: &mut dyn FnMut() -> Vec<(Gid, [u8; 12], String)>,
+        errors: &mut ServeErrors,
+        mut answer: impl FnMut(Req) -> Resp,
+    ) {
+        loop {
+            match self.server.receive_request() {
+                Ok(Some((id, req))) => {
+                    tracing::debug!(service = self.what, ?id, "parameter request");
+                    self.waiting.push_back(Waiting {
+                        id,
+                        reply: answer(req),
+                        since: Instant::now(),
+                        reader_seen: None,
+                    });
+                }
+                Ok(None) => break,
+                Err(e) => {
+                    errors.push((self.what, e.to_string()));
+                    break;
+                }
+            }
+        }
+        if self.waiting.is_empty() {
+            return;
+        }
+        let known = readers();
+        let now = Instant::now();
+        let mut i = 0;
+        while i < self.waiting.len() {
+            let w = &mut self.waiting[i];
+            let known_now = reader_known(&known, &w.id, &self.reply_topic);
+            // Known when the request came: send now. Found later: give the writer one
+            // poll to match it first.
+            let ready = match (w.reader_seen, known_now) {
+                (None, true) if now.duration_since(w.since) < PARAM_POLL => true,
+                (None, true) => {
+                    w.reader_seen = Some(now);
+                    false
+                }
+                (Some(t), _) => now.duration_since(t) >= PARAM_POLL,
+                (None, false) => false,
+            } || now.duration_since(w.since) >= REPLY_WAIT;
+            if ready {
+                if let Some(w) = self.waiting.remove(i) {
+                    if let Err(e) = self.server.send_response(w.id, w.reply) {
+                        errors.push((self.what, e.to_string()));
+                    }
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+}
+
+/// Failures of the services while running, for the thread's error report.
+pub type ServeErrors = Vec<(&'static str, String)>;
+
+impl ParamServer {
+    /// Creates the six services on `node` (fully qualified name `fq_name`). `access` is
+    /// [`ParameterAccess::ReadWrite`] or [`ParameterAccess::ReadOnly`].
+    pub fn new(
+        node: &mut Node,
+        participant: DomainParticipant,
+        fq_name: &str,
+        live: Arc<Mutex<LiveConfig>>,
+        access: ParameterAccess,
+    ) -> Result<ParamServer, RosError> {
+        Ok(ParamServer {
+            writable: access == ParameterAccess::ReadWrite,
+            list: service(node, fq_name, "list_parameters", "ListParameters")?,
+            get: service(node, fq_name, "get_parameters", "GetParameters")?,
+            get_types: service(node, fq_name, "get_parameter_types", "GetParameterTypes")?,
+            set: service(node, fq_name, "set_parameters", "SetParameters")?,
+            set_atomically: service(node, fq_name, "set_parameters_atomically", "SetParametersAtomically")?,
+            describe: service(node, fq_name, "describe_parameters", "DescribeParameters")?,
+            participant,
+            live,
+        })
+    }
+
+    /// Answers every request waiting. Returns the failures (a request that could not be
+    /// read, a response that could not be sent).
+    pub fn poll(&mut self) -> ServeErrors {
+        let mut errors = ServeErrors::new();
+        let live = Arc::clone(&self.live);
+        let writable = self.writable;
+        let participant = self.participant.clone();
+        // Discovery's readers, read once a poll and only when a reply waits.
+        let mut cache: Option<Vec<(Gid, [u8; 12], String)>> = None;
+        let mut readers = || {
+            cache
+                .get_or_insert_with(|| {
+                    participant
+                        .discovered_readers()
+                        .into_iter()
+                        .map(|r| {
+                            let gid = Gid::from(r.reader_proxy.remote_reader_guid);
+                            let prefix = std::array::from_fn(|i| gid.as_bytes()[i]);
+                            (gid, prefix, r.subscription_topic_data.topic_name().clone())
+                        })
+                        .collect()
+                })
+                .clone()
+        };
+        let snapshot = || live.lock().map(|l| l.running().clone()).ok();
+        self.list
+            .serve(&mut readers, &mut errors, |req| ListParametersResponse {
+                result: snapshot().map(|c| list(&c, &req)).unwrap_or(ListParametersResult {
+                    names: vec![],
+                    prefixes: vec![],
+                }),
+            });
+        self.get.serve(&mut readers, &mut errors, |req| {
+            let flat = snapshot().map(|c| params::flatten(&c)).unwrap_or_default();
+            let value = |n: &String| flat.iter().find(|(k, _)| k == n).map(|(_, v)| v.clone());
+            GetParametersResponse {
+                values: req
+                    .names
+                    .iter()
+                    .map(|n| value(n).unwrap_or(ParameterValue::NotSet).into())
+                    .collect(),
+            }
+        });
+        self.get_types.serve(&mut readers, &mut errors, |req| {
+            let flat = snapshot().map(|c| params::flatten(&c)).unwrap_or_default();
+            GetParameterTypesResponse {
+                values: req
+                    .names
+                    .iter()
+                    .map(|n| {
+                        flat.iter()
+                            .find(|(k, _)| k == n)
+                            .map_or(0, |(_, v)| v.to_parameter_type() as u8)
+                    })
+                    .collect(),
+            }
+        });
+        self.describe.serve(&mut readers, &mut errors, |req| {
+            let cfg = snapshot();
+            DescribeParametersResponse {
+                values: req.names.iter().map(|n| describe(cfg.as_ref(), n, writable)).collect(),
+            }
+        });
+        self.set.serve(&mut readers, &mut errors, |req| SetParametersResponse {
+            results: req
+                .parameter
+                .iter()
+                .map(|p| apply(&live, writable, std::slice::from_ref(&Parameter::from(p.clone()))))
+                .collect(),
+        });
+        self.set_atomically.serve(&mut readers, &mut errors, |req| {
+            let sets: Vec<Parameter> = req.parameter.iter().cloned().map(Parameter::from).collect();
+            SetParametersAtomicallyResponse {
+                result: apply(&live, writable, &sets),
+            }
+        });
+        errors
+    }
+}
+
+/// A set request through `live` (refused when not `writable`).
+fn apply(live: &Mutex<LiveConfig>, writable: bool, sets: &[Parameter]) -> raw::SetParametersResult {
+    let Ok(mut live) = live.lock() else {
+        return result(Err("the node is stopping".into()));
+    };
+    if !writable {
+        let e = ParamError::WritesDisabled;
+        live.refused(format!("parameter set refused: {e}"));
+        return result(Err(e.to_string()));
+    }
+    result(live.set_parameters(sets).map_err(|e| e.to_string()))
+}
+
+fn result(r: Result<(), String>) -> raw::SetParametersResult {
+    match r {
+        Ok(()) => raw::SetParametersResult {
+            successful: true,
+            reason: String::new(),
+        },
+        Err(reason) => raw::SetParametersResult {
+            successful: false,
+            reason,
+        },
+    }
+}
+
+/// `list_parameters` as rclcpp answers it: the names under `prefixes` (all when empty) at
+/// most `depth` levels deep (0: any depth), and the prefixes of the names listed.
+fn list(cfg: &NodeConfig, req: &ListParametersRequest) -> ListParametersResult {
+    let deep_enough = |s: &str| req.depth == 0 || (s.matches('.').count() as u64) < req.depth;
+    let mut out = ListParametersResult {
+        names: vec![],
+        prefixes: vec![],
+    };
+    for (name, _) in params::flatten(cfg) {
+        let all = req.prefixes.is_empty() && deep_enough(&name);
+        let under = req.prefixes.iter().any(|p| {
+            name == *p
+                || name
+                    .strip_prefix(p.as_str())
+                    .is_some_and(|rest| rest.starts_with('.') && deep_enough(rest))
+        });
+        if all || under {
+            if let Some((prefix, _)) = name.rsplit_once('.') {
+                if !out.prefixes.iter().any(|p| p == prefix) {
+                    out.prefixes.push(prefix.to_string());
+                }
+            }
+            out.names.push(name);
+        }
+    }
+    out
+}
+
+/// The descriptor of `name`: type, description with unit and range, read-only for restart
+/// fields (and every field when writes are off), the range. An unknown name gets type
+/// `NOT_SET` and says so.
+fn describe(cfg: Option<&NodeConfig>, name: &str, writable: bool) -> raw::ParameterDescriptor {
+    let spec = cfg.and_then(|c| Spec::find(c, name));
+    let mut d = raw::ParameterDescriptor {
+        name: name.to_string(),
+        r#type: raw::ParameterType::NOT_SET,
+        description: "no such parameter".into(),
+        additional_constraints: String::new(),
+        read_only: true,
+        dynamic_typing: false,
+        floating_point_range: vec![],
+        integer_range: vec![],
+    };
+    if let Some(s) = spec {
+        d.r#type = s.kind.parameter_type() as u8;
+        d.description = s.text();
+        d.additional_constraints = s.constraints.to_string();
+        d.read_only = !s.live || !writable;
+        // An optional field is NOT_SET or of its kind.
+        d.dynamic_typing = s.optional;
+        match s.range {
+            Range::Float(from_value, to_value) => d.floating_point_range.push(raw::FloatingPointRange {
+                from_value,
+                to_value,
+                step: 0.0,
+            }),
+            Range::Integer(from_value, to_value) => d.integer_range.push(raw::IntegerRange {
+                from_value,
+                to_value,
+                step: 0,
+            }),
+            Range::None => {}
+        }
+    }
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::DEFAULT_CONFIG;
+
+    fn cfg() -> NodeConfig {
+        NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap()
+    }
+
+    fn names(prefixes: &[&str], depth: u64) -> (Vec<String>, Vec<String>) {
+        let r = list(
+            &cfg(),
+            &ListParametersRequest {
+                prefixes: prefixes.iter().map(|s| s.to_string()).collect(),
+                depth,
+            },
+        );
+        (r.names, r.prefixes)
+    }
+
+    #[test]
+    fn list_follows_rclcpp() {
+        let (all, prefixes) = names(&[], 0);
+        assert_eq!(all.len(), params::flatten(&cfg()).len());
+        assert!(prefixes.contains(&"legs.defaults".to_string()));
+        let (top, _) = names(&[], 1);
+        assert_eq!(top, ["use_sim_time"]);
+        let (two, _) = names(&[], 2);
+        assert!(two.contains(&"control.rate_hz".to_string()) && !two.contains(&"legs.defaults.mu".to_string()));
+        let (legs, p) = names(&["legs.defaults"], 0);
+        assert_eq!(legs.len(), 4);
+        assert_eq!(p, ["legs.defaults"]);
+        let (lf, _) = names(&["legs.lf"], 0);
+        assert_eq!(
+            lf,
+            [
+                "legs.lf.friction_safety",
+                "legs.lf.mu",
+                "legs.lf.normal_max",
+                "legs.lf.normal_min"
+            ]
+        );
+        let (exact, _) = names(&["control.hold_ms"], 0);
+        assert_eq!(exact, ["control.hold_ms"]);
+    }
+
+    #[test]
+    fn descriptors_give_type_range_and_access() {
+        let c = cfg();
+        let d = describe(Some(&c), "legs.defaults.mu", true);
+        assert_eq!(d.r#type, raw::ParameterType::DOUBLE);
+        assert!(!d.read_only);
+        assert_eq!(d.floating_point_range[0].from_value, 0.001);
+        assert_eq!(d.floating_point_range[0].to_value, 10.0);
+        assert!(describe(Some(&c), "legs.defaults.mu", false).read_only);
+        let d = describe(Some(&c), "allocator.solver.max_iter", true);
+        assert_eq!((d.integer_range[0].from_value, d.integer_range[0].to_value), (1, 500));
+        let d = describe(Some(&c), "control.rate_hz", true);
+        assert!(d.read_only);
+        let d = describe(Some(&c), "legs.rf.mu", true);
+        assert!(d.dynamic_typing && !d.read_only);
+        let d = describe(Some(&c), "nope", true);
+        assert_eq!(
+            (d.r#type, d.description.as_str()),
+            (raw::ParameterType::NOT_SET, "no such parameter")
+        );
+    }
+}
