@@ -52,7 +52,6 @@ import collections
 import itertools
 import json
 import os
-import signal
 import socket
 import struct
 import sys
@@ -285,19 +284,7 @@ def gid_prefix(info):
 # ----------------------------------------------------------------------------------------------
 # Helper processes (this file run as a script)
 # ----------------------------------------------------------------------------------------------
-def _emit(**kv):
-    print(json.dumps(kv), flush=True)
-
-
-def _stop_flag():
-    flag = {"stop": False}
-
-    def handler(*_):
-        flag["stop"] = True
-
-    signal.signal(signal.SIGTERM, handler)
-    signal.signal(signal.SIGINT, handler)
-    return flag
+from helicoid_testing import _emit, _stop_flag  # noqa: E402 (one JSON-line and signal helper)
 
 
 def _init(domain):

@@ -413,10 +413,10 @@ def test_config_file_faults_during_hot_reload(tmp_path):
         remove_prefix_files(node.prefix)
     # After the last (valid) change the solver runs every tick: its cost is not a fault.
     ticks, overruns, run_s, bare_over = check_final(node, log, bare, whole_run=False)
-    # One line each from the reload thread (the /rosout copies are logged by ros2-client).
-    refusals = [l for l in log.splitlines() if "helicoid_node::reload" in l and "keeping the running configuration" in l]
+    # One line each, from the configuration's one change path (crates/helicoid-node/src/live.rs).
+    refusals = [l for l in log.splitlines() if "helicoid_node::live" in l and "keeping the running configuration" in l]
     assert len(refusals) == len(faults), refusals
-    assert sum("helicoid_node::reload" in l and "reloaded: live parameters updated" in l for l in log.splitlines()) == 1
+    assert sum("helicoid_node::live" in l and "reloaded: legs.defaults.normal_max = 5" in l for l in log.splitlines()) == 1
     report(
         "d",
         faults=[n for n, _ in faults],
