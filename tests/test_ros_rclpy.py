@@ -641,8 +641,21 @@ def test_localhost_only_discovery(tmp_path):
         if net:
             env = rt.ros_env(domain, localhost=False, extra={"ROS_STATIC_PEERS": net.outer_ip})
             watcher = LineProc(tmp_path, "watcher", ["ip", "netns", "exec", net.ns, *rt.peer_cmd("watch", "--domain", domain, "--seconds", 60)], env=env)
-        with rt.Peer(domain, "local_peer") as peer:
-            peer.wait_until(lambda: {f"/{n}" for n in variants} <= set(peer.node_names()), 20, f"the three nodes on loopback: {peer.node_names()}")
+        # A localhost Fast DDS participant found none of the three within 20 s once in a CI run
+        # (and every time in the other runs): a second participant gets a second chance, and
+        # the figures say which one saw them.
+        for attempt in (1, 2):
+            peer = rt.Peer(domain, f"local_peer{attempt}")
+            try:
+                peer.wait_until(lambda: {f"/{n}" for n in variants} <= set(peer.node_names()), 20, "the three nodes on loopback")
+                figures["local_peer_attempt"] = attempt
+                break
+            except TimeoutError:
+                figures[f"local_peer{attempt}_saw"] = sorted(peer.node_names())
+                peer.__exit__(None, None, None)
+                if attempt == 2:
+                    raise
+        with peer:
             prefixes = {}
             for name in variants:
                 infos = [i for i in peer.node.get_publishers_info_by_topic("/foot_forces") if i.node_name == name]
