@@ -84,7 +84,7 @@ struct LogLimiter {
 /// allocates and logs); see the module documentation.
 pub struct LiveConfig {
     running: NodeConfig,
-    file: Option<NodeConfig>,
+    file: NodeConfig,
     live_in: triple_buffer::Input<Live>,
     counters: Arc<ReloadCounters>,
     notices: VecDeque<Notice>,
@@ -97,7 +97,7 @@ impl LiveConfig {
     /// live parameters go to `live_in`; outcomes are counted in `counters`.
     pub fn new(running: NodeConfig, live_in: triple_buffer::Input<Live>, counters: Arc<ReloadCounters>) -> LiveConfig {
         LiveConfig {
-            file: Some(running.clone()),
+            file: running.clone(),
             running,
             live_in,
             counters,
@@ -151,10 +151,7 @@ impl LiveConfig {
             self.refused(line.clone());
             return FileOutcome::Refused(line);
         }
-        let changes = match &self.file {
-            Some(previous) => params::diff(previous, &file_cfg),
-            None => params::diff(&self.running, &file_cfg),
-        };
+        let changes = params::diff(&self.file, &file_cfg);
         match params::apply(&self.running, &changes) {
             Ok(new) => {
                 let names: Vec<String> = changes.iter().map(|p| p.name.clone()).collect();
@@ -170,7 +167,7 @@ impl LiveConfig {
                             .join(", ")
                     )
                 };
-                self.file = Some(file_cfg);
+                self.file = file_cfg;
                 self.commit(new, changes, line);
                 FileOutcome::Applied(names)
             }

@@ -117,14 +117,6 @@ const fn spec(
     }
 }
 
-const fn optional(s: Spec) -> Spec {
-    Spec { optional: true, ..s }
-}
-
-const fn constrained(s: Spec, constraints: &'static str) -> Spec {
-    Spec { constraints, ..s }
-}
-
 const BOOL: Kind = Kind::Bool;
 const INT: Kind = Kind::Integer;
 const DOUBLE: Kind = Kind::Double;
@@ -165,15 +157,15 @@ pub const SCHEMA: &[Spec] = &[
     spec("control.stats_period_ms", DOUBLE, RESTART, f(10.0, 10_000.0), "ms", "loop statistics are handed to /diagnostics this often"),
     spec("ipc.contact_state_service", STRING, RESTART, NONE, "", "iceoryx2 input service (ContactState)"),
     spec("ipc.foot_forces_service", STRING, RESTART, NONE, "", "iceoryx2 output service (ForceSetpoints)"),
-    optional(spec("ipc.prefix", STRING, RESTART, NONE, "", "iceoryx2 global prefix; unset: iceoryx2's default")),
-    spec("legs.*.friction_safety", DOUBLE, LIVE, f(0.01, 1.0), "", "this leg's friction safety factor s (usable cone mu s); unset: legs.defaults.friction_safety") .optional(),
+    spec("ipc.prefix", STRING, RESTART, NONE, "", "iceoryx2 global prefix; unset: iceoryx2's default").optional(),
+    spec("legs.*.friction_safety", DOUBLE, LIVE, f(0.01, 1.0), "", "this leg's friction safety factor s (usable cone mu s); unset: legs.defaults.friction_safety").optional(),
     spec("legs.*.mu", DOUBLE, LIVE, f(0.001, 10.0), "", "this leg's friction coefficient mu; unset: legs.defaults.mu").optional(),
-    constrained(spec("legs.*.normal_max", DOUBLE, LIVE, f(0.0, 1e8), "N", "this leg's highest normal force in stance; unset: legs.defaults.normal_max").optional(), "at least the leg's normal_min"),
-    constrained(spec("legs.*.normal_min", DOUBLE, LIVE, f(0.0, 1e8), "N", "this leg's lowest normal force in stance; unset: legs.defaults.normal_min").optional(), "at most the leg's normal_max"),
+    spec("legs.*.normal_max", DOUBLE, LIVE, f(0.0, 1e8), "N", "this leg's highest normal force in stance; unset: legs.defaults.normal_max").optional().constrained("at least the leg's normal_min"),
+    spec("legs.*.normal_min", DOUBLE, LIVE, f(0.0, 1e8), "N", "this leg's lowest normal force in stance; unset: legs.defaults.normal_min").optional().constrained("at most the leg's normal_max"),
     spec("legs.defaults.friction_safety", DOUBLE, LIVE, f(0.01, 1.0), "", "friction safety factor s of every leg without an override (usable cone mu s)"),
     spec("legs.defaults.mu", DOUBLE, LIVE, f(0.001, 10.0), "", "friction coefficient mu of every leg without an override"),
-    constrained(spec("legs.defaults.normal_max", DOUBLE, LIVE, f(0.0, 1e8), "N", "highest normal force in stance of every leg without an override"), "at least normal_min"),
-    constrained(spec("legs.defaults.normal_min", DOUBLE, LIVE, f(0.0, 1e8), "N", "lowest normal force in stance of every leg without an override"), "at most normal_max"),
+    spec("legs.defaults.normal_max", DOUBLE, LIVE, f(0.0, 1e8), "N", "highest normal force in stance of every leg without an override").constrained("at least normal_min"),
+    spec("legs.defaults.normal_min", DOUBLE, LIVE, f(0.0, 1e8), "N", "lowest normal force in stance of every leg without an override").constrained("at most normal_max"),
     spec("legs.list", STRINGS, RESTART, NONE, "", "the legs in payload order (contact i of the input is leg i)"),
     spec("realtime.cpu", INT, RESTART, NONE, "", "CPU the loop thread is pinned to; unset: affinity left alone").optional(),
     spec("realtime.lock_memory", BOOL, RESTART, NONE, "", "mlockall at start"),
@@ -202,7 +194,11 @@ pub const SCHEMA: &[Spec] = &[
 
 impl Spec {
     const fn optional(self) -> Spec {
-        optional(self)
+        Spec { optional: true, ..self }
+    }
+
+    const fn constrained(self, constraints: &'static str) -> Spec {
+        Spec { constraints, ..self }
     }
 
     /// The spec of parameter `name` (a leg's override matches `legs.*.<field>` when the leg
@@ -259,7 +255,7 @@ pub enum ParamError {
         /// The parameter.
         name: String,
         /// Its type, e.g. "a double".
-        expected: &'static str,
+        expected: String,
         /// The type given.
         got: &'static str,
     },
@@ -280,8 +276,8 @@ pub enum ParamError {
     WritesDisabled,
 }
 
-fn type_phrase(v: &ParameterValue) -> &'static str {
-    match v.to_parameter_type() {
+fn type_phrase(t: ParameterType) -> &'static str {
+    match t {
         ParameterType::NotSet => "not set",
         ParameterType::Bool => "a bool",
         ParameterType::Integer => "an integer",
@@ -295,18 +291,12 @@ fn type_phrase(v: &ParameterValue) -> &'static str {
     }
 }
 
-fn kind_phrase(s: &Spec) -> &'static str {
-    match (s.kind, s.optional) {
-        (Kind::Bool, false) => "a bool",
-        (Kind::Integer, false) => "an integer",
-        (Kind::Double, false) => "a double",
-        (Kind::String, false) => "a string",
-        (Kind::StringArray, false) => "a string array",
-        (Kind::Bool, true) => "a bool or not set",
-        (Kind::Integer, true) => "an integer or not set",
-        (Kind::Double, true) => "a double or not set",
-        (Kind::String, true) => "a string or not set",
-        (Kind::StringArray, true) => "a string array or not set",
+fn kind_phrase(s: &Spec) -> String {
+    let t = type_phrase(s.kind.parameter_type());
+    if s.optional {
+        format!("{t} or not set")
+    } else {
+        t.to_string()
     }
 }
 
@@ -481,7 +471,7 @@ pub fn apply(cfg: &NodeConfig, sets: &[Parameter]) -> Result<NodeConfig, ParamEr
             return Err(ParamError::WrongType {
                 name: name.into(),
                 expected: kind_phrase(spec),
-                got: type_phrase(&p.value),
+                got: type_phrase(p.value.to_parameter_type()),
             });
         }
         let place = slot(&mut t, name).ok_or_else(|| ParamError::Unknown(name.into()))?;

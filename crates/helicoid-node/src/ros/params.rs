@@ -58,6 +58,29 @@ struct Waiting<Resp> {
     reader_seen: Option<Instant>,
 }
 
+/// The readers discovery knows, as (GID, GUID prefix, topic), read from it at most once.
+struct DiscoveredReaders<'a> {
+    participant: &'a DomainParticipant,
+    cache: Option<Vec<(Gid, [u8; 12], String)>>,
+}
+
+impl DiscoveredReaders<'_> {
+    fn get(&mut self) -> &[(Gid, [u8; 12], String)] {
+        let participant = self.participant;
+        self.cache.get_or_insert_with(|| {
+            participant
+                .discovered_readers()
+                .into_iter()
+                .map(|r| {
+                    let gid = Gid::from(r.reader_proxy.remote_reader_guid);
+                    let prefix = std::array::from_fn(|i| gid.as_bytes()[i]);
+                    (gid, prefix, r.subscription_topic_data.topic_name().clone())
+                })
+                .collect()
+        })
+    }
+}
+
 /// The client's reply reader, as discovery knows it: the reader whose GID the request
 /// names (Fast DDS clients name their reply reader), else any reader of the reply topic in
 /// the client's participant.
@@ -126,7 +149,7 @@ where
     /// Answers the requests waiting with `answer` (replies whose reader is unknown wait).
     fn serve(
         &mut self,
-        readers: &mut dyn FnMut() -> Vec<(Gid, [u8; 12], String)>,
+        readers: &mut DiscoveredReaders<'_>,
         errors: &mut ServeErrors,
         mut answer: impl FnMut(Req) -> Resp,
     ) {
@@ -151,12 +174,12 @@ where
         if self.waiting.is_empty() {
             return;
         }
-        let known = readers();
+        let known = readers.get();
         let now = Instant::now();
         let mut i = 0;
         while i < self.waiting.len() {
             let w = &mut self.waiting[i];
-            let known_now = reader_known(&known, &w.id, &self.reply_topic);
+            let known_now = reader_known(known, &w.id, &self.reply_topic);
             // Known when the request came: send now. Found later: give the writer one
             // poll to match it first.
             let ready = match (w.reader_seen, known_now) {
@@ -213,23 +236,10 @@ impl ParamServer {
         let mut errors = ServeErrors::new();
         let live = Arc::clone(&self.live);
         let writable = self.writable;
-        let participant = self.participant.clone();
         // Discovery's readers, read once a poll and only when a reply waits.
-        let mut cache: Option<Vec<(Gid, [u8; 12], String)>> = None;
-        let mut readers = || {
-            cache
-                .get_or_insert_with(|| {
-                    participant
-                        .discovered_readers()
-                        .into_iter()
-                        .map(|r| {
-                            let gid = Gid::from(r.reader_proxy.remote_reader_guid);
-                            let prefix = std::array::from_fn(|i| gid.as_bytes()[i]);
-                            (gid, prefix, r.subscription_topic_data.topic_name().clone())
-                        })
-                        .collect()
-                })
-                .clone()
+        let mut readers = DiscoveredReaders {
+            participant: &self.participant,
+            cache: None,
         };
         let snapshot = || live.lock().map(|l| l.running().clone()).ok();
         self.list
