@@ -37,6 +37,9 @@ allocator:                   # live
     torque_xy: 100.0
     force_xy: 10.0
     torque_z: 1.0
+  exact:                     # fast exact path before Clarabel, answers only with a KKT certificate
+    enabled: true
+    max_steps: 12            # Newton steps; beyond them Clarabel answers
   solver:
     max_iter: 50
     tol_feas: 1.0e-7

@@ -162,6 +162,10 @@ class NodeProcess:
             self.stats = {"ticks": int(m.group(1)), "overruns": int(m.group(2)),
                           "rejected": int(m.group(3)), "stale": int(m.group(4)),
                           "wakeup_p99_us": float(m.group(5)), "compute_p99_us": float(m.group(6))}
+            m = re.search(r"compute p99 [0-9.]+ .s, p50 ([0-9.]+) .s; exact path answered (\d+) of (\d+) solved ticks", log)
+            if m:
+                self.stats.update(compute_p50_us=float(m.group(1)), exact_answers=int(m.group(2)),
+                                  solved_ticks=int(m.group(3)))
         self.proc = None
         if self._own_workdir:
             import shutil

@@ -211,6 +211,7 @@ impl Controller {
             }
         }
         out.iterations = 0;
+        out.exact = false;
         out.solve_time_us = 0.0;
     }
 
@@ -306,6 +307,7 @@ impl Controller {
         out.utilization = a.utilization;
         out.residual = report.residual;
         out.iterations = report.iterations;
+        out.exact = report.stage == helicoid_qp::Stage::Exact;
         out.solve_time_us = report.solve_time_us;
         out.screw = a.field.screw;
         self.stamp(out, now_ns, wall_ns);

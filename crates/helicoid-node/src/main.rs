@@ -93,13 +93,16 @@ fn run(cli: Cli) -> Result<()> {
                 write_summary(path, &report).map_err(|e| anyhow::anyhow!("--summary {}: {e}", path.display()))?;
             }
             tracing::info!(
-                "stopped after {} ticks: {} overruns, {} rejected and {} stale samples; wake-up p99 {:.1} µs, compute p99 {:.1} µs",
+                "stopped after {} ticks: {} overruns, {} rejected and {} stale samples; wake-up p99 {:.1} µs, compute p99 {:.1} µs, p50 {:.1} µs; exact path answered {} of {} solved ticks",
                 s.ticks,
                 s.overruns,
                 s.rejected_samples,
                 s.stale_samples,
                 s.wakeup_us[1],
-                s.compute_us[1]
+                s.compute_us[1],
+                s.compute_us[0],
+                s.exact_answers,
+                s.status_counts[OutputStatus::Solved as usize]
             );
             Ok(())
         }

@@ -367,6 +367,7 @@ fn run_loop(
 
         ticks += 1;
         snap.status_counts[result.status as usize] += 1;
+        snap.exact_answers += result.exact as u64;
         wake.record(late);
         compute.record(done - woke);
         let input_age = if result.input_stamp_ns > 0 {

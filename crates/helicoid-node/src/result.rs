@@ -125,6 +125,8 @@ pub struct TickResult {
     pub residual: Wrench,
     /// Interior-point iterations.
     pub iterations: u32,
+    /// `true` when the exact path (not Clarabel) found the solved forces.
+    pub exact: bool,
     /// Allocation wall time, µs.
     pub solve_time_us: f64,
     /// The screw axis of the equilibrating field.
@@ -153,6 +155,7 @@ impl Default for TickResult {
             utilization: [0.0; MAX_CONTACTS],
             residual: Wrench::zero(),
             iterations: 0,
+            exact: false,
             solve_time_us: 0.0,
             screw: Screw::Zero,
         }
@@ -192,4 +195,6 @@ pub struct StatsSnapshot {
     pub reloads_rejected: u64,
     /// Whether each real-time setting took effect: mlockall, SCHED_FIFO, affinity, timer slack.
     pub realtime: [bool; 4],
+    /// Solved ticks whose forces the exact path found (the rest of `solved`: Clarabel).
+    pub exact_answers: u64,
 }

@@ -85,6 +85,11 @@ pub struct SolveOutput {
     pub residual: WrenchOut,
     /// Rank of the grasp matrix of the stance contacts (6 when full).
     pub rank: u8,
+    /// Which stage gave the forces: field (the fast path), exact, clarabel, degraded
+    /// or fallback.
+    pub path: &'static str,
+    /// Newton steps of the exact path (0 when it did not run).
+    pub newton_steps: u32,
     /// Interior-point iterations.
     pub iterations: u32,
     /// Wall time of the allocation, µs.
@@ -145,6 +150,8 @@ fn output(set: &helicoid::ContactSet<CAPACITY>, out: &Allocation<CAPACITY>, r: &
             Solvability::Full => 6,
             Solvability::Deficient { rank, .. } => rank,
         },
+        path: r.stage.as_str(),
+        newton_steps: r.newton_steps,
         iterations: r.iterations,
         solve_time_us: r.solve_time_us,
         max_violation: r.max_violation,
@@ -157,8 +164,8 @@ pub fn table(o: &SolveOutput) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "status {}   iterations {}   solve time {:.1} µs   rank {}   max violation {:.2e} N",
-        o.status, o.iterations, o.solve_time_us, o.rank, o.max_violation
+        "status {}   path {}   Newton steps {}   iterations {}   solve time {:.1} µs   rank {}   max violation {:.2e} N",
+        o.status, o.path, o.newton_steps, o.iterations, o.solve_time_us, o.rank, o.max_violation
     );
     let _ = writeln!(
         s,

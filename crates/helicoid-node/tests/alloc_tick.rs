@@ -3,7 +3,10 @@
 //! write (`fill_setpoints`, iceoryx2 `publish`, the wait-free slot to the ROS thread).
 //! Only the two documented allocations inside dependencies may happen: one per
 //! iceoryx2 `publish` (its per-loan `Arc`, upstream eclipse-iceoryx/iceoryx2#101) and
-//! one per Clarabel `solve()` (its timer map). Everything else allocates nothing.
+//! one per Clarabel `solve()` (its timer map). Everything else allocates nothing: the
+//! fast path and the exact path included. The ticks run once with the shipped
+//! configuration (solver ticks answered by the exact path) and once with the exact
+//! path off (answered by Clarabel).
 
 use helicoid_ipc::{
     ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig,
@@ -47,8 +50,10 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn the_tick_allocates_only_what_is_documented() {
     let prefix = format!("hlcalloc{}_", std::process::id());
-    let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
-    let mut ctrl = Controller::new(&cfg).unwrap();
+    let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+    let mut shipped = Controller::new(&cfg).unwrap();
+    cfg.allocator.exact.enabled = false;
+    let mut clarabel_only = Controller::new(&cfg).unwrap();
     let in_cfg = ServiceConfig::contact_state().prefix(prefix.clone());
     let out_cfg = ServiceConfig::foot_forces().prefix(prefix.clone());
     let publisher = ContactStatePublisher::new(&in_cfg).unwrap();
@@ -86,9 +91,13 @@ fn the_tick_allocates_only_what_is_documented() {
         inputs.push(s);
     }
 
-    let mut solves = 0usize;
-    let mut publishes = 0usize;
-    let mut tick = |k: usize, counting: bool, solves: &mut usize, publishes: &mut usize| {
+    let (mut solves, mut exact, mut publishes) = (0usize, 0usize, 0usize);
+    let mut tick = |ctrl: &mut Controller,
+                    k: usize,
+                    counting: bool,
+                    solves: &mut usize,
+                    exact: &mut usize,
+                    publishes: &mut usize| {
         publisher.publish(&inputs[k]).unwrap(); // the test's publisher, not the tick
         COUNTING.with(|c| c.set(counting));
         let sample = sub.latest().unwrap();
@@ -102,18 +111,31 @@ fn the_tick_allocates_only_what_is_documented() {
             if result.iterations > 0 && result.status != OutputStatus::RejectedInput {
                 *solves += 1;
             }
+            *exact += result.exact as usize;
         }
     };
-    for k in 0..100 {
-        tick(k, false, &mut solves, &mut publishes);
+    for ctrl in [&mut shipped, &mut clarabel_only] {
+        for k in 0..100 {
+            tick(ctrl, k, false, &mut solves, &mut exact, &mut publishes);
+        }
     }
     ALLOCS.store(0, Ordering::Relaxed);
-    for k in 100..10_100 {
-        tick(k, true, &mut solves, &mut publishes);
+    for k in 100..5_100 {
+        tick(&mut shipped, k, true, &mut solves, &mut exact, &mut publishes);
+    }
+    let (exact_allocs, exact_publishes, exact_solves) = (ALLOCS.load(Ordering::Relaxed), publishes, solves);
+    for k in 5_100..10_100 {
+        tick(&mut clarabel_only, k, true, &mut solves, &mut exact, &mut publishes);
     }
     let allocs = ALLOCS.load(Ordering::Relaxed);
-    println!("{publishes} ticks, {solves} solves, {allocs} allocations");
-    assert!(solves > 1500, "the solver path was exercised ({solves})");
+    println!("{publishes} ticks, {exact} exact answers, {solves} Clarabel solves, {allocs} allocations");
+    assert!(exact > 800, "the exact path was exercised ({exact})");
+    assert_eq!(
+        exact_allocs,
+        exact_publishes + exact_solves,
+        "the shipped configuration's ticks"
+    );
+    assert!(solves > 800, "the Clarabel path was exercised ({solves})");
     assert_eq!(
         allocs,
         publishes + solves,

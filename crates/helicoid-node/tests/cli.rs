@@ -39,6 +39,10 @@ fn every_shipped_scenario_solves_with_the_expected_status() {
         let path = root().join(format!("config/scenarios/{name}.yaml"));
         let v = json(&path);
         assert_eq!(v["status"], status, "{name}");
+        // Solved scenarios are the exact path's (certified), as in the node.
+        if status == "solved" {
+            assert_eq!(v["path"], "exact", "{name}");
+        }
         let forces = v["forces"].as_array().unwrap();
         assert_eq!(forces.len(), 6, "{name}");
         for key in [
@@ -47,6 +51,8 @@ fn every_shipped_scenario_solves_with_the_expected_status() {
             "utilization",
             "residual",
             "iterations",
+            "path",
+            "newton_steps",
             "solve_time_us",
             "screw_axis",
         ] {

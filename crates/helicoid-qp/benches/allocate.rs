@@ -1,4 +1,6 @@
-//! Allocation time per tick on hexapod instance sets, p50/p99/max in µs, against
+//! Allocation time per tick on hexapod instance sets, p50/p99/max in µs, for the
+//! allocator as shipped (fast path, exact path, Clarabel) and with the exact path off
+//! (Clarabel as the allocator runs it), against
 //! (a) a Clarabel solver constructed fresh each tick with default settings and
 //! (b) the null-space form: 3n − 6 variables F = F_eq + B z with B from an SVD of G
 //! each tick, on a persistent solver per stance pattern. All in one run.
@@ -13,8 +15,8 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use helicoid::{Contact, ContactSet, EquilibratingOperator, Wrench};
-use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig, Status};
+use helicoid::{Contact, ContactSet, Wrench};
+use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig, Stage, Status};
 use nalgebra::{DMatrix, Rotation3, Vector3};
 use std::collections::HashMap;
 use std::hint::black_box;
@@ -108,68 +110,8 @@ fn tripod(rng: &mut Rng) -> Instance {
     }
 }
 
-fn stance_contacts(set: &ContactSet<N>) -> Vec<Contact> {
-    set.iter().filter(|c| c.in_contact).copied().collect()
-}
-
-fn eq_forces(set: &ContactSet<N>, w: &Wrench) -> Vec<Vector3<f64>> {
-    let mut f = [Vector3::zeros(); N];
-    EquilibratingOperator::new(set).field(w, &mut f).unwrap();
-    set.iter()
-        .zip(f)
-        .filter(|(c, _)| c.in_contact)
-        .map(|(_, f)| f)
-        .collect()
-}
-
-/// (a) The full 3n-variable program, built from triplets and solved by a fresh
-/// Clarabel solver with default settings (verbose off).
-fn fresh_solve(inst: &Instance) -> (Vec<f64>, SolverStatus, u32) {
-    let cs = stance_contacts(&inst.set);
-    let n = cs.len();
-    let f_eq = eq_forces(&inst.set, &inst.w);
-    let nx = 3 * n;
-    let p = CscMatrix::identity(nx);
-    let q: Vec<f64> = f_eq.iter().flat_map(|f| [-f.x, -f.y, -f.z]).collect();
-    let (mut ri, mut ci, mut v) = (vec![], vec![], vec![]);
-    let mut b = vec![0.0; 6 + 5 * n];
-    b[..3].copy_from_slice(inst.w.force.as_slice());
-    b[3..6].copy_from_slice(inst.w.torque.as_slice());
-    let mut push = |r: usize, c: usize, x: f64| {
-        ri.push(r);
-        ci.push(c);
-        v.push(x);
-    };
-    for (i, c) in cs.iter().enumerate() {
-        let sk = c.position.cross_matrix();
-        let (t1, t2) = cone::tangents(&c.normal);
-        for k in 0..3 {
-            let col = 3 * i + k;
-            push(k, col, 1.0);
-            for r in 0..3 {
-                push(3 + r, col, sk[(r, k)]);
-            }
-            push(6 + 2 * i, col, -c.normal[k]);
-            push(7 + 2 * i, col, c.normal[k]);
-            let base = 6 + 2 * n + 3 * i;
-            push(base, col, -c.usable_mu() * c.normal[k]);
-            push(base + 1, col, -t1[k]);
-            push(base + 2, col, -t2[k]);
-        }
-        b[6 + 2 * i] = -c.normal_min;
-        b[7 + 2 * i] = c.normal_max;
-    }
-    let a = CscMatrix::new_from_triplets(6 + 5 * n, nx, ri, ci, v);
-    let mut cones = vec![SupportedConeT::ZeroConeT(6), SupportedConeT::NonnegativeConeT(2 * n)];
-    cones.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
-    let settings: DefaultSettings<f64> = DefaultSettingsBuilder::default().verbose(false).build().unwrap();
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
-    solver.solve();
-    (
-        solver.solution.x.clone(),
-        solver.solution.status,
-        solver.info.iterations,
-    )
+fn default_settings() -> DefaultSettings<f64> {
+    DefaultSettingsBuilder::default().verbose(false).build().unwrap()
 }
 
 /// (b) The null-space form on persistent solvers, one per stance pattern.
@@ -237,9 +179,9 @@ impl NullSpace {
     }
 
     fn solve(&mut self, inst: &Instance) -> (Vec<f64>, SolverStatus, u32) {
-        let cs = stance_contacts(&inst.set);
+        let cs = common::stance_contacts(&inst.set);
         let n = cs.len();
-        let f_eq = eq_forces(&inst.set, &inst.w);
+        let f_eq = common::eq_forces(&inst.set, &inst.w);
         let (a, b, m) = Self::data(&cs, &f_eq);
         let key: Vec<bool> = inst.set.iter().map(|c| c.in_contact).collect();
         let entry = self.solvers.entry(key).or_insert_with(|| {
@@ -295,46 +237,107 @@ fn stats(mut t: Vec<f64>, iters: &[u32]) -> Stats {
     }
 }
 
+/// A slowly drifting demand on a 15° slope with the middle feet on ice, consecutive
+/// ticks as in the closed-loop simulator (1 ms apart): the same active set holds for
+/// many ticks in a row.
+fn steady(count: usize, rng: &mut Rng) -> Vec<Instance> {
+    let set = hexapod([true; 6], [0.8, 0.25, 0.8, 0.8, 0.25, 0.8], Vector3::z(), rng);
+    (0..count)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            let tilt = (15.0 + 3.0 * (0.7 * t).sin()).to_radians();
+            let q = Rotation3::new(Vector3::new((0.2 * t).cos(), (0.2 * t).sin(), 0.0) * tilt)
+                * Vector3::new(0.0, 0.0, 196.2)
+                + Vector3::new(8.0 * (1.3 * t).sin(), 5.0 * (0.9 * t).cos(), 0.0);
+            let tq = Vector3::new(
+                1.5 * (1.1 * t).sin(),
+                -1.0 + 0.5 * (0.5 * t).cos(),
+                0.3 * (0.8 * t).sin(),
+            );
+            Instance {
+                set,
+                w: Wrench::new(q, tq),
+            }
+        })
+        .collect()
+}
+
+/// Draws one instance of a set.
+type Generator = fn(&mut Rng) -> Instance;
+
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` passes nothing: then run small.
     let quick = !std::env::args().any(|a| a == "--bench");
     let count = if quick { 50 } else { 3000 };
-    let sets: [(&str, fn(&mut Rng) -> Instance); 3] =
-        [("nominal", nominal), ("stressed", stressed), ("tripod", tripod)];
-    println!("| set | method | p50 µs | p99 µs | max µs | iterations mean / max | statuses |");
-    println!("|---|---|---|---|---|---|---|");
+    let sets: [(&str, Option<Generator>); 4] = [
+        ("nominal", Some(nominal)),
+        ("stressed", Some(stressed)),
+        ("tripod", Some(tripod)),
+        ("steady", None),
+    ];
+    println!(
+        "| set | method | p50 µs | p99 µs | max µs | iterations mean / max | Newton steps mean / max | answered by |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     let mut summary = Vec::new();
+    let mut clarabel_only_cfg = AllocatorConfig::default();
+    clarabel_only_cfg.exact.enabled = false;
     for (name, gen) in sets {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-        let instances: Vec<Instance> = (0..count).map(|_| gen(&mut rng)).collect();
+        let instances: Vec<Instance> = match gen {
+            Some(g) => (0..count).map(|_| g(&mut rng)).collect(),
+            None => steady(count, &mut rng),
+        };
         let mut alloc: Allocator<N> = Allocator::with_contacts(&AllocatorConfig::default(), 6).unwrap();
+        let mut clarabel_only: Allocator<N> = Allocator::with_contacts(&clarabel_only_cfg, 6).unwrap();
         let mut out: Allocation<N> = Allocation::default();
+        let mut out_c: Allocation<N> = Allocation::default();
         let mut ns = NullSpace {
             solvers: HashMap::new(),
         };
         // Warm up every path once.
         for inst in instances.iter().take(20) {
             let _ = alloc.allocate(&inst.set, &inst.w, &mut out);
+            let _ = clarabel_only.allocate(&inst.set, &inst.w, &mut out_c);
             let _ = ns.solve(inst);
         }
-        let (mut t_ours, mut t_fresh, mut t_ns) = (vec![], vec![], vec![]);
-        let (mut i_ours, mut i_fresh, mut i_ns) = (vec![], vec![], vec![]);
-        let mut statuses: HashMap<&str, usize> = HashMap::new();
+        let (mut t_ours, mut t_cl, mut t_fresh, mut t_ns) = (vec![], vec![], vec![], vec![]);
+        let (mut i_ours, mut i_cl, mut i_fresh, mut i_ns) = (vec![], vec![], vec![], vec![]);
+        let mut newton = vec![];
+        let (mut paths, mut paths_cl): (HashMap<&str, usize>, HashMap<&str, usize>) = (HashMap::new(), HashMap::new());
         let mut worst_disagreement = 0.0f64;
-        for inst in &instances {
-            // Interleave the three methods so machine noise hits them alike.
+        let timed = |a: &mut Allocator<N>, inst: &Instance, out: &mut Allocation<N>| {
             let t0 = Instant::now();
-            let r = alloc
-                .allocate(black_box(&inst.set), black_box(&inst.w), &mut out)
-                .unwrap();
-            t_ours.push(t0.elapsed().as_secs_f64() * 1e6);
+            let r = a.allocate(black_box(&inst.set), black_box(&inst.w), out).unwrap();
+            (r, t0.elapsed().as_secs_f64() * 1e6)
+        };
+        for (k, inst) in instances.iter().enumerate() {
+            // Interleave the methods so machine noise hits them alike, on a copy of the
+            // instance on the stack so that none pays for bringing it into the cache,
+            // the two allocators taking turns at going first.
+            let inst = &Instance {
+                set: inst.set,
+                w: inst.w,
+            };
+            let ((r, t), (rc, tc)) = if k % 2 == 0 {
+                let a = timed(&mut alloc, inst, &mut out);
+                (a, timed(&mut clarabel_only, inst, &mut out_c))
+            } else {
+                let c = timed(&mut clarabel_only, inst, &mut out_c);
+                (timed(&mut alloc, inst, &mut out), c)
+            };
+            t_ours.push(t);
             i_ours.push(r.iterations);
-            *statuses.entry(r.status.as_str()).or_default() += 1;
+            newton.push(r.newton_steps);
+            *paths.entry(path(&r)).or_default() += 1;
+            t_cl.push(tc);
+            i_cl.push(rc.iterations);
+            *paths_cl.entry(path(&rc)).or_default() += 1;
 
             let t0 = Instant::now();
-            let (x, st, it) = black_box(fresh_solve(inst));
+            let reference = black_box(common::fresh_solve(&inst.set, &inst.w, default_settings()));
             t_fresh.push(t0.elapsed().as_secs_f64() * 1e6);
-            i_fresh.push(it);
+            i_fresh.push(reference.iterations);
 
             let t0 = Instant::now();
             let (_z, _st2, it2) = black_box(ns.solve(inst));
@@ -342,41 +345,73 @@ fn main() {
             i_ns.push(it2);
 
             // Cross-check: where both claim a solution, the forces agree.
-            if r.status == Status::Solved && st == SolverStatus::Solved {
-                let stance: Vec<usize> = (0..6).filter(|&i| inst.set.get(i).unwrap().in_contact).collect();
-                for (k, &i) in stance.iter().enumerate() {
-                    let d = (out.forces[i] - Vector3::new(x[3 * k], x[3 * k + 1], x[3 * k + 2])).amax();
-                    worst_disagreement = worst_disagreement.max(d);
+            if r.status == Status::Solved && reference.status == SolverStatus::Solved {
+                let f = common::by_contact(&inst.set, &reference.x);
+                for (a, b) in out.forces.iter().zip(&f) {
+                    worst_disagreement = worst_disagreement.max((a - b).amax());
                 }
             }
         }
-        let mut st: Vec<_> = statuses.into_iter().map(|(k, v)| format!("{k} {v}")).collect();
-        st.sort();
+        let table = |m: HashMap<&str, usize>| {
+            let mut v: Vec<_> = m.into_iter().map(|(k, v)| format!("{k} {v}")).collect();
+            v.sort();
+            v.join(", ")
+        };
         let ours = stats(t_ours, &i_ours);
+        let cl = stats(t_cl, &i_cl);
         let fresh = stats(t_fresh, &i_fresh);
         let nsp = stats(t_ns, &i_ns);
-        for (method, s, status) in [
-            ("helicoid (persistent, fast path)", &ours, st.join(", ")),
-            ("(a) fresh Clarabel, default settings", &fresh, String::new()),
-            ("(b) null-space form + SVD basis", &nsp, String::new()),
+        let newton_mean = newton.iter().map(|&k| k as f64).sum::<f64>() / newton.len() as f64;
+        let newton_max = newton.iter().copied().max().unwrap_or(0);
+        for (method, s, steps, answered) in [
+            (
+                "helicoid (fast path, exact path, Clarabel)",
+                &ours,
+                format!("{newton_mean:.2} / {newton_max}"),
+                table(paths),
+            ),
+            (
+                "helicoid, exact path off (Clarabel as the allocator runs it)",
+                &cl,
+                String::new(),
+                table(paths_cl),
+            ),
+            (
+                "(a) fresh Clarabel, default settings",
+                &fresh,
+                String::new(),
+                String::new(),
+            ),
+            ("(b) null-space form + SVD basis", &nsp, String::new(), String::new()),
         ] {
             println!(
-                "| {name} | {method} | {:.2} | {:.2} | {:.1} | {:.1} / {} | {status} |",
+                "| {name} | {method} | {:.2} | {:.2} | {:.1} | {:.1} / {} | {steps} | {answered} |",
                 s.p50, s.p99, s.max, s.iters_mean, s.iters_max
             );
         }
         summary.push((
             name,
-            fresh.p99 / ours.p99,
-            nsp.p99 / ours.p99,
             fresh.p50 / ours.p50,
+            fresh.p99 / ours.p99,
+            cl.p50 / ours.p50,
+            cl.p99 / ours.p99,
+            nsp.p99 / ours.p99,
             worst_disagreement,
         ));
     }
     println!("\nratios (baseline / helicoid)");
-    println!("| set | (a) p50 | (a) p99 | (b) p99 | max force difference to (a), N |");
-    println!("|---|---|---|---|---|");
-    for (name, a99, b99, a50, d) in summary {
-        println!("| {name} | {a50:.1}x | {a99:.1}x | {b99:.1}x | {d:.1e} |");
+    println!("| set | (a) p50 | (a) p99 | exact path off p50 | exact path off p99 | (b) p99 | max force difference to (a), N |");
+    println!("|---|---|---|---|---|---|---|");
+    for (name, a50, a99, c50, c99, b99, d) in summary {
+        println!("| {name} | {a50:.1}x | {a99:.1}x | {c50:.1}x | {c99:.1}x | {b99:.1}x | {d:.1e} |");
+    }
+}
+
+/// Which path answered: the field (fast path), the exact path, Clarabel (primary or
+/// degraded), or a fallback (named by its status).
+fn path(r: &helicoid_qp::Report) -> &'static str {
+    match r.stage {
+        Stage::Fallback => r.status.as_str(),
+        stage => stage.as_str(),
     }
 }

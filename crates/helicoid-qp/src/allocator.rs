@@ -2,6 +2,7 @@
 
 use crate::cone;
 use crate::config::{AllocatorConfig, ConfigError};
+use crate::exact::{DualNewton, Kkt};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -26,7 +27,8 @@ pub enum Status {
     /// The equilibrating forces already satisfied every cone and limit: they are the
     /// optimum, and the solver was not called.
     FastPath,
-    /// The conic program was solved: equilibrium, cones and limits hold.
+    /// The program's optimum was found (by the exact path or Clarabel):
+    /// equilibrium, cones and limits hold.
     Solved,
     /// The demand was infeasible (certified by the solver) or the stance set
     /// degenerate: every cone and limit holds, the wrench is met as well as the
@@ -65,12 +67,29 @@ impl Status {
 pub enum Stage {
     /// The closed form alone.
     Field,
-    /// Minimum interaction norm with the wrench as an equality.
+    /// The fast exact path: the dual's Newton solution, certified by its KKT
+    /// conditions (see [`crate::exact`]).
+    Exact,
+    /// Minimum interaction norm with the wrench as an equality, solved by Clarabel.
     Primary,
     /// Weighted wrench error, always feasible.
     Degraded,
     /// A fallback after a failed or late solve: the iterate, or clipped forces.
     Fallback,
+}
+
+impl Stage {
+    /// Stable snake_case name: "field", "exact", "clarabel" (the primary program),
+    /// "degraded" or "fallback".
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Stage::Field => "field",
+            Stage::Exact => "exact",
+            Stage::Primary => "clarabel",
+            Stage::Degraded => "degraded",
+            Stage::Fallback => "fallback",
+        }
+    }
 }
 
 /// The summary of one allocation: small and `Copy`.
@@ -84,6 +103,11 @@ pub struct Report {
     pub solver_status: Option<SolverStatus>,
     /// Interior-point iterations, both stages together.
     pub iterations: u32,
+    /// Newton steps of the exact path (0 when it did not run).
+    pub newton_steps: u32,
+    /// The exact path's certificate, when it ran: its figures say how close it came
+    /// when it was not certified and Clarabel answered instead.
+    pub exact: Option<Kkt>,
     /// Wall time of the whole allocation, µs.
     pub solve_time_us: f64,
     /// w − G F: the part of the demanded wrench the forces do not produce.
@@ -150,8 +174,11 @@ pub enum SetupError {
     Solver(String),
 }
 
-/// Entries per force column of A: 1 force row, 3 moment rows, 2 limit rows, 3 cone rows.
-const PER_COLUMN: usize = 9;
+/// Entries of A per contact. The variables are the contact-frame components
+/// y_i = (t1·F_i, t2·F_i, n·F_i) (see [`cone::tangents`]): each tangential column
+/// has the 6 equality rows and its cone row (7 entries), the normal column the 6
+/// equality rows, the 2 limit rows and the cone's first row (9).
+const PER_CONTACT: usize = 23;
 
 /// One persistent Clarabel solver and the data it was built from.
 struct Program {
@@ -169,6 +196,8 @@ pub struct Allocator<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     n: usize,
     primary: Program,
     degraded: Program,
+    /// The exact path's workspace and warm start.
+    exact: DualNewton<N>,
     /// Deadline of the running solve, ns since `epoch`; read by the callbacks.
     deadline_ns: Arc<AtomicU64>,
     epoch: Instant,
@@ -200,21 +229,21 @@ const fn rows(n: usize) -> usize {
     6 + 5 * n
 }
 
-/// The column-compressed pattern of A for `n` contacts: every force column has the
-/// same nine entries whatever the contact's stance or normal; `extra` error columns
-/// (degraded stage) add −1 on the equality rows.
+/// The column-compressed pattern of A for `n` contacts, the same whatever the
+/// contacts' stance or normals: per contact the columns y_t1, y_t2 (equality rows,
+/// cone rows 1 and 2) and y_n (equality rows, limit rows, cone row 0), [`PER_CONTACT`]
+/// entries; `extra` error columns (degraded stage) add −1 on the equality rows.
 fn pattern(n: usize, extra: bool) -> (Vec<usize>, Vec<usize>) {
     let mut colptr = vec![0];
     let mut rowval = Vec::new();
     for i in 0..n {
-        for k in 0..3 {
-            rowval.push(k);
-            rowval.extend_from_slice(&[3, 4, 5]);
-            rowval.extend_from_slice(&[6 + 2 * i, 7 + 2 * i]);
-            let base = 6 + 2 * n + 3 * i;
-            rowval.extend_from_slice(&[base, base + 1, base + 2]);
+        let base = 6 + 2 * n + 3 * i;
+        for k in 1..3 {
+            rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, base + k]);
             colptr.push(rowval.len());
         }
+        rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, 6 + 2 * i, 7 + 2 * i, base]);
+        colptr.push(rowval.len());
     }
     if extra {
         for r in 0..6 {
@@ -243,7 +272,7 @@ impl Program {
             swing_rows(n, i, &mut b);
         }
         if extra {
-            a[PER_COLUMN * 3 * n..].iter_mut().for_each(|v| *v = -1.0);
+            a[PER_CONTACT * n..].iter_mut().for_each(|v| *v = -1.0);
         }
         let q = vec![0.0; nx];
         let am = CscMatrix::new(rows(n), nx, colptr, rowval, a.clone());
@@ -304,6 +333,7 @@ impl<const N: usize> Allocator<N> {
             n: contacts,
             primary,
             degraded,
+            exact: DualNewton::new(),
             deadline_ns: Arc::new(AtomicU64::new(u64::MAX)),
             epoch: Instant::now(),
         };
@@ -375,6 +405,8 @@ impl<const N: usize> Allocator<N> {
             .store(self.epoch.elapsed().as_nanos() as u64 + budget_ns, Ordering::Relaxed);
 
         let mut iterations = 0;
+        let mut newton_steps = 0;
+        let mut exact = None;
         let mut solver_status = None;
         let full = out.field.solvability.is_full();
         let fast = !self.config.friction_cones
@@ -385,24 +417,50 @@ impl<const N: usize> Allocator<N> {
                     .all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 0.0);
         let (status, stage) = if fast {
             out.forces = f_eq;
+            // λ = 0 is the optimum's multiplier.
+            self.exact.reset();
             (Status::FastPath, Stage::Field)
         } else {
             let mut outcome = None;
-            if full {
+            if full && self.config.exact.enabled {
+                let o = self.exact.solve(
+                    contacts,
+                    &out.field.centroid,
+                    &f_eq,
+                    wrench,
+                    self.config.exact.max_steps,
+                    &mut out.forces,
+                );
+                newton_steps = o.steps;
+                exact = Some(o.kkt);
+                if o.kkt.certified() {
+                    outcome = Some((Status::Solved, Stage::Exact));
+                }
+            }
+            if full && outcome.is_none() {
                 self.load(contacts, wrench, &f_eq, false);
                 let st = self.run(false, &mut iterations, &mut solver_status);
                 outcome = match st {
                     SolverStatus::Solved | SolverStatus::AlmostSolved => {
                         self.read(false, contacts, &mut out.forces);
+                        // Clarabel's multipliers of G F = w, negated, warm-start the
+                        // exact path next tick.
+                        let z = &self.primary.solver.solution.z;
+                        self.exact
+                            .set_warm(-Vector3::new(z[0], z[1], z[2]), -Vector3::new(z[3], z[4], z[5]));
                         Some((Status::Solved, Stage::Primary))
                     }
                     SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
-                    other => Some(self.fallback(other, false, contacts, &f_eq, &mut out.forces)),
+                    other => {
+                        self.exact.reset();
+                        Some(self.fallback(other, false, contacts, &f_eq, &mut out.forces))
+                    }
                 };
             }
             match outcome {
                 Some(o) => o,
                 None => {
+                    self.exact.reset();
                     self.load(contacts, wrench, &f_eq, true);
                     let st = self.run(true, &mut iterations, &mut solver_status);
                     match st {
@@ -423,7 +481,7 @@ impl<const N: usize> Allocator<N> {
         // more than its usual ~1e-7 N. A force outside by more than CLIP_TOL is clipped
         // into its cone and limits, so that the promise of `Solved` and `Degraded`
         // holds; a primary answer whose equilibrium the clip spoiled is `Degraded`.
-        let solved_stage = matches!(stage, Stage::Primary | Stage::Degraded);
+        let solved_stage = matches!(stage, Stage::Exact | Stage::Primary | Stage::Degraded);
         let mut clipped = false;
         let mut max_violation = f64::NEG_INFINITY;
         for (i, c) in contacts.iter().enumerate() {
@@ -468,6 +526,8 @@ impl<const N: usize> Allocator<N> {
             stage,
             solver_status,
             iterations,
+            newton_steps,
+            exact,
             solve_time_us: start.elapsed().as_secs_f64() * 1e6,
             residual,
             max_violation,
@@ -486,46 +546,37 @@ impl<const N: usize> Allocator<N> {
         let (a, b, q) = (&mut prog.a, &mut prog.b, &mut prog.q);
         b[..3].copy_from_slice(w.force.as_slice());
         b[3..6].copy_from_slice(w.torque.as_slice());
+        let q_scale = if degraded { eps } else { 1.0 };
         for i in 0..n {
-            let c = contacts.get(i).filter(|c| c.in_contact);
-            for k in 0..3 {
-                let col = &mut a[PER_COLUMN * (3 * i + k)..PER_COLUMN * (3 * i + k + 1)];
-                q[3 * i + k] = match c {
-                    Some(_) => -f_eq[i][k] * if degraded { eps } else { 1.0 },
-                    None => 0.0,
-                };
-                let Some(c) = c else {
-                    col.iter_mut().for_each(|v| *v = 0.0);
-                    continue;
-                };
-                let r = c.position;
-                let (n, mu) = (c.normal, c.usable_mu());
-                let (t1, t2) = cone::tangents(&n);
-                // Force rows: E. Moment rows: column k of the skew matrix of r.
-                col[0] = 1.0;
-                let skew = match k {
-                    0 => [0.0, r.z, -r.y],
-                    1 => [-r.z, 0.0, r.x],
-                    _ => [r.y, -r.x, 0.0],
-                };
-                col[1..4].copy_from_slice(&skew);
-                // Limits: s = n·F − f_min ≥ 0 and s = f_max − n·F ≥ 0.
-                col[4] = -n[k];
-                col[5] = n[k];
-                // Cone: s = (μ s n·F, t1·F, t2·F) ∈ SOC.
-                col[6] = -mu * n[k];
-                col[7] = -t1[k];
-                col[8] = -t2[k];
+            let col = &mut a[PER_CONTACT * i..PER_CONTACT * (i + 1)];
+            let qi = &mut q[3 * i..3 * i + 3];
+            let Some(c) = contacts.get(i).filter(|c| c.in_contact) else {
+                col.iter_mut().for_each(|v| *v = 0.0);
+                qi.iter_mut().for_each(|v| *v = 0.0);
+                swing_rows(n, i, b);
+                continue;
+            };
+            let (r, normal, mu) = (c.position, c.normal, c.usable_mu());
+            let (t1, t2) = cone::tangents(&normal);
+            // The frame R = (t1, t2, n) is orthonormal: ½‖F − F_eq‖² = ½‖y − Rᵀ F_eq‖².
+            for (j, t) in [t1, t2, normal].iter().enumerate() {
+                qi[j] = -q_scale * t.dot(&f_eq[i]);
+                // Equality rows: column j of G R, (t, r × t).
+                let e = &mut col[7 * j..7 * j + 6];
+                e[..3].copy_from_slice(t.as_slice());
+                e[3..].copy_from_slice(r.cross(t).as_slice());
             }
-            match c {
-                Some(c) => {
-                    b[6 + 2 * i] = -c.normal_min;
-                    b[7 + 2 * i] = c.normal_max;
-                    let base = 6 + 2 * n + 3 * i;
-                    b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
-                }
-                None => swing_rows(n, i, b),
-            }
+            // Cone: s = (μ s y_n, y_t1, y_t2) ∈ SOC; rows 1 and 2 on the tangents.
+            col[6] = -1.0;
+            col[13] = -1.0;
+            // Limits on y_n: s = y_n − f_min ≥ 0 and s = f_max − y_n ≥ 0; then cone row 0.
+            col[20] = -1.0;
+            col[21] = 1.0;
+            col[22] = -mu;
+            b[6 + 2 * i] = -c.normal_min;
+            b[7 + 2 * i] = c.normal_max;
+            let base = 6 + 2 * n + 3 * i;
+            b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
         }
     }
 
@@ -553,11 +604,13 @@ impl<const N: usize> Allocator<N> {
             &self.primary.solver.solution.x
         };
         for i in 0..N {
-            let stance = i < self.n && contacts.get(i).is_some_and(|c| c.in_contact);
-            out[i] = if stance {
-                Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2])
-            } else {
-                Vector3::zeros()
+            out[i] = match contacts.get(i).filter(|c| i < self.n && c.in_contact) {
+                // From the contact frame back to the contacts' common frame: F = R y.
+                Some(c) => {
+                    let (t1, t2) = cone::tangents(&c.normal);
+                    t1 * x[3 * i] + t2 * x[3 * i + 1] + c.normal * x[3 * i + 2]
+                }
+                None => Vector3::zeros(),
             };
         }
     }
@@ -608,8 +661,14 @@ impl<const N: usize> Allocator<N> {
         (status, Stage::Fallback)
     }
 
-    /// Clarabel's dual solution z and slacks s of the last solve of the primary
-    /// (`degraded = false`) or degraded stage, for optimality checks.
+    /// Clarabel's primal solution x, dual solution z and slacks s of the last solve of
+    /// the primary (`degraded = false`) or degraded stage, for optimality checks.
+    ///
+    /// x is in the contacts' frames: x[3i..3i + 3] = (t1·F_i, t2·F_i, n·F_i) with
+    /// (t1, t2) = [`cone::tangents`]`(n_i)` (zero for swing contacts), then, for the
+    /// degraded stage, the 6 wrench errors. Rows of z and s: the 6 equality rows
+    /// (force, moment), 2 limit rows per contact (n·F ≥ f_min, n·F ≤ f_max), then 3
+    /// cone rows per contact (μ s n·F, t1·F, t2·F).
     pub fn last_dual(&self, degraded: bool) -> (&[f64], &[f64], &[f64]) {
         let s = if degraded {
             &self.degraded.solver.solution

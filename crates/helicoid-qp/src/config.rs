@@ -42,6 +42,8 @@ pub struct AllocatorConfig {
     pub regularization: f64,
     /// Wrench-error weights of the degraded stage.
     pub priorities: WrenchPriorities,
+    /// The fast exact path tried before Clarabel.
+    pub exact: ExactConfig,
     /// Interior-point solver settings.
     pub solver: SolverConfig,
 }
@@ -53,6 +55,7 @@ impl Default for AllocatorConfig {
             time_budget_us: 500.0,
             regularization: 1e-4,
             priorities: WrenchPriorities::default(),
+            exact: ExactConfig::default(),
             solver: SolverConfig::default(),
         }
     }
@@ -98,6 +101,30 @@ impl WrenchPriorities {
             self.torque_xy,
             self.torque_z,
         ]
+    }
+}
+
+/// The fast exact path: the six-variable dual solved by semismooth Newton steps,
+/// warm-started from the previous answer, returned only when its KKT certificate
+/// holds (see [`crate::exact`]); anything it cannot certify goes to Clarabel.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExactConfig {
+    /// Try the exact path before Clarabel. `false` sends every tick the field cannot
+    /// answer to Clarabel (the reference behaviour).
+    pub enabled: bool,
+    /// Newton step cap, in [1, 100]. Each step costs one 6×6 factorisation and at
+    /// most 14 projections of every contact (about 1 µs for a hexapod here), so the
+    /// cap bounds the time the path can add before Clarabel.
+    pub max_steps: u32,
+}
+
+impl Default for ExactConfig {
+    fn default() -> Self {
+        ExactConfig {
+            enabled: true,
+            max_steps: 12,
+        }
     }
 }
 
@@ -151,6 +178,7 @@ impl AllocatorConfig {
         check("priorities.torque_xy", p.torque_xy, 1e-6, 1e6)?;
         check("priorities.force_xy", p.force_xy, 1e-6, 1e6)?;
         check("priorities.torque_z", p.torque_z, 1e-6, 1e6)?;
+        check("exact.max_steps", self.exact.max_steps as f64, 1.0, 100.0)?;
         let s = &self.solver;
         check("solver.max_iter", s.max_iter as f64, 1.0, 500.0)?;
         check("solver.tol_feas", s.tol_feas, 1e-12, 1e-2)?;

@@ -9,9 +9,12 @@
 //! ‖F_i − (n_i·F_i) n_i‖ ≤ μ_i s (n_i·F_i),  f_min,i ≤ n_i·F_i ≤ f_max,i,  F_swing = 0.
 //!
 //! When F_eq already satisfies every constraint it is the optimum and the solver is
-//! skipped ([`Status::FastPath`]). When the demand is infeasible (or the stance set
-//! degenerate), a second, always-feasible program keeps every cone and limit and
-//! minimises the weighted wrench error ([`Status::Degraded`]).
+//! skipped ([`Status::FastPath`]). Otherwise the fast exact path ([`exact`]: the
+//! six-variable dual by semismooth Newton, warm-started) answers when it can certify
+//! its answer by the KKT conditions ([`Stage::Exact`]), and Clarabel, the solver of
+//! record, answers the rest ([`Stage::Primary`]). When the demand is infeasible (or
+//! the stance set degenerate), a second, always-feasible program keeps every cone and
+//! limit and minimises the weighted wrench error ([`Status::Degraded`]).
 //!
 //! Both programs are built once in [`Allocator::new`] over a fixed pattern for all
 //! `N` contacts (swing contacts get zero rows), and only their data are overwritten
@@ -48,9 +51,10 @@
 mod allocator;
 pub mod cone;
 mod config;
+pub mod exact;
 
 pub use allocator::{
     clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, Status, CLIP_TOL, SOLVED_RESIDUAL_TOL,
 };
 pub use clarabel::solver::SolverStatus;
-pub use config::{AllocatorConfig, ConfigError, SolverConfig, WrenchPriorities};
+pub use config::{AllocatorConfig, ConfigError, ExactConfig, SolverConfig, WrenchPriorities};

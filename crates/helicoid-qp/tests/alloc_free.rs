@@ -4,7 +4,7 @@
 mod common;
 
 use helicoid::{ContactSet, Wrench};
-use helicoid_qp::{Allocation, Allocator, AllocatorConfig, Status};
+use helicoid_qp::{Allocation, Allocator, AllocatorConfig, Stage, Status};
 use nalgebra::Vector3;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -51,6 +51,8 @@ fn fast_path_allocates_nothing_and_a_solve_little() {
     cfg.time_budget_us = 1e6;
     COUNTED.with(|c| c.set(true));
     let mut alloc: Allocator = Allocator::new(&cfg).unwrap();
+    cfg.exact.enabled = false;
+    let mut clarabel_only: Allocator = Allocator::new(&cfg).unwrap();
     let mut out = Allocation::default();
     let stand = hexapod([0.6; 6]);
     let ice = hexapod([0.8, 0.15, 0.8, 0.8, 0.15, 0.8]);
@@ -59,6 +61,7 @@ fn fast_path_allocates_nothing_and_a_solve_little() {
     // Warm up both paths.
     alloc.allocate(&stand, &upright, &mut out).unwrap();
     alloc.allocate(&ice, &push, &mut out).unwrap();
+    clarabel_only.allocate(&ice, &push, &mut out).unwrap();
 
     let before = ALLOCS.load(Ordering::Relaxed);
     for k in 0..10_000 {
@@ -68,11 +71,23 @@ fn fast_path_allocates_nothing_and_a_solve_little() {
     }
     assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "the fast path allocated");
 
+    // The exact path: none either, over a drifting push so that it takes steps.
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for k in 0..10_000 {
+        let w = Wrench::new(
+            Vector3::new(0.0, 40.0 + (k % 100) as f64 * 0.2, 196.2),
+            Vector3::zeros(),
+        );
+        let r = alloc.allocate(&ice, &w, &mut out).unwrap();
+        assert_eq!((r.status, r.stage), (Status::Solved, Stage::Exact));
+    }
+    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0, "the exact path allocated");
+
     let before = ALLOCS.load(Ordering::Relaxed);
     let solves = 1000;
     for _ in 0..solves {
-        let r = alloc.allocate(&ice, &push, &mut out).unwrap();
-        assert_eq!(r.status, Status::Solved);
+        let r = clarabel_only.allocate(&ice, &push, &mut out).unwrap();
+        assert_eq!((r.status, r.stage), (Status::Solved, Stage::Primary));
     }
     let per_solve = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / solves as f64;
     println!("heap allocations per solve: {per_solve}");

@@ -1,6 +1,8 @@
 //! Optimality (KKT from Clarabel's primal and dual solution, checked against the
 //! problem rebuilt here from the contacts), property tests over random stance sets,
-//! slopes and friction, and persistent-versus-fresh agreement.
+//! slopes and friction, and persistent-versus-fresh agreement. The exact path is off
+//! where a test reads Clarabel's own solution (`tests/exact.rs` tests it against
+//! Clarabel).
 
 mod common;
 
@@ -18,18 +20,17 @@ fn relaxed() -> AllocatorConfig {
     c
 }
 
-fn tight() -> AllocatorConfig {
-    let mut c = AllocatorConfig::default();
-    c.solver.tol_feas = 1e-10;
-    c.solver.tol_gap_abs = 1e-10;
-    c.solver.tol_gap_rel = 1e-10;
-    c.solver.max_iter = 200;
-    c.time_budget_us = 1e6;
+/// Clarabel alone, at its defaults' budget relaxed.
+fn clarabel() -> AllocatorConfig {
+    let mut c = relaxed();
+    c.exact.enabled = false;
     c
 }
 
 /// KKT conditions of min ½‖F − F_eq‖² s.t. G F = w, limits, cones, rebuilt from the
-/// contacts: stationarity, dual feasibility and complementarity, to `tol`.
+/// contacts in Clarabel's variables, the contact-frame components y_i = Rᵢᵀ F_i with
+/// Rᵢ = (t1, t2, n) from `cone::tangents`: stationarity, dual feasibility and
+/// complementarity, to `tol`.
 fn check_kkt(alloc: &Allocator<CAP>, set: &ContactSet<CAP>, w: &Wrench, out: &Allocation<CAP>, tol: f64) {
     let n = alloc.contacts();
     let (x, z, _s) = alloc.last_dual(false);
@@ -40,29 +41,35 @@ fn check_kkt(alloc: &Allocator<CAP>, set: &ContactSet<CAP>, w: &Wrench, out: &Al
     let z_tq = Vector3::new(z[3], z[4], z[5]);
     let scale = 1.0 + f_eq.iter().map(|v| v.amax()).fold(0.0, f64::max);
     for (i, c) in set.iter().enumerate() {
-        let f = Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+        let y = Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
         if !c.in_contact {
-            assert!(f.norm() < tol * scale, "swing force {f:?}");
+            assert!(y.norm() < tol * scale, "swing force {y:?}");
             continue;
         }
+        let (t1, t2) = cone::tangents(&c.normal);
+        let rot = nalgebra::Matrix3::from_columns(&[t1, t2, c.normal]);
+        let f = rot * y;
         assert!((f - out.forces[i]).norm() < 1e-12 * scale);
         let (zlo, zhi) = (z[6 + 2 * i], z[7 + 2 * i]);
         let base = 6 + 2 * n + 3 * i;
         let (z0, z1, z2) = (z[base], z[base + 1], z[base + 2]);
-        let (t1, t2) = cone::tangents(&c.normal);
         let mu = c.usable_mu();
-        // Gᵀ z_eq for contact i: z_F + (skew r_i)ᵀ z_T = z_F − r_i × z_T... (skew r)ᵀ z = z × r.
-        let g_t = z_eq + z_tq.cross(&c.position);
-        let stat = (f - f_eq[i]) + g_t - c.normal * zlo + c.normal * zhi - (c.normal * (mu * z0) + t1 * z1 + t2 * z2);
+        // Column of contact i in the equality rows: G Rᵢ = [Rᵢ; skew(r_i) Rᵢ], so its
+        // transpose applied to z is Rᵢᵀ (z_F + (skew r_i)ᵀ z_T) = Rᵢᵀ (z_F + z_T × r_i).
+        let g_t = rot.transpose() * (z_eq + z_tq.cross(&c.position));
+        // Limit rows −y_n, +y_n; cone rows −(μ y_n, y_t1, y_t2).
+        let limits_and_cone = Vector3::new(-z1, -z2, -zlo + zhi - mu * z0);
+        let stat = (y - rot.transpose() * f_eq[i]) + g_t + limits_and_cone;
         assert!(stat.amax() < tol * scale, "stationarity at {i}: {stat:?}");
         // Dual feasibility: z in the dual cones (SOC is self-dual).
         assert!(zlo >= -tol && zhi >= -tol);
         assert!(z0 >= (z1 * z1 + z2 * z2).sqrt() - tol * scale, "dual cone at {i}");
         // Complementarity.
-        let fn_ = c.normal.dot(&f);
+        let fn_ = y.z;
+        assert!((fn_ - c.normal.dot(&f)).abs() < 1e-12 * scale);
         assert!((zlo * (fn_ - c.normal_min)).abs() < tol * scale * scale);
         assert!((zhi * (c.normal_max - fn_)).abs() < tol * scale * scale);
-        let sz = mu * fn_ * z0 + t1.dot(&f) * z1 + t2.dot(&f) * z2;
+        let sz = mu * fn_ * z0 + y.x * z1 + y.y * z2;
         assert!(sz.abs() < tol * scale * scale, "cone complementarity at {i}: {sz:e}");
     }
 }
@@ -83,10 +90,10 @@ fn ice_on_a_slope_needs_interaction_forces_and_is_optimal() {
     let set = contacts(&pts, &[Vector3::z(); 6], &mu, 0.0, 150.0);
     let g = nalgebra::Rotation3::new(Vector3::x() * 20f64.to_radians()) * Vector3::new(0.0, 0.0, 196.2);
     let w = Wrench::new(g, Vector3::zeros());
-    let mut alloc: Allocator<CAP> = Allocator::new(&tight()).unwrap();
+    let mut alloc: Allocator<CAP> = Allocator::new(&tight_clarabel()).unwrap();
     let mut out = Allocation::default();
     let r = alloc.allocate(&set, &w, &mut out).unwrap();
-    assert_eq!(r.status, Status::Solved, "{r:?}");
+    assert_eq!((r.status, r.stage), (Status::Solved, Stage::Primary), "{r:?}");
     assert!(r.max_violation < 1e-6, "{r:?}");
     assert!(max_rel_residual(&set, &out.forces, &w) < 1e-6);
     check_kkt(&alloc, &set, &w, &out, 1e-6);
@@ -200,7 +207,8 @@ fn degenerate_stance_goes_to_the_degraded_stage() {
 fn timeout_falls_back_inside_the_cones() {
     let set = hexapod_on(0.0, 0.2);
     let mut cfg = AllocatorConfig::default();
-    cfg.time_budget_us = 10.0; // far too short for a solve on this machine
+    cfg.exact.enabled = false; // it would answer in time
+    cfg.time_budget_us = 10.0; // far too short for a Clarabel solve on this machine
     let mut alloc: Allocator<CAP> = Allocator::new(&cfg).unwrap();
     let mut out = Allocation::default();
     let w = Wrench::new(Vector3::new(30.0, 10.0, 196.2), Vector3::new(1.0, 1.0, 2.0));
@@ -257,65 +265,6 @@ fn invalid_settings_are_refused() {
     assert!(Allocator::<CAP>::new(&cfg).is_err());
 }
 
-/// Stance patterns of a hexapod: full, tripod, ripple (4 legs), and random subsets.
-fn stance() -> impl Strategy<Value = [bool; 6]> {
-    prop_oneof![
-        Just([true; 6]),
-        Just([true, false, true, false, true, false]),
-        Just([false, true, false, true, false, true]),
-        Just([true, true, false, true, false, true]),
-        Just([false, true, true, true, true, false]),
-        prop::array::uniform6(any::<bool>()).prop_filter("three or more", |s| s.iter().filter(|b| **b).count() >= 3),
-    ]
-}
-
-#[derive(Debug)]
-struct Case {
-    set: ContactSet<CAP>,
-    w: Wrench,
-}
-
-/// Hexapod, up to 8 feet in general, with per-foot slopes up to 35°, μ in [0.2, 1.2],
-/// and a demand built from forces strictly inside the cones: feasible by construction.
-fn feasible_case() -> impl Strategy<Value = Case> {
-    (
-        stance(),
-        prop::collection::vec(
-            (
-                0.0..35f64,
-                0.0..std::f64::consts::TAU,
-                0.2..1.2f64,
-                0.05..0.95f64,
-                0.0..0.95f64,
-                0.0..std::f64::consts::TAU,
-            ),
-            6,
-        ),
-        prop::array::uniform3(-0.03..0.03f64),
-    )
-        .prop_map(|(st, legs, jitter)| {
-            let mut set = ContactSet::new();
-            let mut f = [Vector3::zeros(); CAP];
-            for (i, (p, l)) in HEXAPOD.iter().zip(&legs).enumerate() {
-                let mut c = helicoid::Contact::at("foot", Vector3::from(*p) + Vector3::from(jitter) * (i as f64 - 2.5))
-                    .unwrap();
-                c.normal = slope_normal(l.0.to_radians(), l.1);
-                c.mu = l.2;
-                c.normal_min = 2.0;
-                c.normal_max = 150.0;
-                c.in_contact = st[i];
-                f[i] = if st[i] {
-                    inside_force(&c, l.3, l.4, l.5)
-                } else {
-                    Vector3::zeros()
-                };
-                set.push(c).unwrap();
-            }
-            let w = set.resultant(&f);
-            Case { set, w }
-        })
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
 
@@ -323,7 +272,7 @@ proptest! {
     fn feasible_demands_are_met_inside_the_cones(case in feasible_case(), sized in any::<bool>()) {
         // Programs built for the capacity (8) or for the hexapod's six legs.
         let mut alloc: Allocator<CAP> =
-            if sized { Allocator::with_contacts(&relaxed(), 6).unwrap() } else { Allocator::new(&relaxed()).unwrap() };
+            if sized { Allocator::with_contacts(&clarabel(), 6).unwrap() } else { Allocator::new(&clarabel()).unwrap() };
         let mut out = Allocation::default();
         let r = alloc.allocate(&case.set, &case.w, &mut out).unwrap();
         prop_assert!(matches!(r.status, Status::FastPath | Status::Solved), "{:?}", r);
@@ -358,16 +307,19 @@ proptest! {
     }
 
     /// One allocator updated in place across a sequence of problems agrees with an
-    /// allocator built fresh for each.
+    /// allocator built fresh for each (Clarabel updated in place; the exact path
+    /// warm-started from the previous answer against a cold one).
     #[test]
-    fn persistent_solver_matches_a_fresh_one(cases in prop::collection::vec(feasible_case(), 4), lateral in prop::collection::vec(-80.0..80.0f64, 4)) {
-        let mut persistent: Allocator<CAP> = Allocator::new(&tight()).unwrap();
+    fn persistent_solver_matches_a_fresh_one(cases in prop::collection::vec(feasible_case(), 4), lateral in prop::collection::vec(-80.0..80.0f64, 4), exact in any::<bool>()) {
+        let mut cfg = tight_clarabel();
+        cfg.exact.enabled = exact;
+        let mut persistent: Allocator<CAP> = Allocator::new(&cfg).unwrap();
         for (case, lat) in cases.iter().zip(&lateral) {
             // Push the demand outside the field's cones so the solver runs.
             let w = Wrench::new(case.w.force + Vector3::new(*lat, 0.0, 0.0), case.w.torque);
             let (mut a, mut b) = (Allocation::default(), Allocation::default());
             let ra = persistent.allocate(&case.set, &w, &mut a).unwrap();
-            let mut fresh: Allocator<CAP> = Allocator::new(&tight()).unwrap();
+            let mut fresh: Allocator<CAP> = Allocator::new(&cfg).unwrap();
             let rb = fresh.allocate(&case.set, &w, &mut b).unwrap();
             prop_assert_eq!(ra.status, rb.status);
             for i in 0..CAP {

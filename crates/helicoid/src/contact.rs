@@ -335,6 +335,27 @@ impl Wrench {
     /// [`TORQUE_LIMIT`]. Real-time safe.
     #[inline]
     pub fn validate(&self) -> Result<(), InputError> {
+        // `|x| ≤ limit` is false for NaN and ±∞, so this one test accepts exactly the
+        // valid wrenches; the cold path finds which part fails, and how.
+        let (f, t) = (&self.force, &self.torque);
+        let valid = (f.x.abs() <= FORCE_LIMIT)
+            & (f.y.abs() <= FORCE_LIMIT)
+            & (f.z.abs() <= FORCE_LIMIT)
+            & (t.x.abs() <= TORQUE_LIMIT)
+            & (t.y.abs() <= TORQUE_LIMIT)
+            & (t.z.abs() <= TORQUE_LIMIT);
+        if valid {
+            Ok(())
+        } else {
+            self.invalid()
+        }
+    }
+
+    /// The error of a wrench that failed the test in `validate`: the first part
+    /// (force, then torque) that is not finite or is out of range.
+    #[cold]
+    #[inline(never)]
+    fn invalid(&self) -> Result<(), InputError> {
         check_vector(Site::Wrench, Field::Force, &self.force, FORCE_LIMIT)?;
         check_vector(Site::Wrench, Field::Torque, &self.torque, TORQUE_LIMIT)
     }

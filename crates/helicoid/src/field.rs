@@ -56,6 +56,26 @@ const AXES: [Vector3<f64>; 3] = [
     Vector3::new(0.0, 0.0, 1.0),
 ];
 
+/// The solvability of a set with no stance contact: nothing is reachable.
+const NO_STANCE: Solvability = Solvability::Deficient {
+    rank: 0,
+    unreachable: Unreachable {
+        force: true,
+        moment_axes: AXES,
+        moment_axis_count: 3,
+    },
+};
+
+/// The solvability of coincident contacts (or one contact): no moment about r̄.
+const COINCIDENT: Solvability = Solvability::Deficient {
+    rank: 3,
+    unreachable: Unreachable {
+        force: false,
+        moment_axes: AXES,
+        moment_axis_count: 3,
+    },
+};
+
 /// Wrench directions that no force on the stance contacts can produce.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Unreachable {
@@ -167,7 +187,8 @@ pub struct Field {
 pub struct EquilibratingOperator<const N: usize> {
     /// Stance flags copied from the set.
     stance: [bool; N],
-    /// Offsets d_i = r_i − r̄ of stance contacts (unused for swing contacts).
+    /// Offsets d_i = r_i − r̄ of stance contacts (zero for swing contacts and the
+    /// unused capacity).
     d: [Vector3<f64>; N],
     len: usize,
     n: usize,
@@ -184,125 +205,59 @@ impl<const N: usize> EquilibratingOperator<N> {
     /// Prepares the operator for the stance contacts of `set`. Real-time safe: no
     /// allocation, O(n); the symmetric eigen-decomposition of I runs only for
     /// ill-conditioned sets.
-    #[inline]
+    // Always inlined, like `forces`: for a small capacity the loops over it unroll and
+    // the operator stays in registers between `new` and `forces`, with no copy of the
+    // offsets into the returned value (that copy alone measured ~15 % of new + forces
+    // for n = 6).
+    #[inline(always)]
     pub fn new(set: &ContactSet<N>) -> Self {
         let contacts = set.as_slice();
-        let mut stance = [false; N];
-        let mut d = [Vector3::zeros(); N];
+        let len = contacts.len();
         let mut sum = Vector3::zeros();
         let mut n = 0usize;
-        for (i, c) in contacts.iter().enumerate() {
+        for c in contacts {
             if c.in_contact {
-                stance[i] = true;
-                d[i] = c.position;
                 sum += c.position;
                 n += 1;
             }
         }
-        let mut op = EquilibratingOperator {
+        let nf = n as f64;
+        // Without stance contacts the centroid and the spread are zero, not 0/0.
+        let centroid = if n == 0 { Vector3::zeros() } else { sum / nf };
+        // n I = Σ (|d|² E − d dᵀ), accumulated as the symmetric matrix S = Σ d dᵀ. The
+        // loop is bounded by the capacity so that it unrolls for small N; it stops at
+        // the set's length, and swing contacts and the unused capacity keep d = 0.
+        let mut stance = [false; N];
+        let mut d = [Vector3::zeros(); N];
+        let (mut sxx, mut sxy, mut sxz, mut syy, mut syz, mut szz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for i in 0..N {
+            if i >= len {
+                break;
+            }
+            if contacts[i].in_contact {
+                let v = contacts[i].position - centroid;
+                stance[i] = true;
+                d[i] = v;
+                sxx += v.x * v.x;
+                sxy += v.x * v.y;
+                sxz += v.x * v.z;
+                syy += v.y * v.y;
+                syz += v.y * v.z;
+                szz += v.z * v.z;
+            }
+        }
+        let spread = ((sxx + syy + szz) / nf.max(1.0)).sqrt();
+        let (inv_n_i, solvability) = moment_block_inverse(n, &centroid, spread, [sxx, sxy, sxz, syy, syz, szz]);
+        EquilibratingOperator {
             stance,
             d,
-            len: contacts.len(),
+            len,
             n,
-            centroid: Vector3::zeros(),
-            inv_n_i: Matrix3::zeros(),
-            spread: 0.0,
-            solvability: Solvability::Full,
-        };
-        if n == 0 {
-            op.solvability = Solvability::Deficient {
-                rank: 0,
-                unreachable: Unreachable {
-                    force: true,
-                    moment_axes: AXES,
-                    moment_axis_count: 3,
-                },
-            };
-            return op;
+            centroid,
+            inv_n_i: symmetric(inv_n_i),
+            spread,
+            solvability,
         }
-        let nf = n as f64;
-        let centroid = sum / nf;
-        // n I = Σ (|d|² E − d dᵀ), accumulated as the symmetric matrix S = Σ d dᵀ.
-        let (mut sxx, mut sxy, mut sxz, mut syy, mut syz, mut szz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-        for i in 0..op.len {
-            if op.stance[i] {
-                let d = op.d[i] - centroid;
-                op.d[i] = d;
-                sxx += d.x * d.x;
-                sxy += d.x * d.y;
-                sxz += d.x * d.z;
-                syy += d.y * d.y;
-                syz += d.y * d.z;
-                szz += d.z * d.z;
-            }
-        }
-        op.centroid = centroid;
-        let tr = sxx + syy + szz;
-        op.spread = (tr / nf).sqrt();
-        // n I: a = syy+szz, d = sxx+szz, f = sxx+syy; off-diagonals −S.
-        let (a, b, c, d, e, f) = (syy + szz, -sxy, -sxz, sxx + szz, -syz, sxx + syy);
-        let trace = 2.0 * tr; // trace(n I)
-        let length_floor = LENGTH_TOLERANCE * centroid.norm().max(1.0);
-        if op.spread <= length_floor {
-            // Coincident contacts (or one contact): moments about r̄ are unreachable.
-            op.solvability = Solvability::Deficient {
-                rank: 3,
-                unreachable: Unreachable {
-                    force: false,
-                    moment_axes: AXES,
-                    moment_axis_count: 3,
-                },
-            };
-            return op;
-        }
-        // Cofactors of the symmetric matrix [[a b c] [b d e] [c e f]].
-        let (ca, cb, cc) = (d * f - e * e, c * e - b * f, b * e - c * d);
-        let (cd, ce, cf) = (a * f - c * c, b * c - a * e, a * d - b * b);
-        let det = a * ca + b * cb + c * cc;
-        // λ_min/λ_max ≥ 4 det / trace³ for a symmetric positive semi-definite 3×3
-        // matrix; when the bound passes, the adjugate inverse is accurate.
-        if det > 0.0 && 4.0 * det >= CONDITION_LIMIT * trace * trace * trace {
-            op.inv_n_i = Matrix3::new(ca, cb, cc, cb, cd, ce, cc, ce, cf) / det;
-            return op;
-        }
-        op.deficient_inverse(
-            Matrix3::new(a, b, c, b, d, e, c, e, f),
-            length_floor * length_floor * nf,
-        );
-        op
-    }
-
-    /// Truncated pseudo-inverse of n I by its eigen-decomposition.
-    fn deficient_inverse(&mut self, n_i: Matrix3<f64>, abs_floor: f64) {
-        let eig = SymmetricEigen::new(n_i);
-        let lmax = eig.eigenvalues.amax();
-        let floor = (CONDITION_LIMIT * lmax).max(abs_floor);
-        let mut inv = Matrix3::zeros();
-        let mut axes = [Vector3::zeros(); 3];
-        let mut count = 0u8;
-        for k in 0..3 {
-            let v: Vector3<f64> = eig.eigenvectors.column(k).into();
-            let lambda = eig.eigenvalues[k];
-            if lambda > floor {
-                inv += v * v.transpose() / lambda;
-            } else {
-                axes[count as usize] = v;
-                count += 1;
-            }
-        }
-        self.inv_n_i = inv;
-        self.solvability = if count == 0 {
-            Solvability::Full
-        } else {
-            Solvability::Deficient {
-                rank: 6 - count,
-                unreachable: Unreachable {
-                    force: false,
-                    moment_axes: axes,
-                    moment_axis_count: count,
-                },
-            }
-        };
     }
 
     /// Number of stance contacts n.
@@ -333,13 +288,12 @@ impl<const N: usize> EquilibratingOperator<N> {
 
     /// Writes the minimum-norm forces F_i = Q/n + ω × d_i for `w` into `out` (zeros for
     /// swing contacts) without validating `w`. Real-time safe.
-    #[inline]
+    // Always inlined: see `new`. The loop is bounded by the capacity (it unrolls for
+    // small N) and writes every slot of `out`, zero past the set's length.
+    #[inline(always)]
     pub fn forces_unchecked(&self, w: &Wrench, out: &mut Forces<N>) -> Vector3<f64> {
         let omega = self.omega(w);
-        if self.n == 0 {
-            *out = [Vector3::zeros(); N];
-            return omega;
-        }
+        // Not finite without stance contacts, but then unused: every slot is zero.
         let q = w.force / self.n as f64;
         for i in 0..N {
             out[i] = if self.stance[i] {
@@ -353,7 +307,8 @@ impl<const N: usize> EquilibratingOperator<N> {
 
     /// The minimum-norm forces for `w` into `out` and the field's rotation ω, without
     /// the screw axis and residual: the leanest validated call. Real-time safe.
-    #[inline]
+    // Always inlined: see `new`.
+    #[inline(always)]
     pub fn forces(&self, w: &Wrench, out: &mut Forces<N>) -> Result<Vector3<f64>, InputError> {
         w.validate()?;
         Ok(self.forces_unchecked(w, out))
@@ -449,6 +404,88 @@ impl<const N: usize> EquilibratingOperator<N> {
         }
         Ok(())
     }
+}
+
+/// The upper triangle [i00, i01, i02, i11, i12, i22] of the symmetric (n I)⁺, and
+/// the solvability, from n, r̄, the spread √trace(I) and the upper triangle
+/// [sxx, sxy, sxz, syy, syz, szz] of S = Σ d dᵀ. Returned as plain values (not a
+/// `Matrix3` written by the cold eigen-decomposition call) so that the inlined
+/// well-conditioned path keeps them in registers.
+#[inline(always)]
+fn moment_block_inverse(n: usize, centroid: &Vector3<f64>, spread: f64, s: [f64; 6]) -> ([f64; 6], Solvability) {
+    let [sxx, sxy, sxz, syy, syz, szz] = s;
+    // n I: a = syy+szz, d = sxx+szz, f = sxx+syy; off-diagonals −S.
+    let (a, b, c, d, e, f) = (syy + szz, -sxy, -sxz, sxx + szz, -syz, sxx + syy);
+    let trace = 2.0 * (sxx + syy + szz); // trace(n I)
+    let length_floor = LENGTH_TOLERANCE * centroid.norm().max(1.0);
+    if spread <= length_floor {
+        // No stance contact: nothing is reachable. Coincident contacts (or one
+        // contact): moments about r̄ are unreachable.
+        return ([0.0; 6], if n == 0 { NO_STANCE } else { COINCIDENT });
+    }
+    // Cofactors of the symmetric matrix [[a b c] [b d e] [c e f]].
+    let (ca, cb, cc) = (d * f - e * e, c * e - b * f, b * e - c * d);
+    let (cd, ce, cf) = (a * f - c * c, b * c - a * e, a * d - b * b);
+    let det = a * ca + b * cb + c * cc;
+    // λ_min/λ_max ≥ 4 det / trace³ for a symmetric positive semi-definite 3×3
+    // matrix; when the bound passes, the adjugate inverse is accurate.
+    if det > 0.0 && 4.0 * det >= CONDITION_LIMIT * trace * trace * trace {
+        return (
+            [ca / det, cb / det, cc / det, cd / det, ce / det, cf / det],
+            Solvability::Full,
+        );
+    }
+    let (m, count, axes) = deficient_inverse(
+        Matrix3::new(a, b, c, b, d, e, c, e, f),
+        length_floor * length_floor * n as f64,
+    );
+    let solvability = if count == 0 {
+        Solvability::Full
+    } else {
+        Solvability::Deficient {
+            rank: 6 - count,
+            unreachable: Unreachable {
+                force: false,
+                moment_axes: axes,
+                moment_axis_count: count,
+            },
+        }
+    };
+    // Σ v vᵀ/λ is exactly symmetric (v_i v_j = v_j v_i): its upper triangle is all of it.
+    (
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)], m[(1, 1)], m[(1, 2)], m[(2, 2)]],
+        solvability,
+    )
+}
+
+/// The symmetric 3×3 matrix with upper triangle [i00, i01, i02, i11, i12, i22].
+#[inline(always)]
+fn symmetric(u: [f64; 6]) -> Matrix3<f64> {
+    Matrix3::new(u[0], u[1], u[2], u[1], u[3], u[4], u[2], u[4], u[5])
+}
+
+/// Truncated pseudo-inverse of n I by its eigen-decomposition, the number of
+/// eigenvalues at or below the floor and their eigenvectors.
+#[cold]
+#[inline(never)]
+fn deficient_inverse(n_i: Matrix3<f64>, abs_floor: f64) -> (Matrix3<f64>, u8, [Vector3<f64>; 3]) {
+    let eig = SymmetricEigen::new(n_i);
+    let lmax = eig.eigenvalues.amax();
+    let floor = (CONDITION_LIMIT * lmax).max(abs_floor);
+    let mut inv = Matrix3::zeros();
+    let mut axes = [Vector3::zeros(); 3];
+    let mut count = 0u8;
+    for k in 0..3 {
+        let v: Vector3<f64> = eig.eigenvectors.column(k).into();
+        let lambda = eig.eigenvalues[k];
+        if lambda > floor {
+            inv += v * v.transpose() / lambda;
+        } else {
+            axes[count as usize] = v;
+            count += 1;
+        }
+    }
+    (inv, count, axes)
 }
 
 /// The equilibrating field of `w` on the stance contacts of `set`: the minimum-norm

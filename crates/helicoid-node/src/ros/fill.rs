@@ -328,6 +328,7 @@ impl DiagnosticsBuilder {
             .iter()
             .map(|s| kv(s.as_str(), stats.status_counts[*s as usize]))
             .collect();
+        values.push(kv("solved by the exact path", stats.exact_answers));
         values.push(kv("last status", latest.status.as_str()));
         values.push(kv("last iterations", latest.iterations));
         values.push(kv("last solve time (µs)", fmt_f(latest.solve_time_us)));
