@@ -1325,7 +1325,8 @@ def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
     """(b) 20 default-QoS subscribers in 4 processes (at nice 10) come and go for 20 s (one
     destroyed and one created every 0.2 s per process, every participant replaced every ~4
     s) beside a healthy one: the ROS thread publishes >= 95 % of the ticks every second, >= 95 %
-    of them arrive over the run and >= 90 % in nine seconds of ten, the loop keeps its rate,
+    of them arrive over the run, >= 25 % every second and >= 70 % in nine seconds of ten,
+    the loop keeps its rate,
     no publish errors, the node's RSS bounded."""
     domain, churn_s = 180, 20.0
     bare = start_bare(tmp_path)
@@ -1392,7 +1393,12 @@ def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
     assert not low_pub, f"during the churn the ROS thread published below 95 % of the ticks in {len(low_pub)} second(s): {low_pub}"
     delivered = sum(r[1] for r in rows) / sum(r[5] * max(r[0], 1) for r in rows)
     assert delivered >= 0.95, f"during the churn only {delivered:.3f} of the published messages arrived"
-    low = [r for r in rows if r[1] < 0.9 * r[5] * max(r[0], 1)]
-    assert len(low) <= len(rows) // 10, f"during the churn below 90 % delivered in {len(low)} of {len(rows)} seconds: {low}"
+    # Per second the healthy subscriber process competes for the 2 cores with the four
+    # churning ones: single seconds were measured at 41-97 % (README). A stalled writer
+    # (the bug this guards against) delivers nothing for seconds on end.
+    stalled = [r for r in rows if r[1] < 0.25 * r[5] * max(r[0], 1)]
+    assert not stalled, f"during the churn below 25 % delivered in {len(stalled)} second(s): {stalled}"
+    low = [r for r in rows if r[1] < 0.7 * r[5] * max(r[0], 1)]
+    assert len(low) <= len(rows) // 10, f"during the churn below 70 % delivered in {len(low)} of {len(rows)} seconds: {low}"
     assert rss[-1][1] - rss[0][1] < 20_000, rss
     assert "panicked" not in log
