@@ -36,8 +36,11 @@ use crate::params::{self, ParamError, Range, Spec};
 /// How often the services are polled: a set takes effect within this plus one loop tick.
 pub const PARAM_POLL: Duration = Duration::from_millis(2);
 
-/// Longest a reply waits for this side to discover the client's reply reader.
-pub const REPLY_WAIT: Duration = Duration::from_secs(1);
+/// Longest a reply waits for this side to discover the client's reply reader. Generous:
+/// on a loaded 2-core machine discovery can take longer than a second (a fresh-clone
+/// test run under load timed out waiting for a `list_parameters` reply with a 1 s wait
+/// here); it holds only that reply, never the thread.
+pub const REPLY_WAIT: Duration = Duration::from_secs(5);
 
 /// One service: its server, its reply topic and the replies waiting for their reader.
 struct Service<Req, Resp>
