@@ -140,14 +140,14 @@ mod tests {
     /// What the child prints once it publishes.
     const READY: &str = "helicoid-ipc-child-ready";
 
-    /// Not a test of its own: run by [`dead_publisher`] in a child process (this same test
-    /// binary) with [`CHILD_PREFIX`] set, it creates a contact-state publisher, publishes one
-    /// sample, prints [`READY`] and waits to be killed. Without the variable it returns.
+    /// Not a test of its own, hence ignored in a normal run: [`dead_publisher`] runs it in a
+    /// child process (this same test binary, `--ignored`) with [`CHILD_PREFIX`] set; it
+    /// creates a contact-state publisher, publishes one sample, prints [`READY`] and waits to
+    /// be killed.
     #[test]
+    #[ignore = "the child process of dead_publisher, started by it"]
     fn child_process_publisher() {
-        let Ok(prefix) = std::env::var(CHILD_PREFIX) else {
-            return;
-        };
+        let prefix = std::env::var(CHILD_PREFIX).expect("run by dead_publisher, which sets the prefix");
         let publisher = ContactStatePublisher::new(&ServiceConfig::contact_state().prefix(prefix)).unwrap();
         let mut s = ContactState::standing_hexapod(4.4);
         s.sequence = 1;
@@ -162,6 +162,7 @@ mod tests {
         let mut child = Command::new(std::env::current_exe().unwrap())
             .args([
                 "--exact",
+                "--ignored",
                 "cleanup::tests::child_process_publisher",
                 "--nocapture",
                 "--test-threads=1",

@@ -215,7 +215,11 @@ fn timeout_falls_back_inside_the_cones() {
     let r = alloc.allocate(&set, &w, &mut out).unwrap();
     assert_eq!(r.status, Status::Timeout, "{r:?}");
     assert!(r.max_violation <= 1e-6, "{r:?}");
-    assert!(r.solve_time_us < 5000.0);
+    // The budget cut the solve short: fewer iterations than the same solve given time.
+    let mut full: Allocator<CAP> = Allocator::new(&clarabel()).unwrap();
+    let f = full.allocate(&set, &w, &mut Allocation::default()).unwrap();
+    assert_eq!(f.status, Status::Solved, "{f:?}");
+    assert!(r.iterations < f.iterations, "{r:?} against {f:?}");
 }
 
 #[test]
