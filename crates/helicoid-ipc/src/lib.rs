@@ -2,9 +2,9 @@
 //!
 //! A state estimator or simulator publishes [`ContactState`] (contacts + desired body wrench) on
 //! the service [`DEFAULT_CONTACT_STATE_SERVICE`]; the 1 kHz force-allocation node reads the
-//! newest sample each tick with [`ContactStateSubscriber::latest`] and mirrors its result as
-//! [`ForceSetpoints`] on [`DEFAULT_FOOT_FORCES_SERVICE`] for local zero-copy consumers. Python
-//! programs use `python/helicoid_ipc` (ctypes structures with the same layout and type names,
+//! newest sample each tick with [`LatestSubscriber::latest`] (a [`ContactStateSubscriber`]) and
+//! mirrors its result as [`ForceSetpoints`] on [`DEFAULT_FOOT_FORCES_SERVICE`] for local
+//! zero-copy consumers. Python programs use `python/helicoid_ipc` (ctypes structures with the same layout and type names,
 //! the same service settings).
 //!
 //! ```no_run

@@ -30,9 +30,9 @@ use std::fmt;
 use sha2::{Digest, Sha256};
 
 /// `type_description_interfaces/msg/FieldType` ids of the base types. An array of a base
-/// type adds [`ARRAY`](field_type::ARRAY), a bounded sequence
-/// [`BOUNDED_SEQUENCE`](field_type::BOUNDED_SEQUENCE), an unbounded sequence
-/// [`UNBOUNDED_SEQUENCE`](field_type::UNBOUNDED_SEQUENCE).
+/// type adds [`ARRAY`], a bounded sequence
+/// [`BOUNDED_SEQUENCE`], an unbounded sequence
+/// [`UNBOUNDED_SEQUENCE`].
 pub mod field_type {
     /// A nested message type.
     pub const NESTED_TYPE: u8 = 1;

@@ -35,7 +35,7 @@ pub enum ScenarioError {
     /// A value the core rejects; names the contact and the field.
     #[error("{where_}{source}")]
     Invalid {
-        /// "contacts[i] (name): " or "".
+        /// `"contacts[i] (name): "` or `""`.
         where_: String,
         /// The error.
         source: InputError,

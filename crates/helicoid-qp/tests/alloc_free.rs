@@ -47,8 +47,10 @@ fn hexapod(mu: [f64; 6]) -> ContactSet {
 /// One test function: the counter is global, so nothing else may run beside it.
 #[test]
 fn fast_path_allocates_nothing_and_a_solve_little() {
-    let mut cfg = AllocatorConfig::default();
-    cfg.time_budget_us = 1e6;
+    let mut cfg = AllocatorConfig {
+        time_budget_us: 1e6,
+        ..AllocatorConfig::default()
+    };
     COUNTED.with(|c| c.set(true));
     let mut alloc: Allocator = Allocator::new(&cfg).unwrap();
     cfg.exact.enabled = false;

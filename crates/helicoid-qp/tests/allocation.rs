@@ -15,9 +15,10 @@ use proptest::prelude::*;
 /// Default settings with a budget large enough for a loaded test machine: these
 /// tests are about answers, not time.
 fn relaxed() -> AllocatorConfig {
-    let mut c = AllocatorConfig::default();
-    c.time_budget_us = 1e6;
-    c
+    AllocatorConfig {
+        time_budget_us: 1e6,
+        ..AllocatorConfig::default()
+    }
 }
 
 /// Clarabel alone, at its defaults' budget relaxed.
@@ -110,8 +111,8 @@ fn ice_on_a_slope_needs_interaction_forces_and_is_optimal() {
         assert!((out.utilization[i] - 1.0).abs() < 1e-4, "{}", out.utilization[i]);
     }
     // The equilibrating part of the answer is the field; the interaction part moved it.
-    for i in 0..6 {
-        assert!((out.equilibrating[i] - f_eq[i]).norm() < 1e-6);
+    for (e, f) in out.equilibrating.iter().zip(&f_eq) {
+        assert!((e - f).norm() < 1e-6);
     }
     assert!(out.interaction.iter().map(|v| v.norm()).sum::<f64>() > 1.0);
     // Standing upright on the same feet: the field is inside every cone.
@@ -264,8 +265,10 @@ fn more_contacts_than_the_programs_hold_is_an_error() {
 
 #[test]
 fn invalid_settings_are_refused() {
-    let mut cfg = AllocatorConfig::default();
-    cfg.time_budget_us = f64::NAN;
+    let cfg = AllocatorConfig {
+        time_budget_us: f64::NAN,
+        ..AllocatorConfig::default()
+    };
     assert!(Allocator::<CAP>::new(&cfg).is_err());
 }
 
