@@ -10,4 +10,4 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 cargo build --release --locked -p helicoid-node --bin helicoid --example soak_publisher
 VENV="$("$ROOT/launch_scripts/setup_venv.sh")"
-PYTHONPATH="$ROOT/python${PYTHONPATH:+:$PYTHONPATH}" exec "$VENV/bin/python" -m helicoid_soak "$@"
+exec "$VENV/bin/python" -m helicoid_soak "$@"   # helicoid_soak: installed (editable) in the venv

@@ -1,13 +1,10 @@
 #!/usr/bin/env python3
-"""Entry point of the reference simulator: `python sim/run.py --help`."""
-import os
+"""Entry point of the reference simulator: `python sim/run.py --help` (the same as
+`helicoid-sim`). Run it with the venv's python: launch_scripts/setup_venv.sh
+sim/requirements.txt installs helicoid_sim and the clients of python/ there (editable)."""
 import sys
 
-_HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, _HERE)
-sys.path.insert(0, os.path.join(os.path.dirname(_HERE), "python"))
-
-from helicoid_sim.cli import main  # noqa: E402
+from helicoid_sim.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -35,10 +35,9 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "python"))
+import helicoid_ipc as hi
 
-import helicoid_ipc as hi  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 BIN = ROOT / "target" / "release" / "helicoid"
 CONFIG = (ROOT / "config" / "hexapod.yaml").read_text()
@@ -186,8 +185,7 @@ def _subscriber_cmd(domain, count, timeout, extra):
 def subscriber(domain, count, timeout, extra=()):
     """The Cyclone DDS subscriber CLI (python -m helicoid_dds.subscribe_foot_forces), stdout and
     stderr piped (read them with communicate())."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
-    return subprocess.Popen(_subscriber_cmd(domain, count, timeout, extra), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(_subscriber_cmd(domain, count, timeout, extra), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 class LineProc:
@@ -249,13 +247,12 @@ def dds_subscriber(tmp_path, name, domain, count, timeout, extra=(), netns=None,
     cmd = _subscriber_cmd(domain, count, timeout, extra)
     if netns:
         cmd = ["ip", "netns", "exec", netns, *cmd]
-    return LineProc(tmp_path, name, cmd, env=dict(os.environ, PYTHONPATH=str(ROOT / "python"), **(env or {})))
+    return LineProc(tmp_path, name, cmd, env=dict(os.environ, **(env or {})))
 
 
 def helper(tmp_path, name, mode, *args):
     """This file run as a script in `mode` (publish / mirror / bareloop), as a LineProc."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "python"))
-    return LineProc(tmp_path, name, [sys.executable, str(Path(__file__).resolve()), mode, *map(str, args)], env=env)
+    return LineProc(tmp_path, name, [sys.executable, str(Path(__file__).resolve()), mode, *map(str, args)])
 
 
 def stop_all(*procs):

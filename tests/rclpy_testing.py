@@ -59,10 +59,7 @@ import threading
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "python"))
-
-import helicoid_ros  # noqa: E402
+import helicoid_ros
 
 # ----------------------------------------------------------------------------------------------
 # Helpers for the tests
@@ -74,7 +71,6 @@ def ros_env(domain, localhost=True, extra=None):
     LOCALHOST unless localhost is False), plus `extra` (None values remove a variable)."""
     e = helicoid_ros.env(domain_id=domain, localhost=localhost)
     e.pop("ROS_LOCALHOST_ONLY", None)
-    e["PYTHONPATH"] = str(ROOT / "python")
     for k, v in (extra or {}).items():
         if v is None:
             e.pop(k, None)

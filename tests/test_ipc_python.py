@@ -25,12 +25,11 @@ from pathlib import Path
 
 import pytest
 
+import iceoryx2 as iox2
+
+import helicoid_ipc as hi
+
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "python"))
-
-import iceoryx2 as iox2  # noqa: E402
-
-import helicoid_ipc as hi  # noqa: E402
 
 CRATE = REPO / "crates" / "helicoid-ipc"
 EXAMPLES_DIR = Path(
@@ -465,12 +464,11 @@ def test_python_example_publisher_to_rust(examples, names, procs):
         "--seconds", "60",
     ])
     echo.wait_event(lambda e: e["event"] == "ready", timeout=15)
-    env = dict(os.environ, PYTHONPATH=str(REPO / "python"))
     pub = procs([
         sys.executable, "-m", "helicoid_ipc.example_publisher",
         "--rate", "200", "--seconds", "1",
         "--prefix", names["prefix"], "--service", names["state"],
-    ], env=env)
+    ])
     events = [echo.wait_event(lambda e: e["event"] == "sample", timeout=15) for _ in range(count)]
     assert pub.wait_exit(timeout=20) == 0
     seqs = [e["sequence"] for e in events]

@@ -11,10 +11,9 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "python"))
+import helicoid_ros
 
-import helicoid_ros  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 DOMAIN = 100 + os.getpid() % 100
 # rclpy's Node() imports lark 0.12, which imports the deprecated sre_parse / sre_constants.

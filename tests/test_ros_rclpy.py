@@ -47,8 +47,8 @@ from bisect import bisect_right
 
 import pytest
 
-import rclpy_testing as rt  # first: puts python/ on sys.path
-import helicoid_ros  # noqa: E402
+import helicoid_ros
+import rclpy_testing as rt
 from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     FEET,
     ROOT,

@@ -35,14 +35,9 @@ pytest run by that venv's python (``launch_scripts/test_all.sh``).
 
 import os
 import random
-import sys
 import time
 
 import pytest
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "sim"))
-sys.path.insert(0, os.path.join(ROOT, "python"))
 
 try:
     import mujoco  # noqa: F401
@@ -57,12 +52,12 @@ except ImportError as e:
     pytest.fail(f"rclpy / helicoid_msgs not importable ({e}): run pytest with the venv of "
                 "`launch_scripts/setup_venv.sh` (launch_scripts/test_all.sh does)", pytrace=False)
 
-from helicoid_sim import checks  # noqa: E402
-from helicoid_sim.model import LEGS  # noqa: E402
-from helicoid_sim.node import DEFAULT_BINARY  # noqa: E402
-from helicoid_sim.runner import RunSettings, Session  # noqa: E402
-from helicoid_sim.scenarios import all_scenarios, shortened  # noqa: E402
-from helicoid_sim.transport import DdsForcesIn, RclpyForcesIn  # noqa: E402
+from helicoid_sim import checks
+from helicoid_sim.model import LEGS
+from helicoid_sim.node import DEFAULT_BINARY
+from helicoid_sim.runner import RunSettings, Session
+from helicoid_sim.scenarios import all_scenarios, shortened
+from helicoid_sim.transport import DdsForcesIn, RclpyForcesIn
 
 # DDS domains of our own, 150-160 (used nowhere else in tests/): one for the rclpy node (one
 # rclpy context per process, so every rclpy run here shares it) and one for Cyclone DDS,

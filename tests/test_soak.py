@@ -9,15 +9,13 @@ Own iceoryx2 prefix, DDS domain 161 (no other test uses it), loopback-only DDS. 
 """
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "python"))
+from helicoid_soak import Limits, Settings, soak, summary_text
 
-from helicoid_soak import Limits, Settings, soak, summary_text  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 DOMAIN = 161
 

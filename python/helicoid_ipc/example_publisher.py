@@ -1,7 +1,10 @@
 """Publishes a standing hexapod ContactState at a fixed rate.
 
-    PYTHONPATH=python python -m helicoid_ipc.example_publisher --rate 1000 --seconds 5 \
+    python -m helicoid_ipc.example_publisher --rate 1000 --seconds 5 \
         [--mass 4.4] [--service helicoid/contact_state] [--prefix IOX2_PREFIX]
+
+(or `helicoid-example-publisher ...`; the venv's python, where launch_scripts/setup_venv.sh
+installed python/ editable.)
 
 Six feet at (±0.25, ±0.15, −0.12) and (0, ±0.2, −0.12) m, normals +z, wrench (0, 0, m g);
 ``sequence`` counts from 1, ``stamp_ns`` is ``time.monotonic_ns()``. Ctrl-C stops it.

@@ -31,7 +31,8 @@ reads the RIHS01 hash from them.
     subprocess.run([helicoid_ros.python(), "script.py"], env=helicoid_ros.env(domain_id=42))
 
 Shell scripts: `source launch_scripts/ros_env.sh VENV` does the same as `env()`.
-Command line (the venv's python, python/ on sys.path): `python -m helicoid_ros [check|prefix|hashes TYPE...]`.
+Command line (the venv's python; setup_venv.sh installs python/ there, editable):
+`python -m helicoid_ros [check|prefix|hashes TYPE...]`.
 """
 
 import json

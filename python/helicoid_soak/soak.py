@@ -199,8 +199,7 @@ def run(s: Settings) -> dict:
     cfg = s.out / 'node.yaml'
     cfg.write_text(cfg_text)
     rate = config_rate(cfg_text)
-    env = dict(os.environ, PYTHONPATH=str(ROOT / 'python') + os.pathsep + os.environ.get('PYTHONPATH', ''),
-               ROS_DOMAIN_ID=str(s.domain), ROS_LOCALHOST_ONLY='1')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(s.domain), ROS_LOCALHOST_ONLY='1')
     for f in ('summary.json', 'publisher.json', 'publisher_windows.jsonl', 'listener.jsonl', 'samples.jsonl',
               'run.json'):
         (s.out / f).unlink(missing_ok=True)

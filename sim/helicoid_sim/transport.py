@@ -22,20 +22,14 @@ from __future__ import annotations
 
 import ctypes
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
 import numpy as np
 
-_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-_PY = os.path.join(_ROOT, "python")
-if _PY not in sys.path:
-    sys.path.insert(0, _PY)
-
-from helicoid_ipc import ContactState, ServiceConfig  # noqa: E402
-from helicoid_ipc.contact_state import (  # noqa: E402
+from helicoid_ipc import ContactState, ServiceConfig
+from helicoid_ipc.contact_state import (
     DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE,
 )
 
