@@ -6,11 +6,27 @@ Each test isolates itself: its own iceoryx2 prefix, DDS domain and loopback-only
 discovery; every process is stopped at the end."""
 
 import json
+import os
+import sys
 import time
 
 import pytest
 
-from helicoid_testing import FEET, Node, built, hi, state, subscriber, with_prefix  # noqa: F401 (built: autouse fixture)
+from helicoid_dds.subscribe_foot_forces import default_domain
+from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
+    ANSWERED,
+    FEET,
+    LineProc,
+    Node,
+    built,
+    hi,
+    state,
+    stop_all,
+    subscriber,
+    with_prefix,
+)
+
+WAITING = "node up, waiting for its first input (status no_input"
 
 
 def test_python_publisher_node_cyclone_subscriber(tmp_path):
@@ -78,3 +94,91 @@ def test_diagnostics_report_loop_statistics(tmp_path):
     finally:
         code, err = node.stop()
     assert code == 0, err[-3000:]
+
+
+def _wait_for_text(proc, text, timeout):
+    deadline = time.monotonic() + timeout
+    while text not in proc.text():
+        if proc.proc.poll() is not None or time.monotonic() > deadline:
+            pytest.fail(f"{proc.name}: no {text!r} within {timeout} s (exit {proc.proc.poll()}): {proc.text()[-1500:]}")
+        time.sleep(0.05)
+
+
+def _readme_subscriber(tmp_path, name, domain, *args):
+    """`python -m helicoid_dds.subscribe_foot_forces ARGS` as README's "Try it" runs it: no
+    --domain, the domain from ROS_DOMAIN_ID."""
+    cmd = [sys.executable, "-m", "helicoid_dds.subscribe_foot_forces", *map(str, args)]
+    return LineProc(tmp_path, name, cmd, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+
+
+def test_first_run_subscriber_says_the_node_waits_then_prints_answers(tmp_path):
+    """The subscriber started before any publisher, on the node's ROS_DOMAIN_ID: one line says
+    the node is up and waiting for its first input, no zero-force no_input sample is printed,
+    and once a publisher runs it prints --count answers and exits 0."""
+    node = Node(tmp_path, "first", 148)
+    sub = pub = None
+    try:
+        sub = _readme_subscriber(tmp_path, "first_sub", 148, "--count", 5, "--timeout", 90)
+        _wait_for_text(sub, WAITING, 60)
+        time.sleep(0.5)  # more no_input samples arrive meanwhile (1 kHz): none may be printed
+        assert sub.lines() == [], sub.text()[-1500:]
+        assert sub.proc.poll() is None
+        pub = hi.ContactStatePublisher(with_prefix(hi.ServiceConfig.contact_state(), node.prefix))
+        seq = 0
+        deadline = time.monotonic() + 60
+        while sub.proc.poll() is None and time.monotonic() < deadline:
+            seq += 1
+            pub.publish(state(seq))
+            time.sleep(0.002)
+        assert sub.stop() == 0, sub.text()[-2000:]
+        text = sub.text()
+        msgs = sub.lines()
+        assert len(msgs) == 5, text[-2000:]
+        assert all(m["status_name"] in ANSWERED for m in msgs), [m["status_name"] for m in msgs]
+        assert sum(m["contacts"][i]["force"]["z"] for m in msgs[-1:] for i in range(6)) == pytest.approx(196.2, abs=1e-3)
+        assert text.count(WAITING) == 1, text
+        assert "listening to /foot_forces on DDS domain 148 (loopback only)" in text
+    finally:
+        stop_all(sub)
+        if pub:
+            pub.close()
+        code, err = node.stop()
+    assert code == 0, err[-3000:]
+
+
+def test_first_run_subscriber_without_input_all_and_timeout(tmp_path):
+    """No publisher at all: with --all the no_input samples (zero forces) are printed and
+    counted; without it the subscriber times out with exit 1 and says that the node answered
+    no_input only. A subscriber on another domain says that nothing arrived."""
+    node = Node(tmp_path, "noinput", 149)
+    procs = []
+    try:
+        everything = _readme_subscriber(tmp_path, "all", 149, "--all", "--count", 3, "--timeout", 60)
+        quiet = _readme_subscriber(tmp_path, "quiet", 149, "--count", 1, "--timeout", 20)
+        elsewhere = _readme_subscriber(tmp_path, "elsewhere", 0, "--domain", 149 + 50, "--count", 1, "--timeout", 3)
+        procs = [everything, quiet, elsewhere]
+        for p in procs:
+            p.proc.wait(timeout=90)
+        msgs = everything.lines()
+        assert everything.proc.returncode == 0, everything.text()[-2000:]
+        assert len(msgs) == 3 and all(m["status_name"] == "no_input" for m in msgs), everything.text()[-2000:]
+        assert all(c["force"] == {"x": 0.0, "y": 0.0, "z": 0.0} for m in msgs for c in m["contacts"])
+        assert WAITING not in everything.text()
+        assert quiet.proc.returncode == 1, quiet.text()[-2000:]
+        assert quiet.lines() == [] and WAITING in quiet.text(), quiet.text()[-2000:]
+        assert "0 of 1 samples within 20.0 s; the node answered" in quiet.text()
+        assert "no_input only" in quiet.text()
+        assert elsewhere.proc.returncode == 1, elsewhere.text()[-2000:]
+        assert f"nothing arrived on /foot_forces on DDS domain {149 + 50}" in elsewhere.text()
+    finally:
+        stop_all(*procs)
+        code, err = node.stop()
+    assert code == 0, err[-3000:]
+
+
+def test_subscriber_domain_follows_ros_domain_id():
+    assert default_domain({}) == 0
+    assert default_domain({"ROS_DOMAIN_ID": ""}) == 0
+    assert default_domain({"ROS_DOMAIN_ID": " 42 "}) == 42
+    with pytest.raises(ValueError):
+        default_domain({"ROS_DOMAIN_ID": "forty-two"})

@@ -27,15 +27,13 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
-PYTHON_DIR = REPO / 'python'
-sys.path.insert(0, str(PYTHON_DIR))
+import helicoid_dds as hd
+from cyclonedds.internal import InvalidSample
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from helicoid_dds.subscribe_foot_forces import reader_qos
 
-import helicoid_dds as hd  # noqa: E402
-from cyclonedds.internal import InvalidSample  # noqa: E402
-from cyclonedds.sub import DataReader  # noqa: E402
-from cyclonedds.topic import Topic  # noqa: E402
-from helicoid_dds.subscribe_foot_forces import reader_qos  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 EXAMPLES = REPO / 'target' / 'release' / 'examples'
 FIXTURE = EXAMPLES / 'ros_publish_fixture'
@@ -308,7 +306,6 @@ def test_reliable_foot_forces_through_the_cli_subscriber(fixture_bin, tmp_path):
     domain = next_domain()
     rate, seconds = 200.0, 2.0
     ticks = int(rate * seconds)
-    env = dict(os.environ, PYTHONPATH=str(PYTHON_DIR))
     cli = [sys.executable, '-m', 'helicoid_dds.subscribe_foot_forces', '--domain', str(domain),
            '--count', '100000', '--timeout', '30', '--reliable', '--until-status',
            'input_timeout']
@@ -317,7 +314,7 @@ def test_reliable_foot_forces_through_the_cli_subscriber(fixture_bin, tmp_path):
     sub_out_path = tmp_path / 'subscriber.jsonl'
     sub_err_path = tmp_path / 'subscriber.err'
     with open(sub_out_path, 'w') as sub_out_f, open(sub_err_path, 'w') as sub_err_f, \
-            spawn(cli, env=env, stdout=sub_out_f, stderr=sub_err_f) as sub:
+            spawn(cli, stdout=sub_out_f, stderr=sub_err_f) as sub:
         time.sleep(1.0)  # the subscriber's participant exists before the publisher starts
         with spawn(fixture_args(fixture_bin, domain, rate=rate, seconds=seconds, wait=1.0,
                                 qos='reliable')) as pub:
@@ -370,12 +367,17 @@ def test_python_types_serialise_like_the_rust_structs(dump_json):
 
 
 def test_cli_rejects_bad_arguments():
-    env = dict(os.environ, PYTHONPATH=str(PYTHON_DIR))
     for bad in (['--count', '0'], ['--domain', '300'], ['--type', 'diagnostics',
                                                         '--until-status', 'solved']):
         r = subprocess.run([sys.executable, '-m', 'helicoid_dds.subscribe_foot_forces', *bad],
-                           env=env, capture_output=True, text=True, timeout=30)
+                           capture_output=True, text=True, timeout=30)
         assert r.returncode == 2, (bad, r.stderr)
+    # Without --domain the domain is ROS_DOMAIN_ID's, checked the same way.
+    for bad in ('300', 'x'):
+        r = subprocess.run([sys.executable, '-m', 'helicoid_dds.subscribe_foot_forces'],
+                           env=dict(os.environ, ROS_DOMAIN_ID=bad),
+                           capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and 'ROS_DOMAIN_ID' in r.stderr, (bad, r.stderr)
 
 
 def test_loopback_config_file_holds_the_xml(tmp_path):

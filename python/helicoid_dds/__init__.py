@@ -10,7 +10,7 @@ types must be known statically: each class below is the ROS 2 type's DDS mapping
     dp = participant(0)                                 # loopback-only, see LOOPBACK_XML
     topic = Topic(dp, dds_topic_name('/foot_forces'), FootForces)
 
-`python -m helicoid_dds.subscribe_foot_forces --domain 0 --count 10` prints messages as JSON.
+`python -m helicoid_dds.subscribe_foot_forces --count 10` prints messages as JSON (domain: ROS_DOMAIN_ID).
 """
 
 import math
