@@ -137,7 +137,16 @@ def _residual_panel(ax, rec, s) -> None:
 
 def run_plot(rec, dt: float, title: str, path: str) -> str:
     """Per-foot normal force (commanded, and MuJoCo's realised), friction utilisation,
-    cumulative slip, the node's wrench residual and the body error."""
+    cumulative slip, the node's wrench residual and the body error, as a PNG at `path`."""
+    fig = run_figure(rec, dt, title)
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def run_figure(rec, dt: float, title: str):
+    """The figure of `run_plot` (five panels, top to bottom), not saved."""
     s = _every(rec)
     t = rec.t[s]
     fig, ax = plt.subplots(5, 1, figsize=(13, 13), sharex=True)
@@ -156,10 +165,7 @@ def run_plot(rec, dt: float, title: str, path: str) -> str:
     ax[4].set_xlabel("simulated time s")
     fig.suptitle(title)
     fig.tight_layout()
-    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def comparison_plot(cones: Dict[str, object], eq: Dict[str, object], dt: float, path: str) -> str:
