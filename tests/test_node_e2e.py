@@ -135,7 +135,7 @@ def test_first_run_subscriber_says_the_node_waits_then_prints_answers(tmp_path):
         msgs = sub.lines()
         assert len(msgs) == 5, text[-2000:]
         assert all(m["status_name"] in ANSWERED for m in msgs), [m["status_name"] for m in msgs]
-        assert sum(m["contacts"][i]["force"]["z"] for m in msgs[-1:] for i in range(6)) == pytest.approx(196.2, abs=1e-3)
+        assert sum(c["force"]["z"] for c in msgs[-1]["contacts"]) == pytest.approx(196.2, abs=1e-3)
         assert text.count(WAITING) == 1, text
         assert "listening to /foot_forces on DDS domain 148 (loopback only)" in text
     finally:
@@ -149,13 +149,14 @@ def test_first_run_subscriber_says_the_node_waits_then_prints_answers(tmp_path):
 def test_first_run_subscriber_without_input_all_and_timeout(tmp_path):
     """No publisher at all: with --all the no_input samples (zero forces) are printed and
     counted; without it the subscriber times out with exit 1 and says that the node answered
-    no_input only. A subscriber on another domain says that nothing arrived."""
+    no_input only. A subscriber on another domain (231, which no test uses; --domain over
+    ROS_DOMAIN_ID) says that nothing arrived."""
     node = Node(tmp_path, "noinput", 149)
     procs = []
     try:
         everything = _readme_subscriber(tmp_path, "all", 149, "--all", "--count", 3, "--timeout", 60)
         quiet = _readme_subscriber(tmp_path, "quiet", 149, "--count", 1, "--timeout", 20)
-        elsewhere = _readme_subscriber(tmp_path, "elsewhere", 0, "--domain", 149 + 50, "--count", 1, "--timeout", 3)
+        elsewhere = _readme_subscriber(tmp_path, "elsewhere", 0, "--domain", 231, "--count", 1, "--timeout", 3)
         procs = [everything, quiet, elsewhere]
         for p in procs:
             p.proc.wait(timeout=90)
@@ -169,7 +170,7 @@ def test_first_run_subscriber_without_input_all_and_timeout(tmp_path):
         assert "0 of 1 samples within 20.0 s; the node answered" in quiet.text()
         assert "no_input only" in quiet.text()
         assert elsewhere.proc.returncode == 1, elsewhere.text()[-2000:]
-        assert f"nothing arrived on /foot_forces on DDS domain {149 + 50}" in elsewhere.text()
+        assert "nothing arrived on /foot_forces on DDS domain 231" in elsewhere.text()
     finally:
         stop_all(*procs)
         code, err = node.stop()
