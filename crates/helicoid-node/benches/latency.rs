@@ -85,6 +85,7 @@ fn main() {
                 config_path: None,
                 duration_s: Some(seconds + 3.0),
                 trace_path: Some(node_trace),
+                ..RunOptions::default()
             },
             node_stop,
         )

@@ -58,6 +58,22 @@ pub enum ConfigError {
         /// What is wrong.
         message: String,
     },
+    /// A `--set` override that the configuration does not take (unknown key, wrong type).
+    #[error("--set {key}: {source}")]
+    Override {
+        /// The override's dotted key.
+        key: String,
+        /// Why the configuration with it applied does not deserialise.
+        source: serde_norway::Error,
+    },
+    /// A `--set` override whose key path runs through a value or past a list's end.
+    #[error("--set {key}: {message}")]
+    OverridePath {
+        /// The override's dotted key.
+        key: String,
+        /// What is in the way.
+        message: String,
+    },
     /// Allocator settings.
     #[error(transparent)]
     Allocator(#[from] helicoid_qp::ConfigError),
@@ -297,18 +313,39 @@ pub struct Live {
 impl NodeConfig {
     /// Parses and validates YAML.
     pub fn from_yaml(text: &str) -> Result<NodeConfig, ConfigError> {
-        let cfg: NodeConfig = serde_norway::from_str(text)?;
+        NodeConfig::from_yaml_with(text, &[])
+    }
+
+    /// Parses YAML, applies `overrides` in order to the parsed tree, then deserialises
+    /// (unknown fields refused) and validates. An error that only the overrides bring is
+    /// [`ConfigError::Override`] naming the first such override's key; an error of the file
+    /// itself is reported as without overrides (with its line and column).
+    pub fn from_yaml_with(text: &str, overrides: &[Override]) -> Result<NodeConfig, ConfigError> {
+        let cfg: NodeConfig = if overrides.is_empty() {
+            serde_norway::from_str(text)?
+        } else {
+            let mut tree: serde_norway::Value = serde_norway::from_str(text)?;
+            for o in overrides {
+                o.apply(&mut tree)?;
+            }
+            serde_norway::from_value(tree).map_err(|e| Override::blame(text, overrides, e))?
+        };
         cfg.validate()?;
         Ok(cfg)
     }
 
     /// Reads, parses and validates a file.
     pub fn load(path: &Path) -> Result<NodeConfig, ConfigError> {
+        NodeConfig::load_with(path, &[])
+    }
+
+    /// Reads a file, applies `overrides` and validates (see [`NodeConfig::from_yaml_with`]).
+    pub fn load_with(path: &Path, overrides: &[Override]) -> Result<NodeConfig, ConfigError> {
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
             path: path.display().to_string(),
             source,
         })?;
-        NodeConfig::from_yaml(&text)
+        NodeConfig::from_yaml_with(&text, overrides)
     }
 
     /// Checks every field.
@@ -458,6 +495,133 @@ fn strip_site(e: helicoid::InputError, i: usize) -> String {
     s.strip_prefix(&prefix).map(str::to_owned).unwrap_or(s)
 }
 
+/// One `--set key.path=value` of `helicoid run` and `helicoid check-config`: `value` (YAML:
+/// `0.3`, `true`, `name`, `"123"` for a string of digits, `[1, 2]`, `{a: 1}`; empty is null)
+/// replaces the node at the dotted `key.path` of the configuration's YAML tree before it is
+/// deserialised, so unknown keys and bad values are refused as in the file. Missing sections
+/// are created; a number segment indexes a list (`legs.list.1.mu=0.3`).
+///
+/// ```
+/// use helicoid_node::config::{NodeConfig, Override, DEFAULT_CONFIG};
+/// let mu: Override = "legs.defaults.mu=0.3".parse().unwrap();
+/// let prefix: Override = "ipc.prefix=test_".parse().unwrap();
+/// let cfg = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[mu, prefix]).unwrap();
+/// assert_eq!(cfg.legs.defaults.mu, 0.3);
+/// assert_eq!(cfg.ipc.prefix.as_deref(), Some("test_"));
+/// let typo: Override = "control.rate=5".parse().unwrap();
+/// let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[typo]).unwrap_err();
+/// assert!(err.to_string().starts_with("--set control.rate: unknown field `rate`"), "{err}");
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct Override {
+    key: String,
+    value: serde_norway::Value,
+}
+
+/// Why a `--set` argument is not `key.path=value`.
+#[derive(Debug, thiserror::Error)]
+pub enum OverrideError {
+    /// No `=`, or an empty key or key segment.
+    #[error("{0:?} is not key.path=value")]
+    Syntax(String),
+    /// The value is not YAML.
+    #[error("{key}: value {text:?} is not YAML: {source}")]
+    Value {
+        /// The dotted key.
+        key: String,
+        /// The value as given.
+        text: String,
+        /// The YAML parser's error.
+        source: serde_norway::Error,
+    },
+}
+
+impl std::str::FromStr for Override {
+    type Err = OverrideError;
+
+    fn from_str(arg: &str) -> Result<Override, OverrideError> {
+        let (key, text) = arg.split_once('=').ok_or_else(|| OverrideError::Syntax(arg.into()))?;
+        let key = key.trim();
+        if key.is_empty() || key.split('.').any(str::is_empty) {
+            return Err(OverrideError::Syntax(arg.into()));
+        }
+        let value = serde_norway::from_str(text).map_err(|source| OverrideError::Value {
+            key: key.into(),
+            text: text.into(),
+            source,
+        })?;
+        Ok(Override { key: key.into(), value })
+    }
+}
+
+impl Override {
+    /// The dotted key.
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+
+    /// Sets the node at the key in `tree` to the value.
+    fn apply(&self, tree: &mut serde_norway::Value) -> Result<(), ConfigError> {
+        use serde_norway::Value;
+        let mut node = tree;
+        let mut walked = 0;
+        for seg in self.key.split('.') {
+            if node.is_null() {
+                *node = Value::Mapping(Default::default());
+            }
+            let here = &self.key[..walked.max(1) - 1];
+            node = match node {
+                Value::Mapping(m) => m.entry(Value::String(seg.into())).or_insert(Value::Null),
+                Value::Sequence(list) => {
+                    let len = list.len();
+                    match seg.parse::<usize>().ok().and_then(|i| list.get_mut(i)) {
+                        Some(v) => v,
+                        None => {
+                            return Err(ConfigError::OverridePath {
+                                key: self.key.clone(),
+                                message: format!("{here} is a list of {len}: {seg:?} is not an index in it"),
+                            })
+                        }
+                    }
+                }
+                _ => {
+                    return Err(ConfigError::OverridePath {
+                        key: self.key.clone(),
+                        message: format!("{here} is a value, not a section"),
+                    })
+                }
+            };
+            walked += seg.len() + 1;
+        }
+        *node = self.value.clone();
+        Ok(())
+    }
+
+    /// The error to report when `text` with `overrides` applied does not deserialise
+    /// (`err`): the file's own error if it has one, else the first override after which
+    /// the tree stops deserialising.
+    fn blame(text: &str, overrides: &[Override], err: serde_norway::Error) -> ConfigError {
+        if let Err(e) = serde_norway::from_str::<NodeConfig>(text) {
+            return e.into();
+        }
+        let Ok(mut tree) = serde_norway::from_str::<serde_norway::Value>(text) else {
+            return err.into();
+        };
+        for o in overrides {
+            if o.apply(&mut tree).is_err() {
+                break;
+            }
+            if let Err(source) = serde_norway::from_value::<NodeConfig>(tree.clone()) {
+                return ConfigError::Override {
+                    key: o.key.clone(),
+                    source,
+                };
+            }
+        }
+        err.into()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -475,6 +639,58 @@ mod tests {
         let base = DEFAULT_CONFIG.to_owned();
         let e = NodeConfig::from_yaml(&base.replace("mu: 0.6", "mu: -1")).unwrap_err();
         assert_eq!(e.to_string(), "legs.list[0] (lf): mu = -1.0 must be greater than 0");
+    }
+
+    fn set(arg: &str) -> Override {
+        arg.parse().unwrap()
+    }
+
+    #[test]
+    fn overrides_apply_before_deserialising() {
+        let cfg = NodeConfig::from_yaml_with(
+            DEFAULT_CONFIG,
+            &[
+                set("legs.list.1.mu=0.2"),
+                set("realtime.cpu=1"),
+                set("ipc.prefix=\"123\""),
+                set("allocator.exact={enabled: false}"),
+                set("control.rate_hz=250"),
+                set("control.rate_hz=500"),
+            ],
+        )
+        .unwrap();
+        assert_eq!(cfg.legs.list[1].mu, Some(0.2));
+        assert_eq!(cfg.realtime.cpu, Some(1));
+        assert_eq!(cfg.ipc.prefix.as_deref(), Some("123"));
+        assert!(!cfg.allocator.exact.enabled);
+        assert_eq!(cfg.control.rate_hz, 500.0, "the last override of a key wins");
+        // A section the file leaves out is created.
+        let cfg = NodeConfig::from_yaml_with("legs: {list: [{name: a}]}", &[set("control.hold_ms=7")]).unwrap();
+        assert_eq!(cfg.control.hold_ms, 7.0);
+    }
+
+    #[test]
+    fn bad_overrides_name_their_key() {
+        let err = |o: &[Override]| NodeConfig::from_yaml_with(DEFAULT_CONFIG, o).unwrap_err().to_string();
+        let e = err(&[set("control.rate_hz=250"), set("legs.defaults.muu=0.3")]);
+        assert!(e.starts_with("--set legs.defaults.muu: unknown field `muu`"), "{e}");
+        let e = err(&[set("control.rate_hz=fast")]);
+        assert!(e.starts_with("--set control.rate_hz: invalid type: string \"fast\""), "{e}");
+        assert_eq!(err(&[set("control.rate_hz=-5")]), "control.rate_hz = -5.0 is outside [1.0, 10000.0]");
+        let e = err(&[set("control.rate_hz.x=1")]);
+        assert_eq!(e, "--set control.rate_hz.x: control.rate_hz is a value, not a section");
+        let e = err(&[set("legs.list.6.mu=1")]);
+        assert_eq!(e, "--set legs.list.6.mu: legs.list is a list of 6: \"6\" is not an index in it");
+        // The file's own error keeps its location.
+        let e = NodeConfig::from_yaml_with("legs: {list: [{name: a}]}\nbogus: 1\n", &[set("control.hold_ms=7")])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `bogus`") && e.contains("line 2"), "{e}");
+        for bad in ["control.rate_hz", "=1", "control..rate_hz=1", ".a=1"] {
+            assert!(matches!(bad.parse::<Override>(), Err(OverrideError::Syntax(_))), "{bad}");
+        }
+        let e = "control.rate_hz=[1,".parse::<Override>().unwrap_err();
+        assert!(matches!(&e, OverrideError::Value { key, .. } if key == "control.rate_hz"), "{e}");
     }
 
     #[test]

@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
+use helicoid_node::config::{NodeConfig, Override, DEFAULT_CONFIG};
 use helicoid_node::node::RunOptions;
 use helicoid_node::result::{OutputStatus, StatsSnapshot};
 
@@ -30,6 +30,12 @@ enum Command {
         /// config/hexapod.yaml (no hot reload).
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Overrides one configuration value: KEY is the dotted YAML path
+        /// (`legs.defaults.mu`, `legs.list.1.mu`, `ipc.prefix`), VALUE is YAML. Repeatable;
+        /// applied to the file (or the embedded config) before it is checked, and again to
+        /// every reloaded content, so the override beats the file while the node runs.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
         /// Stop after this many seconds.
         #[arg(long)]
         duration: Option<f64>,
@@ -47,6 +53,9 @@ enum Command {
     CheckConfig {
         /// The file.
         file: PathBuf,
+        /// Overrides one value, as `helicoid run --set`. Repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<Override>,
     },
     /// Allocates the forces of one scenario file (YAML or JSON) and prints them.
     Solve {
@@ -62,13 +71,17 @@ fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run {
             config,
+            set,
             duration,
             trace,
             summary: summary_path,
         } => {
             let cfg = match &config {
-                Some(path) => NodeConfig::load(path).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?,
-                None => NodeConfig::from_yaml(DEFAULT_CONFIG).map_err(|e| anyhow::anyhow!("embedded config: {e}"))?,
+                Some(path) => {
+                    NodeConfig::load_with(path, &set).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?
+                }
+                None => NodeConfig::from_yaml_with(DEFAULT_CONFIG, &set)
+                    .map_err(|e| anyhow::anyhow!("embedded config: {e}"))?,
             };
             let stop = Arc::new(AtomicBool::new(false));
             signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))?;
@@ -82,6 +95,7 @@ fn run(cli: Cli) -> Result<()> {
             );
             let opts = RunOptions {
                 config_path: config,
+                overrides: set,
                 duration_s: duration,
                 trace_path: trace,
             };
@@ -106,8 +120,8 @@ fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
-        Command::CheckConfig { file } => {
-            let cfg = NodeConfig::load(&file).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+        Command::CheckConfig { file, set } => {
+            let cfg = NodeConfig::load_with(&file, &set).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
             write_stdout(&format!(
                 "{}: valid ({} legs, {} Hz)\n",
                 file.display(),

@@ -8,7 +8,7 @@
 //! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
 
-use crate::config::{ConfigError, Live, NodeConfig};
+use crate::config::{ConfigError, Live, NodeConfig, Override};
 use crate::controller::Controller;
 use crate::live::LiveConfig;
 use crate::reload::{self, ReloadCounters, Watcher};
@@ -53,6 +53,9 @@ pub struct RunSummary {
 pub struct RunOptions {
     /// The file the configuration came from: watched for hot reload.
     pub config_path: Option<PathBuf>,
+    /// The `--set` overrides the configuration was loaded with: applied again to every new
+    /// content of `config_path` (see [`crate::reload`]).
+    pub overrides: Vec<Override>,
     /// Stop after this many seconds (tests, benchmarks); none = until a signal.
     pub duration_s: Option<f64>,
     /// Write every tick's wake-up lateness, compute time and input age (ns) as CSV
@@ -132,7 +135,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
 
     let reloader = match &opts.config_path {
         Some(p) => Some(
-            reload::spawn(Watcher::new(p.clone()), Arc::clone(&live), Arc::clone(&reload_stop))
+            reload::spawn(Watcher::new(p.clone(), opts.overrides.clone()), Arc::clone(&live), Arc::clone(&reload_stop))
                 .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
         ),
         None => None,

@@ -3,8 +3,15 @@
 //! (the loop takes them at its next tick) or refuses it; anything else (an unreadable,
 //! truncated, deleted or garbage file) is refused with one log line and counted, and the
 //! running configuration stays active.
+//!
+//! `--set` overrides ([`Override`]) are applied again to every new content before it is
+//! parsed, so an override beats the file for as long as the node runs: editing an
+//! overridden key in the file changes nothing, and no reload drops an override (nor sees a
+//! restart field "change" back to the file's value). A ROS 2 parameter set of an overridden
+//! live key applies like any other set (last valid change wins, see [`crate::live`]); the
+//! next file edit keeps it, since the file's overridden value does not change.
 
-use crate::config::NodeConfig;
+use crate::config::{NodeConfig, Override};
 use crate::live::LiveConfig;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -38,14 +45,20 @@ pub enum Outcome {
 /// Watches one file.
 pub struct Watcher {
     path: PathBuf,
+    overrides: Vec<Override>,
     last_text: Option<String>,
 }
 
 impl Watcher {
-    /// A watcher of `path`, whose content is in effect now.
-    pub fn new(path: PathBuf) -> Watcher {
+    /// A watcher of `path`, whose content under `overrides` is in effect now; `overrides`
+    /// are applied to every new content.
+    pub fn new(path: PathBuf, overrides: Vec<Override>) -> Watcher {
         let last_text = std::fs::read_to_string(&path).ok();
-        Watcher { path, last_text }
+        Watcher {
+            path,
+            overrides,
+            last_text,
+        }
     }
 
     /// The file, as log lines name it.
@@ -71,7 +84,7 @@ impl Watcher {
         if self.last_text.as_deref() == Some(text.as_str()) {
             return Outcome::Unchanged;
         }
-        let cfg = NodeConfig::from_yaml(&text);
+        let cfg = NodeConfig::from_yaml_with(&text, &self.overrides);
         self.last_text = Some(text);
         match cfg {
             Ok(c) => Outcome::Read(Box::new(c)),
@@ -130,7 +143,7 @@ mod tests {
         let (live_in, mut live_out) = triple_buffer::triple_buffer(&running.live().unwrap());
         let counters = Arc::new(ReloadCounters::default());
         let mut live = LiveConfig::new(running, live_in, Arc::clone(&counters));
-        let mut w = Watcher::new(path.clone());
+        let mut w = Watcher::new(path.clone(), vec![]);
         assert_eq!(w.poll(), Outcome::Unchanged);
 
         // Same size, written at once: seen (the content is compared, not the metadata).
@@ -171,6 +184,66 @@ mod tests {
             "recovers once the file is valid again"
         );
         assert_eq!(live_out.read().legs[0].normal_max, 120.0);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    fn scratch(name: &str) -> (PathBuf, PathBuf) {
+        let dir = std::env::temp_dir().join(format!("helicoid-reload-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("node.yaml");
+        (dir, path)
+    }
+
+    #[test]
+    fn two_same_size_versions_written_at_once_are_both_seen() {
+        let (dir, path) = scratch("same-size");
+        let version = |mu: &str| DEFAULT_CONFIG.replace("mu: 0.6 ", &format!("mu: {mu} "));
+        std::fs::write(&path, version("0.6")).unwrap();
+        let mut w = Watcher::new(path.clone(), vec![]);
+        // Two writes back to back (well within a millisecond and the file system's time
+        // stamp resolution), each of the same size, each followed by one look.
+        for mu in ["0.3", "0.4", "0.3"] {
+            std::fs::write(&path, version(mu)).unwrap();
+            match w.poll() {
+                Outcome::Read(cfg) => assert_eq!(cfg.legs.defaults.mu.to_string(), mu),
+                other => panic!("mu {mu} not seen: {other:?}"),
+            }
+        }
+        assert_eq!(w.poll(), Outcome::Unchanged);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn overrides_beat_the_file_and_survive_every_reload() {
+        let (dir, path) = scratch("overrides");
+        std::fs::write(&path, DEFAULT_CONFIG).unwrap();
+        let overrides: Vec<Override> = ["legs.defaults.mu=0.2", "control.rate_hz=250", "ipc.prefix=t_"]
+            .iter()
+            .map(|a| a.parse().unwrap())
+            .collect();
+        let running = NodeConfig::load_with(&path, &overrides).unwrap();
+        assert_eq!((running.legs.defaults.mu, running.control.rate_hz), (0.2, 250.0));
+        let (live_in, mut live_out) = triple_buffer::triple_buffer(&running.live().unwrap());
+        let mut live = LiveConfig::new(running, live_in, Arc::new(ReloadCounters::default()));
+        let mut w = Watcher::new(path.clone(), overrides);
+
+        // The file changes an overridden key and another one: only the other one changes;
+        // the restart fields the overrides set (rate, prefix) do not "change" back.
+        let edited = DEFAULT_CONFIG
+            .replace("mu: 0.6 ", "mu: 0.9 ")
+            .replace("time_budget_us: 500.0", "time_budget_us: 400.0");
+        std::fs::write(&path, &edited).unwrap();
+        let Outcome::Read(cfg) = w.poll() else {
+            panic!("not seen")
+        };
+        assert_eq!(
+            live.file_changed(&w.path(), *cfg),
+            FileOutcome::Applied(vec!["allocator.time_budget_us".into()])
+        );
+        assert_eq!(live_out.read().legs[0].mu, 0.2);
+        assert_eq!(live_out.read().allocator.time_budget_us, 400.0);
+        assert_eq!(live.running().control.rate_hz, 250.0);
+        assert_eq!(live.running().ipc.prefix.as_deref(), Some("t_"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
