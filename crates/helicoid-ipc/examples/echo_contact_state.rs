@@ -34,6 +34,32 @@ use helicoid_ipc::{
     ServiceConfig, SetpointStatus, MAX_CONTACTS,
 };
 
+/// Prints every received ContactState as one JSON line.
+#[derive(clap::Parser)]
+struct Cli {
+    /// Service to subscribe to.
+    #[arg(long, default_value = "helicoid/contact_state")]
+    service: String,
+    /// iceoryx2 prefix (`config.global.prefix`).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Stop after this many samples (0 = unlimited).
+    #[arg(long, default_value_t = 0)]
+    count: u64,
+    /// Stop after this many seconds (0 = unlimited).
+    #[arg(long, default_value_t = 0.0)]
+    seconds: f64,
+    /// Print only the newest sample per poll (`latest()`), as the node does.
+    #[arg(long)]
+    latest: bool,
+    /// Poll period, µs.
+    #[arg(long = "poll-us", default_value_t = 200)]
+    poll_us: u64,
+    /// Also publish a trivial ForceSetpoints reply per sample on this service.
+    #[arg(long = "reply-service")]
+    reply_service: Option<String>,
+}
+
 struct Args {
     cfg: ServiceConfig,
     count: u64,
@@ -43,35 +69,19 @@ struct Args {
     reply: Option<String>,
 }
 
-fn parse() -> Result<Args, String> {
-    let mut a = Args {
-        cfg: ServiceConfig::contact_state().handle_signals(true),
-        count: 0,
-        seconds: 0.0,
-        latest: false,
-        poll: Duration::from_micros(200),
-        reply: None,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
-        match flag.as_str() {
-            "--service" => a.cfg.service_name = value()?,
-            "--prefix" => a.cfg.prefix = Some(value()?),
-            "--count" => a.count = value()?.parse().map_err(|e| format!("--count: {e}"))?,
-            "--seconds" => a.seconds = value()?.parse().map_err(|e| format!("--seconds: {e}"))?,
-            "--poll-us" => a.poll = Duration::from_micros(value()?.parse().map_err(|e| format!("--poll-us: {e}"))?),
-            "--latest" => a.latest = true,
-            "--reply-service" => a.reply = Some(value()?),
-            "-h" | "--help" => {
-                return Err("usage: echo_contact_state [--service NAME] [--prefix P] [--count N] \
-                            [--seconds S] [--latest] [--poll-us US] [--reply-service NAME]"
-                    .into());
-            }
-            other => return Err(format!("unknown argument {other}")),
-        }
+fn parse() -> Args {
+    let cli = <Cli as clap::Parser>::parse();
+    let mut cfg = ServiceConfig::contact_state().handle_signals(true);
+    cfg.service_name = cli.service;
+    cfg.prefix = cli.prefix;
+    Args {
+        cfg,
+        count: cli.count,
+        seconds: cli.seconds,
+        latest: cli.latest,
+        poll: Duration::from_micros(cli.poll_us),
+        reply: cli.reply_service,
     }
-    Ok(a)
 }
 
 fn num(out: &mut String, v: f64) {
@@ -208,13 +218,7 @@ fn reply_for(s: &ContactState) -> ForceSetpoints {
 }
 
 fn main() -> ExitCode {
-    let args = match parse() {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(2);
-        }
-    };
+    let args = parse();
     let mut sub = match ContactStateSubscriber::new(&args.cfg) {
         Ok(s) => s,
         Err(e) => {

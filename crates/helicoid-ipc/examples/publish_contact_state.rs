@@ -14,6 +14,34 @@ use std::time::{Duration, Instant};
 
 use helicoid_ipc::{monotonic_now_ns, ContactState, ContactStatePublisher, ServiceConfig};
 
+/// Publishes a standing hexapod ContactState at a fixed rate.
+#[derive(clap::Parser)]
+struct Cli {
+    /// Rate, Hz (> 0).
+    #[arg(long, default_value_t = 1000.0, value_parser = positive)]
+    rate: f64,
+    /// Duration, s.
+    #[arg(long, default_value_t = 5.0)]
+    seconds: f64,
+    /// Robot mass, kg (the wrench is m g upwards).
+    #[arg(long, default_value_t = 4.4)]
+    mass: f64,
+    /// Service to publish on.
+    #[arg(long, default_value = "helicoid/contact_state")]
+    service: String,
+    /// iceoryx2 prefix (`config.global.prefix`).
+    #[arg(long)]
+    prefix: Option<String>,
+}
+
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        Ok(_) => Err("must be > 0".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 struct Args {
     rate: f64,
     seconds: f64,
@@ -21,44 +49,21 @@ struct Args {
     cfg: ServiceConfig,
 }
 
-fn parse() -> Result<Args, String> {
-    let mut a = Args {
-        rate: 1000.0,
-        seconds: 5.0,
-        mass: 4.4,
-        cfg: ServiceConfig::contact_state().handle_signals(true),
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
-        match flag.as_str() {
-            "--rate" => a.rate = value()?.parse().map_err(|e| format!("--rate: {e}"))?,
-            "--seconds" => a.seconds = value()?.parse().map_err(|e| format!("--seconds: {e}"))?,
-            "--mass" => a.mass = value()?.parse().map_err(|e| format!("--mass: {e}"))?,
-            "--service" => a.cfg.service_name = value()?,
-            "--prefix" => a.cfg.prefix = Some(value()?),
-            "-h" | "--help" => {
-                return Err("usage: publish_contact_state [--rate HZ] [--seconds S] [--mass KG] \
-                            [--service NAME] [--prefix P]"
-                    .into());
-            }
-            other => return Err(format!("unknown argument {other}")),
-        }
+fn parse() -> Args {
+    let cli = <Cli as clap::Parser>::parse();
+    let mut cfg = ServiceConfig::contact_state().handle_signals(true);
+    cfg.service_name = cli.service;
+    cfg.prefix = cli.prefix;
+    Args {
+        rate: cli.rate,
+        seconds: cli.seconds,
+        mass: cli.mass,
+        cfg,
     }
-    if !(a.rate > 0.0 && a.rate.is_finite()) {
-        return Err("--rate must be > 0".into());
-    }
-    Ok(a)
 }
 
 fn main() -> ExitCode {
-    let args = match parse() {
-        Ok(a) => a,
-        Err(e) => {
-            eprintln!("{e}");
-            return ExitCode::from(2);
-        }
-    };
+    let args = parse();
     let publisher = match ContactStatePublisher::new(&args.cfg) {
         Ok(p) => p,
         Err(e) => {

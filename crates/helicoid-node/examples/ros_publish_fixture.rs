@@ -79,14 +79,34 @@ fn synthetic(k: u64) -> TickResult {
     r
 }
 
-fn arg<T: std::str::FromStr>(args: &[String], name: &str, default: Option<T>) -> T {
-    match args.iter().position(|a| a == name) {
-        Some(i) => args
-            .get(i + 1)
-            .and_then(|v| v.parse().ok())
-            .unwrap_or_else(|| panic!("{name} needs a valid value")),
-        None => default.unwrap_or_else(|| panic!("{name} is required")),
-    }
+/// Test fixture for the ROS 2 publisher thread alone.
+#[derive(clap::Parser)]
+struct Cli {
+    /// DDS domain id (loopback only).
+    #[arg(long)]
+    domain: u16,
+    /// Results per second.
+    #[arg(long, default_value_t = 500.0)]
+    rate: f64,
+    /// Publishing time, s.
+    #[arg(long, default_value_t = 3.0)]
+    seconds: f64,
+    /// Wait this long after starting before publishing, s.
+    #[arg(long = "wait-seconds", default_value_t = 0.0)]
+    wait_seconds: f64,
+    /// /foot_forces reliability.
+    #[arg(long, value_enum, default_value_t = Qos::BestEffort)]
+    qos: Qos,
+    /// A /rosout line to log every 500 ms (none when empty).
+    #[arg(long, default_value = "")]
+    log: String,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Qos {
+    #[value(name = "best_effort")]
+    BestEffort,
+    Reliable,
 }
 
 fn main() {
@@ -97,17 +117,17 @@ fn main() {
         )
         .with_writer(std::io::stderr)
         .init();
-    let args: Vec<String> = std::env::args().collect();
-    let domain: u16 = arg(&args, "--domain", None);
-    let rate: f64 = arg(&args, "--rate", Some(500.0));
-    let seconds: f64 = arg(&args, "--seconds", Some(3.0));
-    let wait: f64 = arg(&args, "--wait-seconds", Some(0.0));
-    let qos: String = arg(&args, "--qos", Some("best_effort".to_string()));
-    let log: String = arg(&args, "--log", Some(String::new()));
-    let reliability = match qos.as_str() {
-        "best_effort" => Reliability::BestEffort,
-        "reliable" => Reliability::Reliable,
-        other => panic!("--qos {other}: best_effort or reliable"),
+    let Cli {
+        domain,
+        rate,
+        seconds,
+        wait_seconds: wait,
+        qos,
+        log,
+    } = clap::Parser::parse();
+    let reliability = match qos {
+        Qos::BestEffort => Reliability::BestEffort,
+        Qos::Reliable => Reliability::Reliable,
     };
     let cfg = RosConfig {
         domain_id: Some(domain),

@@ -72,69 +72,54 @@ use helicoid_node::result::OutputStatus;
 use helicoid_node::rt::sleep_until_ns;
 use helicoid_node::stats::Histogram;
 use programme::{generate, PHASES};
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
 use serde_json::{json, Value};
 
 /// The node's `control.input_timeout_ms` (config/hexapod.yaml), for the expected
 /// `input_timeout` ticks of a pause.
 const INPUT_TIMEOUT_MS: f64 = 50.0;
 
+/// Soak-test input for `helicoid run` (see the module documentation).
+#[derive(clap::Parser)]
 struct Args {
+    /// Samples per second, in (0, 10000].
+    #[arg(long, default_value_t = 1000.0)]
     rate: f64,
+    /// Stop after this long, s (default: at SIGINT/SIGTERM).
+    #[arg(long)]
     seconds: Option<f64>,
+    /// Robot mass, kg.
+    #[arg(long, default_value_t = 20.0)]
     mass: f64,
+    /// Seed of the fault times and pause lengths.
+    #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// Mean time between faults, s.
+    #[arg(long = "fault-period-s", default_value_t = 5.0)]
     fault_period_s: f64,
+    /// Gap before and after each invalid or stale sample, ms.
+    #[arg(long = "fault-gap-ms", default_value_t = 5.0)]
     fault_gap_ms: f64,
+    /// Publishing starts this long after the node's first output, s.
+    #[arg(long = "start-delay-s", default_value_t = 1.0)]
     start_delay_s: f64,
+    /// Length of one `--windows` line, s.
+    #[arg(long = "window-s", default_value_t = 60.0)]
     window_s: f64,
+    /// Final report (JSON).
+    #[arg(long)]
     report: Option<PathBuf>,
+    /// One JSON line per window.
+    #[arg(long)]
     windows: Option<PathBuf>,
+    /// iceoryx2 prefix (`config.global.prefix`).
+    #[arg(long)]
     prefix: Option<String>,
 }
 
-const USAGE: &str = "usage: soak_publisher [--prefix P] [--rate HZ] [--seconds S] [--mass KG] [--seed N] \
-                     [--fault-period-s S] [--fault-gap-ms MS] [--start-delay-s S] [--window-s S] \
-                     [--report FILE] [--windows FILE]";
-
 fn parse() -> Result<Args, String> {
-    let mut a = Args {
-        rate: 1000.0,
-        seconds: None,
-        mass: 20.0,
-        seed: 1,
-        fault_period_s: 5.0,
-        fault_gap_ms: 5.0,
-        start_delay_s: 1.0,
-        window_s: 60.0,
-        report: None,
-        windows: None,
-        prefix: None,
-    };
-    let mut it = std::env::args().skip(1);
-    while let Some(flag) = it.next() {
-        let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
-        fn num<T: std::str::FromStr>(flag: &str, v: String) -> Result<T, String>
-        where
-            T::Err: std::fmt::Display,
-        {
-            v.parse().map_err(|e| format!("{flag}: {e}"))
-        }
-        match flag.as_str() {
-            "--rate" => a.rate = num(&flag, value()?)?,
-            "--seconds" => a.seconds = Some(num(&flag, value()?)?),
-            "--mass" => a.mass = num(&flag, value()?)?,
-            "--seed" => a.seed = num(&flag, value()?)?,
-            "--fault-period-s" => a.fault_period_s = num(&flag, value()?)?,
-            "--fault-gap-ms" => a.fault_gap_ms = num(&flag, value()?)?,
-            "--start-delay-s" => a.start_delay_s = num(&flag, value()?)?,
-            "--window-s" => a.window_s = num(&flag, value()?)?,
-            "--report" => a.report = Some(value()?.into()),
-            "--windows" => a.windows = Some(value()?.into()),
-            "--prefix" => a.prefix = Some(value()?),
-            "-h" | "--help" => return Err(USAGE.into()),
-            other => return Err(format!("unknown argument {other}\n{USAGE}")),
-        }
-    }
+    let a: Args = clap::Parser::parse();
     let positive = |v: f64| v > 0.0 && v.is_finite();
     if !(positive(a.rate) && a.rate <= 10_000.0) {
         return Err("--rate must be in (0, 10000]".into());
@@ -148,20 +133,6 @@ fn parse() -> Result<Args, String> {
     Ok(a)
 }
 
-/// xorshift64*: deterministic faults for a given seed.
-struct Rng(u64);
-
-impl Rng {
-    fn new(seed: u64) -> Self {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
 
 // ---------------------------------------------------------------------------------------------
 // Faults
@@ -578,7 +549,8 @@ fn main() -> ExitCode {
         last_status: 5,
         rejected_starts: Vec::with_capacity(EPISODES),
     };
-    let mut rng = Rng::new(args.seed);
+    // Deterministic faults for a given seed: a named portable generator.
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(args.seed);
     let mut counts = Counts::default();
     let mut win_counts = Counts::default();
     let mut late = Histogram::new();
@@ -625,7 +597,7 @@ fn main() -> ExitCode {
         if publish_from.is_none() && (mirror.first_stamp.is_some() || now >= launch + 60_000_000_000) {
             let start = now + (args.start_delay_s * 1e9) as u64;
             publish_from = Some(start);
-            next_fault = start + (fault_period_ns * (0.5 + rng.unit())) as u64;
+            next_fault = start + (fault_period_ns * (0.5 + rng.random::<f64>())) as u64;
         }
         if let Some(start) = publish_from.filter(|&s| now >= s) {
             let t = (now - start) as f64 / 1e9;
@@ -661,10 +633,10 @@ fn main() -> ExitCode {
                 Mode::Normal if now >= next_fault => {
                     let kind = Fault::ALL[fault_turn % Fault::ALL.len()];
                     fault_turn += 1;
-                    next_fault = now + (fault_period_ns * (0.5 + rng.unit())) as u64;
+                    next_fault = now + (fault_period_ns * (0.5 + rng.random::<f64>())) as u64;
                     match kind {
                         Fault::Pause | Fault::Restart => {
-                            let ms = 80.0 + 120.0 * rng.unit();
+                            let ms = 80.0 + 120.0 * rng.random::<f64>();
                             mode = Mode::Pause {
                                 until: now + (ms * 1e6) as u64,
                                 since: last_sent,

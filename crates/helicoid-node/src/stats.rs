@@ -1,26 +1,24 @@
-//! Fixed-size log-linear histograms for loop statistics: `Copy`, no heap, O(1)
-//! record, about 3 % resolution from 1 ns to 18 minutes.
+//! Loop statistics: [`Histogram`] is an [`hdrhistogram`] of nanoseconds with fixed bounds
+//! (1 ns to 2⁴⁰ ns, about 18 minutes; larger values are clamped) and two significant
+//! digits (1 % resolution). Its buckets are allocated once at construction; recording and
+//! percentiles never allocate, so the real-time loop records every tick.
 //!
 //! ```
 //! let mut h = helicoid_node::stats::Histogram::new();
 //! for v in 1..=1000u64 { h.record(v * 1000); } // 1 µs .. 1 ms in ns
 //! let p50 = h.percentile(0.5) as f64;
-//! assert!((p50 - 500_000.0).abs() / 500_000.0 < 0.04);
+//! assert!((p50 - 500_000.0).abs() / 500_000.0 < 0.01);
+//! assert_eq!(h.summary_us()[3], 1000.0); // max, µs (the bucket's upper end)
 //! ```
 
-/// Sub-buckets per power of two.
-const SUB: usize = 32;
-const SUB_BITS: u32 = 5;
-/// Powers of two covered: values up to 2^40 ns.
-const OCTAVES: usize = 40;
+/// Highest value kept apart, ns (2⁴⁰ ≈ 18 min).
+pub const HIGHEST_NS: u64 = 1 << 40;
+/// Significant decimal digits kept.
+pub const SIGNIFICANT_DIGITS: u8 = 2;
 
-/// A histogram of u64 values (ns by convention). Real-time safe.
-#[derive(Clone, Copy, Debug)]
-pub struct Histogram {
-    counts: [u32; SUB * OCTAVES],
-    total: u64,
-    max: u64,
-}
+/// A histogram of u64 values (ns by convention). Real-time safe after construction.
+#[derive(Clone, Debug)]
+pub struct Histogram(hdrhistogram::Histogram<u64>);
 
 impl Default for Histogram {
     fn default() -> Self {
@@ -29,73 +27,45 @@ impl Default for Histogram {
 }
 
 impl Histogram {
-    /// An empty histogram.
-    pub const fn new() -> Self {
-        Histogram {
-            counts: [0; SUB * OCTAVES],
-            total: 0,
-            max: 0,
-        }
+    /// An empty histogram (allocates its buckets, about 35 kB).
+    pub fn new() -> Self {
+        // The bounds are constants that hdrhistogram accepts (low 1, high ≥ 2 low,
+        // sigfig ≤ 5): `tests::the_bounds_are_accepted` checks them.
+        let h = hdrhistogram::Histogram::new_with_bounds(1, HIGHEST_NS, SIGNIFICANT_DIGITS)
+            .unwrap_or_else(|_| unreachable!("constant bounds are valid"));
+        Histogram(h)
     }
 
-    fn index(v: u64) -> usize {
-        if v < SUB as u64 {
-            return v as usize;
-        }
-        let octave = 63 - v.leading_zeros(); // ≥ SUB_BITS
-        let sub = ((v >> (octave - SUB_BITS)) as usize) & (SUB - 1);
-        let i = (octave - SUB_BITS + 1) as usize * SUB + sub;
-        i.min(SUB * OCTAVES - 1)
-    }
-
-    fn lower_bound(i: usize) -> u64 {
-        if i < SUB {
-            return i as u64;
-        }
-        let octave = (i / SUB) as u32 + SUB_BITS - 1;
-        let sub = (i % SUB) as u64;
-        (1u64 << octave) + (sub << (octave - SUB_BITS))
-    }
-
-    /// Records one value.
+    /// Records one value (clamped to [`HIGHEST_NS`]).
     #[inline]
     pub fn record(&mut self, v: u64) {
-        let i = Self::index(v);
-        self.counts[i] = self.counts[i].saturating_add(1);
-        self.total += 1;
-        self.max = self.max.max(v);
+        self.0.saturating_record(v);
     }
 
     /// Number of values recorded.
     pub fn count(&self) -> u64 {
-        self.total
+        self.0.len()
     }
 
-    /// Largest value recorded.
+    /// Largest value recorded (the upper end of its bucket; 0 when empty).
     pub fn max(&self) -> u64 {
-        self.max
+        if self.0.is_empty() {
+            0
+        } else {
+            self.0.max()
+        }
     }
 
-    /// The value at quantile `q` in [0, 1] (the bucket's lower bound; exact max at 1).
+    /// The value at quantile `q` in [0, 1] (the upper end of its bucket; 0 when empty).
     pub fn percentile(&self, q: f64) -> u64 {
-        if self.total == 0 {
-            return 0;
+        if self.0.is_empty() {
+            0
+        } else {
+            self.0.value_at_quantile(q)
         }
-        if q >= 1.0 {
-            return self.max;
-        }
-        let rank = ((self.total as f64) * q).ceil().max(1.0) as u64;
-        let mut seen = 0u64;
-        for (i, &c) in self.counts.iter().enumerate() {
-            seen += c as u64;
-            if seen >= rank {
-                return Self::lower_bound(i).min(self.max);
-            }
-        }
-        self.max
     }
 
-    /// p50, p99, p99.9 and max, in µs (values recorded in ns).
+    /// p50, p99, p99.9 and max, in µs (values recorded in ns; zeros when empty).
     pub fn summary_us(&self) -> [f64; 4] {
         [0.5, 0.99, 0.999, 1.0].map(|q| self.percentile(q) as f64 / 1e3)
     }
@@ -106,20 +76,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn buckets_are_monotone_and_tight() {
-        let mut prev = 0;
-        for v in (0..1_000_000u64).step_by(7).chain([u64::MAX / 2]) {
-            let i = Histogram::index(v);
-            assert!(i >= prev);
-            prev = i;
-            let lo = Histogram::lower_bound(i);
-            assert!(lo <= v || i == SUB * OCTAVES - 1);
-            let clamped = i == SUB * OCTAVES - 1;
-            assert!(
-                v < 64 || clamped || (v - lo) as f64 / v as f64 <= 1.0 / SUB as f64 + 1e-12,
-                "{v} {lo}"
-            );
-        }
+    fn the_bounds_are_accepted() {
+        assert!(hdrhistogram::Histogram::<u64>::new_with_bounds(1, HIGHEST_NS, SIGNIFICANT_DIGITS).is_ok());
+        let mut h = Histogram::new();
+        h.record(u64::MAX);
+        assert_eq!(h.count(), 1);
+        assert!(h.max() >= HIGHEST_NS && h.max() < HIGHEST_NS + HIGHEST_NS / 50, "{}", h.max());
     }
 
     #[test]
@@ -129,9 +91,11 @@ mod tests {
             h.record(v);
         }
         assert_eq!(h.count(), 10_000);
-        assert_eq!(h.max(), 9_999);
+        assert!((h.max() as f64 - 9_999.0).abs() / 9_999.0 < 0.01, "{}", h.max());
         let p99 = h.percentile(0.99) as f64;
-        assert!((p99 - 9_900.0).abs() / 9_900.0 < 0.04, "{p99}");
+        assert!((p99 - 9_900.0).abs() / 9_900.0 < 0.01, "{p99}");
+        assert_eq!(h.percentile(0.0), 0);
         assert_eq!(Histogram::new().percentile(0.5), 0);
+        assert_eq!(Histogram::new().summary_us(), [0.0; 4]);
     }
 }

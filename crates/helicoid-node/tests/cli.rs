@@ -1,4 +1,5 @@
-//! `helicoid solve` as a user runs it: every shipped scenario, and bad input.
+//! `helicoid solve` as a user runs it: every shipped scenario, and bad input; `--set`
+//! overrides of `helicoid check-config` and `helicoid run`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -166,4 +167,97 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_field() {
     let (code, _, stderr) = solve(&["/nonexistent/scenario.yaml"]);
     assert_eq!(code, 2);
     assert!(stderr.contains("cannot read"), "{stderr}");
+}
+
+/// `helicoid check-config FILE --set ...`: exit code, stdout, stderr.
+fn check_config(file: &Path, set: &[&str]) -> (i32, String, String) {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_helicoid"));
+    cmd.arg("check-config").arg(file);
+    for s in set {
+        cmd.args(["--set", s]);
+    }
+    let out = cmd.output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
+#[test]
+fn set_overrides_the_file_and_bad_overrides_name_their_key() {
+    let file = root().join("config/hexapod.yaml");
+    let (code, stdout, stderr) = check_config(&file, &["control.rate_hz=250", "legs.list.0.mu=0.3"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("valid (6 legs, 250 Hz)"), "{stdout}");
+    for (set, needle) in [
+        ("control.rate=250", "--set control.rate: unknown field `rate`"),
+        ("bogus.x=1", "--set bogus.x: unknown field `bogus`"),
+        ("control.rate_hz=fast", "--set control.rate_hz: invalid type: string \"fast\""),
+        ("control.rate_hz=-5", "control.rate_hz = -5.0 is outside"),
+        ("legs.list.9.mu=0.3", "--set legs.list.9.mu: legs.list is a list of 6"),
+        ("control.rate_hz=[1,", "control.rate_hz: value \"[1,\" is not YAML"),
+        ("control.rate_hz", "\"control.rate_hz\" is not key.path=value"),
+    ] {
+        let (code, stdout, stderr) = check_config(&file, &[set]);
+        assert_eq!(code, 2, "{set}: {stderr}");
+        assert!(stdout.is_empty(), "{set}");
+        assert!(stderr.contains(needle), "{set}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{set}: {stderr}");
+    }
+}
+
+/// `helicoid run --config FILE --set ...` while the file is edited: the override beats the
+/// file, and every reload keeps it (a dropped `control.rate_hz` override would make each
+/// reload a refused restart change).
+#[test]
+fn set_beats_the_file_and_survives_reloads() {
+    let dir = tempdir().join("run-set");
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = dir.join("node.yaml");
+    let base = std::fs::read_to_string(root().join("config/hexapod.yaml")).unwrap();
+    std::fs::write(&config, &base).unwrap();
+    let summary = dir.join("summary.json");
+    let log = dir.join("stderr.log");
+    let prefix = format!("hlccliset{}_", std::process::id());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_helicoid"))
+        .arg("run")
+        .arg("--config")
+        .arg(&config)
+        .args(["--set", "control.rate_hz=250", "--set", &format!("ipc.prefix={prefix}")])
+        .args(["--set", "ros.domain_id=71", "--set", "ros.localhost_only=true"])
+        .arg("--summary")
+        .arg(&summary)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::fs::File::create(&log).unwrap())
+        .spawn()
+        .unwrap();
+    // The watcher starts with the ROS output; then edit a live field, back and forth.
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(&log).unwrap_or_default().contains("ROS 2 output started") {
+        assert!(started.elapsed().as_secs() < 60, "the node never started");
+        assert!(child.try_wait().unwrap().is_none(), "the node exited");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    for k in 0..20 {
+        let mu = if k % 2 == 0 { "0.3" } else { "0.4" };
+        // Written aside and renamed, so that the watcher never reads a half-written file.
+        let tmp = dir.join("node.yaml.tmp");
+        std::fs::write(&tmp, base.replace("mu: 0.6 ", &format!("mu: {mu} "))).unwrap();
+        std::fs::rename(&tmp, &config).unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(60));
+    }
+    // SAFETY: plain kill(2) on our child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let status = child.wait().unwrap();
+    let err = std::fs::read_to_string(&log).unwrap_or_default();
+    // SAFETY: the node, the only user of the prefix, has exited.
+    unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
+    assert!(status.success(), "{err}");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(s["rate_hz"], 250.0, "{s}");
+    assert!(s["reloads_applied"].as_u64().unwrap() >= 1, "{s}\n{err}");
+    assert_eq!(s["reloads_rejected"], 0, "{s}\n{err}");
+    assert!(!err.contains("needs a restart"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -29,18 +29,17 @@ impl Node {
         let prefix = format!("hlc{}{}_", name, std::process::id());
         let dir = std::env::temp_dir().join(format!("helicoid-e2e-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        // These tests check behaviour, not timing: a solver budget that a loaded test
-        // machine cannot miss, so that statuses are the allocator's, not `timeout`.
-        let text = config
-            .replace("ipc:\n", &format!("ipc:\n  prefix: {prefix}\n"))
-            .replace("time_budget_us: 500.0", "time_budget_us: 100000.0");
-        assert!(text.contains("time_budget_us: 100000.0"));
-        std::fs::write(dir.join("node.yaml"), text).unwrap();
+        std::fs::write(dir.join("node.yaml"), config).unwrap();
         // stderr to a file: an unread pipe could fill up and stall the node's logging.
         let log = std::fs::File::create(dir.join("stderr.log")).unwrap();
         let child = Command::new(env!("CARGO_BIN_EXE_helicoid"))
             .args(["run", "--config"])
             .arg(dir.join("node.yaml"))
+            .args(["--set", &format!("ipc.prefix={prefix}")])
+            // These tests check behaviour, not timing: a solver budget that a loaded test
+            // machine cannot miss, so that statuses are the allocator's, not `timeout`.
+            // Both overrides hold across the hot-reload test's edits of the file.
+            .args(["--set", "allocator.time_budget_us=100000"])
             .env("ROS_DOMAIN_ID", domain.to_string())
             .env("ROS_LOCALHOST_ONLY", "1")
             .stdout(Stdio::null())

@@ -20,6 +20,8 @@ use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig, Stage, Status};
 use nalgebra::{DMatrix, Rotation3, Vector3};
 use std::collections::HashMap;
 use std::hint::black_box;
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
 use std::time::Instant;
 
 const N: usize = 8;
@@ -27,18 +29,15 @@ const FEET: [[f64; 3]; 6] = common::HEXAPOD;
 const TRIPOD_A: [bool; 6] = [true, false, true, false, true, false];
 const TRIPOD_B: [bool; 6] = [false, true, false, true, false, true];
 
-/// A small deterministic generator (xorshift), so every run sees the same instances.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
+/// A seeded portable generator, so every run sees the same instances.
+type Rng = Xoshiro256PlusPlus;
+
+/// Allocation time per tick on hexapod instance sets (`cargo bench` passes `--bench`).
+#[derive(clap::Parser)]
+struct Cli {
+    /// Full run (3000 instances per set); without it (`cargo test --benches`), 50.
+    #[arg(long)]
+    bench: bool,
 }
 
 struct Instance {
@@ -50,7 +49,7 @@ fn hexapod(stance: [bool; 6], mu: [f64; 6], normal: Vector3<f64>, rng: &mut Rng)
     let mut set = ContactSet::new();
     for i in 0..6 {
         let p = Vector3::from(FEET[i])
-            + Vector3::new(rng.range(-0.02, 0.02), rng.range(-0.02, 0.02), rng.range(-0.01, 0.01));
+            + Vector3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), rng.random_range(-0.01..0.01));
         let mut c = Contact::at("foot", p).unwrap();
         c.normal = normal;
         c.mu = mu[i];
@@ -63,22 +62,22 @@ fn hexapod(stance: [bool; 6], mu: [f64; 6], normal: Vector3<f64>, rng: &mut Rng)
 }
 
 fn gravity(tilt: f64, rng: &mut Rng) -> Vector3<f64> {
-    Rotation3::new(Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), 0.0).normalize() * tilt)
+    Rotation3::new(Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), 0.0).normalize() * tilt)
         * Vector3::new(0.0, 0.0, 196.2)
 }
 
 fn nominal(rng: &mut Rng) -> Instance {
-    let stance = if rng.next() < 0.5 {
+    let stance = if rng.random::<f64>() < 0.5 {
         [true; 6]
-    } else if rng.next() < 0.5 {
+    } else if rng.random::<f64>() < 0.5 {
         TRIPOD_A
     } else {
         TRIPOD_B
     };
     let set = hexapod(stance, [0.6; 6], Vector3::z(), rng);
     let q = Vector3::new(0.0, 0.0, 196.2)
-        + Vector3::new(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-10.0, 10.0));
-    let t = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-0.5, 0.5));
+        + Vector3::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), rng.random_range(-10.0..10.0));
+    let t = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-0.5..0.5));
     Instance {
         set,
         w: Wrench::new(q, t),
@@ -86,12 +85,12 @@ fn nominal(rng: &mut Rng) -> Instance {
 }
 
 fn stressed(rng: &mut Rng) -> Instance {
-    let low = rng.range(0.2, 0.35);
+    let low = rng.random_range(0.2..0.35);
     let mu = [0.8, low, 0.8, 0.8, low, 0.8];
     let set = hexapod([true; 6], mu, Vector3::z(), rng);
-    let q = gravity(rng.range(10f64, 22.0).to_radians(), rng)
-        + Vector3::new(rng.range(-25.0, 25.0), rng.range(-25.0, 25.0), 0.0);
-    let t = Vector3::new(rng.range(-4.0, 4.0), rng.range(-4.0, 4.0), rng.range(-2.0, 2.0));
+    let q = gravity(rng.random_range(10f64..22.0).to_radians(), rng)
+        + Vector3::new(rng.random_range(-25.0..25.0), rng.random_range(-25.0..25.0), 0.0);
+    let t = Vector3::new(rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0), rng.random_range(-2.0..2.0));
     Instance {
         set,
         w: Wrench::new(q, t),
@@ -99,11 +98,11 @@ fn stressed(rng: &mut Rng) -> Instance {
 }
 
 fn tripod(rng: &mut Rng) -> Instance {
-    let stance = if rng.next() < 0.5 { TRIPOD_A } else { TRIPOD_B };
-    let set = hexapod(stance, [rng.range(0.3, 0.6); 6], Vector3::z(), rng);
-    let q = gravity(rng.range(5f64, 15.0).to_radians(), rng)
-        + Vector3::new(rng.range(-15.0, 15.0), rng.range(-15.0, 15.0), 0.0);
-    let t = Vector3::new(rng.range(-3.0, 3.0), rng.range(-3.0, 3.0), rng.range(-1.0, 1.0));
+    let stance = if rng.random::<f64>() < 0.5 { TRIPOD_A } else { TRIPOD_B };
+    let set = hexapod(stance, [rng.random_range(0.3..0.6); 6], Vector3::z(), rng);
+    let q = gravity(rng.random_range(5f64..15.0).to_radians(), rng)
+        + Vector3::new(rng.random_range(-15.0..15.0), rng.random_range(-15.0..15.0), 0.0);
+    let t = Vector3::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), rng.random_range(-1.0..1.0));
     Instance {
         set,
         w: Wrench::new(q, t),
@@ -214,9 +213,6 @@ impl NullSpace {
     }
 }
 
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
-}
 
 struct Stats {
     p50: f64,
@@ -226,12 +222,17 @@ struct Stats {
     iters_max: u32,
 }
 
-fn stats(mut t: Vec<f64>, iters: &[u32]) -> Stats {
-    t.sort_by(f64::total_cmp);
+/// Times in ns go to an hdrhistogram (3 significant digits: 0.1 %), read in µs.
+fn stats(t: &[u64], iters: &[u32]) -> Stats {
+    let mut h = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1 << 40, 3).unwrap();
+    for &v in t {
+        h.saturating_record(v);
+    }
+    let us = |v: u64| v as f64 / 1e3;
     Stats {
-        p50: percentile(&t, 0.5),
-        p99: percentile(&t, 0.99),
-        max: *t.last().unwrap(),
+        p50: us(h.value_at_quantile(0.5)),
+        p99: us(h.value_at_quantile(0.99)),
+        max: us(h.max()),
         iters_mean: iters.iter().map(|&i| i as f64).sum::<f64>() / iters.len() as f64,
         iters_max: *iters.iter().max().unwrap(),
     }
@@ -267,7 +268,7 @@ type Generator = fn(&mut Rng) -> Instance;
 
 fn main() {
     // `cargo bench` passes --bench; `cargo test --benches` passes nothing: then run small.
-    let quick = !std::env::args().any(|a| a == "--bench");
+    let quick = !<Cli as clap::Parser>::parse().bench;
     let count = if quick { 50 } else { 3000 };
     let sets: [(&str, Option<Generator>); 4] = [
         ("nominal", Some(nominal)),
@@ -283,7 +284,7 @@ fn main() {
     let mut clarabel_only_cfg = AllocatorConfig::default();
     clarabel_only_cfg.exact.enabled = false;
     for (name, gen) in sets {
-        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        let mut rng = Rng::seed_from_u64(0x9E37_79B9_7F4A_7C15);
         let instances: Vec<Instance> = match gen {
             Some(g) => (0..count).map(|_| g(&mut rng)).collect(),
             None => steady(count, &mut rng),
@@ -309,7 +310,7 @@ fn main() {
         let timed = |a: &mut Allocator<N>, inst: &Instance, out: &mut Allocation<N>| {
             let t0 = Instant::now();
             let r = a.allocate(black_box(&inst.set), black_box(&inst.w), out).unwrap();
-            (r, t0.elapsed().as_secs_f64() * 1e6)
+            (r, t0.elapsed().as_nanos() as u64)
         };
         for (k, inst) in instances.iter().enumerate() {
             // Interleave the methods so machine noise hits them alike, on a copy of the
@@ -336,12 +337,12 @@ fn main() {
 
             let t0 = Instant::now();
             let reference = black_box(common::fresh_solve(&inst.set, &inst.w, default_settings()));
-            t_fresh.push(t0.elapsed().as_secs_f64() * 1e6);
+            t_fresh.push(t0.elapsed().as_nanos() as u64);
             i_fresh.push(reference.iterations);
 
             let t0 = Instant::now();
             let (_z, _st2, it2) = black_box(ns.solve(inst));
-            t_ns.push(t0.elapsed().as_secs_f64() * 1e6);
+            t_ns.push(t0.elapsed().as_nanos() as u64);
             i_ns.push(it2);
 
             // Cross-check: where both claim a solution, the forces agree.
@@ -357,10 +358,10 @@ fn main() {
             v.sort();
             v.join(", ")
         };
-        let ours = stats(t_ours, &i_ours);
-        let cl = stats(t_cl, &i_cl);
-        let fresh = stats(t_fresh, &i_fresh);
-        let nsp = stats(t_ns, &i_ns);
+        let ours = stats(&t_ours, &i_ours);
+        let cl = stats(&t_cl, &i_cl);
+        let fresh = stats(&t_fresh, &i_fresh);
+        let nsp = stats(&t_ns, &i_ns);
         let newton_mean = newton.iter().map(|&k| k as f64).sum::<f64>() / newton.len() as f64;
         let newton_max = newton.iter().copied().max().unwrap_or(0);
         for (method, s, steps, answered) in [

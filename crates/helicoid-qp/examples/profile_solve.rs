@@ -8,8 +8,16 @@ use helicoid_qp::{Allocation, Allocator, AllocatorConfig};
 use nalgebra::Vector3;
 use std::time::Instant;
 
+/// Repeats one stressed hexapod allocation.
+#[derive(clap::Parser)]
+struct Cli {
+    /// Number of allocations.
+    #[arg(default_value_t = 20_000)]
+    repeats: usize,
+}
+
 fn main() {
-    let repeats: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(20000);
+    let repeats = <Cli as clap::Parser>::parse().repeats.max(1);
     let set = common::hexapod_with_mu([0.8, 0.25, 0.8, 0.8, 0.25, 0.8], 2.0);
     let w = Wrench::new(Vector3::new(20.0, 55.0, 190.0), Vector3::new(2.0, -1.0, 1.0));
     let mut alloc: Allocator = Allocator::new(&AllocatorConfig::default()).unwrap();

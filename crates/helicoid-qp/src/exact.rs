@@ -525,13 +525,9 @@ mod tests {
 
     #[test]
     fn projection_is_the_nearest_point_with_valid_multipliers() {
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(0x2545_F491_4F6C_DD1D);
+        let mut next = || rng.random::<f64>();
         let mut faces = std::collections::HashSet::new();
         for case in 0..400 {
             let (lo, hi) = if case % 3 == 0 { (0.0, 50.0) } else { (5.0, 40.0) };

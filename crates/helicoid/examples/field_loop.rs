@@ -4,8 +4,16 @@ use helicoid::{Contact, ContactSet, EquilibratingOperator, Forces, Wrench};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
+/// Runs the closed form in a loop.
+#[derive(clap::Parser)]
+struct Cli {
+    /// Number of calls.
+    #[arg(default_value_t = 100_000)]
+    calls: usize,
+}
+
 fn main() {
-    let n: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(100_000);
+    let n = <Cli as clap::Parser>::parse().calls.max(1);
     let feet = [
         [0.25, 0.15, -0.12],
         [0.0, 0.2, -0.1],
