@@ -15,6 +15,7 @@ use helicoid_msgs::{FootForces, RosMessage};
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::node::{run, RunOptions};
 use helicoid_node::rt;
+use helicoid_node::stats::Histogram;
 use ros2_client::{
     dds::rustdds::DomainParticipantBuilder, Context, Name as RosName, NodeName, NodeOptions, QosProfile,
 };
@@ -24,13 +25,28 @@ use std::time::Duration;
 
 const PERIOD_NS: u64 = 1_000_000;
 
-fn percentiles(mut v: Vec<u64>) -> [f64; 4] {
+/// p50, p99, p99.9 and max in µs of values in ns, by the node's own histogram (NaN when
+/// there are none).
+fn percentiles(v: &[u64]) -> [f64; 4] {
     if v.is_empty() {
         return [f64::NAN; 4];
     }
-    v.sort_unstable();
-    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize] as f64 / 1e3;
-    [at(0.5), at(0.99), at(0.999), *v.last().unwrap() as f64 / 1e3]
+    let mut h = Histogram::new();
+    for &x in v {
+        h.record(x);
+    }
+    h.summary_us()
+}
+
+/// Latency benchmark of the node (`cargo bench` passes `--bench`).
+#[derive(clap::Parser)]
+struct Cli {
+    /// Measured time, s (default 60 under `cargo bench`, 2 otherwise).
+    #[arg(long)]
+    seconds: Option<f64>,
+    /// Passed by `cargo bench`.
+    #[arg(long)]
+    bench: bool,
 }
 
 /// The bare loop: what this machine gives a thread that does nothing but sleep.
@@ -53,14 +69,8 @@ fn bare_loop(seconds: f64, slack_ns: u64) -> Vec<u64> {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let bench = args.iter().any(|a| a == "--bench");
-    let seconds: f64 = args
-        .iter()
-        .position(|a| a == "--seconds")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(if bench { 60.0 } else { 2.0 });
+    let cli: Cli = clap::Parser::parse();
+    let seconds = cli.seconds.unwrap_or(if cli.bench { 60.0 } else { 2.0 });
     let domain: u16 = std::env::var("HELICOID_BENCH_DOMAIN")
         .ok()
         .and_then(|s| s.parse().ok())
@@ -221,11 +231,11 @@ fn main() {
     // The node's ticks while the publisher ran (skip the first 2 s of discovery).
     let skip = 2000.min(rows.len());
     let span = &rows[skip..(skip + n as usize).min(rows.len())];
-    let node_wake = percentiles(span.iter().map(|r| r[0]).collect());
-    let compute = percentiles(span.iter().map(|r| r[1]).collect());
-    let bare_wake = percentiles(bare);
-    let iox_lat = percentiles(iox.clone());
-    let dds_lat = percentiles(dds.clone());
+    let node_wake = percentiles(&span.iter().map(|r| r[0]).collect::<Vec<_>>());
+    let compute = percentiles(&span.iter().map(|r| r[1]).collect::<Vec<_>>());
+    let bare_wake = percentiles(&bare);
+    let iox_lat = percentiles(&iox);
+    let dds_lat = percentiles(&dds);
     let st = summary.stats;
     println!(
         "latency benchmark: {seconds} s at 1 kHz, {} node ticks measured, {} overruns in the whole run",
@@ -247,8 +257,8 @@ fn main() {
         ),
         iox_lat,
     );
-    row("input published → tick wake-up that took it", percentiles(iox_wait));
-    row("tick wake-up → iceoryx2 output received", percentiles(iox_tick));
+    row("input published → tick wake-up that took it", percentiles(&iox_wait));
+    row("tick wake-up → iceoryx2 output received", percentiles(&iox_tick));
     row(
         &format!("input → DDS /foot_forces, same ({} samples)", dds.len()),
         dds_lat,

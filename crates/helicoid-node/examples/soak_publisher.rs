@@ -257,7 +257,7 @@ fn fault_summary(events: &[Event], rate: f64, timeout_ms: f64) -> Value {
 const CALIBRATION: usize = 2000;
 const PHASE_BINS: u64 = 1000;
 
-#[derive(Clone, Copy)]
+#[derive(Clone)]
 struct Window {
     received: u64,
     missing: u64,
