@@ -100,17 +100,20 @@ def yaml_set(text, dotted, value):
     return "\n".join(lines)
 
 
-def node_config(prefix, extra=None):
-    """config/hexapod.yaml with `ipc.prefix` set and the {dotted key: value} of `extra`, as text."""
-    text = yaml_set(CONFIG, "ipc.prefix", prefix)
+def set_args(prefix, extra=None):
+    """`helicoid run` arguments setting `ipc.prefix` and the {dotted key: value} of `extra`
+    (`--set key=value`: they beat the file and hold across its reloads)."""
+    args = ["--set", f"ipc.prefix={prefix}"]
     for k, v in (extra or {}).items():
-        text = yaml_set(text, k, v)
-    return text
+        args += ["--set", f"{k}={v}"]
+    return args
 
 
 class Node:
-    """`helicoid run --config tmp_path/node{tag}.yaml` with its own iceoryx2 prefix (given, or
-    one of its own) and ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log.
+    """`helicoid run --config tmp_path/node{tag}.yaml` (a copy of config/hexapod.yaml, which
+    tests may edit: `config_text` is its first content) with its own iceoryx2 prefix (given,
+    or one of its own) and the {dotted key: value} of `extra` as `--set` overrides, and
+    ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log.
     localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface. `env`:
     further environment variables, a value of None removes the variable (applied last)."""
 
@@ -119,7 +122,7 @@ class Node:
         self.prefix = prefix or f"hlcpy{name}{os.getpid()}_"
         self.domain = domain
         self.config_path = tmp_path / f"node{tag}.yaml"
-        self.config_text = node_config(self.prefix, extra)
+        self.config_text = CONFIG
         self.config_path.write_text(self.config_text)
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
         if localhost_only:
@@ -137,7 +140,7 @@ class Node:
         self.log = open(self.log_path, "w")
         self.started, self.started_wall = time.monotonic(), time.time()
         self.proc = subprocess.Popen(
-            [str(BIN), "run", "--config", str(self.config_path)],
+            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra)],
             env=env,
             stdout=subprocess.DEVNULL,
             stderr=self.log,

@@ -12,7 +12,7 @@ What runs (each with its own iceoryx2 prefix and DDS domain, DDS on loopback onl
    faults (see its doc comment); it also reads the node's iceoryx2 output mirror, from whose
    stamps it reconstructs the node's deadline grid: per-window wake-up lateness and
    allocation time percentiles, and the number of periods from first to last tick.
-3. `target/release/helicoid run --config CFG --summary summary.json` (the node).
+3. `target/release/helicoid run --config CFG --set ipc.prefix=P --summary summary.json` (the node).
 
 Every `--sample-period` s the node's (and the helpers') /proc/PID/status VmRSS, VmHWM,
 RssAnon, RssFile, RssShmem, Threads and CPU time are recorded, with the load average. After
@@ -136,15 +136,6 @@ def loadavg() -> list:
     return [float(x) for x in Path('/proc/loadavg').read_text().split()[:3]]
 
 
-def node_config(s: Settings, prefix: str) -> str:
-    text = s.config.read_text()
-    if re.search(r'^\s+prefix:', text, re.M):
-        raise SystemExit(f'{s.config}: has an ipc.prefix already; the soak sets its own')
-    if not re.search(r'^ipc:\s*$', text, re.M):
-        raise SystemExit(f'{s.config}: no "ipc:" section')
-    return re.sub(r'^ipc:\s*$', f'ipc:\n  prefix: {prefix}', text, count=1, flags=re.M)
-
-
 def config_rate(text: str) -> float:
     m = re.search(r'^\s*rate_hz:\s*([0-9.eE+-]+)', text, re.M)
     return float(m.group(1)) if m else 1000.0
@@ -195,7 +186,8 @@ def run(s: Settings) -> dict:
     s.out.mkdir(parents=True, exist_ok=True)
     build_if_needed(s)
     prefix = s.prefix or f'hlcsoak{os.getpid()}_'
-    cfg_text = node_config(s, prefix)
+    # A copy of the config for the record; the node gets its own iceoryx2 prefix by --set.
+    cfg_text = s.config.read_text()
     cfg = s.out / 'node.yaml'
     cfg.write_text(cfg_text)
     rate = config_rate(cfg_text)
@@ -233,7 +225,8 @@ def run(s: Settings) -> dict:
         node_wall = time.time()
         node_mono = time.monotonic()
         procs['node'] = subprocess.Popen(
-            [str(s.binary), 'run', '--config', str(cfg), '--summary', str(s.out / 'summary.json')],
+            [str(s.binary), 'run', '--config', str(cfg), '--set', f'ipc.prefix={prefix}',
+             '--summary', str(s.out / 'summary.json')],
             env=env, stdout=subprocess.DEVNULL, stderr=node_log)
         samples = []
         early_exit = None

@@ -1,9 +1,8 @@
 """Starting and stopping the helicoid node for one run, isolated.
 
-``NodeProcess`` writes a copy of the node configuration with the run's iceoryx2 prefix,
-DDS domain, loopback-only DDS and (for the comparison baseline) the friction-cone stage
-off, starts ``helicoid run --config COPY``, and stops it with SIGINT (then SIGKILL) on
-exit, always. The node's log goes to a file; its final statistics line (ticks, overruns)
+``NodeProcess`` starts ``helicoid run --config CONFIG`` with ``--set`` overrides of the
+run's iceoryx2 prefix, DDS domain, loopback-only DDS and (for the comparison baseline) the
+friction-cone stage off, and stops it with SIGINT (then SIGKILL) on exit, always. The node's log goes to a file; its final statistics line (ticks, overruns)
 is parsed.
 """
 
@@ -22,51 +21,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 DEFAULT_BINARY = os.path.join(ROOT, "target", "release", "helicoid")
 DEFAULT_CONFIG = os.path.join(ROOT, "config", "hexapod.yaml")
 
-_SECTION = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):\s*(#.*)?$")
-
-
 def _yaml_scalar(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, (int, float)):
         return repr(v)
     return '"' + str(v).replace('"', '\\"') + '"'
-
-
-def patch_config(text: str, values: Dict[str, object]) -> str:
-    """Sets ``section.key: value`` entries in a two-level YAML text such as
-    config/hexapod.yaml, keeping everything else (comments included). A key present in its
-    section is replaced, a missing one is added at the top of the section, a missing
-    section is appended."""
-    lines = text.splitlines()
-    for dotted, value in values.items():
-        section, key = dotted.split(".", 1)
-        start = None
-        for i, ln in enumerate(lines):
-            m = _SECTION.match(ln)
-            if m and m.group(1) == section:
-                start = i
-                break
-        entry = f"  {key}: {_yaml_scalar(value)}"
-        if start is None:
-            lines += [f"{section}:", entry]
-            continue
-        end = len(lines)
-        for j in range(start + 1, len(lines)):
-            if lines[j] and not lines[j].startswith((" ", "\t", "#")):
-                end = j
-                break
-        key_re = re.compile(rf"^  {re.escape(key)}:(\s.*)?$")
-        for j in range(start + 1, end):
-            if key_re.match(lines[j]):
-                comment = ""
-                if "#" in lines[j]:
-                    comment = "   " + lines[j][lines[j].index("#"):]
-                lines[j] = entry + comment
-                break
-        else:
-            lines.insert(start + 1, entry)
-    return "\n".join(lines) + "\n"
 
 
 def unique_prefix(tag: str = "sim") -> str:
@@ -99,12 +59,9 @@ class NodeProcess:
             "allocator.friction_cones": bool(friction_cones),
         }
         values.update(extra or {})
-        with open(config) as f:
-            text = patch_config(f.read(), values)
+        self.config_path = config
+        self.overrides = [f"{k}={_yaml_scalar(v)}" for k, v in values.items()]
         tag = "cones" if friction_cones else "eq"
-        self.config_path = os.path.join(self.workdir, f"node_{tag}.yaml")
-        with open(self.config_path, "w") as f:
-            f.write(text)
         self.log_path = log_path or os.path.join(self.workdir, f"node_{tag}.log")
         self.proc: Optional[subprocess.Popen] = None
         self.stats: Dict[str, float] = {}
@@ -114,7 +71,8 @@ class NodeProcess:
         env.setdefault("RUST_LOG", "info,rustdds=off")
         env["NO_COLOR"] = "1"
         self._log = open(self.log_path, "w")
-        self.proc = subprocess.Popen([self.binary, "run", "--config", self.config_path],
+        sets = [a for o in self.overrides for a in ("--set", o)]
+        self.proc = subprocess.Popen([self.binary, "run", "--config", self.config_path, *sets],
                                      stdout=self._log, stderr=subprocess.STDOUT, env=env,
                                      stdin=subprocess.DEVNULL)
         # The node is up once its ROS output started (or it died).
