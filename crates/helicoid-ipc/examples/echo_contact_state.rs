@@ -60,30 +60,6 @@ struct Cli {
     reply_service: Option<String>,
 }
 
-struct Args {
-    cfg: ServiceConfig,
-    count: u64,
-    seconds: f64,
-    latest: bool,
-    poll: Duration,
-    reply: Option<String>,
-}
-
-fn parse() -> Args {
-    let cli = <Cli as clap::Parser>::parse();
-    let mut cfg = ServiceConfig::contact_state().handle_signals(true);
-    cfg.service_name = cli.service;
-    cfg.prefix = cli.prefix;
-    Args {
-        cfg,
-        count: cli.count,
-        seconds: cli.seconds,
-        latest: cli.latest,
-        poll: Duration::from_micros(cli.poll_us),
-        reply: cli.reply_service,
-    }
-}
-
 fn num(out: &mut String, v: f64) {
     if v.is_finite() {
         let _ = write!(out, "{v:?}");
@@ -218,20 +194,24 @@ fn reply_for(s: &ContactState) -> ForceSetpoints {
 }
 
 fn main() -> ExitCode {
-    let args = parse();
-    let mut sub = match ContactStateSubscriber::new(&args.cfg) {
+    let args: Cli = clap::Parser::parse();
+    let mut cfg = ServiceConfig::contact_state()
+        .handle_signals(true)
+        .service_name(&args.service);
+    cfg.prefix = args.prefix.clone();
+    let mut sub = match ContactStateSubscriber::new(&cfg) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("echo_contact_state: {e}");
             return ExitCode::FAILURE;
         }
     };
-    let reply = match &args.reply {
+    let reply = match &args.reply_service {
         None => None,
         Some(name) => {
             let cfg = ServiceConfig {
                 service_name: name.clone(),
-                ..args.cfg.clone()
+                ..cfg.clone()
             };
             match ForceSetpointsPublisher::new(&cfg) {
                 Ok(p) => Some(p),
@@ -247,9 +227,9 @@ fn main() -> ExitCode {
     let mut out = stdout.lock();
     let mut ready = String::new();
     ready.push_str("{\"event\":\"ready\",\"service\":");
-    json_str(&mut ready, &args.cfg.service_name);
+    json_str(&mut ready, &cfg.service_name);
     ready.push_str(",\"prefix\":");
-    match &args.cfg.prefix {
+    match &cfg.prefix {
         Some(p) => json_str(&mut ready, p),
         None => ready.push_str("null"),
     }
@@ -295,7 +275,7 @@ fn main() -> ExitCode {
             reason = "seconds";
             break;
         }
-        if !sub.wait(args.poll) {
+        if !sub.wait(Duration::from_micros(args.poll_us)) {
             reason = "signal";
             break;
         }

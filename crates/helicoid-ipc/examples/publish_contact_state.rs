@@ -42,29 +42,13 @@ fn positive(s: &str) -> Result<f64, String> {
     }
 }
 
-struct Args {
-    rate: f64,
-    seconds: f64,
-    mass: f64,
-    cfg: ServiceConfig,
-}
-
-fn parse() -> Args {
-    let cli = <Cli as clap::Parser>::parse();
-    let mut cfg = ServiceConfig::contact_state().handle_signals(true);
-    cfg.service_name = cli.service;
-    cfg.prefix = cli.prefix;
-    Args {
-        rate: cli.rate,
-        seconds: cli.seconds,
-        mass: cli.mass,
-        cfg,
-    }
-}
-
 fn main() -> ExitCode {
-    let args = parse();
-    let publisher = match ContactStatePublisher::new(&args.cfg) {
+    let args: Cli = clap::Parser::parse();
+    let mut cfg = ServiceConfig::contact_state()
+        .handle_signals(true)
+        .service_name(&args.service);
+    cfg.prefix = args.prefix.clone();
+    let publisher = match ContactStatePublisher::new(&cfg) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("publish_contact_state: {e}");
@@ -94,7 +78,7 @@ fn main() -> ExitCode {
     eprintln!(
         "publish_contact_state: sent {sent} samples in {:.3} s on {:?}",
         start.elapsed().as_secs_f64(),
-        args.cfg.service_name
+        cfg.service_name
     );
     ExitCode::SUCCESS
 }

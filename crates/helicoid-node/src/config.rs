@@ -675,22 +675,37 @@ mod tests {
         let e = err(&[set("control.rate_hz=250"), set("legs.defaults.muu=0.3")]);
         assert!(e.starts_with("--set legs.defaults.muu: unknown field `muu`"), "{e}");
         let e = err(&[set("control.rate_hz=fast")]);
-        assert!(e.starts_with("--set control.rate_hz: invalid type: string \"fast\""), "{e}");
-        assert_eq!(err(&[set("control.rate_hz=-5")]), "control.rate_hz = -5.0 is outside [1.0, 10000.0]");
+        assert!(
+            e.starts_with("--set control.rate_hz: invalid type: string \"fast\""),
+            "{e}"
+        );
+        assert_eq!(
+            err(&[set("control.rate_hz=-5")]),
+            "control.rate_hz = -5.0 is outside [1.0, 10000.0]"
+        );
         let e = err(&[set("control.rate_hz.x=1")]);
         assert_eq!(e, "--set control.rate_hz.x: control.rate_hz is a value, not a section");
         let e = err(&[set("legs.list.6.mu=1")]);
-        assert_eq!(e, "--set legs.list.6.mu: legs.list is a list of 6: \"6\" is not an index in it");
+        assert_eq!(
+            e,
+            "--set legs.list.6.mu: legs.list is a list of 6: \"6\" is not an index in it"
+        );
         // The file's own error keeps its location.
         let e = NodeConfig::from_yaml_with("legs: {list: [{name: a}]}\nbogus: 1\n", &[set("control.hold_ms=7")])
             .unwrap_err()
             .to_string();
         assert!(e.contains("unknown field `bogus`") && e.contains("line 2"), "{e}");
         for bad in ["control.rate_hz", "=1", "control..rate_hz=1", ".a=1"] {
-            assert!(matches!(bad.parse::<Override>(), Err(OverrideError::Syntax(_))), "{bad}");
+            assert!(
+                matches!(bad.parse::<Override>(), Err(OverrideError::Syntax(_))),
+                "{bad}"
+            );
         }
         let e = "control.rate_hz=[1,".parse::<Override>().unwrap_err();
-        assert!(matches!(&e, OverrideError::Value { key, .. } if key == "control.rate_hz"), "{e}");
+        assert!(
+            matches!(&e, OverrideError::Value { key, .. } if key == "control.rate_hz"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -135,8 +135,12 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
 
     let reloader = match &opts.config_path {
         Some(p) => Some(
-            reload::spawn(Watcher::new(p.clone(), opts.overrides.clone()), Arc::clone(&live), Arc::clone(&reload_stop))
-                .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
+            reload::spawn(
+                Watcher::new(p.clone(), opts.overrides.clone()),
+                Arc::clone(&live),
+                Arc::clone(&reload_stop),
+            )
+            .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
         ),
         None => None,
     };

@@ -81,7 +81,11 @@ mod tests {
         let mut h = Histogram::new();
         h.record(u64::MAX);
         assert_eq!(h.count(), 1);
-        assert!(h.max() >= HIGHEST_NS && h.max() < HIGHEST_NS + HIGHEST_NS / 50, "{}", h.max());
+        assert!(
+            h.max() >= HIGHEST_NS && h.max() < HIGHEST_NS + HIGHEST_NS / 50,
+            "{}",
+            h.max()
+        );
     }
 
     #[test]

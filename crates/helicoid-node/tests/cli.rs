@@ -193,7 +193,10 @@ fn set_overrides_the_file_and_bad_overrides_name_their_key() {
     for (set, needle) in [
         ("control.rate=250", "--set control.rate: unknown field `rate`"),
         ("bogus.x=1", "--set bogus.x: unknown field `bogus`"),
-        ("control.rate_hz=fast", "--set control.rate_hz: invalid type: string \"fast\""),
+        (
+            "control.rate_hz=fast",
+            "--set control.rate_hz: invalid type: string \"fast\"",
+        ),
         ("control.rate_hz=-5", "control.rate_hz = -5.0 is outside"),
         ("legs.list.9.mu=0.3", "--set legs.list.9.mu: legs.list is a list of 6"),
         ("control.rate_hz=[1,", "control.rate_hz: value \"[1,\" is not YAML"),
@@ -234,7 +237,10 @@ fn set_beats_the_file_and_survives_reloads() {
         .unwrap();
     // The watcher starts with the ROS output; then edit a live field, back and forth.
     let started = std::time::Instant::now();
-    while !std::fs::read_to_string(&log).unwrap_or_default().contains("ROS 2 output started") {
+    while !std::fs::read_to_string(&log)
+        .unwrap_or_default()
+        .contains("ROS 2 output started")
+    {
         assert!(started.elapsed().as_secs() < 60, "the node never started");
         assert!(child.try_wait().unwrap().is_none(), "the node exited");
         std::thread::sleep(std::time::Duration::from_millis(20));

@@ -18,10 +18,10 @@ use clarabel::solver::{
 use helicoid::{Contact, ContactSet, Wrench};
 use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig, Stage, Status};
 use nalgebra::{DMatrix, Rotation3, Vector3};
-use std::collections::HashMap;
-use std::hint::black_box;
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
+use std::collections::HashMap;
+use std::hint::black_box;
 use std::time::Instant;
 
 const N: usize = 8;
@@ -49,7 +49,11 @@ fn hexapod(stance: [bool; 6], mu: [f64; 6], normal: Vector3<f64>, rng: &mut Rng)
     let mut set = ContactSet::new();
     for i in 0..6 {
         let p = Vector3::from(FEET[i])
-            + Vector3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), rng.random_range(-0.01..0.01));
+            + Vector3::new(
+                rng.random_range(-0.02..0.02),
+                rng.random_range(-0.02..0.02),
+                rng.random_range(-0.01..0.01),
+            );
         let mut c = Contact::at("foot", p).unwrap();
         c.normal = normal;
         c.mu = mu[i];
@@ -76,8 +80,16 @@ fn nominal(rng: &mut Rng) -> Instance {
     };
     let set = hexapod(stance, [0.6; 6], Vector3::z(), rng);
     let q = Vector3::new(0.0, 0.0, 196.2)
-        + Vector3::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0), rng.random_range(-10.0..10.0));
-    let t = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-0.5..0.5));
+        + Vector3::new(
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-5.0..5.0),
+            rng.random_range(-10.0..10.0),
+        );
+    let t = Vector3::new(
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-0.5..0.5),
+    );
     Instance {
         set,
         w: Wrench::new(q, t),
@@ -90,7 +102,11 @@ fn stressed(rng: &mut Rng) -> Instance {
     let set = hexapod([true; 6], mu, Vector3::z(), rng);
     let q = gravity(rng.random_range(10f64..22.0).to_radians(), rng)
         + Vector3::new(rng.random_range(-25.0..25.0), rng.random_range(-25.0..25.0), 0.0);
-    let t = Vector3::new(rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0), rng.random_range(-2.0..2.0));
+    let t = Vector3::new(
+        rng.random_range(-4.0..4.0),
+        rng.random_range(-4.0..4.0),
+        rng.random_range(-2.0..2.0),
+    );
     Instance {
         set,
         w: Wrench::new(q, t),
@@ -102,7 +118,11 @@ fn tripod(rng: &mut Rng) -> Instance {
     let set = hexapod(stance, [rng.random_range(0.3..0.6); 6], Vector3::z(), rng);
     let q = gravity(rng.random_range(5f64..15.0).to_radians(), rng)
         + Vector3::new(rng.random_range(-15.0..15.0), rng.random_range(-15.0..15.0), 0.0);
-    let t = Vector3::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0), rng.random_range(-1.0..1.0));
+    let t = Vector3::new(
+        rng.random_range(-3.0..3.0),
+        rng.random_range(-3.0..3.0),
+        rng.random_range(-1.0..1.0),
+    );
     Instance {
         set,
         w: Wrench::new(q, t),
@@ -212,7 +232,6 @@ impl NullSpace {
         )
     }
 }
-
 
 struct Stats {
     p50: f64,
