@@ -8,7 +8,8 @@
 //! for v in 1..=1000u64 { h.record(v * 1000); } // 1 µs .. 1 ms in ns
 //! let p50 = h.percentile(0.5) as f64;
 //! assert!((p50 - 500_000.0).abs() / 500_000.0 < 0.01);
-//! assert_eq!(h.summary_us()[3], 1000.0); // max, µs (the bucket's upper end)
+//! let max_us = h.summary_us()[3]; // the upper end of the largest value's bucket
+//! assert!(max_us >= 1000.0 && max_us < 1010.0);
 //! ```
 
 /// Highest value kept apart, ns (2⁴⁰ ≈ 18 min).
