@@ -8,7 +8,9 @@
 //! wins. A parameter set names its parameters; a file edit names the fields whose values
 //! differ from the file's previous valid content, so editing `allocator.time_budget_us` in
 //! the file keeps a `legs.defaults.mu` set through a parameter, and editing `mu` in the
-//! file overrides it. Either is refused as a whole when the configuration it gives is
+//! file overrides it. The file's content is taken with the `--set` overrides applied, so a
+//! file edit never changes an overridden field, while a parameter set still can (see
+//! [`crate::reload`]). Either is refused as a whole when the configuration it gives is
 //! invalid or needs a restart; both kinds are logged (tracing and `/rosout`, at most
 //! [`LOG_LINES_PER_SECOND`] lines a second and then a summary) and counted in the same
 //! [`ReloadCounters`].
