@@ -367,8 +367,10 @@ def test_python_mirrors_rust_constants_and_layout_tables():
         assert json.loads(value) == py, (name, value, py)
 
     payload_rs = (CRATE / "src" / "payload.rs").read_text()
-    for m in ("CONTACT_STATE_VERSION", "FORCE_SETPOINTS_VERSION", "MAX_CONTACTS"):
+    for m in ("CONTACT_STATE_VERSION", "FORCE_SETPOINTS_VERSION"):
         assert int(re.search(rf"pub const {m}: \w+ = (\d+);", payload_rs).group(1)) == getattr(hi, m)
+    # The capacity is the core crate's, fixed by the layout with a compile-time assertion.
+    assert int(re.search(r"const _: \(\) = assert!\(MAX_CONTACTS == (\d+)\);", payload_rs).group(1)) == hi.MAX_CONTACTS
     for m in ("CONTACT_STATE_TYPE_NAME", "FORCE_SETPOINTS_TYPE_NAME"):
         assert re.search(rf'pub const {m}: &str = "([^"]+)";', payload_rs).group(1) == getattr(hi, m)
     blocks = dict(re.findall(r"assert_layout!\((\w+), size = \d+, align = 8, \{(.*?)\}\);", payload_rs, re.S))
@@ -383,6 +385,20 @@ def test_python_mirrors_rust_constants_and_layout_tables():
         py_fields = [(f, off) for f, (off, _size) in tables[struct].items()]
         assert rust_fields == py_fields, struct
         assert [f for f, _ in getattr(hi, struct)._fields_] == [f for f, _ in rust_fields], struct
+
+
+def test_python_status_table_mirrors_rust():
+    """The status codes and names of python/helicoid_ipc are the table of crates/helicoid/src/status.rs."""
+    import re
+
+    status_rs = (REPO / "crates" / "helicoid" / "src" / "status.rs").read_text()
+    codes = dict(re.findall(r"^    (\w+) = (\d+),$", status_rs, re.M))
+    names = dict(re.findall(r'^            Status::(\w+) => "(\w+)",$', status_rs, re.M))
+    assert len(codes) == 8 and set(codes) == set(names), (codes, names)
+    rust = {int(codes[v]): names[v] for v in codes}
+    assert hi.STATUS_NAMES == rust
+    for code, name in rust.items():
+        assert getattr(hi, "STATUS_" + name.upper()) == code
 
 
 def test_python_to_rust_every_field_and_rust_to_python_reply(examples, names, procs):

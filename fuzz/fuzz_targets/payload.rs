@@ -48,7 +48,7 @@ fuzz_target!(|data: &[u8]| {
         assert!(out.normal_force.iter().chain(&out.utilization).all(|x| x.is_finite()));
         assert!(finite(&out.residual.force) && finite(&out.residual.torque));
         assert!(out.solve_time_us.is_finite());
-        use helicoid_node::result::OutputStatus::{Degraded, FastPath, Solved};
+        use helicoid_node::result::Status::{Degraded, FastPath, Solved};
         if matches!(out.status, FastPath | Solved | Degraded) {
             // The default config's limits: 2 to 150 N; the allocator's tolerance.
             let tol = 1e-5 * 150.0;

@@ -31,7 +31,7 @@ use std::time::{Duration, Instant};
 
 use helicoid_ipc::{
     age_ns, monotonic_now_ns, ContactState, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher,
-    ServiceConfig, SetpointStatus, MAX_CONTACTS,
+    ServiceConfig, Status, MAX_CONTACTS,
 };
 
 struct Args {
@@ -170,11 +170,11 @@ fn reply_for(s: &ContactState) -> ForceSetpoints {
         ..ForceSetpoints::default()
     };
     if s.validate().is_err() {
-        out.status = SetpointStatus::RejectedInput as u32;
+        out.set_status(Status::RejectedInput);
         out.stamp_ns = monotonic_now_ns();
         return out;
     }
-    out.status = SetpointStatus::FastPath as u32;
+    out.set_status(Status::FastPath);
     let contacts = s.active_contacts();
     let n = contacts.iter().filter(|c| c.is_in_contact()).count();
     let mut total_f = [0.0; 3];

@@ -2,7 +2,8 @@
 
 /// `CLOCK_MONOTONIC` in nanoseconds (the clock of `stamp_ns` fields; Python's
 /// `time.monotonic_ns()` reads the same clock on Linux). One `clock_gettime` call through the
-/// vDSO: no allocation, no system call on Linux x86_64/aarch64.
+/// vDSO: no allocation, no system call on Linux x86_64/aarch64. Real-time safe.
+#[inline]
 pub fn monotonic_now_ns() -> u64 {
     let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
     // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC is always available on Linux.

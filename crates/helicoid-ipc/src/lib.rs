@@ -115,11 +115,13 @@ pub use client::{
 };
 pub use clock::{age_ns, monotonic_now_ns};
 pub use config::{remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE};
+/// The status codes of [`ForceSetpoints::status`]: helicoid's one status type.
+pub use helicoid::Status;
 pub use payload::{
-    ContactSample, ContactState, ForceSetpoints, SetpointStatus, CONTACT_STATE_TYPE_NAME, CONTACT_STATE_VERSION,
+    ContactSample, ContactState, ForceSetpoints, CONTACT_STATE_TYPE_NAME, CONTACT_STATE_VERSION,
     FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, HEXAPOD_FEET, MAX_CONTACTS,
 };
-pub use validate::{Field, PayloadError, MIN_NORMAL_NORM};
+pub use validate::{PayloadError, PayloadField, MIN_NORMAL_NORM};
 
 #[cfg(test)]
 mod tests;

@@ -17,15 +17,18 @@
 //! that clock, so `monotonic_now_ns() - stamp_ns` is the age of a sample. It is not comparable
 //! across machines and not wall-clock time.
 
+use helicoid::Status;
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Capacity of the contact arrays of both payloads.
+/// Capacity of the contact arrays of both payloads: the core crate's
+/// [`helicoid::DEFAULT_CAPACITY`], which the byte layout fixes at 8 (checked at compile time
+/// with the layout, at the end of this file).
 ///
 /// The array fields spell the length as the literal `8` rather than this constant: rustc
 /// 1.95 hits an internal compiler error ("broken MIR ... UnevaluatedConst") on struct-update
 /// syntax (`ForceSetpoints { x, ..other }`) inside a closure in a downstream crate when the
-/// array lengths are a path to a constant. A compile-time assertion keeps the two equal.
-pub const MAX_CONTACTS: usize = 8;
+/// array lengths are a path to a constant. The same assertion keeps the two equal.
+pub const MAX_CONTACTS: usize = helicoid::DEFAULT_CAPACITY;
 
 /// Value of [`ContactState::version`] this crate writes and accepts.
 pub const CONTACT_STATE_VERSION: u32 = 1;
@@ -177,59 +180,6 @@ impl ContactState {
     }
 }
 
-/// Status codes of [`ForceSetpoints::status`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum SetpointStatus {
-    /// The minimum-norm (closed-form) forces were feasible; no QP was solved.
-    FastPath = 0,
-    /// The constrained problem was solved.
-    Solved = 1,
-    /// A best-effort answer (e.g. infeasible wrench, reduced accuracy); see the residuals.
-    Degraded = 2,
-    /// The solver hit its deadline; the forces are a fallback.
-    Timeout = 3,
-    /// The newest input is older than the configured maximum age.
-    InputTimeout = 4,
-    /// No input was ever received.
-    NoInput = 5,
-    /// The newest input failed [`ContactState::validate`].
-    RejectedInput = 6,
-    /// The solver stopped without an answer (iteration cap, numerical trouble); fallback forces.
-    SolverFailed = 7,
-}
-
-impl SetpointStatus {
-    /// Decodes the raw `status` field.
-    pub const fn from_u32(v: u32) -> Option<Self> {
-        Some(match v {
-            0 => Self::FastPath,
-            1 => Self::Solved,
-            2 => Self::Degraded,
-            3 => Self::Timeout,
-            4 => Self::InputTimeout,
-            5 => Self::NoInput,
-            6 => Self::RejectedInput,
-            7 => Self::SolverFailed,
-            _ => return None,
-        })
-    }
-
-    /// Lower-case name as used in logs and the Python binding (`"fast_path"`, ...).
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Self::FastPath => "fast_path",
-            Self::Solved => "solved",
-            Self::Degraded => "degraded",
-            Self::Timeout => "timeout",
-            Self::InputTimeout => "input_timeout",
-            Self::NoInput => "no_input",
-            Self::RejectedInput => "rejected_input",
-            Self::SolverFailed => "solver_failed",
-        }
-    }
-}
-
 /// Output of the force allocator, 432 bytes. See the crate documentation for the byte layout.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -237,7 +187,8 @@ impl SetpointStatus {
 pub struct ForceSetpoints {
     /// [`FORCE_SETPOINTS_VERSION`].
     pub version: u32,
-    /// A [`SetpointStatus`] as `u32`.
+    /// A [`Status`] code ([`Status::code`]) as `u32`; read it with [`ForceSetpoints::status`],
+    /// write it with [`ForceSetpoints::set_status`].
     pub status: u32,
     /// Number of valid entries of the per-contact arrays (copied from the input).
     pub contact_count: u32,
@@ -274,7 +225,7 @@ impl Default for ForceSetpoints {
     fn default() -> Self {
         Self {
             version: FORCE_SETPOINTS_VERSION,
-            status: SetpointStatus::NoInput as u32,
+            status: Status::NoInput.code() as u32,
             contact_count: 0,
             _pad0: 0,
             input_sequence: 0,
@@ -295,8 +246,13 @@ impl Default for ForceSetpoints {
 
 impl ForceSetpoints {
     /// The decoded status, `None` for an unknown code.
-    pub fn status(&self) -> Option<SetpointStatus> {
-        SetpointStatus::from_u32(self.status)
+    pub const fn status(&self) -> Option<Status> {
+        Status::from_code(self.status)
+    }
+
+    /// Writes `status` as its code.
+    pub const fn set_status(&mut self, status: Status) {
+        self.status = status.code() as u32;
     }
 }
 
@@ -355,4 +311,6 @@ assert_layout!(ForceSetpoints, size = 432, align = 8, {
     solve_time_us: f64 = 424,
 });
 
+// The C ABI (and the Python ctypes mirror) fixes the capacity at 8 contacts: the core crate's
+// capacity must stay 8 as long as these payloads are version 1.
 const _: () = assert!(MAX_CONTACTS == 8);

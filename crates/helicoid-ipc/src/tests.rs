@@ -80,13 +80,17 @@ fn byte_image_of_a_contact_state() {
 
 #[test]
 fn status_codes() {
+    let mut out = ForceSetpoints::default();
+    assert_eq!(out.status(), Some(Status::NoInput));
     for code in 0..8u32 {
-        let st = SetpointStatus::from_u32(code).unwrap();
-        assert_eq!(st as u32, code);
+        out.status = code;
+        let st = out.status().unwrap();
+        assert_eq!(st.code() as u32, code);
+        out.set_status(st);
+        assert_eq!(out.status, code);
     }
-    assert_eq!(SetpointStatus::from_u32(8), None);
-    assert_eq!(SetpointStatus::RejectedInput.as_str(), "rejected_input");
-    assert_eq!(ForceSetpoints::default().status(), Some(SetpointStatus::NoInput));
+    out.status = 8;
+    assert_eq!(out.status(), None);
 }
 
 #[test]
@@ -123,7 +127,7 @@ fn validate_rejects() {
     assert_eq!(
         s.validate(),
         Err(PayloadError::NonFinite {
-            field: Field::WrenchForce,
+            field: PayloadField::WrenchForce,
             contact: None
         })
     );
@@ -133,7 +137,7 @@ fn validate_rejects() {
     assert_eq!(
         s.validate(),
         Err(PayloadError::NonFinite {
-            field: Field::WrenchTorque,
+            field: PayloadField::WrenchTorque,
             contact: None
         })
     );
@@ -143,7 +147,7 @@ fn validate_rejects() {
     assert_eq!(
         s.validate(),
         Err(PayloadError::NonFinite {
-            field: Field::Position,
+            field: PayloadField::Position,
             contact: Some(3)
         })
     );
@@ -153,7 +157,7 @@ fn validate_rejects() {
     assert_eq!(
         s.validate(),
         Err(PayloadError::NonFinite {
-            field: Field::Normal,
+            field: PayloadField::Normal,
             contact: Some(4)
         })
     );
@@ -167,7 +171,7 @@ fn validate_rejects() {
     assert_eq!(
         s.validate(),
         Err(PayloadError::InvalidFlag {
-            field: Field::InContact,
+            field: PayloadField::InContact,
             contact: 0,
             value: 2
         })
@@ -178,7 +182,7 @@ fn validate_rejects() {
     assert_eq!(
         s.validate(),
         Err(PayloadError::InvalidFlag {
-            field: Field::HasMu,
+            field: PayloadField::HasMu,
             contact: 1,
             value: 255
         })
@@ -190,7 +194,7 @@ fn validate_rejects() {
     assert_eq!(
         s.validate(),
         Err(PayloadError::NonFinite {
-            field: Field::Mu,
+            field: PayloadField::Mu,
             contact: Some(2)
         })
     );
@@ -208,7 +212,7 @@ fn validate_rejects() {
     // Error messages name the problem.
     assert_eq!(
         PayloadError::NonFinite {
-            field: Field::Normal,
+            field: PayloadField::Normal,
             contact: Some(4)
         }
         .to_string(),
@@ -307,7 +311,7 @@ fn late_subscriber_gets_history_sample() {
         ..Default::default()
     };
     out.forces[5] = [1.0, -2.0, 3.5];
-    out.status = SetpointStatus::Solved as u32;
+    out.set_status(Status::Solved);
     assert_eq!(publisher.publish(&out).unwrap(), 0);
 
     let mut sub = ForceSetpointsSubscriber::new(&cfg).unwrap();
@@ -317,7 +321,7 @@ fn late_subscriber_gets_history_sample() {
     let got = sub.latest().unwrap().unwrap();
     assert_eq!(got.input_sequence, 43);
     assert_eq!(got.forces[5], [1.0, -2.0, 3.5]);
-    assert_eq!(got.status(), Some(SetpointStatus::Solved));
+    assert_eq!(got.status(), Some(Status::Solved));
     assert_eq!(sub.stats().received, 2, "history sample 42 plus 43");
 }
 

@@ -14,7 +14,7 @@ pub const MIN_NORMAL_NORM: f64 = 1e-6;
 
 /// The field of a payload an error refers to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Field {
+pub enum PayloadField {
     /// `ContactState::wrench_force`
     WrenchForce,
     /// `ContactState::wrench_torque`
@@ -31,22 +31,22 @@ pub enum Field {
     HasMu,
 }
 
-impl Field {
+impl PayloadField {
     /// The field's name in the payload definition.
     pub const fn name(self) -> &'static str {
         match self {
-            Field::WrenchForce => "wrench_force",
-            Field::WrenchTorque => "wrench_torque",
-            Field::Position => "position",
-            Field::Normal => "normal",
-            Field::Mu => "mu",
-            Field::InContact => "in_contact",
-            Field::HasMu => "has_mu",
+            PayloadField::WrenchForce => "wrench_force",
+            PayloadField::WrenchTorque => "wrench_torque",
+            PayloadField::Position => "position",
+            PayloadField::Normal => "normal",
+            PayloadField::Mu => "mu",
+            PayloadField::InContact => "in_contact",
+            PayloadField::HasMu => "has_mu",
         }
     }
 }
 
-impl fmt::Display for Field {
+impl fmt::Display for PayloadField {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
     }
@@ -63,7 +63,7 @@ pub enum PayloadError {
     /// for the wrench.
     NonFinite {
         /// The offending field.
-        field: Field,
+        field: PayloadField,
         /// Contact index, `None` for the wrench.
         contact: Option<u8>,
     },
@@ -74,8 +74,8 @@ pub enum PayloadError {
     },
     /// `in_contact` or `has_mu` is neither 0 nor 1 (usually a layout mismatch).
     InvalidFlag {
-        /// [`Field::InContact`] or [`Field::HasMu`].
-        field: Field,
+        /// [`PayloadField::InContact`] or [`PayloadField::HasMu`].
+        field: PayloadField,
         /// Contact index.
         contact: u8,
         /// The value found.
@@ -149,13 +149,13 @@ impl ContactState {
         }
         if !all_finite(&self.wrench_force) {
             return Err(PayloadError::NonFinite {
-                field: Field::WrenchForce,
+                field: PayloadField::WrenchForce,
                 contact: None,
             });
         }
         if !all_finite(&self.wrench_torque) {
             return Err(PayloadError::NonFinite {
-                field: Field::WrenchTorque,
+                field: PayloadField::WrenchTorque,
                 contact: None,
             });
         }
@@ -163,27 +163,27 @@ impl ContactState {
             let contact = i as u8;
             if c.in_contact > 1 {
                 return Err(PayloadError::InvalidFlag {
-                    field: Field::InContact,
+                    field: PayloadField::InContact,
                     contact,
                     value: c.in_contact,
                 });
             }
             if c.has_mu > 1 {
                 return Err(PayloadError::InvalidFlag {
-                    field: Field::HasMu,
+                    field: PayloadField::HasMu,
                     contact,
                     value: c.has_mu,
                 });
             }
             if !all_finite(&c.position) {
                 return Err(PayloadError::NonFinite {
-                    field: Field::Position,
+                    field: PayloadField::Position,
                     contact: Some(contact),
                 });
             }
             if !all_finite(&c.normal) {
                 return Err(PayloadError::NonFinite {
-                    field: Field::Normal,
+                    field: PayloadField::Normal,
                     contact: Some(contact),
                 });
             }
@@ -198,7 +198,7 @@ impl ContactState {
             if c.has_mu == 1 {
                 if !c.mu.is_finite() {
                     return Err(PayloadError::NonFinite {
-                        field: Field::Mu,
+                        field: PayloadField::Mu,
                         contact: Some(contact),
                     });
                 }

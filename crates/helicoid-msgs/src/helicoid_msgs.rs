@@ -5,6 +5,7 @@
 //! `FootForces::header.frame_id`, moments about its origin. Forces are ground reactions:
 //! the force the ground exerts on the robot at a contact.
 
+use helicoid::Status;
 use serde::{Deserialize, Serialize};
 
 use crate::{
@@ -84,26 +85,27 @@ ros_message!(FootForces, "helicoid_msgs", "FootForces");
 
 impl FootForces {
     /// Closed-form equilibrating forces were inside every friction cone: no optimisation run.
-    pub const STATUS_FAST_PATH: u8 = 0;
+    pub const STATUS_FAST_PATH: u8 = Status::FastPath.code();
     /// The cone-constrained optimisation was solved to tolerance.
-    pub const STATUS_SOLVED: u8 = 1;
+    pub const STATUS_SOLVED: u8 = Status::Solved.code();
     /// The demand was infeasible (certified) or the stance set degenerate: every cone and
     /// limit holds, the wrench is met as well as the priorities allow; see `residual`.
-    pub const STATUS_DEGRADED: u8 = 2;
+    pub const STATUS_DEGRADED: u8 = Status::Degraded.code();
     /// The solver hit its per-tick deadline; the forces are the fallback answer.
-    pub const STATUS_TIMEOUT: u8 = 3;
+    pub const STATUS_TIMEOUT: u8 = Status::Timeout.code();
     /// No fresh input within the input timeout: forces held, then ramped to zero.
-    pub const STATUS_INPUT_TIMEOUT: u8 = 4;
+    pub const STATUS_INPUT_TIMEOUT: u8 = Status::InputTimeout.code();
     /// No input has been received yet: every force is zero.
-    pub const STATUS_NO_INPUT: u8 = 5;
+    pub const STATUS_NO_INPUT: u8 = Status::NoInput.code();
     /// The newest input failed validation and was ignored; the last good answer is repeated.
-    pub const STATUS_REJECTED_INPUT: u8 = 6;
+    pub const STATUS_REJECTED_INPUT: u8 = Status::RejectedInput.code();
     /// The solver stopped without an answer (iteration cap or numerical trouble); fallback
     /// forces.
-    pub const STATUS_SOLVER_FAILED: u8 = 7;
+    pub const STATUS_SOLVER_FAILED: u8 = Status::SolverFailed.code();
 
-    /// Every status constant with its `.msg` name, in value order.
-    pub const STATUSES: [(&'static str, u8); 8] = [
+    /// Every status constant with its `.msg` name, in value order: `STATUS_` and the
+    /// upper-case [`Status::as_str`] (checked by a test against `FootForces.msg`).
+    pub const STATUSES: [(&'static str, u8); Status::COUNT] = [
         ("STATUS_FAST_PATH", Self::STATUS_FAST_PATH),
         ("STATUS_SOLVED", Self::STATUS_SOLVED),
         ("STATUS_DEGRADED", Self::STATUS_DEGRADED),
@@ -117,6 +119,11 @@ impl FootForces {
     /// The `.msg` name of a status value (e.g. `"STATUS_SOLVED"`), if it is one.
     pub fn status_name(status: u8) -> Option<&'static str> {
         Self::STATUSES.iter().find(|(_, v)| *v == status).map(|(n, _)| *n)
+    }
+
+    /// The decoded `status`, `None` for an unknown value.
+    pub const fn status(&self) -> Option<Status> {
+        Status::from_code(self.status as u32)
     }
 }
 
@@ -224,6 +231,42 @@ mod tests {
         for (i, (_, v)) in FootForces::STATUSES.iter().enumerate() {
             assert_eq!(*v as usize, i);
         }
+        for (s, (name, v)) in Status::ALL.into_iter().zip(FootForces::STATUSES) {
+            assert_eq!(name, format!("STATUS_{}", s.as_str().to_uppercase()));
+            assert_eq!(v, s.code());
+            let msg = FootForces {
+                status: v,
+                ..Default::default()
+            };
+            assert_eq!(msg.status(), Some(s));
+        }
+        let msg = FootForces {
+            status: 8,
+            ..Default::default()
+        };
+        assert_eq!(msg.status(), None);
+    }
+
+    /// The constants of `ros/helicoid_msgs/msg/FootForces.msg` are the status table.
+    #[test]
+    fn msg_file_constants_are_the_status_table() {
+        let text = include_str!("../../../ros/helicoid_msgs/msg/FootForces.msg");
+        let consts: Vec<(String, u8)> = text
+            .lines()
+            .filter_map(|l| l.trim().strip_prefix("uint8 STATUS_"))
+            .map(|l| {
+                let (name, value) = l.split_once('=').expect("a constant");
+                (
+                    format!("STATUS_{}", name.trim()),
+                    value.trim().parse().expect("a uint8"),
+                )
+            })
+            .collect();
+        let want: Vec<(String, u8)> = Status::ALL
+            .iter()
+            .map(|s| (format!("STATUS_{}", s.as_str().to_uppercase()), s.code()))
+            .collect();
+        assert_eq!(consts, want);
     }
 
     #[test]

@@ -259,7 +259,7 @@ fn main() {
         node_wake[1] / bare_wake[1],
         node_wake[2] / bare_wake[2]
     );
-    let names = helicoid_node::result::OutputStatus::ALL.map(|s| s.as_str());
+    let names = helicoid_node::result::Status::ALL.map(|s| s.as_str());
     let counts: Vec<String> = names
         .iter()
         .zip(st.status_counts)

@@ -33,7 +33,7 @@ use std::{
 
 use helicoid::{Name, Screw, Wrench};
 use helicoid_node::{
-    result::{OutputStatus, StatsSnapshot, TickResult},
+    result::{StatsSnapshot, Status, TickResult},
     ros::{LogLevel, QosConfig, Reliability, RosConfig, RosOutput},
 };
 use nalgebra::Vector3;
@@ -47,7 +47,7 @@ fn synthetic(k: u64) -> TickResult {
         mono_ns: k * 1_000_000,
         input_sequence: k,
         input_stamp_ns: k * 1_000_000 + 7,
-        status: OutputStatus::Solved,
+        status: Status::Solved,
         contact_count: LEGS.len(),
         iterations: (k % 50) as u32,
         solve_time_us: k as f64 / 100.0,
@@ -142,7 +142,7 @@ fn main() {
         let r = synthetic(k);
         results_in.write(r);
         stats.ticks = k;
-        stats.status_counts[OutputStatus::Solved as usize] = k;
+        stats.status_counts[Status::Solved as usize] = k;
         stats.wakeup_us = [10.0, 50.0, 100.0, 200.0];
         if k % 50 == 0 {
             stats_in.write(stats);
@@ -158,7 +158,7 @@ fn main() {
     }
     // The final answer: the loop stops after an input timeout ramped the forces to zero.
     let mut last = synthetic(n + 1);
-    last.status = OutputStatus::InputTimeout;
+    last.status = Status::InputTimeout;
     for i in 0..LEGS.len() {
         last.forces[i] = Vector3::zeros();
         last.equilibrating[i] = Vector3::zeros();

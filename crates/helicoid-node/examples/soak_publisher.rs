@@ -68,7 +68,7 @@ use std::sync::Arc;
 mod programme;
 
 use helicoid_ipc::{monotonic_now_ns, ContactState, ContactStatePublisher, ForceSetpointsSubscriber, ServiceConfig};
-use helicoid_node::result::OutputStatus;
+use helicoid_node::result::Status;
 use helicoid_node::rt::sleep_until_ns;
 use helicoid_node::stats::Histogram;
 use programme::{generate, PHASES};
@@ -330,7 +330,7 @@ impl Window {
 
 fn status_map(c: &[u64; 8]) -> Value {
     Value::Object(
-        OutputStatus::ALL
+        Status::ALL
             .iter()
             .zip(c)
             .map(|(s, v)| (s.as_str().to_string(), json!(v)))
@@ -382,7 +382,7 @@ impl Mirror {
             };
             n += 1;
             self.received += 1;
-            let rejected = OutputStatus::RejectedInput as u32;
+            let rejected = Status::RejectedInput as u32;
             if out.status == rejected && self.last_status != rejected && self.rejected_starts.len() < EPISODES {
                 self.rejected_starts.push(out.stamp_ns);
             }
@@ -393,7 +393,7 @@ impl Mirror {
             for w in [&mut self.total, &mut self.window] {
                 w.received += 1;
                 w.status[st] += 1;
-                if out.status != OutputStatus::NoInput as u32 && out.input_stamp_ns > 0 {
+                if out.status != Status::NoInput as u32 && out.input_stamp_ns > 0 {
                     w.age.record(out.stamp_ns.saturating_sub(out.input_stamp_ns));
                 }
                 if out.iterations > 0 || out.solve_time_us > 0.0 {
@@ -407,7 +407,7 @@ impl Mirror {
                         self.calibrate();
                     }
                 }
-                Some(_) => self.account(out.stamp_ns, out.status == OutputStatus::InputTimeout as u32),
+                Some(_) => self.account(out.stamp_ns, out.status == Status::InputTimeout as u32),
             }
         }
         n

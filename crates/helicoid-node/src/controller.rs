@@ -15,7 +15,7 @@
 //!   to zero over `ramp_ms`.
 //!
 //! ```
-//! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, controller::Controller, result::{OutputStatus, TickResult}};
+//! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, controller::Controller, result::{Status, TickResult}};
 //! use helicoid_ipc::ContactState;
 //! let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
 //! let mut ctrl = Controller::new(&cfg).unwrap();
@@ -24,12 +24,12 @@
 //! s.sequence = 1;
 //! s.stamp_ns = 1_000_000;
 //! ctrl.step(Some(&s), 1_000_000, 0, &mut out);
-//! assert_eq!(out.status, OutputStatus::FastPath);
+//! assert_eq!(out.status, Status::FastPath);
 //! assert!((out.forces.iter().map(|f| f.z).sum::<f64>() - 20.0 * 9.81).abs() < 1e-6);
 //! ```
 
 use crate::config::{Live, NodeConfig};
-use crate::result::{OutputStatus, TickResult, MAX_CONTACTS};
+use crate::result::{Status, TickResult, MAX_CONTACTS};
 use helicoid::{ContactSet, Wrench};
 use helicoid_ipc::ContactState;
 use helicoid_qp::{Allocation, Allocator};
@@ -98,7 +98,7 @@ pub struct Controller {
 
 impl Controller {
     /// Builds the allocator for the configured legs. Not real-time safe.
-    pub fn new(cfg: &NodeConfig) -> Result<Controller, crate::node::NodeError> {
+    pub fn new(cfg: &NodeConfig) -> Result<Controller, crate::error::NodeError> {
         let live = cfg.live()?;
         let mut allocator = Allocator::with_contacts(&cfg.allocator, live.leg_count)?;
         warm_up(&mut allocator, &live);
@@ -172,9 +172,9 @@ impl Controller {
         let Some(good) = self.last_good else {
             *out = TickResult {
                 status: if rejected {
-                    OutputStatus::RejectedInput
+                    Status::RejectedInput
                 } else {
-                    OutputStatus::NoInput
+                    Status::NoInput
                 },
                 ..TickResult::default()
             };
@@ -187,7 +187,7 @@ impl Controller {
         let age = now_ns.saturating_sub(self.last_rx_ns);
         if age <= timeout_ns {
             if rejected {
-                out.status = OutputStatus::RejectedInput;
+                out.status = Status::RejectedInput;
             }
             return;
         }
@@ -200,7 +200,7 @@ impl Controller {
         } else {
             0.0
         };
-        out.status = OutputStatus::InputTimeout;
+        out.status = Status::InputTimeout;
         for i in 0..MAX_CONTACTS {
             out.forces[i] *= factor;
             out.equilibrating[i] *= factor;
@@ -289,7 +289,7 @@ impl Controller {
             .allocate(&self.set, &w, &mut self.out)
             .map_err(SampleFault::Value)?;
         let a = &self.out;
-        out.status = report.status.into();
+        out.status = report.status;
         out.input_sequence = s.sequence;
         out.input_stamp_ns = s.stamp_ns;
         out.contact_count = self.live.leg_count;
@@ -314,7 +314,7 @@ impl Controller {
         if !finite(out) {
             // Cannot happen for validated input; never let it reach the wire.
             let zero = TickResult {
-                status: OutputStatus::SolverFailed,
+                status: Status::SolverFailed,
                 ..TickResult::default()
             };
             *out = TickResult {
@@ -419,19 +419,19 @@ mod tests {
         let (mut c, s) = setup();
         let mut out = TickResult::default();
         c.step(None, 10 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::NoInput);
+        assert_eq!(out.status, Status::NoInput);
         assert_eq!(total_z(&out), 0.0);
         assert_eq!(out.contact_count, 6);
         c.step(Some(&sample(&s, 1, 10 * MS)), 10 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::FastPath);
+        assert_eq!(out.status, Status::FastPath);
         let full = total_z(&out);
         assert!((full - 196.2).abs() < 1e-6);
         // Within the timeout (50 ms) the answer is repeated.
         c.step(None, 50 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::FastPath);
+        assert_eq!(out.status, Status::FastPath);
         // Timed out, holding (hold 100 ms).
         c.step(None, 100 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::InputTimeout);
+        assert_eq!(out.status, Status::InputTimeout);
         assert!((total_z(&out) - full).abs() < 1e-9);
         // Half-way down the 400 ms ramp: 60 + 100 + 200 ms after the sample.
         c.step(None, 10 * MS + 50 * MS + 100 * MS + 200 * MS, 0, &mut out);
@@ -439,7 +439,7 @@ mod tests {
         // Past the ramp: zero.
         c.step(None, 2000 * MS, 0, &mut out);
         assert_eq!(total_z(&out), 0.0);
-        assert_eq!(out.status, OutputStatus::InputTimeout);
+        assert_eq!(out.status, Status::InputTimeout);
     }
 
     #[test]
@@ -493,7 +493,7 @@ mod tests {
         bad.push((mu, SampleFaultCode::Value));
         for (k, (b, code)) in bad.iter().enumerate() {
             c.step(Some(b), 11 * MS, 0, &mut out);
-            assert_eq!(out.status, OutputStatus::RejectedInput, "case {k}");
+            assert_eq!(out.status, Status::RejectedInput, "case {k}");
             assert_eq!(c.counters().last_fault, Some(*code), "case {k}");
             assert_eq!(out.forces, good.forces, "case {k}");
             assert!(finite(&out));
@@ -501,11 +501,11 @@ mod tests {
         assert_eq!(c.counters().rejected, bad.len() as u64);
         // The status stays until a valid sample arrives.
         c.step(None, 12 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::RejectedInput);
+        assert_eq!(out.status, Status::RejectedInput);
         c.step(Some(&sample(&s, 20, 13 * MS)), 13 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::FastPath);
+        assert_eq!(out.status, Status::FastPath);
         c.step(None, 14 * MS, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::FastPath);
+        assert_eq!(out.status, Status::FastPath);
     }
 
     #[test]
@@ -523,7 +523,7 @@ mod tests {
         tripod.contacts[0].mu = 0.2;
         c.step(Some(&tripod), 10 * MS, 0, &mut out);
         assert!(
-            matches!(out.status, OutputStatus::Solved | OutputStatus::Degraded),
+            matches!(out.status, Status::Solved | Status::Degraded),
             "{:?}",
             out.status
         );
@@ -544,7 +544,7 @@ mod tests {
         c.step(Some(&push), 10 * MS, 0, &mut out);
         assert_eq!(
             out.status,
-            OutputStatus::FastPath,
+            Status::FastPath,
             "60 N sideways on μ s = 0.54 is inside the cones"
         );
         let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
@@ -555,7 +555,7 @@ mod tests {
         c.step(Some(&sample(&push, 2, 11 * MS)), 11 * MS, 0, &mut out);
         assert_eq!(
             out.status,
-            OutputStatus::Degraded,
+            Status::Degraded,
             "60 N sideways on μ s = 0.18 cannot be met"
         );
     }

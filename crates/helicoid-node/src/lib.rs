@@ -16,6 +16,7 @@
 
 pub mod config;
 pub mod controller;
+pub mod error;
 pub mod live;
 pub mod node;
 pub mod params;

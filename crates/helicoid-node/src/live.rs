@@ -45,7 +45,7 @@ use ros2_client::parameters::Parameter;
 use crate::config::{Live, NodeConfig};
 use crate::params::{self, ParamError, Shown};
 use crate::reload::ReloadCounters;
-use crate::ros::LogLevel;
+use crate::ros::{trace_log, LogLevel};
 
 /// Log lines about configuration changes per second; further changes in the same second
 /// are summed up in one line (a flood of parameter sets must not flood the log).
@@ -228,10 +228,7 @@ impl LiveConfig {
             return;
         }
         l.lines += 1;
-        match level {
-            LogLevel::Warn | LogLevel::Error | LogLevel::Fatal => tracing::warn!("{line}"),
-            _ => tracing::info!("{line}"),
-        }
+        trace_log!(level, line);
         self.push(Notice::Log(level, line));
     }
 
@@ -252,7 +249,7 @@ impl LiveConfig {
                 "{} more configuration changes in the last second not logged one by one: {a} applied, {r} refused",
                 a + r
             );
-            tracing::warn!("{line}");
+            trace_log!(LogLevel::Warn, line);
             self.push(Notice::Log(LogLevel::Warn, line));
         }
     }

@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::node::RunOptions;
-use helicoid_node::result::{OutputStatus, StatsSnapshot};
+use helicoid_node::result::{StatsSnapshot, Status};
 
 /// helicoid: force allocation for walking robots (Kumar & Waldron's helicoidal
 /// equilibrating field plus friction-cone interaction forces).
@@ -102,7 +102,7 @@ fn run(cli: Cli) -> Result<()> {
                 s.compute_us[1],
                 s.compute_us[0],
                 s.exact_answers,
-                s.status_counts[OutputStatus::Solved as usize]
+                s.status_counts[Status::Solved as usize]
             );
             Ok(())
         }
@@ -147,7 +147,7 @@ impl<'a> FinalReport<'a> {
     fn new(stats: &'a StatsSnapshot, signalled: bool, run_s: f64) -> Self {
         FinalReport {
             stats,
-            status: OutputStatus::ALL
+            status: Status::ALL
                 .iter()
                 .map(|st| (st.as_str(), stats.status_counts[*st as usize]))
                 .collect(),

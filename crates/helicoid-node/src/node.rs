@@ -8,11 +8,12 @@
 //! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
 
-use crate::config::{ConfigError, Live, NodeConfig};
+use crate::config::{Live, NodeConfig};
 use crate::controller::Controller;
+use crate::error::NodeError;
 use crate::live::LiveConfig;
 use crate::reload::{self, ReloadCounters, Watcher};
-use crate::result::{OutputStatus, StatsSnapshot, TickResult};
+use crate::result::{StatsSnapshot, Status, TickResult};
 use crate::rt;
 use crate::stats::Histogram;
 use helicoid_ipc::{ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
@@ -20,26 +21,6 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-
-/// Setup failures of the node.
-#[derive(Debug, thiserror::Error)]
-pub enum NodeError {
-    /// The configuration.
-    #[error(transparent)]
-    Config(#[from] ConfigError),
-    /// The allocator.
-    #[error(transparent)]
-    Allocator(#[from] helicoid_qp::SetupError),
-    /// iceoryx2.
-    #[error("iceoryx2: {0}")]
-    Ipc(#[from] helicoid_ipc::IpcError),
-    /// ROS 2.
-    #[error("ros: {0}")]
-    Ros(#[from] crate::ros::RosError),
-    /// A thread could not be started or panicked.
-    #[error("thread {0}")]
-    Thread(String),
-}
 
 /// What a run did, returned when the loop stops.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -72,7 +53,7 @@ fn service(cfg: &NodeConfig, name: &str, base: ServiceConfig) -> ServiceConfig {
 /// Fills the iceoryx2 output payload from a tick result. Real-time safe.
 pub fn fill_setpoints(r: &TickResult, out: &mut ForceSetpoints) {
     out.version = helicoid_ipc::FORCE_SETPOINTS_VERSION;
-    out.status = r.status as u32;
+    out.set_status(r.status);
     out.contact_count = r.contact_count as u32;
     out.input_sequence = r.input_sequence;
     out.input_stamp_ns = r.input_stamp_ns;
@@ -132,14 +113,22 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
 
     let reloader = match &opts.config_path {
         Some(p) => Some(
-            reload::spawn(Watcher::new(p.clone()), Arc::clone(&live), Arc::clone(&reload_stop))
-                .map_err(|e| NodeError::Thread(format!("helicoid-reload: {e}")))?,
+            reload::spawn(Watcher::new(p.clone()), Arc::clone(&live), Arc::clone(&reload_stop)).map_err(|source| {
+                NodeError::Spawn {
+                    thread: "helicoid-reload",
+                    source,
+                }
+            })?,
         ),
         None => None,
     };
 
-    let sweeper = spawn_sweeper(cfg.ipc.prefix.clone(), Some(ros.logger()), Arc::clone(&sweep_stop))
-        .map_err(|e| NodeError::Thread(format!("helicoid-sweep: {e}")))?;
+    let sweeper = spawn_sweeper(cfg.ipc.prefix.clone(), ros.logger(), Arc::clone(&sweep_stop)).map_err(|source| {
+        NodeError::Spawn {
+            thread: "helicoid-sweep",
+            source,
+        }
+    })?;
 
     let loop_cfg = LoopParams {
         period_ns: (1e9 / cfg.control.rate_hz).round() as u64,
@@ -166,10 +155,11 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
             };
             run_loop(&mut controller, &mut io, &loop_cfg, &rt_stop)
         })
-        .map_err(|e| NodeError::Thread(format!("helicoid-rt: {e}")))?;
-    let (stats, trace) = handle
-        .join()
-        .map_err(|_| NodeError::Thread("helicoid-rt panicked".into()))?;
+        .map_err(|source| NodeError::Spawn {
+            thread: "helicoid-rt",
+            source,
+        })?;
+    let (stats, trace) = handle.join().map_err(|_| NodeError::Panicked("helicoid-rt"))?;
 
     reload_stop.store(true, Ordering::Relaxed);
     sweep_stop.store(true, Ordering::Relaxed);
@@ -182,7 +172,10 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     ros_stop.store(true, Ordering::Release);
     ros.join()?;
     if let (Some(path), Some(trace)) = (&opts.trace_path, trace) {
-        write_trace(path, &trace).map_err(|e| NodeError::Thread(format!("trace {}: {e}", path.display())))?;
+        write_trace(path, &trace).map_err(|source| NodeError::Trace {
+            path: path.clone(),
+            source,
+        })?;
     }
     Ok(RunSummary { stats })
 }
@@ -200,22 +193,17 @@ pub const DEAD_NODE_SWEEP_PERIOD: Duration = Duration::from_secs(1);
 /// own thread; the loop's ports see the change at their next send or receive.
 fn spawn_sweeper(
     prefix: Option<String>,
-    rosout: Option<crate::ros::RosLogger>,
+    rosout: crate::ros::RosLogger,
     stop: Arc<AtomicBool>,
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
-    use crate::ros::LogLevel;
+    use crate::ros::{trace_log, LogLevel};
     const STEP: Duration = Duration::from_millis(50);
     std::thread::Builder::new()
         .name("helicoid-sweep".into())
         .spawn(move || {
             let log = |level: LogLevel, line: String| {
-                match level {
-                    LogLevel::Info => tracing::info!("{line}"),
-                    _ => tracing::warn!("{line}"),
-                }
-                if let Some(l) = &rosout {
-                    l.log(level, line);
-                }
+                trace_log!(level, line);
+                rosout.log(level, line);
             };
             let mut last_problem = String::new();
             'sweeps: loop {
@@ -375,7 +363,7 @@ fn run_loop(
         } else {
             0
         };
-        if result.status != OutputStatus::NoInput {
+        if result.status != Status::NoInput {
             age.record(input_age);
         }
         if let Some(t) = trace.as_mut() {

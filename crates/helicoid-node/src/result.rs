@@ -2,86 +2,28 @@
 //! no heap, moved through wait-free single-slot buffers ([`triple_buffer`]).
 //!
 //! ```
-//! use helicoid_node::result::{OutputStatus, TickResult};
+//! use helicoid_node::result::{Status, TickResult};
 //! let (mut input, mut output) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
 //! let mut r = TickResult::default();
 //! r.tick = 7;
-//! r.status = OutputStatus::Solved;
+//! r.status = Status::Solved;
 //! input.write(r); // real-time side: never blocks, never allocates
 //! assert!(output.updated());
 //! assert_eq!(output.read().tick, 7); // I/O side: the newest value
 //! ```
 
 use helicoid::{Name, Screw, Wrench};
-use helicoid_qp::Status;
 use nalgebra::Vector3;
 
-/// Capacity of the node: contacts per message.
+/// Capacity of the node: contacts per message, the core crate's capacity (which the
+/// iceoryx2 payloads fix at 8, checked at compile time in `helicoid-ipc`).
 pub const MAX_CONTACTS: usize = helicoid::DEFAULT_CAPACITY;
+const _: () = assert!(MAX_CONTACTS == helicoid_ipc::MAX_CONTACTS);
 
-/// The status published with every set of forces. Codes match
-/// `helicoid_msgs/msg/FootForces` `STATUS_*` and the iceoryx2 `ForceSetpoints`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum OutputStatus {
-    /// The equilibrating field was inside every cone.
-    FastPath = 0,
-    /// Solved by the friction-cone program.
-    Solved = 1,
-    /// Infeasible demand or degenerate stance: cones kept, wrench missed (see residual).
-    Degraded = 2,
-    /// The solver's time budget ran out; fallback forces.
-    Timeout = 3,
-    /// No fresh input within the configured timeout: holding, then ramping to zero.
-    InputTimeout = 4,
-    /// No input has arrived yet: zero forces.
-    #[default]
-    NoInput = 5,
-    /// The newest sample was invalid and was rejected: the last good answer is repeated.
-    RejectedInput = 6,
-    /// The solver stopped without an answer; fallback forces.
-    SolverFailed = 7,
-}
-
-impl OutputStatus {
-    /// Stable snake_case name.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            OutputStatus::FastPath => "fast_path",
-            OutputStatus::Solved => "solved",
-            OutputStatus::Degraded => "degraded",
-            OutputStatus::Timeout => "timeout",
-            OutputStatus::InputTimeout => "input_timeout",
-            OutputStatus::NoInput => "no_input",
-            OutputStatus::RejectedInput => "rejected_input",
-            OutputStatus::SolverFailed => "solver_failed",
-        }
-    }
-
-    /// All statuses, in code order.
-    pub const ALL: [OutputStatus; 8] = [
-        OutputStatus::FastPath,
-        OutputStatus::Solved,
-        OutputStatus::Degraded,
-        OutputStatus::Timeout,
-        OutputStatus::InputTimeout,
-        OutputStatus::NoInput,
-        OutputStatus::RejectedInput,
-        OutputStatus::SolverFailed,
-    ];
-}
-
-impl From<Status> for OutputStatus {
-    fn from(s: Status) -> Self {
-        match s {
-            Status::FastPath => OutputStatus::FastPath,
-            Status::Solved => OutputStatus::Solved,
-            Status::Degraded => OutputStatus::Degraded,
-            Status::Timeout => OutputStatus::Timeout,
-            Status::SolverFailed => OutputStatus::SolverFailed,
-        }
-    }
-}
+/// The status published with every set of forces (the iceoryx2 `ForceSetpoints.status`
+/// and the ROS `FootForces.status` carry its code): the allocator's outcomes plus the
+/// node's input outcomes, see [`helicoid::status`].
+pub use helicoid::Status;
 
 /// One tick's answer. Every float is finite (the loop guarantees it).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,7 +40,7 @@ pub struct TickResult {
     /// The input sample's stamp (publisher's CLOCK_MONOTONIC, ns).
     pub input_stamp_ns: u64,
     /// How the forces were obtained.
-    pub status: OutputStatus,
+    pub status: Status,
     /// Number of valid contacts below.
     pub contact_count: usize,
     /// Contact (leg) names from the configuration.
@@ -141,7 +83,7 @@ impl Default for TickResult {
             mono_ns: 0,
             input_sequence: 0,
             input_stamp_ns: 0,
-            status: OutputStatus::NoInput,
+            status: Status::NoInput,
             contact_count: 0,
             names: [Name::default(); MAX_CONTACTS],
             positions: [Vector3::zeros(); MAX_CONTACTS],
@@ -171,8 +113,8 @@ pub struct StatsSnapshot {
     pub ticks: u64,
     /// Periods skipped because a tick overran (each counted once).
     pub overruns: u64,
-    /// Ticks per status, indexed by `OutputStatus as usize`.
-    pub status_counts: [u64; 8],
+    /// Ticks per status, indexed by [`Status::code`].
+    pub status_counts: [u64; Status::COUNT],
     /// Samples rejected as invalid.
     pub rejected_samples: u64,
     /// Samples ignored because their sequence did not advance.

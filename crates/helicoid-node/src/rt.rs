@@ -11,14 +11,9 @@
 
 use crate::config::RealtimeConfig;
 
-/// CLOCK_MONOTONIC, ns. Real-time safe (vDSO, no syscall on Linux).
-#[inline]
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: ts is a valid out-pointer; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
+/// CLOCK_MONOTONIC, ns: the clock of the payload stamps, [`helicoid_ipc::monotonic_now_ns`]
+/// under the loop's name. Real-time safe (vDSO, no syscall on Linux).
+pub use helicoid_ipc::monotonic_now_ns as now_ns;
 
 /// CLOCK_REALTIME, ns since the Unix epoch (ROS header stamps). Real-time safe.
 #[inline]

@@ -14,7 +14,7 @@ use helicoid_ipc::{
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::controller::Controller;
 use helicoid_node::node::fill_setpoints;
-use helicoid_node::result::{OutputStatus, TickResult};
+use helicoid_node::result::{Status, TickResult};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -108,7 +108,7 @@ fn the_tick_allocates_only_what_is_documented() {
         COUNTING.with(|c| c.set(false));
         if counting {
             *publishes += 1;
-            if result.iterations > 0 && result.status != OutputStatus::RejectedInput {
+            if result.iterations > 0 && result.status != Status::RejectedInput {
                 *solves += 1;
             }
             *exact += result.exact as usize;

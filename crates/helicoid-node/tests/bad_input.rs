@@ -11,7 +11,7 @@ use helicoid::{Contact, ContactSet, InputError, Name, Wrench};
 use helicoid_ipc::ContactState;
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::controller::Controller;
-use helicoid_node::result::{OutputStatus, TickResult};
+use helicoid_node::result::{Status, TickResult};
 use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig};
 use matrix::{Case, Foot, Lib, Node, NodeOnly};
 use nalgebra::Vector3;
@@ -195,10 +195,7 @@ fn check_output(name: &str, r: &TickResult) {
             && r.solve_time_us.is_finite(),
         "{name}: non-finite output"
     );
-    if matches!(
-        r.status,
-        OutputStatus::FastPath | OutputStatus::Solved | OutputStatus::Degraded
-    ) {
+    if matches!(r.status, Status::FastPath | Status::Solved | Status::Degraded) {
         for i in 0..r.contact_count {
             if r.in_contact[i] {
                 assert!(
@@ -231,7 +228,7 @@ fn every_row_has_its_outcome_in_the_node_controller() {
         ctrl.step(Some(&s), *t, 0, out);
     };
     step(&mut ctrl, &valid, &mut t, &mut out);
-    assert_eq!(out.status, OutputStatus::FastPath);
+    assert_eq!(out.status, Status::FastPath);
     for c in matrix::cases() {
         let good = out;
         let rejected = ctrl.counters().rejected;
@@ -250,7 +247,7 @@ fn every_row_has_its_outcome_in_the_node_controller() {
             }
             Node::Reject(code) => {
                 step(&mut ctrl, &s, &mut t, &mut out);
-                assert_eq!(out.status, OutputStatus::RejectedInput, "{}", c.name);
+                assert_eq!(out.status, Status::RejectedInput, "{}", c.name);
                 assert_eq!(ctrl.counters().last_fault, Some(code), "{}", c.name);
                 assert_eq!(ctrl.counters().rejected, rejected + 1, "{}", c.name);
                 assert_eq!(out.forces, good.forces, "{}: the last good forces are kept", c.name);
@@ -285,7 +282,7 @@ fn node_only_rows_have_their_outcome_in_the_node_controller() {
         // A valid sample first, so that each row starts from a served state.
         t += MS;
         ctrl.step(Some(&matrix::payload(&matrix::cases()[0], seq, t)), t, 0, &mut out);
-        assert_eq!(out.status, OutputStatus::FastPath, "{name}: setup");
+        assert_eq!(out.status, Status::FastPath, "{name}: setup");
         let good = out;
         let before = ctrl.counters();
         t += MS;
@@ -295,12 +292,12 @@ fn node_only_rows_have_their_outcome_in_the_node_controller() {
         let after = ctrl.counters();
         match expect {
             NodeOnly::Reject(code) => {
-                assert_eq!(out.status, OutputStatus::RejectedInput, "{name}");
+                assert_eq!(out.status, Status::RejectedInput, "{name}");
                 assert_eq!(after.last_fault, Some(code), "{name}");
                 assert_eq!(after.rejected, before.rejected + 1, "{name}");
             }
             NodeOnly::Stale => {
-                assert_eq!(out.status, OutputStatus::FastPath, "{name}");
+                assert_eq!(out.status, Status::FastPath, "{name}");
                 assert_eq!(after.stale, before.stale + 1, "{name}");
                 assert_eq!(after.rejected, before.rejected, "{name}");
             }

@@ -13,7 +13,7 @@ mod programme;
 use helicoid_ipc::ContactState;
 use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
 use helicoid_node::controller::Controller;
-use helicoid_node::result::{OutputStatus, TickResult};
+use helicoid_node::result::{Status, TickResult};
 
 const MS: u64 = 1_000_000;
 
@@ -51,7 +51,7 @@ fn exact_answers_are_clarabels_over_the_whole_soak_programme() {
         ours.step(Some(&sample), now, 0, &mut a);
         reference.step(Some(&sample), now, 0, &mut b);
         assert_eq!(a.status, b.status, "tick {k}");
-        if a.status == OutputStatus::Solved {
+        if a.status == Status::Solved {
             solved += 1;
         }
         let d = (0..a.forces.len())
@@ -75,7 +75,7 @@ fn exact_answers_are_clarabels_over_the_whole_soak_programme() {
                 "tick {k}: {:?}",
                 a.residual
             );
-        } else if a.status != OutputStatus::Solved {
+        } else if a.status != Status::Solved {
             // Fast path, degraded and the rest: the same stages ran on the same data
             // (Clarabel's tolerances differ: degraded answers agree to its accuracy).
             assert!(d <= 1e-2, "tick {k} ({:?}): {d:e} N", a.status);

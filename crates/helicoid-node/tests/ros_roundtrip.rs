@@ -13,7 +13,7 @@ use std::{
 use helicoid::{Name, Screw, Wrench};
 use helicoid_msgs::{diagnostic_msgs::DiagnosticArray, FootForces, RosMessage};
 use helicoid_node::{
-    result::{OutputStatus, StatsSnapshot, TickResult},
+    result::{StatsSnapshot, Status, TickResult},
     ros::{LogLevel, QosConfig, Reliability, RosConfig, RosOutput},
 };
 use nalgebra::Vector3;
@@ -30,7 +30,7 @@ fn result(k: u64) -> TickResult {
         wall_ns: 1_700_000_000_000_000_000 + k as i64,
         input_sequence: 1000 + k,
         input_stamp_ns: 42_000_000_000 + k,
-        status: OutputStatus::FastPath,
+        status: Status::FastPath,
         contact_count: 3,
         residual: Wrench::zero(),
         iterations: 0,
@@ -158,7 +158,7 @@ fn foot_forces_diagnostics_and_rosout_reach_a_ros2_client_subscriber() {
 
     // The final message: the loop's last result, with its status.
     let mut last = result(k + 1);
-    last.status = OutputStatus::InputTimeout;
+    last.status = Status::InputTimeout;
     rin.write(last);
     stop.store(true, Ordering::Release);
     let logger = ros.logger();

@@ -7,7 +7,9 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use helicoid::{ContactSet, EquilibratingOperator, Field, Forces, InputError, Screw, Solvability, Wrench};
+use helicoid::{
+    ContactSet, EquilibratingField, EquilibratingOperator, Forces, InputError, Screw, Solvability, Status, Wrench,
+};
 use nalgebra::Vector3;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -20,47 +22,6 @@ pub const CLIP_TOL: f64 = 1e-6;
 /// Largest residual |w − G F| (per component, relative to the largest component of
 /// w, at least 1 N or N·m) of a `Solved` answer after clipping into the cones.
 pub const SOLVED_RESIDUAL_TOL: f64 = 1e-6;
-
-/// How an allocation ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Status {
-    /// The equilibrating forces already satisfied every cone and limit: they are the
-    /// optimum, and the solver was not called.
-    FastPath,
-    /// The program's optimum was found (by the exact path or Clarabel):
-    /// equilibrium, cones and limits hold.
-    Solved,
-    /// The demand was infeasible (certified by the solver) or the stance set
-    /// degenerate: every cone and limit holds, the wrench is met as well as the
-    /// priorities allow, and `residual` says by how much it is missed.
-    Degraded,
-    /// The time budget ran out. Forces: the solver's last iterate if it met every
-    /// constraint, else the equilibrating forces clipped into the cones.
-    Timeout,
-    /// The solver stopped without an answer (iteration cap, numerical trouble).
-    /// Forces: as for `Timeout`.
-    SolverFailed,
-}
-
-impl Status {
-    /// Stable snake_case name, as printed by `helicoid solve --json`.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Status::FastPath => "fast_path",
-            Status::Solved => "solved",
-            Status::Degraded => "degraded",
-            Status::Timeout => "timeout",
-            Status::SolverFailed => "solver_failed",
-        }
-    }
-
-    /// `true` when every stance force lies in its cone and limits (all but the
-    /// fallbacks guarantee it; a fallback with clipped forces does too, but misses
-    /// the wrench).
-    pub const fn meets_wrench(self) -> bool {
-        matches!(self, Status::FastPath | Status::Solved)
-    }
-}
 
 /// Which stage produced the forces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -132,7 +93,7 @@ pub struct Allocation<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     /// Friction utilisation ‖F_t‖/(μ s F_n) (see [`cone::utilization`]).
     pub utilization: [f64; N],
     /// The equilibrating field of the demanded wrench (screw axis, solvability).
-    pub field: Field,
+    pub field: EquilibratingField,
 }
 
 impl<const N: usize> Default for Allocation<N> {
@@ -143,7 +104,7 @@ impl<const N: usize> Default for Allocation<N> {
             interaction: [Vector3::zeros(); N],
             normal_force: [0.0; N],
             utilization: [0.0; N],
-            field: Field {
+            field: EquilibratingField {
                 stance_count: 0,
                 centroid: Vector3::zeros(),
                 omega: Vector3::zeros(),

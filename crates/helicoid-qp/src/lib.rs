@@ -54,7 +54,10 @@ mod config;
 pub mod exact;
 
 pub use allocator::{
-    clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, Status, CLIP_TOL, SOLVED_RESIDUAL_TOL,
+    clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, CLIP_TOL, SOLVED_RESIDUAL_TOL,
 };
 pub use clarabel::solver::SolverStatus;
 pub use config::{AllocatorConfig, ConfigError, ExactConfig, SolverConfig, WrenchPriorities};
+/// How an allocation ended: the allocator produces the allocation outcomes of
+/// [`helicoid::Status`] ([`Status::ALLOCATION`]).
+pub use helicoid::Status;

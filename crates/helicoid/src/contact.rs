@@ -49,7 +49,7 @@ pub const NAME_CAPACITY: usize = 23;
 
 /// The quantity an [`InputError`] is about. `Display` gives the configuration key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Field {
+pub enum Quantity {
     /// Contact position, m.
     Position,
     /// Contact surface normal.
@@ -72,25 +72,25 @@ pub enum Field {
     Forces,
 }
 
-impl Field {
+impl Quantity {
     /// The configuration key of this field, as written in scenario and config files.
     pub const fn key(self) -> &'static str {
         match self {
-            Field::Position => "position",
-            Field::Normal => "normal",
-            Field::Mu => "mu",
-            Field::FrictionSafety => "friction_safety",
-            Field::NormalMin => "normal_min",
-            Field::NormalMax => "normal_max",
-            Field::Force => "force",
-            Field::Torque => "torque",
-            Field::Name => "name",
-            Field::Forces => "forces",
+            Quantity::Position => "position",
+            Quantity::Normal => "normal",
+            Quantity::Mu => "mu",
+            Quantity::FrictionSafety => "friction_safety",
+            Quantity::NormalMin => "normal_min",
+            Quantity::NormalMax => "normal_max",
+            Quantity::Force => "force",
+            Quantity::Torque => "torque",
+            Quantity::Name => "name",
+            Quantity::Forces => "forces",
         }
     }
 }
 
-impl fmt::Display for Field {
+impl fmt::Display for Quantity {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.key())
     }
@@ -124,7 +124,7 @@ pub enum InputError {
         /// Where.
         site: Site,
         /// Which quantity.
-        field: Field,
+        field: Quantity,
     },
     /// A finite value outside its documented range.
     #[error("{site}: {field} = {value:?} is outside [{min:?}, {max:?}]")]
@@ -132,7 +132,7 @@ pub enum InputError {
         /// Where.
         site: Site,
         /// Which quantity.
-        field: Field,
+        field: Quantity,
         /// The offending value (the largest |component| for vectors).
         value: f64,
         /// Lowest accepted value.
@@ -146,7 +146,7 @@ pub enum InputError {
         /// Where.
         site: Site,
         /// Which quantity.
-        field: Field,
+        field: Quantity,
         /// The offending value.
         value: f64,
     },
@@ -264,7 +264,7 @@ impl Contact {
     pub fn at(name: &str, position: Vector3<f64>) -> Result<Contact, InputError> {
         let site = Site::Contact(0);
         let name = Name::new(name).ok_or(InputError::NameTooLong { site })?;
-        check_vector(site, Field::Position, &position, POSITION_LIMIT)?;
+        check_vector(site, Quantity::Position, &position, POSITION_LIMIT)?;
         Ok(Contact {
             name,
             position,
@@ -287,18 +287,18 @@ impl Contact {
     /// `index` only labels the error.
     pub fn validated(mut self, index: usize) -> Result<Contact, InputError> {
         let site = Site::Contact(index);
-        check_vector(site, Field::Position, &self.position, POSITION_LIMIT)?;
+        check_vector(site, Quantity::Position, &self.position, POSITION_LIMIT)?;
         self.normal = unit_normal(site, &self.normal)?;
-        check_positive(site, Field::Mu, self.mu, MU_MIN, MU_LIMIT)?;
+        check_positive(site, Quantity::Mu, self.mu, MU_MIN, MU_LIMIT)?;
         check_positive(
             site,
-            Field::FrictionSafety,
+            Quantity::FrictionSafety,
             self.friction_safety,
             FRICTION_SAFETY_MIN,
             1.0,
         )?;
-        check_scalar(site, Field::NormalMin, self.normal_min, 0.0, FORCE_LIMIT)?;
-        check_scalar(site, Field::NormalMax, self.normal_max, 0.0, FORCE_LIMIT)?;
+        check_scalar(site, Quantity::NormalMin, self.normal_min, 0.0, FORCE_LIMIT)?;
+        check_scalar(site, Quantity::NormalMax, self.normal_max, 0.0, FORCE_LIMIT)?;
         if self.normal_min > self.normal_max {
             return Err(InputError::LimitsInverted {
                 site,
@@ -356,8 +356,8 @@ impl Wrench {
     #[cold]
     #[inline(never)]
     fn invalid(&self) -> Result<(), InputError> {
-        check_vector(Site::Wrench, Field::Force, &self.force, FORCE_LIMIT)?;
-        check_vector(Site::Wrench, Field::Torque, &self.torque, TORQUE_LIMIT)
+        check_vector(Site::Wrench, Quantity::Force, &self.force, FORCE_LIMIT)?;
+        check_vector(Site::Wrench, Quantity::Torque, &self.torque, TORQUE_LIMIT)
     }
 
     /// Largest absolute component of either part.
@@ -486,7 +486,7 @@ impl<const N: usize> ContactSet<N> {
     pub fn set_pose(&mut self, index: usize, position: Vector3<f64>, normal: Vector3<f64>) -> Result<(), InputError> {
         self.check_index(index)?;
         let site = Site::Contact(index);
-        check_vector(site, Field::Position, &position, POSITION_LIMIT)?;
+        check_vector(site, Quantity::Position, &position, POSITION_LIMIT)?;
         let normal = unit_normal(site, &normal)?;
         let c = &mut self.contacts[index];
         c.position = position;
@@ -523,7 +523,7 @@ impl<const N: usize> ContactSet<N> {
     }
 }
 
-pub(crate) fn check_scalar(site: Site, field: Field, v: f64, min: f64, max: f64) -> Result<(), InputError> {
+pub(crate) fn check_scalar(site: Site, field: Quantity, v: f64, min: f64, max: f64) -> Result<(), InputError> {
     if !v.is_finite() {
         return Err(InputError::NonFinite { site, field });
     }
@@ -541,7 +541,7 @@ pub(crate) fn check_scalar(site: Site, field: Field, v: f64, min: f64, max: f64)
 
 /// A quantity that must be positive and within [min, max]: ≤ 0 is `NotPositive`,
 /// NaN and ±∞ `NonFinite`, the rest outside the range `OutOfRange`.
-fn check_positive(site: Site, field: Field, v: f64, min: f64, max: f64) -> Result<(), InputError> {
+fn check_positive(site: Site, field: Quantity, v: f64, min: f64, max: f64) -> Result<(), InputError> {
     if v.is_finite() && v <= 0.0 {
         return Err(InputError::NotPositive { site, field, value: v });
     }
@@ -549,7 +549,7 @@ fn check_positive(site: Site, field: Field, v: f64, min: f64, max: f64) -> Resul
 }
 
 #[inline]
-pub(crate) fn check_vector(site: Site, field: Field, v: &Vector3<f64>, limit: f64) -> Result<(), InputError> {
+pub(crate) fn check_vector(site: Site, field: Quantity, v: &Vector3<f64>, limit: f64) -> Result<(), InputError> {
     let value = v.x.abs().max(v.y.abs()).max(v.z.abs());
     if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
         return Err(InputError::NonFinite { site, field });
@@ -570,7 +570,7 @@ fn unit_normal(site: Site, n: &Vector3<f64>) -> Result<Vector3<f64>, InputError>
     if !n.iter().all(|x| x.is_finite()) {
         return Err(InputError::NonFinite {
             site,
-            field: Field::Normal,
+            field: Quantity::Normal,
         });
     }
     let len = n.norm();
@@ -609,7 +609,7 @@ mod tests {
         assert!(matches!(
             k.validated(0),
             Err(InputError::NonFinite {
-                field: Field::Normal,
+                field: Quantity::Normal,
                 ..
             })
         ));
@@ -618,16 +618,16 @@ mod tests {
     #[test]
     fn every_field_is_checked() {
         let base = c(0.0);
-        let cases: [(fn(&mut Contact), Field); 9] = [
-            (|k| k.position.x = f64::INFINITY, Field::Position),
-            (|k| k.position.y = 1e30, Field::Position),
-            (|k| k.mu = 0.0, Field::Mu),
-            (|k| k.mu = -0.3, Field::Mu),
-            (|k| k.mu = 1e6, Field::Mu),
-            (|k| k.friction_safety = 1.5, Field::FrictionSafety),
-            (|k| k.normal_min = -1.0, Field::NormalMin),
-            (|k| k.normal_max = f64::NAN, Field::NormalMax),
-            (|k| k.normal_max = 1e30, Field::NormalMax),
+        let cases: [(fn(&mut Contact), Quantity); 9] = [
+            (|k| k.position.x = f64::INFINITY, Quantity::Position),
+            (|k| k.position.y = 1e30, Quantity::Position),
+            (|k| k.mu = 0.0, Quantity::Mu),
+            (|k| k.mu = -0.3, Quantity::Mu),
+            (|k| k.mu = 1e6, Quantity::Mu),
+            (|k| k.friction_safety = 1.5, Quantity::FrictionSafety),
+            (|k| k.normal_min = -1.0, Quantity::NormalMin),
+            (|k| k.normal_max = f64::NAN, Quantity::NormalMax),
+            (|k| k.normal_max = 1e30, Quantity::NormalMax),
         ];
         for (mutate, field) in cases {
             let mut k = base;

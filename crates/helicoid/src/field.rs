@@ -33,7 +33,7 @@
 //! # Ok::<(), helicoid::InputError>(())
 //! ```
 
-use crate::contact::{ContactSet, Field as Quantity, Forces, InputError, Site, Wrench};
+use crate::contact::{ContactSet, Forces, InputError, Quantity, Site, Wrench};
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 /// Relative conditioning threshold of the centroidal inertia tensor I: a principal
@@ -164,7 +164,7 @@ impl Screw {
 
 /// The equilibrating field of one wrench on one stance set.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Field {
+pub struct EquilibratingField {
     /// Number of stance contacts n.
     pub stance_count: usize,
     /// Centroid r̄ of the stance contacts, m (zero when there are none).
@@ -317,7 +317,7 @@ impl<const N: usize> EquilibratingOperator<N> {
     /// The equilibrating field of `w`: forces into `out`, screw axis, solvability
     /// and residual. Validates `w` first. Real-time safe: no allocation.
     #[inline]
-    pub fn field(&self, w: &Wrench, out: &mut Forces<N>) -> Result<Field, InputError> {
+    pub fn field(&self, w: &Wrench, out: &mut Forces<N>) -> Result<EquilibratingField, InputError> {
         w.validate()?;
         let omega = self.forces_unchecked(w, out);
         let residual = if self.solvability.is_full() {
@@ -325,7 +325,7 @@ impl<const N: usize> EquilibratingOperator<N> {
         } else {
             *w - self.resultant(out)
         };
-        Ok(Field {
+        Ok(EquilibratingField {
             stance_count: self.n,
             centroid: self.centroid,
             omega,
@@ -496,7 +496,7 @@ pub fn equilibrating_field<const N: usize>(
     set: &ContactSet<N>,
     w: &Wrench,
     out: &mut Forces<N>,
-) -> Result<Field, InputError> {
+) -> Result<EquilibratingField, InputError> {
     EquilibratingOperator::new(set).field(w, out)
 }
 

@@ -44,12 +44,14 @@
 pub mod contact;
 pub mod field;
 pub mod interaction;
+pub mod status;
 
 pub use contact::{
-    Contact, ContactSet, Field as Quantity, Forces, InputError, Name, Site, Wrench, DEFAULT_CAPACITY, FORCE_LIMIT,
+    Contact, ContactSet, Forces, InputError, Name, Quantity, Site, Wrench, DEFAULT_CAPACITY, FORCE_LIMIT,
     FRICTION_SAFETY_MIN, MU_LIMIT, MU_MIN, POSITION_LIMIT, TORQUE_LIMIT,
 };
 pub use field::{
-    equilibrating_field, EquilibratingOperator, Field, Screw, Solvability, Unreachable, CONDITION_LIMIT,
+    equilibrating_field, EquilibratingField, EquilibratingOperator, Screw, Solvability, Unreachable, CONDITION_LIMIT,
     LENGTH_TOLERANCE,
 };
+pub use status::Status;

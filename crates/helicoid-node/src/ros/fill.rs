@@ -18,7 +18,7 @@ use helicoid_msgs::{
 };
 use nalgebra::Vector3;
 
-use crate::result::{OutputStatus, StatsSnapshot, TickResult, MAX_CONTACTS};
+use crate::result::{StatsSnapshot, Status, TickResult, MAX_CONTACTS};
 
 fn v3(v: &Vector3<f64>) -> RosVector3 {
     RosVector3::new(v.x, v.y, v.z)
@@ -90,7 +90,7 @@ impl FootForcesFill {
         m.header.stamp = time_from_ns(r.wall_ns);
         m.input_sequence = r.input_sequence;
         m.input_stamp = Time::from_nanos(i64::try_from(r.input_stamp_ns).unwrap_or(i64::MAX));
-        m.status = r.status as u8;
+        m.status = r.status.code();
         let n = r.contact_count.min(MAX_CONTACTS);
         for (i, c) in m.contacts.iter_mut().enumerate() {
             if i >= n {
@@ -167,14 +167,10 @@ pub struct PublisherCounts {
 }
 
 /// Statuses that make the loop's diagnostic WARN when they are the newest answer.
-fn warn_status(s: OutputStatus) -> bool {
+fn warn_status(s: Status) -> bool {
     matches!(
         s,
-        OutputStatus::Timeout
-            | OutputStatus::InputTimeout
-            | OutputStatus::RejectedInput
-            | OutputStatus::NoInput
-            | OutputStatus::SolverFailed
+        Status::Timeout | Status::InputTimeout | Status::RejectedInput | Status::NoInput | Status::SolverFailed
     )
 }
 
@@ -243,7 +239,7 @@ impl DiagnosticsBuilder {
         }
         let stalled_for = now.saturating_duration_since(self.last_progress.unwrap_or(now));
         let prev = self.prev.unwrap_or_default();
-        let grew = |i: OutputStatus| stats.status_counts[i as usize] > prev.status_counts[i as usize];
+        let grew = |i: Status| stats.status_counts[i as usize] > prev.status_counts[i as usize];
 
         // The loop.
         let mut reasons: Vec<String> = Vec::new();
@@ -309,11 +305,7 @@ impl DiagnosticsBuilder {
 
         // The allocator.
         let mut reasons: Vec<String> = Vec::new();
-        for s in [
-            OutputStatus::Timeout,
-            OutputStatus::SolverFailed,
-            OutputStatus::Degraded,
-        ] {
+        for s in [Status::Timeout, Status::SolverFailed, Status::Degraded] {
             if grew(s) {
                 let d = stats.status_counts[s as usize] - prev.status_counts[s as usize];
                 reasons.push(format!("{d} {} since the last report", s.as_str()));
@@ -324,7 +316,7 @@ impl DiagnosticsBuilder {
         } else {
             DiagnosticStatus::WARN
         };
-        let mut values: Vec<KeyValue> = OutputStatus::ALL
+        let mut values: Vec<KeyValue> = Status::ALL
             .iter()
             .map(|s| kv(s.as_str(), stats.status_counts[*s as usize]))
             .collect();

@@ -120,6 +120,21 @@ impl From<LogLevel> for ros2_client::ros2::LogLevel {
     }
 }
 
+/// Writes a log line to `tracing` at a [`LogLevel`] (`Error` and `Fatal` as errors), as
+/// an event of the calling module (the target that `RUST_LOG` filters and the log shows).
+/// The one mapping of every line that also goes to `/rosout`. Not real-time safe.
+macro_rules! trace_log {
+    ($level:expr, $line:expr) => {
+        match $level {
+            $crate::ros::LogLevel::Debug => ::tracing::debug!("{}", $line),
+            $crate::ros::LogLevel::Info => ::tracing::info!("{}", $line),
+            $crate::ros::LogLevel::Warn => ::tracing::warn!("{}", $line),
+            $crate::ros::LogLevel::Error | $crate::ros::LogLevel::Fatal => ::tracing::error!("{}", $line),
+        }
+    };
+}
+pub(crate) use trace_log;
+
 /// Why the ROS output could not start, or failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RosError {

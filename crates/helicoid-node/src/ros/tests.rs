@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 
 use super::fill::*;
 use super::*;
-use crate::result::{OutputStatus, StatsSnapshot, TickResult};
+use crate::result::{StatsSnapshot, Status, TickResult};
 
 fn env_of(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
     let m: HashMap<String, String> = pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
@@ -413,11 +413,11 @@ fn topic_names_map_to_absolute_dds_names() {
 
 #[test]
 fn output_status_codes_match_the_message_constants() {
-    for s in OutputStatus::ALL {
+    for s in Status::ALL {
         let name = FootForces::status_name(s as u8).unwrap();
         assert_eq!(name, format!("STATUS_{}", s.as_str().to_uppercase()));
     }
-    assert_eq!(FootForces::STATUSES.len(), OutputStatus::ALL.len());
+    assert_eq!(FootForces::STATUSES.len(), Status::ALL.len());
 }
 
 fn legs() -> Vec<String> {
@@ -435,7 +435,7 @@ fn sample_result() -> TickResult {
         mono_ns: 99,
         input_sequence: 77,
         input_stamp_ns: 5_000_000_123,
-        status: OutputStatus::Solved,
+        status: Status::Solved,
         contact_count: 4,
         iterations: 9,
         solve_time_us: 31.5,
@@ -525,7 +525,7 @@ fn refilling_reuses_the_buffers_and_clears_missing_contacts() {
     // Fewer contacts than configured, a translation field, another status.
     let mut r = sample_result();
     r.contact_count = 2;
-    r.status = OutputStatus::InputTimeout;
+    r.status = Status::InputTimeout;
     r.screw = Screw::Translation {
         direction: Vector3::new(0.0, 0.0, 1.0),
     };
@@ -633,7 +633,7 @@ fn diagnostics_levels_and_keys() {
     let al = &a.status[1];
     assert_eq!(al.level, DiagnosticStatus::OK);
     assert_eq!(value(al, "fast_path"), "1000");
-    for s in OutputStatus::ALL {
+    for s in Status::ALL {
         value(al, s.as_str());
     }
     // Overruns grew: WARN.
@@ -643,15 +643,15 @@ fn diagnostics_levels_and_keys() {
     assert!(a.status[0].message.contains("3 overruns"), "{}", a.status[0].message);
     // Same overrun count, but an input timeout: WARN.
     r.tick = 3000;
-    r.status = OutputStatus::InputTimeout;
+    r.status = Status::InputTimeout;
     let a = b.build(t0 + Duration::from_millis(2500), Time::ZERO, &stats(3000, 3), &r, &own);
     assert_eq!(a.status[0].level, DiagnosticStatus::WARN);
     assert!(a.status[0].message.contains("input_timeout"));
     // Timeouts counted by the allocator: its status WARNs.
-    r.status = OutputStatus::Solved;
+    r.status = Status::Solved;
     r.tick = 4000;
     let mut s = stats(4000, 3);
-    s.status_counts[OutputStatus::Timeout as usize] = 2;
+    s.status_counts[Status::Timeout as usize] = 2;
     let a = b.build(t0 + Duration::from_millis(3500), Time::ZERO, &s, &r, &own);
     assert_eq!(a.status[0].level, DiagnosticStatus::OK);
     assert_eq!(a.status[1].level, DiagnosticStatus::WARN);

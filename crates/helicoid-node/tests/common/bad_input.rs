@@ -443,7 +443,7 @@ pub fn damaged(d: Damage, sequence: u64, last: u64, now_ns: u64) -> ContactState
 
 /// The status name of a node output code.
 pub fn status_name(code: u32) -> &'static str {
-    helicoid_node::result::OutputStatus::ALL
+    helicoid_node::result::Status::ALL
         .iter()
         .find(|s| **s as u32 == code)
         .map_or("unknown", |s| s.as_str())
