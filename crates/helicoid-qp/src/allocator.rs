@@ -5,7 +5,8 @@ use crate::config::{AllocatorConfig, ConfigError};
 use crate::exact::{DualNewton, Kkt};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DataUpdateError, DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverError, SolverStatus,
+    SupportedConeT,
 };
 use helicoid::{
     ContactSet, EquilibratingField, EquilibratingOperator, Forces, InputError, Screw, Solvability, Status, Wrench,
@@ -130,9 +131,12 @@ pub enum SetupError {
         /// Capacity N.
         capacity: usize,
     },
-    /// Clarabel refused the problem or settings.
-    #[error("clarabel: {0}")]
-    Solver(String),
+    /// Clarabel refused the problem or the settings.
+    #[error("clarabel refused the problem or the settings")]
+    Solver(#[from] SolverError),
+    /// Clarabel refused a data update of a built program.
+    #[error("clarabel refused a data update")]
+    DataUpdate(#[from] DataUpdateError),
 }
 
 /// Entries of A per contact. The variables are the contact-frame components
@@ -237,23 +241,16 @@ impl Program {
         }
         let q = vec![0.0; nx];
         let am = CscMatrix::new(rows(n), nx, colptr, rowval, a.clone());
-        let solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        let solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)?;
         Ok(Program { solver, q, a, b })
     }
 
     /// Writes the data into the solver and solves. Allocates once inside Clarabel
     /// (its timer map).
-    fn solve(&mut self) -> Result<(), SetupError> {
-        self.solver
-            .update_q(&self.q)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
-        self.solver
-            .update_A(&self.a)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
-        self.solver
-            .update_b(&self.b)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+    fn solve(&mut self) -> Result<(), DataUpdateError> {
+        self.solver.update_q(&self.q)?;
+        self.solver.update_A(&self.a)?;
+        self.solver.update_b(&self.b)?;
         self.solver.solve();
         Ok(())
     }
@@ -331,14 +328,11 @@ impl<const N: usize> Allocator<N> {
         config.validate()?;
         let s = settings(config);
         for prog in [&mut self.primary, &mut self.degraded] {
-            prog.solver
-                .update_settings(s.clone())
-                .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+            // Clarabel's `SettingsError` is not nameable outside it; its `SolverError`
+            // wraps it as the source.
+            prog.solver.update_settings(s.clone()).map_err(SolverError::from)?;
         }
-        self.degraded
-            .solver
-            .update_P(&Self::degraded_p(config, self.n))
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.degraded.solver.update_P(&Self::degraded_p(config, self.n))?;
         self.config = *config;
         Ok(())
     }
@@ -637,5 +631,29 @@ impl<const N: usize> Allocator<N> {
             &self.primary.solver.solution
         };
         (&s.x, &s.z, &s.s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error as _;
+
+    /// Clarabel's refusal stays the typed source of the setup error.
+    #[test]
+    fn clarabel_errors_are_kept_as_sources() {
+        // Clarabel 0.11 has no indirect KKT solver: it refuses the setting.
+        let settings = DefaultSettings {
+            direct_kkt_solver: false,
+            ..clarabel_settings(&crate::SolverConfig::default())
+        };
+        let err = Program::build(2, false, &[1.0; 6], settings).err().expect("refused");
+        let SetupError::Solver(ref source) = err else {
+            panic!("not a solver error: {err:?}")
+        };
+        assert!(matches!(source, SolverError::SettingsError(_)), "{source:?}");
+        let top = err.source().expect("a source");
+        assert!(top.is::<SolverError>());
+        assert!(top.source().is_some(), "Clarabel's settings error under it");
     }
 }
