@@ -28,7 +28,7 @@ use ros2_client::{
     Gid, Name, Node, QosProfile, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
 };
 
-use super::{config::ParameterAccess, create_err, RosError};
+use super::{config::ParameterAccess, setup::create_err, RosError};
 use crate::config::NodeConfig;
 use crate::live::LiveConfig;
 use crate::params::{self, ParamError, Range, Spec};

@@ -9,8 +9,8 @@ use helicoid_msgs::{
 };
 use nalgebra::Vector3;
 
-use super::fill::*;
 use super::*;
+use super::{diagnostics::*, foot_forces::*, markers::*};
 use crate::result::{StatsSnapshot, Status, TickResult};
 
 fn env_of(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
@@ -789,4 +789,42 @@ fn spawn_rejects_bad_config_and_too_many_contacts() {
         RosOutput::spawn(&ok, &many, o, so, None, stop),
         Err(RosError::TooManyContacts(9))
     ));
+}
+
+#[test]
+fn the_publish_schedule_is_the_documented_table() {
+    use super::schedule::{Output, Schedule};
+    let start = Instant::now();
+    let ms = |t: u64| start + Duration::from_millis(t);
+    let due = |s: &mut Schedule<4>, t: u64, fresh: bool, stopping: bool| -> Vec<Output> {
+        s.due(ms(t), fresh, stopping).into_iter().flatten().collect()
+    };
+    // Defaults: every new result, diagnostics at 1 Hz (first after one period), markers
+    // at 10 Hz, parameters every 2 ms.
+    let mut s = Schedule::new(&RosConfig::default(), start);
+    assert_eq!(due(&mut s, 0, false, false), [Output::Parameters, Output::Markers]);
+    assert_eq!(due(&mut s, 1, true, false), [Output::FootForces]);
+    assert_eq!(due(&mut s, 1, true, false), [Output::FootForces], "every new result");
+    assert_eq!(due(&mut s, 2, false, false), [Output::Parameters]);
+    assert_eq!(due(&mut s, 100, false, false), [Output::Parameters, Output::Markers]);
+    assert_eq!(
+        due(&mut s, 1000, false, false),
+        [Output::Parameters, Output::Diagnostics, Output::Markers]
+    );
+    assert_eq!(due(&mut s, 1001, false, true), [Output::FootForces], "the final answer");
+
+    // Decimated: at most publish_rate_hz, only with a new result.
+    let cfg = RosConfig {
+        publish_rate_hz: Some(100.0),
+        ..RosConfig::default()
+    };
+    let mut s = Schedule::new(&cfg, start);
+    let ff = |s: &mut Schedule<4>, t: u64, fresh: bool| due(s, t, fresh, false).contains(&Output::FootForces);
+    assert!(!ff(&mut s, 0, false));
+    assert!(ff(&mut s, 1, true));
+    assert!(!ff(&mut s, 5, true), "within the period");
+    assert!(ff(&mut s, 11, true));
+    assert!(!ff(&mut s, 40, false), "no new result");
+    assert!(ff(&mut s, 41, true), "missed periods are skipped, not burst");
+    assert!(!ff(&mut s, 45, true));
 }

@@ -1,0 +1,192 @@
+//! `diagnostic_msgs/msg/DiagnosticArray`: the statuses `helicoid: loop` and
+//! `helicoid: allocator`, built anew each report (about 1 Hz) from the loop's statistics.
+
+use std::time::{Duration, Instant};
+
+use helicoid_msgs::{
+    builtin_interfaces::Time,
+    diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue},
+    std_msgs::Header,
+};
+
+use super::report::PublisherCounts;
+use crate::result::{StatsSnapshot, Status, TickResult};
+
+/// Statuses that make the loop's diagnostic WARN when they are the newest answer.
+fn warn_status(s: Status) -> bool {
+    matches!(
+        s,
+        Status::Timeout | Status::InputTimeout | Status::RejectedInput | Status::NoInput | Status::SolverFailed
+    )
+}
+
+fn kv(key: &str, value: impl ToString) -> KeyValue {
+    KeyValue {
+        key: key.to_string(),
+        value: value.to_string(),
+    }
+}
+
+/// Formats a float for a diagnostic value: up to 3 decimals, `-` when not finite.
+fn fmt_f(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.3}")
+    } else {
+        "-".into()
+    }
+}
+
+/// Builds the two `DiagnosticStatus` entries, remembering the previous report to see what
+/// grew.
+#[derive(Debug, Clone)]
+pub struct DiagnosticsBuilder {
+    hardware_id: String,
+    prev: Option<StatsSnapshot>,
+    last_ticks: u64,
+    last_progress: Option<Instant>,
+    /// No tick for this long (and at least since the previous report) is an ERROR.
+    stall_after: Duration,
+}
+
+/// Names of the two statuses.
+pub const LOOP_STATUS_NAME: &str = "helicoid: loop";
+/// Name of the allocator status.
+pub const ALLOCATOR_STATUS_NAME: &str = "helicoid: allocator";
+
+impl DiagnosticsBuilder {
+    /// `hardware_id` goes into every status (the node's fully qualified name); a loop that
+    /// makes no tick for `stall_after` is reported as ERROR.
+    pub fn new(hardware_id: &str, stall_after: Duration) -> Self {
+        DiagnosticsBuilder {
+            hardware_id: hardware_id.into(),
+            prev: None,
+            last_ticks: 0,
+            last_progress: None,
+            stall_after,
+        }
+    }
+
+    /// The array for `now`: `stats` is the loop's newest snapshot, `latest` its newest
+    /// answer, `own` the publisher's counters.
+    pub fn build(
+        &mut self,
+        now: Instant,
+        stamp: Time,
+        stats: &StatsSnapshot,
+        latest: &TickResult,
+        own: &PublisherCounts,
+    ) -> DiagnosticArray {
+        let ticks = stats.ticks.max(latest.tick);
+        if ticks > self.last_ticks || self.last_progress.is_none() {
+            if ticks > self.last_ticks {
+                self.last_ticks = ticks;
+            }
+            self.last_progress = Some(now);
+        }
+        let stalled_for = now.saturating_duration_since(self.last_progress.unwrap_or(now));
+        let prev = self.prev.unwrap_or_default();
+        let grew = |i: Status| stats.status_counts[i as usize] > prev.status_counts[i as usize];
+
+        // The loop.
+        let mut reasons: Vec<String> = Vec::new();
+        let mut level = DiagnosticStatus::OK;
+        if ticks == 0 {
+            level = DiagnosticStatus::ERROR;
+            reasons.push("no ticks yet".into());
+        } else if stalled_for >= self.stall_after {
+            level = DiagnosticStatus::ERROR;
+            reasons.push(format!("no tick for {:.1} s", stalled_for.as_secs_f64()));
+        }
+        let new_overruns = stats.overruns.saturating_sub(prev.overruns);
+        if new_overruns > 0 {
+            level = level.max(DiagnosticStatus::WARN);
+            reasons.push(format!("{new_overruns} overruns since the last report"));
+        }
+        if warn_status(latest.status) {
+            level = level.max(DiagnosticStatus::WARN);
+            reasons.push(format!("status {}", latest.status.as_str()));
+        }
+        let message = if reasons.is_empty() {
+            format!("running, status {}", latest.status.as_str())
+        } else {
+            reasons.join("; ")
+        };
+        let mut values = vec![
+            kv("ticks", stats.ticks),
+            kv("overruns", stats.overruns),
+            kv("rejected samples", stats.rejected_samples),
+            kv("stale samples", stats.stale_samples),
+            kv("publisher restarts", stats.input_restarts),
+            kv("iceoryx2 errors", stats.ipc_errors),
+        ];
+        for (name, q) in [
+            ("wakeup latency", &stats.wakeup_us),
+            ("compute time", &stats.compute_us),
+            ("input age", &stats.input_age_us),
+        ] {
+            for (label, v) in ["p50", "p99", "p99.9", "max"].iter().zip(q.iter()) {
+                values.push(kv(&format!("{name} {label} (µs)"), fmt_f(*v)));
+            }
+        }
+        values.push(kv("rate (Hz)", fmt_f(stats.rate_hz)));
+        values.push(kv("reloads applied", stats.reloads_applied));
+        values.push(kv("reloads rejected", stats.reloads_rejected));
+        for (name, on) in ["mlockall", "SCHED_FIFO", "cpu affinity", "timer slack"]
+            .iter()
+            .zip(stats.realtime.iter())
+        {
+            values.push(kv(name, on));
+        }
+        values.push(kv("last tick", latest.tick));
+        values.push(kv("foot_forces published", own.foot_forces));
+        values.push(kv("publish errors", own.publish_errors));
+        values.push(kv("log records dropped", own.logs_dropped));
+        let loop_status = DiagnosticStatus {
+            level,
+            name: LOOP_STATUS_NAME.into(),
+            message,
+            hardware_id: self.hardware_id.clone(),
+            values,
+        };
+
+        // The allocator.
+        let mut reasons: Vec<String> = Vec::new();
+        for s in [Status::Timeout, Status::SolverFailed, Status::Degraded] {
+            if grew(s) {
+                let d = stats.status_counts[s as usize] - prev.status_counts[s as usize];
+                reasons.push(format!("{d} {} since the last report", s.as_str()));
+            }
+        }
+        let alloc_level = if reasons.is_empty() {
+            DiagnosticStatus::OK
+        } else {
+            DiagnosticStatus::WARN
+        };
+        let mut values: Vec<KeyValue> = Status::ALL
+            .iter()
+            .map(|s| kv(s.as_str(), stats.status_counts[*s as usize]))
+            .collect();
+        values.push(kv("solved by the exact path", stats.exact_answers));
+        values.push(kv("last status", latest.status.as_str()));
+        values.push(kv("last iterations", latest.iterations));
+        values.push(kv("last solve time (µs)", fmt_f(latest.solve_time_us)));
+        values.push(kv("last residual force (N)", fmt_f(latest.residual.force.norm())));
+        values.push(kv("last residual torque (N m)", fmt_f(latest.residual.torque.norm())));
+        let alloc_status = DiagnosticStatus {
+            level: alloc_level,
+            name: ALLOCATOR_STATUS_NAME.into(),
+            message: if reasons.is_empty() {
+                format!("last status {}", latest.status.as_str())
+            } else {
+                reasons.join("; ")
+            },
+            hardware_id: self.hardware_id.clone(),
+            values,
+        };
+        self.prev = Some(*stats);
+        DiagnosticArray {
+            header: Header::new(stamp, ""),
+            status: vec![loop_status, alloc_status],
+        }
+    }
+}
