@@ -5,9 +5,12 @@ use crate::config::{AllocatorConfig, ConfigError};
 use crate::exact::{DualNewton, Kkt};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DataUpdateError, DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverError, SolverStatus,
+    SupportedConeT,
 };
-use helicoid::{ContactSet, EquilibratingOperator, Field, Forces, InputError, Screw, Solvability, Wrench};
+use helicoid::{
+    ContactSet, EquilibratingField, EquilibratingOperator, Forces, InputError, Screw, Solvability, Status, Wrench,
+};
 use nalgebra::Vector3;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -20,47 +23,6 @@ pub const CLIP_TOL: f64 = 1e-6;
 /// Largest residual |w − G F| (per component, relative to the largest component of
 /// w, at least 1 N or N·m) of a `Solved` answer after clipping into the cones.
 pub const SOLVED_RESIDUAL_TOL: f64 = 1e-6;
-
-/// How an allocation ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Status {
-    /// The equilibrating forces already satisfied every cone and limit: they are the
-    /// optimum, and the solver was not called.
-    FastPath,
-    /// The program's optimum was found (by the exact path or Clarabel):
-    /// equilibrium, cones and limits hold.
-    Solved,
-    /// The demand was infeasible (certified by the solver) or the stance set
-    /// degenerate: every cone and limit holds, the wrench is met as well as the
-    /// priorities allow, and `residual` says by how much it is missed.
-    Degraded,
-    /// The time budget ran out. Forces: the solver's last iterate if it met every
-    /// constraint, else the equilibrating forces clipped into the cones.
-    Timeout,
-    /// The solver stopped without an answer (iteration cap, numerical trouble).
-    /// Forces: as for `Timeout`.
-    SolverFailed,
-}
-
-impl Status {
-    /// Stable snake_case name, as printed by `helicoid solve --json`.
-    pub const fn as_str(self) -> &'static str {
-        match self {
-            Status::FastPath => "fast_path",
-            Status::Solved => "solved",
-            Status::Degraded => "degraded",
-            Status::Timeout => "timeout",
-            Status::SolverFailed => "solver_failed",
-        }
-    }
-
-    /// `true` when every stance force lies in its cone and limits (all but the
-    /// fallbacks guarantee it; a fallback with clipped forces does too, but misses
-    /// the wrench).
-    pub const fn meets_wrench(self) -> bool {
-        matches!(self, Status::FastPath | Status::Solved)
-    }
-}
 
 /// Which stage produced the forces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -132,7 +94,7 @@ pub struct Allocation<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     /// Friction utilisation ‖F_t‖/(μ s F_n) (see [`cone::utilization`]).
     pub utilization: [f64; N],
     /// The equilibrating field of the demanded wrench (screw axis, solvability).
-    pub field: Field,
+    pub field: EquilibratingField,
 }
 
 impl<const N: usize> Default for Allocation<N> {
@@ -143,7 +105,7 @@ impl<const N: usize> Default for Allocation<N> {
             interaction: [Vector3::zeros(); N],
             normal_force: [0.0; N],
             utilization: [0.0; N],
-            field: Field {
+            field: EquilibratingField {
                 stance_count: 0,
                 centroid: Vector3::zeros(),
                 omega: Vector3::zeros(),
@@ -169,9 +131,12 @@ pub enum SetupError {
         /// Capacity N.
         capacity: usize,
     },
-    /// Clarabel refused the problem or settings.
-    #[error("clarabel: {0}")]
-    Solver(String),
+    /// Clarabel refused the problem or the settings.
+    #[error("clarabel refused the problem or the settings")]
+    Solver(#[from] SolverError),
+    /// Clarabel refused a data update of a built program.
+    #[error("clarabel refused a data update")]
+    DataUpdate(#[from] DataUpdateError),
 }
 
 /// Entries of A per contact. The variables are the contact-frame components
@@ -276,23 +241,16 @@ impl Program {
         }
         let q = vec![0.0; nx];
         let am = CscMatrix::new(rows(n), nx, colptr, rowval, a.clone());
-        let solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        let solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)?;
         Ok(Program { solver, q, a, b })
     }
 
     /// Writes the data into the solver and solves. Allocates once inside Clarabel
     /// (its timer map).
-    fn solve(&mut self) -> Result<(), SetupError> {
-        self.solver
-            .update_q(&self.q)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
-        self.solver
-            .update_A(&self.a)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
-        self.solver
-            .update_b(&self.b)
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+    fn solve(&mut self) -> Result<(), DataUpdateError> {
+        self.solver.update_q(&self.q)?;
+        self.solver.update_A(&self.a)?;
+        self.solver.update_b(&self.b)?;
         self.solver.solve();
         Ok(())
     }
@@ -370,14 +328,11 @@ impl<const N: usize> Allocator<N> {
         config.validate()?;
         let s = settings(config);
         for prog in [&mut self.primary, &mut self.degraded] {
-            prog.solver
-                .update_settings(s.clone())
-                .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+            // Clarabel's `SettingsError` is not nameable outside it; its `SolverError`
+            // wraps it as the source.
+            prog.solver.update_settings(s.clone()).map_err(SolverError::from)?;
         }
-        self.degraded
-            .solver
-            .update_P(&Self::degraded_p(config, self.n))
-            .map_err(|e| SetupError::Solver(format!("{e:?}")))?;
+        self.degraded.solver.update_P(&Self::degraded_p(config, self.n))?;
         self.config = *config;
         Ok(())
     }
@@ -676,5 +631,29 @@ impl<const N: usize> Allocator<N> {
             &self.primary.solver.solution
         };
         (&s.x, &s.z, &s.s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::error::Error as _;
+
+    /// Clarabel's refusal stays the typed source of the setup error.
+    #[test]
+    fn clarabel_errors_are_kept_as_sources() {
+        // Clarabel 0.11 has no indirect KKT solver: it refuses the setting.
+        let settings = DefaultSettings {
+            direct_kkt_solver: false,
+            ..clarabel_settings(&crate::SolverConfig::default())
+        };
+        let err = Program::build(2, false, &[1.0; 6], settings).err().expect("refused");
+        let SetupError::Solver(ref source) = err else {
+            panic!("not a solver error: {err:?}")
+        };
+        assert!(matches!(source, SolverError::SettingsError(_)), "{source:?}");
+        let top = err.source().expect("a source");
+        assert!(top.is::<SolverError>());
+        assert!(top.source().is_some(), "Clarabel's settings error under it");
     }
 }

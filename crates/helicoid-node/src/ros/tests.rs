@@ -9,9 +9,9 @@ use helicoid_msgs::{
 };
 use nalgebra::Vector3;
 
-use super::fill::*;
 use super::*;
-use crate::result::{OutputStatus, StatsSnapshot, TickResult};
+use super::{diagnostics::*, foot_forces::*, markers::*};
+use crate::result::{StatsSnapshot, Status, TickResult};
 
 fn env_of(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
     let m: HashMap<String, String> = pairs.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
@@ -413,11 +413,11 @@ fn topic_names_map_to_absolute_dds_names() {
 
 #[test]
 fn output_status_codes_match_the_message_constants() {
-    for s in OutputStatus::ALL {
+    for s in Status::ALL {
         let name = FootForces::status_name(s as u8).unwrap();
         assert_eq!(name, format!("STATUS_{}", s.as_str().to_uppercase()));
     }
-    assert_eq!(FootForces::STATUSES.len(), OutputStatus::ALL.len());
+    assert_eq!(FootForces::STATUSES.len(), Status::ALL.len());
 }
 
 fn legs() -> Vec<String> {
@@ -435,7 +435,7 @@ fn sample_result() -> TickResult {
         mono_ns: 99,
         input_sequence: 77,
         input_stamp_ns: 5_000_000_123,
-        status: OutputStatus::Solved,
+        status: Status::Solved,
         contact_count: 4,
         iterations: 9,
         solve_time_us: 31.5,
@@ -525,7 +525,7 @@ fn refilling_reuses_the_buffers_and_clears_missing_contacts() {
     // Fewer contacts than configured, a translation field, another status.
     let mut r = sample_result();
     r.contact_count = 2;
-    r.status = OutputStatus::InputTimeout;
+    r.status = Status::InputTimeout;
     r.screw = Screw::Translation {
         direction: Vector3::new(0.0, 0.0, 1.0),
     };
@@ -633,7 +633,7 @@ fn diagnostics_levels_and_keys() {
     let al = &a.status[1];
     assert_eq!(al.level, DiagnosticStatus::OK);
     assert_eq!(value(al, "fast_path"), "1000");
-    for s in OutputStatus::ALL {
+    for s in Status::ALL {
         value(al, s.as_str());
     }
     // Overruns grew: WARN.
@@ -643,15 +643,15 @@ fn diagnostics_levels_and_keys() {
     assert!(a.status[0].message.contains("3 overruns"), "{}", a.status[0].message);
     // Same overrun count, but an input timeout: WARN.
     r.tick = 3000;
-    r.status = OutputStatus::InputTimeout;
+    r.status = Status::InputTimeout;
     let a = b.build(t0 + Duration::from_millis(2500), Time::ZERO, &stats(3000, 3), &r, &own);
     assert_eq!(a.status[0].level, DiagnosticStatus::WARN);
     assert!(a.status[0].message.contains("input_timeout"));
     // Timeouts counted by the allocator: its status WARNs.
-    r.status = OutputStatus::Solved;
+    r.status = Status::Solved;
     r.tick = 4000;
     let mut s = stats(4000, 3);
-    s.status_counts[OutputStatus::Timeout as usize] = 2;
+    s.status_counts[Status::Timeout as usize] = 2;
     let a = b.build(t0 + Duration::from_millis(3500), Time::ZERO, &s, &r, &own);
     assert_eq!(a.status[0].level, DiagnosticStatus::OK);
     assert_eq!(a.status[1].level, DiagnosticStatus::WARN);
@@ -789,4 +789,42 @@ fn spawn_rejects_bad_config_and_too_many_contacts() {
         RosOutput::spawn(&ok, &many, o, so, None, stop),
         Err(RosError::TooManyContacts(9))
     ));
+}
+
+#[test]
+fn the_publish_schedule_is_the_documented_table() {
+    use super::schedule::{Output, Schedule};
+    let start = Instant::now();
+    let ms = |t: u64| start + Duration::from_millis(t);
+    let due = |s: &mut Schedule<4>, t: u64, fresh: bool, stopping: bool| -> Vec<Output> {
+        s.due(ms(t), fresh, stopping).into_iter().flatten().collect()
+    };
+    // Defaults: every new result, diagnostics at 1 Hz (first after one period), markers
+    // at 10 Hz, parameters every 2 ms.
+    let mut s = Schedule::new(&RosConfig::default(), start);
+    assert_eq!(due(&mut s, 0, false, false), [Output::Parameters, Output::Markers]);
+    assert_eq!(due(&mut s, 1, true, false), [Output::FootForces]);
+    assert_eq!(due(&mut s, 1, true, false), [Output::FootForces], "every new result");
+    assert_eq!(due(&mut s, 2, false, false), [Output::Parameters]);
+    assert_eq!(due(&mut s, 100, false, false), [Output::Parameters, Output::Markers]);
+    assert_eq!(
+        due(&mut s, 1000, false, false),
+        [Output::Parameters, Output::Diagnostics, Output::Markers]
+    );
+    assert_eq!(due(&mut s, 1001, false, true), [Output::FootForces], "the final answer");
+
+    // Decimated: at most publish_rate_hz, only with a new result.
+    let cfg = RosConfig {
+        publish_rate_hz: Some(100.0),
+        ..RosConfig::default()
+    };
+    let mut s = Schedule::new(&cfg, start);
+    let ff = |s: &mut Schedule<4>, t: u64, fresh: bool| due(s, t, fresh, false).contains(&Output::FootForces);
+    assert!(!ff(&mut s, 0, false));
+    assert!(ff(&mut s, 1, true));
+    assert!(!ff(&mut s, 5, true), "within the period");
+    assert!(ff(&mut s, 11, true));
+    assert!(!ff(&mut s, 40, false), "no new result");
+    assert!(ff(&mut s, 41, true), "missed periods are skipped, not burst");
+    assert!(!ff(&mut s, 45, true));
 }
