@@ -137,7 +137,7 @@ pub struct ReceiveStats {
 
 /// The iceoryx2 global config with `prefix` as its global prefix (`None`: unchanged).
 pub(crate) fn config_with_prefix(prefix: Option<&str>) -> Result<Config, IpcError> {
-    let mut config = Config::global_config().clone();
+    let mut config = crate::iceoryx2_config().0.clone();
     if let Some(prefix) = prefix {
         config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|reason| IpcError::InvalidPrefix {
             prefix: prefix.to_owned(),

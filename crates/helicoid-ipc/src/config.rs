@@ -114,7 +114,7 @@ impl Default for ServiceConfig {
 /// No process may still use `prefix`: every node, service and port of it, in this
 /// and in every other process, must be gone.
 pub unsafe fn remove_prefix_segment(prefix: &str) {
-    let mut config = iceoryx2::config::Config::global_config().clone();
+    let mut config = crate::iceoryx2_config().0.clone();
     use iceoryx2::prelude::SemanticString;
     if let Ok(name) = iceoryx2::prelude::FileName::new(prefix.as_bytes()) {
         config.global.prefix = name;

@@ -105,6 +105,7 @@ pub mod cleanup;
 pub mod client;
 mod clock;
 pub mod config;
+mod iox_config;
 mod payload;
 mod validate;
 
@@ -115,6 +116,7 @@ pub use client::{
 };
 pub use clock::{age_ns, monotonic_now_ns};
 pub use config::{remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE};
+pub use iox_config::{iceoryx2_config, Iceoryx2ConfigSource};
 pub use payload::{
     ContactSample, ContactState, ForceSetpoints, SetpointStatus, CONTACT_STATE_TYPE_NAME, CONTACT_STATE_VERSION,
     FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, HEXAPOD_FEET, MAX_CONTACTS,

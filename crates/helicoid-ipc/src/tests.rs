@@ -26,7 +26,7 @@ impl TestPrefix {
 
 impl Drop for TestPrefix {
     fn drop(&mut self) {
-        let mut config = iceoryx2::config::Config::global_config().clone();
+        let mut config = crate::iceoryx2_config().0.clone();
         config.global.prefix = iceoryx2::prelude::FileName::new(self.0.as_bytes()).unwrap();
         // SAFETY: the prefix is unique to this test and all its nodes are gone.
         let _ = unsafe { iceoryx2::testing::remove_global_mgmt_segment::<IpcService>(&config) };

@@ -74,12 +74,23 @@ fn run(cli: Cli) -> Result<()> {
             signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(&stop))?;
             signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(&stop))?;
             tracing::info!(
-                "helicoid node: {} legs at {} Hz, input {:?}, output /foot_forces and {:?}",
+                "helicoid node: config {}, {} legs at {} Hz, input {:?}, output /foot_forces and {:?}",
+                config
+                    .as_deref()
+                    .map_or("embedded config/hexapod.yaml".into(), |p| p.display().to_string()),
                 cfg.legs.list.len(),
                 cfg.control.rate_hz,
                 cfg.ipc.contact_state_service,
                 cfg.ipc.foot_forces_service
             );
+            // Loaded here, quietly, so that iceoryx2's "No config file was loaded" warning
+            // (about its own iceoryx2.toml) does not read as if the node's config were missing.
+            let (iceoryx2, iceoryx2_source) = helicoid_ipc::iceoryx2_config();
+            let prefix = match &cfg.ipc.prefix {
+                Some(p) => format!("{p:?} (ipc.prefix)"),
+                None => format!("{:?} (no ipc.prefix: iceoryx2's)", iceoryx2.global.prefix.to_string()),
+            };
+            tracing::info!("iceoryx2 config: {iceoryx2_source}; prefix {prefix}");
             let opts = RunOptions {
                 config_path: config,
                 duration_s: duration,
@@ -180,12 +191,22 @@ fn write_stdout(text: &str) -> Result<()> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // `ros2_client::distributions=error`: ros2-client warns "ROS_DISTRO is not set" on
+    // every start; the node needs no ROS installation, so that is the normal case (a
+    // ROS_DISTRO naming another distribution is still reported, as an error).
+    // Colour only on a terminal: a log redirected to a file gets no escape codes.
+    // NO_COLOR (any value) turns it off on a terminal too.
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none();
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=error,ros2_client=warn")),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new(
+                    "info,rustdds=error,ros2_client=warn,ros2_client::distributions=error",
+                )
+            }),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(ansi)
         .init();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
