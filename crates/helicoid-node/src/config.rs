@@ -164,7 +164,30 @@ impl Default for ContactDefaults {
 /// Per-contact overrides of [`ContactDefaults`]: μ, safety, normal_min, normal_max.
 pub type Overrides = [Option<f64>; 4];
 
+/// The index of the first name equal to an earlier one. Contacts are matched by name (in
+/// messages, parameters and the simulator), so the node's legs and a scenario's contacts
+/// must be distinct.
+pub fn first_duplicate_name<'a>(names: impl IntoIterator<Item = &'a str>) -> Option<usize> {
+    let names: Vec<&str> = names.into_iter().collect();
+    (0..names.len()).find(|&i| names[..i].contains(&names[i]))
+}
+
 impl ContactDefaults {
+    /// Checks the defaults on their own (μ, safety factor, finite limits with
+    /// normal_min ≤ normal_max), as any contact without overrides would be checked.
+    /// The error's site is contact 0; [`without_site`] gives the message alone.
+    pub fn validate(&self) -> Result<(), helicoid::InputError> {
+        self.contact(
+            0,
+            Name::default(),
+            nalgebra::Vector3::zeros(),
+            nalgebra::Vector3::z(),
+            true,
+            [None; 4],
+        )
+        .map(|_| ())
+    }
+
     /// A contact with these defaults under `overrides`, validated (`index` labels
     /// errors; the normal is normalised).
     pub fn contact(
@@ -330,13 +353,13 @@ impl NodeConfig {
                 ),
             });
         }
+        if let Some(i) = first_duplicate_name(self.legs.list.iter().map(|l| l.name.as_str())) {
+            return Err(ConfigError::Invalid {
+                key: format!("legs.list[{i}].name"),
+                message: format!("duplicate name {:?}", self.legs.list[i].name),
+            });
+        }
         for (i, leg) in self.legs.list.iter().enumerate() {
-            if self.legs.list[..i].iter().any(|l| l.name == leg.name) {
-                return Err(ConfigError::Invalid {
-                    key: format!("legs.list[{i}].name"),
-                    message: format!("duplicate name {:?}", leg.name),
-                });
-            }
             // The leg's parameters are `legs.<name>.<field>` (crate::params).
             let token = !leg.name.is_empty()
                 && leg.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
@@ -456,6 +479,12 @@ fn strip_site(e: helicoid::InputError, i: usize) -> String {
     let s = e.to_string();
     let prefix = format!("{}: ", Site::Contact(i));
     s.strip_prefix(&prefix).map(str::to_owned).unwrap_or(s)
+}
+
+/// The message of an error from [`ContactDefaults::validate`], without its site
+/// ("normal_min = 9 N is greater than normal_max = 3 N").
+pub fn without_site(e: &helicoid::InputError) -> String {
+    strip_site(*e, 0)
 }
 
 #[cfg(test)]

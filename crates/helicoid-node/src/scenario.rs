@@ -40,9 +40,26 @@ pub enum ScenarioError {
         /// The error.
         source: InputError,
     },
+    /// A value of `defaults` the core rejects, whichever contact would use it.
+    #[error("defaults: {}", crate::config::without_site(.source))]
+    Defaults {
+        /// The error (its site is contact 0).
+        source: InputError,
+    },
+    /// Two contacts with one name (contacts are matched by name).
+    #[error("contacts[{index}].name: duplicate name {name:?}")]
+    DuplicateName {
+        /// Index of the second contact with the name.
+        index: usize,
+        /// The name.
+        name: String,
+    },
     /// Allocator settings out of range.
     #[error(transparent)]
     Allocator(#[from] helicoid_qp::ConfigError),
+    /// The allocator could not be set up (its solver refused the program).
+    #[error("allocator setup: {0}")]
+    Setup(#[source] helicoid_qp::SetupError),
     /// Too many contacts for the capacity.
     #[error("contacts: {count} contacts exceed the capacity of {capacity}")]
     TooMany {
@@ -96,12 +113,13 @@ pub struct ContactSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
-    /// What the contact forces must exert on the body.
+    /// What the contact forces must exert on the body (`force` required, `torque`
+    /// default zero).
     pub wrench: WrenchSpec,
     /// Defaults for every contact (the node's: μ 0.6, safety 0.9, 2 to 150 N).
     #[serde(default)]
     pub defaults: ContactDefaults,
-    /// The contacts, in output order.
+    /// The contacts, in output order, with distinct names.
     pub contacts: Vec<ContactSpec>,
     /// Optional allocator settings, used as given. Without them: the node's defaults
     /// with an offline time budget of [`OFFLINE_TIME_BUDGET_US`], so that a loaded
@@ -149,8 +167,15 @@ impl Scenario {
                 capacity: N,
             });
         }
-        let mut set = ContactSet::new();
         let d = &self.defaults;
+        d.validate().map_err(|source| ScenarioError::Defaults { source })?;
+        if let Some(index) = crate::config::first_duplicate_name(self.contacts.iter().map(|c| c.name.as_str())) {
+            return Err(ScenarioError::DuplicateName {
+                index,
+                name: self.contacts[index].name.clone(),
+            });
+        }
+        let mut set = ContactSet::new();
         for (i, c) in self.contacts.iter().enumerate() {
             let where_ = format!("contacts[{i}] ({}): ", c.name);
             let invalid = |source| ScenarioError::Invalid {

@@ -94,7 +94,9 @@ pub struct SolveOutput {
     pub iterations: u32,
     /// Wall time of the allocation, µs.
     pub solve_time_us: f64,
-    /// Largest constraint violation, N (≤ 0 inside).
+    /// Largest constraint violation over the stance contacts, N: positive when a force
+    /// leaves its cone or normal-force limits by that much; zero or negative when every
+    /// constraint holds, −max_violation being the smallest margin (0 with no stance).
     pub max_violation: f64,
     /// The screw axis of the equilibrating field.
     pub screw_axis: ScrewOut,
@@ -113,10 +115,7 @@ pub fn solve(scenario: &Scenario) -> Result<SolveOutput, ScenarioError> {
     let mut alloc: Allocator<CAPACITY> = Allocator::with_contacts(&scenario.allocator_config(), set.len().max(1))
         .map_err(|e| match e {
             helicoid_qp::SetupError::Config(c) => ScenarioError::Allocator(c),
-            other => ScenarioError::Read {
-                path: "solver".into(),
-                source: std::io::Error::other(other.to_string()),
-            },
+            other => ScenarioError::Setup(other),
         })?;
     let mut out: Allocation<CAPACITY> = Allocation::default();
     let invalid = |source| ScenarioError::Invalid {
@@ -164,19 +163,32 @@ pub fn table(o: &SolveOutput) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "status {}   path {}   Newton steps {}   iterations {}   solve time {:.1} µs   rank {}   max violation {:.2e} N",
-        o.status, o.path, o.newton_steps, o.iterations, o.solve_time_us, o.rank, o.max_violation
+        "status {}   path {}   Newton steps {}   iterations {}   solve time {:.1} µs   rank {}   max violation {:.2e} N ({})",
+        o.status,
+        o.path,
+        o.newton_steps,
+        o.iterations,
+        o.solve_time_us,
+        o.rank,
+        o.max_violation,
+        violation_meaning(o.max_violation)
     );
     let _ = writeln!(
         s,
-        "{:<10} {:>6} {:>27} {:>27} {:>27} {:>9} {:>7}",
-        "contact", "stance", "force [N]", "equilibrating [N]", "interaction [N]", "normal N", "util"
+        "{:<10} {:>6} {:>27} {:>27} {:>27} {:>10} {:>9}",
+        "contact",
+        "stance",
+        "force x y z [N]",
+        "equilibrating x y z [N]",
+        "interaction x y z [N]",
+        "normal [N]",
+        "util [1]"
     );
     let f3 = |v: &[f64; 3]| format!("{:8.2} {:8.2} {:8.2}", v[0], v[1], v[2]);
     for i in 0..o.names.len() {
         let _ = writeln!(
             s,
-            "{:<10} {:>6} {:>27} {:>27} {:>27} {:>9.2} {:>7.3}",
+            "{:<10} {:>6} {:>27} {:>27} {:>27} {:>10.2} {:>9.3}",
             o.names[i],
             if o.in_contact[i] { "yes" } else { "swing" },
             f3(&o.forces[i]),
@@ -207,5 +219,20 @@ pub fn table(o: &SolveOutput) -> String {
         let _ = write!(s, "  direction {}", f3(&a.direction));
     }
     s.push('\n');
+    s.push_str(
+        "forces: what the ground exerts on the robot at each contact, body frame; util: friction \
+         utilisation |F_t| / (mu s F_n), 1 on the cone; torque about the frame origin\n",
+    );
     s
+}
+
+/// What the sign of `max_violation` means, for the table.
+fn violation_meaning(v: f64) -> &'static str {
+    if v > 0.0 {
+        "positive: the worst cone or normal-force limit is exceeded by this much"
+    } else if v < 0.0 {
+        "negative: every cone and normal-force limit holds, with at least this margin"
+    } else {
+        "zero: every cone and normal-force limit holds, the tightest exactly, or no stance contact"
+    }
 }
