@@ -167,3 +167,142 @@ fn bad_input_exits_non_zero_with_one_line_naming_the_field() {
     assert_eq!(code, 2);
     assert!(stderr.contains("cannot read"), "{stderr}");
 }
+
+/// Writes `text` to a scenario file of its own and runs `helicoid solve` (table) on it.
+fn solve_text(tag: &str, text: &str) -> (i32, String, String) {
+    let path = tempdir().join(format!("{tag}.yaml"));
+    std::fs::write(&path, text).unwrap();
+    solve(&[path.to_str().unwrap()])
+}
+
+const THREE_FEET: &str = "wrench: {force: [0, 0, 30]}\ncontacts:\n  - {name: a, position: [0.3, 0, 0]}\n  - {name: b, position: [-0.3, 0.2, 0]}\n  - {name: c, position: [-0.3, -0.2, 0]}\n";
+
+#[test]
+fn duplicate_contact_names_are_refused_as_the_node_config_refuses_them() {
+    let (code, stdout, stderr) = solve_text("duplicate", &THREE_FEET.replace("name: c,", "name: a,"));
+    assert_eq!(code, 2, "{stdout}{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    assert_eq!(
+        stderr.trim_end(),
+        format!(
+            "helicoid: {}: contacts[2].name: duplicate name \"a\"",
+            tempdir().join("duplicate.yaml").display()
+        )
+    );
+}
+
+#[test]
+fn an_inverted_limit_in_defaults_is_reported_against_defaults() {
+    let text = THREE_FEET.replace("contacts:", "defaults: {normal_min: 50, normal_max: 10}\ncontacts:");
+    let (code, _, stderr) = solve_text("defaults", &text);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains(": defaults: normal_min = 50 N is greater than normal_max = 10 N"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("contacts["), "{stderr}");
+    // A contact's own inverted override is still that contact's.
+    let (code, _, stderr) = solve_text(
+        "override",
+        &THREE_FEET.replace("name: b,", "name: b, normal_min: 50, normal_max: 10,"),
+    );
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("contacts[1] (b): "), "{stderr}");
+}
+
+#[test]
+fn the_table_explains_the_sign_of_max_violation() {
+    // Standing: every force strictly inside its cone and limits, so the value is a margin.
+    let standing = root().join("config/scenarios/standing.yaml");
+    let v = json(&standing);
+    let margin = v["max_violation"].as_f64().unwrap();
+    assert!(margin < 0.0, "{margin}");
+    let (code, table, _) = solve(&[standing.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    let first = table.lines().next().unwrap();
+    assert!(
+        first.contains(&format!("max violation {margin:.2e} N (negative: every cone and normal-force limit holds, with at least this margin)")),
+        "{first}"
+    );
+}
+
+#[test]
+fn every_column_of_the_table_has_its_unit() {
+    let (code, table, _) = solve(&[root().join("config/scenarios/slope.yaml").to_str().unwrap()]);
+    assert_eq!(code, 0);
+    let header = table.lines().nth(1).unwrap();
+    for column in [
+        "force x y z [N]",
+        "equilibrating x y z [N]",
+        "interaction x y z [N]",
+        "normal [N]",
+        "util [1]",
+    ] {
+        assert!(header.contains(column), "{column}: {header}");
+    }
+    assert!(
+        table.contains("util: friction utilisation |F_t| / (mu s F_n)"),
+        "{table}"
+    );
+}
+
+#[test]
+fn the_wrench_torque_defaults_to_zero() {
+    // The README shows `wrench: {force}` alone as valid: the torque is optional.
+    let with = THREE_FEET.replace("{force: [0, 0, 30]}", "{force: [0, 0, 30], torque: [0, 0, 0]}");
+    let path_with = tempdir().join("with_torque.yaml");
+    let path_without = tempdir().join("without_torque.yaml");
+    std::fs::write(&path_with, with).unwrap();
+    std::fs::write(&path_without, THREE_FEET).unwrap();
+    let a = json(&path_with);
+    let b = json(&path_without);
+    assert_eq!(a["forces"], b["forces"]);
+    // ...and a torque that is given is used.
+    let pitched = tempdir().join("pitched.yaml");
+    std::fs::write(
+        &pitched,
+        THREE_FEET.replace("{force: [0, 0, 30]}", "{force: [0, 0, 30], torque: [0, 2, 0]}"),
+    )
+    .unwrap();
+    assert_ne!(json(&pitched)["forces"], b["forces"]);
+}
+
+#[test]
+fn a_localhost_only_run_logs_no_misleading_noise_to_a_file() {
+    // The log of a node run as the simulator and the tests run it (stderr to a file,
+    // DDS on loopback): no colour codes, no iceoryx2 "No config file was loaded"
+    // (the node says which iceoryx2 config it uses instead), no RustDDS errors at
+    // shutdown, no "ROS_DISTRO is not set".
+    let dir = tempdir();
+    let prefix = format!("hlccli{}_", std::process::id());
+    let config = std::fs::read_to_string(root().join("config/hexapod.yaml"))
+        .unwrap()
+        .replace("ipc:\n", &format!("ipc:\n  prefix: {prefix}\n"));
+    let config_path = dir.join("quiet.yaml");
+    std::fs::write(&config_path, config).unwrap();
+    let log_path = dir.join("quiet.log");
+    let status = Command::new(env!("CARGO_BIN_EXE_helicoid"))
+        .args(["run", "--duration", "1.5", "--config"])
+        .arg(&config_path)
+        .env("ROS_DOMAIN_ID", "71")
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("ROS_DISTRO")
+        .env_remove("NO_COLOR")
+        .env_remove("RUST_LOG")
+        .env_remove("IOX2_LOG_LEVEL")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::fs::File::create(&log_path).unwrap())
+        .status()
+        .unwrap();
+    let log = std::fs::read_to_string(&log_path).unwrap();
+    assert!(status.success(), "{log}");
+    assert!(log.contains("stopped after"), "{log}");
+    assert!(log.contains("localhost_only=true"), "{log}");
+    assert!(log.contains("iceoryx2 config: "), "{log}");
+    assert!(log.contains(&format!("prefix \"{prefix}\" (ipc.prefix)")), "{log}");
+    for noise in ["\x1b[", "ERROR", "No config file was loaded", "ROS_DISTRO is not set"] {
+        assert!(!log.contains(noise), "{noise:?} in the log:\n{log}");
+    }
+    // SAFETY: the node has exited; nothing else uses this test's prefix.
+    unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
+}
