@@ -20,7 +20,8 @@ Definitions (all over the whole run, from t = 0):
   state re-sent every 20 ms meanwhile; the previous forces were applied); real time: steps
   whose newest answer was more than ``realtime_max_lag`` (5) steps old, plus steps that
   ended more than one period late (the simulator could not keep up; its schedule restarts);
-  ``overruns``: the node's own loop overruns (from its final log line);
+  ``overruns``: the node's own loop overruns (from its final log line; ``node_ticks`` its
+  ticks), shown with their share of the node's periods (see ``TIMING_NOTES``);
 * ``fell``: the body touched the ground, tilted past 45 deg or sank below half its height;
 * ``fast`` / ``solved`` / ``degraded`` / ``timeout``: steps per node status (``timeout``: the
   node's solver hit its per-tick time budget, 500 us, and the fallback forces were sent: the
@@ -67,6 +68,7 @@ def summarise(rec, dt: float, fell: bool, wall_s: float, node_stats: Optional[Di
         "residual_Nm": float(res_t.max()) if n else 0.0,
         "misses": misses,
         "overruns": int((node_stats or {}).get("overruns", -1)),
+        "node_ticks": int((node_stats or {}).get("ticks", -1)),
         "fell": int(bool(fell)),
         "lag_mean": float(rec.lag.mean()) if n else 0.0,
         "wait_ms": float(rec.wait_s.mean() * 1e3) if n else 0.0,
@@ -110,14 +112,41 @@ def _table(header: List[str], rows: List[List[str]]) -> str:
     return "\n".join([line(header), sep] + [line(r) for r in rows])
 
 
+def _overruns(r: Dict[str, float]) -> str:
+    """The node's overruns with their share of its ticks: "510 (1.2 %)"."""
+    over, ticks = int(r.get("overruns", -1)), int(r.get("node_ticks", -1))
+    if over < 0:
+        return "-"
+    if ticks <= 0:
+        return str(over)
+    return f"{over} ({100.0 * over / (ticks + over):.1f} %)"
+
+
 def summary_table(results: Dict[str, Dict[str, float]]) -> str:
     """One row per scenario (Markdown table)."""
     header = ["scenario"] + [c[1] for c in COLUMNS] + ["steps fast/solved/degraded/timeout"]
     rows = []
     for name, r in results.items():
-        rows.append([name] + [_fmt(f, r[k]) for k, _, f in COLUMNS] +
+        rows.append([name] + [_overruns(r) if k == "overruns" else _fmt(f, r[k]) for k, _, f in COLUMNS] +
                     [f"{r['fast']}/{r['solved']}/{r['degraded']}/{r['timeout']}"])
     return _table(header, rows)
+
+
+#: What the timing columns mean, printed under the tables (demo, run_scenario.sh).
+TIMING_NOTES = """\
+Timing columns (lockstep):
+- node overruns: periods of the node's 1 kHz loop that it missed and skipped (count and
+  share of its periods). The node runs free at 1 kHz beside the simulator, which waits for
+  the answer to each state, so an overrun only delays an answer by a period: the physics,
+  slip and forces do not change. On the 2-core development machine, with the simulator and
+  rclpy taking most of a core and no real-time priority (realtime.priority 0), 1-5 % is
+  normal and bursts of other work (builds) raise it; a quiet machine or
+  realtime.priority > 0 (SCHED_FIFO) brings it under 1 %.
+- misses: steps whose answer did not come within 0.5 s (the previous forces were applied);
+  they fail --check and should be 0. Late answers re-asked (in the per-run lines): steps whose
+  answer was not back within 20 ms, so the same state was sent again under a new sequence
+  number; tens per run are normal on a loaded machine and change nothing.
+"""
 
 
 COMPARE = [

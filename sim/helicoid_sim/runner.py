@@ -105,7 +105,7 @@ class Session:
         res = RunResult(sc.name, variant, m, rec, stats, warm)
         s.log(f"  {variant:5s} {sc.name:12s} {m['sim_s']:5.1f} s simulated in {m['wall_s']:5.1f} s"
               f" (warm-up {warm:.1f} s): slip {m['slip_mm']:.2f} mm, max util {m['util_cmd']:.2f},"
-              f" F err mean {m['ferr_mean_N']:.3f} N, misses {m['misses']} (late answers re-asked {m['refreshes']}),"
+              f" F err mean {m['ferr_mean_N']:.3f} N, misses {m['misses']} (late answers re-asked {m['refreshes']}: normal, see the notes),"
               f" falls {m['fell']}, mean answer lag {m['lag_mean']:.2f} steps")
         if s.plots and s.out_dir:
             from .plots import run_plot
@@ -161,6 +161,8 @@ def write_outputs(results, settings: RunSettings, scenarios: Sequence[Scenario])
                      metrics.comparison_table({n: r.metrics for n, r in results["cones"].items()},
                                               {n: r.metrics for n, r in results["eq"].items()}))
     text = "\n\n".join(parts) + "\n\nScenarios:\n" + desc + "\n"
+    if settings.mode == "lockstep":
+        text += "\n" + metrics.TIMING_NOTES
     if settings.out_dir:
         with open(os.path.join(settings.out_dir, "summary.md"), "w") as f:
             f.write(text)
