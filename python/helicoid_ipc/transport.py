@@ -25,8 +25,29 @@ from .contact_state import (
 T = TypeVar("T", bound=ctypes.Structure)
 
 
+_quiet_config_loaded = False
+
+
+def _global_config():
+    """iceoryx2's process-wide config (a copy). The first call loads it with iceoryx2's log
+    at errors only, so that its "No config file was loaded, a config with default values will
+    be used" (about iceoryx2's own iceoryx2.toml, which helicoid does not ship) is not printed;
+    then iceoryx2's level comes from IOX2_LOG_LEVEL, default info (its own default). The same
+    as the Rust side's helicoid_ipc::iceoryx2_config."""
+    global _quiet_config_loaded
+    if not _quiet_config_loaded:
+        iox2.set_log_level(iox2.LogLevel.Error)
+        try:
+            config = iox2.config.global_config()
+        finally:
+            iox2.set_log_level_from_env_or(iox2.LogLevel.Info)
+        _quiet_config_loaded = True
+        return config
+    return iox2.config.global_config()
+
+
 def _make_node(cfg: ServiceConfig, name: str):
-    config = iox2.config.global_config()  # a copy: changing it does not affect other nodes
+    config = _global_config()  # a copy: changing it does not affect other nodes
     if cfg.prefix is not None:
         config.global_cfg.prefix = iox2.FileName.new(cfg.prefix)
     mode = (
