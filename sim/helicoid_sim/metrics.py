@@ -140,12 +140,13 @@ Timing columns (lockstep):
   the answer to each state, so an overrun only delays an answer by a period: the physics,
   slip and forces do not change. On the 2-core development machine, with the simulator and
   rclpy taking most of a core and no real-time priority (realtime.priority 0), 1-5 % is
-  normal and bursts of other work (builds) raise it; a quiet machine or
-  realtime.priority > 0 (SCHED_FIFO) brings it under 1 %.
+  normal, and other work raises it (8.8 % while other builds ran, load average 5-7); a
+  quiet machine or realtime.priority > 0 (SCHED_FIFO) brings it under 1 %.
 - misses: steps whose answer did not come within 0.5 s (the previous forces were applied);
   they fail --check and should be 0. Late answers re-asked (in the per-run lines): steps whose
   answer was not back within 20 ms, so the same state was sent again under a new sequence
-  number; tens per run are normal on a loaded machine and change nothing.
+  number. They change nothing: none on a quiet machine, tens to a few hundred per run under
+  load (130 in 20 s of tripod walking on the 2-core machine while other builds ran).
 """
 
 

@@ -110,9 +110,8 @@ class NodeProcess:
         self.stats: Dict[str, float] = {}
 
     def start(self) -> "NodeProcess":
+        # The node's own log filter and colour rule apply (no colour codes in a file).
         env = dict(os.environ)
-        env.setdefault("RUST_LOG", "info,rustdds=off")
-        env["NO_COLOR"] = "1"
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen([self.binary, "run", "--config", self.config_path],
                                      stdout=self._log, stderr=subprocess.STDOUT, env=env,
@@ -155,7 +154,7 @@ class NodeProcess:
                 self.proc.kill()
                 self.proc.wait(5)
         self._log.close()
-        log = re.sub(r"\x1b\[[0-9;]*m", "", self._read_log())
+        log = self._read_log()
         m = re.search(r"stopped after (\d+) ticks: (\d+) overruns, (\d+) rejected and (\d+) stale samples;"
                       r" wake-up p99 ([0-9.]+) .s, compute p99 ([0-9.]+) .s", log)
         if m:

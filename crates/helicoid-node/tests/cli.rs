@@ -248,7 +248,7 @@ fn every_column_of_the_table_has_its_unit() {
 
 #[test]
 fn the_wrench_torque_defaults_to_zero() {
-    // The README shows `wrench: {force}` alone as valid: the torque is optional.
+    // docs/design.md documents `wrench: {force}` alone as valid: the torque is optional.
     let with = THREE_FEET.replace("{force: [0, 0, 30]}", "{force: [0, 0, 30], torque: [0, 0, 0]}");
     let path_with = tempdir().join("with_torque.yaml");
     let path_without = tempdir().join("without_torque.yaml");
