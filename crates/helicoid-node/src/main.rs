@@ -193,7 +193,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     // `ros2_client::distributions=error`: ros2-client warns "ROS_DISTRO is not set" on
     // every start; the node needs no ROS installation, so that is the normal case (a
-    // ROS_DISTRO naming another distribution is still reported, as an error).
+    // ROS_DISTRO naming another distribution than jazzy or rolling is still an error).
     // Colour only on a terminal: a log redirected to a file gets no escape codes.
     // NO_COLOR (any value) turns it off on a terminal too.
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr()) && std::env::var_os("NO_COLOR").is_none();
