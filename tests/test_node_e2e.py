@@ -78,3 +78,24 @@ def test_diagnostics_report_loop_statistics(tmp_path):
     finally:
         code, err = node.stop()
     assert code == 0, err[-3000:]
+
+
+def test_a_cyclone_peer_joining_the_running_node_reports_no_malformed_packet(tmp_path):
+    """The README's Try it: a Cyclone DDS subscriber started beside the running node prints no
+    "malformed packet received from vendor 1.18" (RustDDS's pre-emptive ACKNACKs to it have a
+    valid base: third_party/rustdds/PATCHES.md, change 7)."""
+    node = Node(tmp_path, "malformed", 149)
+    try:
+        deadline = time.monotonic() + 20
+        while "ROS 2 output started" not in node.log_text() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert "ROS 2 output started" in node.log_text(), node.log_text()[-2000:]
+        time.sleep(0.5)
+        sub = subscriber(149, 20, 30)
+        out, err = sub.communicate(timeout=60)
+        assert sub.returncode == 0, err[-2000:]
+        assert len([l for l in out.splitlines() if l.startswith("{")]) == 20
+        assert "malformed packet" not in err, err[-3000:]
+    finally:
+        code, log = node.stop()
+    assert code == 0, log[-3000:]
