@@ -1394,7 +1394,7 @@ def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
     delivered = sum(r[1] for r in rows) / sum(r[5] * max(r[0], 1) for r in rows)
     assert delivered >= 0.95, f"during the churn only {delivered:.3f} of the published messages arrived"
     # Per second the healthy subscriber process competes for the 2 cores with the four
-    # churning ones: single seconds were measured at 41-97 % (README). A stalled writer
+    # churning ones: single seconds were measured at 41-97 % (docs/ros.md). A stalled writer
     # (the bug this guards against) delivers nothing for seconds on end.
     stalled = [r for r in rows if r[1] < 0.25 * r[5] * max(r[0], 1)]
     assert not stalled, f"during the churn below 25 % delivered in {len(stalled)} second(s): {stalled}"

@@ -80,7 +80,7 @@ pub enum SampleFaultCode {
 }
 
 /// The controller state. Built once; [`Controller::step`] is real-time safe except
-/// for the one heap allocation Clarabel makes per solve (see the README).
+/// for the one heap allocation Clarabel makes per solve (see docs/reliability.md).
 pub struct Controller {
     live: Live,
     allocator: Allocator<MAX_CONTACTS>,

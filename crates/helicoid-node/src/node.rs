@@ -291,7 +291,7 @@ fn write_trace(path: &PathBuf, t: &Trace) -> std::io::Result<()> {
     f.flush()
 }
 
-/// The loop. Everything it touches per tick is preallocated; see the README for the
+/// The loop. Everything it touches per tick is preallocated; see docs/reliability.md for the
 /// one allocation iceoryx2's `loan` makes and the one Clarabel's `solve` makes.
 fn run_loop(
     ctrl: &mut Controller,

@@ -147,7 +147,7 @@ pub struct SolverConfig {
 
 impl Default for SolverConfig {
     fn default() -> Self {
-        // Tuned on the hexapod benchmark (see the README): refinement off and 1e-7
+        // Tuned on the hexapod benchmark (see docs/benchmarks.md): refinement off and 1e-7
         // tolerances are ~1.6x faster than Clarabel's defaults and still meet the
         // 1e-6 relative equilibrium and cone accuracy.
         SolverConfig {

@@ -1,5 +1,5 @@
 //! Heap allocations per allocation, counted by a global allocator: the fast path
-//! makes none; a solve makes what Clarabel makes (documented in the README).
+//! makes none; a solve makes what Clarabel makes (documented in docs/reliability.md).
 
 mod common;
 
@@ -93,6 +93,6 @@ fn fast_path_allocates_nothing_and_a_solve_little() {
     }
     let per_solve = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / solves as f64;
     println!("heap allocations per solve: {per_solve}");
-    // Clarabel 0.11 allocates its timer map once per solve() (see the README).
+    // Clarabel 0.11 allocates its timer map once per solve() (see docs/reliability.md).
     assert!(per_solve <= 2.0, "a solve made {per_solve} allocations");
 }

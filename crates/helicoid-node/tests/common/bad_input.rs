@@ -1,7 +1,7 @@
 //! The bad-input matrix: one table of inputs, each with the outcome it must have in
 //! the core library, in `helicoid solve` and in the node. `tests/bad_input.rs` runs it
 //! through the library, the CLI and the node's controller; `tests/node_e2e.rs` sends
-//! its payload rows through the real node process. The README's reliability section
+//! its payload rows through the real node process. docs/reliability.md
 //! is this table.
 #![allow(dead_code)]
 
