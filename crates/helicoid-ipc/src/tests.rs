@@ -220,14 +220,14 @@ fn validate_rejects() {
     );
 }
 
-#[test]
-fn clients_are_send() {
-    fn is_send<T: Send>() {}
+// The clients can move to another thread: checked at compile time, not by a test.
+const _: () = {
+    const fn is_send<T: Send>() {}
     is_send::<ContactStatePublisher>();
     is_send::<ContactStateSubscriber>();
     is_send::<ForceSetpointsPublisher>();
     is_send::<ForceSetpointsSubscriber>();
-}
+};
 
 #[test]
 fn default_settings() {

@@ -377,7 +377,7 @@ fn run_loop(
                 t.push([late, done - woke, input_age]);
             }
         }
-        if ticks % p.stats_every == 0 || last_tick {
+        if ticks.is_multiple_of(p.stats_every) || last_tick {
             let c = ctrl.counters();
             snap.ticks = ticks;
             snap.rejected_samples = c.rejected;

@@ -222,7 +222,7 @@ fn every_row_has_its_outcome_in_the_node_controller() {
     let valid = matrix::payload(&matrix::cases()[0], 1, 0);
     let mut t = 10 * MS;
     let mut seq = 1;
-    let mut step = |ctrl: &mut Controller, s: &ContactState, t: &mut u64, out: &mut TickResult| {
+    let step = |ctrl: &mut Controller, s: &ContactState, t: &mut u64, out: &mut TickResult| {
         *t += MS;
         let s = ContactState { stamp_ns: *t, ..*s };
         ctrl.step(Some(&s), *t, 0, out);

@@ -295,7 +295,9 @@ fn every_bad_input_row_through_the_node_process_keeps_it_at_rate() {
             statuses.iter().all(|s| *s == "fast_path" || expect.contains(s)),
             "{name}: {statuses:?}, expected {expect:?}"
         );
-        if !got.is_empty() && !(expect == ["fast_path"] && statuses.iter().all(|s| *s == "fast_path")) {
+        // A row that expects fast_path alone is met by fast_path alone; any other needs its status seen.
+        let only_fast_path = expect == ["fast_path"] && statuses.iter().all(|s| *s == "fast_path");
+        if !got.is_empty() && !only_fast_path {
             assert!(statuses.iter().any(|s| expect.contains(s)), "{name}: {statuses:?}");
         }
         checked += !got.is_empty() as usize;

@@ -575,7 +575,7 @@ fn unit_normal(site: Site, n: &Vector3<f64>) -> Result<Vector3<f64>, InputError>
     }
     let len = n.norm();
     // |n| ≤ √3·max|n_k|, so a finite vector has a finite norm unless it is ~1e308.
-    if !(len >= NORMAL_MIN_NORM) || !len.is_finite() {
+    if !len.is_finite() || len < NORMAL_MIN_NORM {
         return Err(InputError::ZeroNormal { site });
     }
     Ok(n / len)
@@ -618,7 +618,8 @@ mod tests {
     #[test]
     fn every_field_is_checked() {
         let base = c(0.0);
-        let cases: [(fn(&mut Contact), Quantity); 9] = [
+        type Damage = fn(&mut Contact);
+        let cases: [(Damage, Quantity); 9] = [
             (|k| k.position.x = f64::INFINITY, Quantity::Position),
             (|k| k.position.y = 1e30, Quantity::Position),
             (|k| k.mu = 0.0, Quantity::Mu),

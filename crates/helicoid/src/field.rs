@@ -291,6 +291,10 @@ impl<const N: usize> EquilibratingOperator<N> {
     // Always inlined: see `new`. The loop is bounded by the capacity (it unrolls for
     // small N) and writes every slot of `out`, zero past the set's length.
     #[inline(always)]
+    #[allow(
+        clippy::needless_range_loop,
+        reason = "one index into three arrays (stance, d, out), unrolled for small N: the closed form's hot loop"
+    )]
     pub fn forces_unchecked(&self, w: &Wrench, out: &mut Forces<N>) -> Vector3<f64> {
         let omega = self.omega(w);
         // Not finite without stance contacts, but then unused: every slot is zero.
@@ -362,6 +366,7 @@ impl<const N: usize> EquilibratingOperator<N> {
     }
 
     /// The net wrench of `forces` over the stance contacts. Real-time safe.
+    #[allow(clippy::needless_range_loop, reason = "one index into stance, d and forces")]
     pub fn resultant(&self, forces: &Forces<N>) -> Wrench {
         // Σ r_i × F_i = Σ d_i × F_i + r̄ × Σ F_i.
         let mut w = Wrench::zero();
