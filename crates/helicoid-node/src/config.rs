@@ -16,7 +16,7 @@
 //! ```
 
 use crate::ros::RosConfig;
-use helicoid::{Contact, Name, Site};
+use helicoid::{Contact, Name};
 use helicoid_qp::AllocatorConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -49,6 +49,14 @@ pub enum ConfigError {
         min: f64,
         /// Highest accepted.
         max: f64,
+    },
+    /// A leg's parameters that no contact may have (the core library's check).
+    #[error("{key}: {}", .source.without_site())]
+    Leg {
+        /// Dotted YAML key, with the leg's name.
+        key: String,
+        /// The core library's error, about contact `i` of the configured set.
+        source: helicoid::InputError,
     },
     /// Any other invalid value.
     #[error("{key}: {message}")]
@@ -191,7 +199,7 @@ pub fn first_duplicate_name<'a>(names: impl IntoIterator<Item = &'a str>) -> Opt
 impl ContactDefaults {
     /// Checks the defaults on their own (μ, safety factor, finite limits with
     /// normal_min ≤ normal_max), as any contact without overrides would be checked.
-    /// The error's site is contact 0; [`without_site`] gives the message alone.
+    /// The error's site is contact 0; [`helicoid::InputError::without_site`] gives the message alone.
     pub fn validate(&self) -> Result<(), helicoid::InputError> {
         self.contact(
             0,
@@ -463,9 +471,9 @@ impl NodeConfig {
                     true,
                     overrides,
                 )
-                .map_err(|e| ConfigError::Invalid {
+                .map_err(|source| ConfigError::Leg {
                     key: format!("{key} ({})", leg.name),
-                    message: strip_site(e, i),
+                    source,
                 })
             })
             .collect()
@@ -509,13 +517,6 @@ impl NodeConfig {
         }
         None
     }
-}
-
-/// "contact 2: mu = ..." → "mu = ...": the key already names the leg.
-fn strip_site(e: helicoid::InputError, i: usize) -> String {
-    let s = e.to_string();
-    let prefix = format!("{}: ", Site::Contact(i));
-    s.strip_prefix(&prefix).map(str::to_owned).unwrap_or(s)
 }
 
 /// One `--set key.path=value` of `helicoid run` and `helicoid check-config`: `value` (YAML:
@@ -645,15 +646,23 @@ impl Override {
     }
 }
 
-/// The message of an error from [`ContactDefaults::validate`], without its site
-/// ("normal_min = 9 N is greater than normal_max = 3 N").
-pub fn without_site(e: &helicoid::InputError) -> String {
-    strip_site(*e, 0)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_bad_leg_names_its_key_and_keeps_the_core_error_as_source() {
+        let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &["legs.list.1.mu=-0.2".parse().unwrap()]).unwrap_err();
+        assert!(matches!(err, ConfigError::Leg { .. }), "{err:?}");
+        assert!(err.to_string().starts_with("legs.list[1] ("), "{err}");
+        assert!(!err.to_string().contains("contact 1:"), "{err}");
+        let source = std::error::Error::source(&err).and_then(|s| s.downcast_ref::<helicoid::InputError>());
+        assert_eq!(
+            source.and_then(|s| s.site()),
+            Some(helicoid::Site::Contact(1)),
+            "{err:?}"
+        );
+    }
 
     #[test]
     fn the_shipped_config_is_valid() {

@@ -41,7 +41,7 @@ pub enum ScenarioError {
         source: InputError,
     },
     /// A value of `defaults` the core rejects, whichever contact would use it.
-    #[error("defaults: {}", crate::config::without_site(.source))]
+    #[error("defaults: {}", .source.without_site())]
     Defaults {
         /// The error (its site is contact 0).
         source: InputError,

@@ -194,6 +194,35 @@ pub enum InputError {
     },
 }
 
+impl InputError {
+    /// Where the error is, when it is about one contact or the wrench.
+    pub const fn site(&self) -> Option<Site> {
+        match *self {
+            InputError::NonFinite { site, .. }
+            | InputError::OutOfRange { site, .. }
+            | InputError::NotPositive { site, .. }
+            | InputError::ZeroNormal { site }
+            | InputError::LimitsInverted { site, .. }
+            | InputError::NameTooLong { site }
+            | InputError::ForceOnSwingContact { site } => Some(site),
+            InputError::TooManyContacts { .. } | InputError::NoSuchContact { .. } => None,
+        }
+    }
+
+    /// The message without its site, for a caller that names the place itself
+    /// (`"mu = 0.0 must be greater than 0"`). Allocates: not for the tick.
+    pub fn without_site(&self) -> String {
+        let text = self.to_string();
+        match self.site() {
+            Some(site) => text
+                .strip_prefix(&format!("{site}: "))
+                .map(str::to_owned)
+                .unwrap_or(text),
+            None => text,
+        }
+    }
+}
+
 /// A contact name of fixed capacity ([`NAME_CAPACITY`] bytes of UTF-8), `Copy` and
 /// allocation-free.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -587,6 +616,23 @@ mod tests {
 
     fn c(x: f64) -> Contact {
         Contact::at("c", Vector3::new(x, 0.0, 0.0)).unwrap()
+    }
+
+    #[test]
+    fn an_error_without_its_site() {
+        let e = InputError::LimitsInverted {
+            site: Site::Contact(2),
+            min: 50.0,
+            max: 10.0,
+        };
+        assert_eq!(e.site(), Some(Site::Contact(2)));
+        assert_eq!(
+            e.to_string(),
+            "contact 2: normal_min = 50 N is greater than normal_max = 10 N"
+        );
+        assert_eq!(e.without_site(), "normal_min = 50 N is greater than normal_max = 10 N");
+        let e = InputError::TooManyContacts { capacity: 8 };
+        assert_eq!((e.site(), e.without_site()), (None, e.to_string()));
     }
 
     #[test]
