@@ -3,6 +3,7 @@
 use crate::cone;
 use crate::config::{AllocatorConfig, ConfigError};
 use crate::exact::{DualNewton, Kkt};
+use crate::fallback::{self, Fallback};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DataUpdateError, DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverError, SolverStatus,
@@ -36,7 +37,8 @@ pub enum Stage {
     Primary,
     /// Weighted wrench error, always feasible.
     Degraded,
-    /// A fallback after a failed or late solve: the iterate, or clipped forces.
+    /// A fallback after a failed or late solve: the iterate, or clipped forces (see
+    /// [`Fallback`]).
     Fallback,
 }
 
@@ -65,6 +67,8 @@ pub struct Report {
     pub solver_status: Option<SolverStatus>,
     /// Interior-point iterations, both stages together.
     pub iterations: u32,
+    /// Which fallback answered, when `stage` is [`Stage::Fallback`].
+    pub fallback: Option<Fallback>,
     /// Newton steps of the exact path (0 when it did not run).
     pub newton_steps: u32,
     /// The exact path's certificate, when it ran: its figures say how close it came
@@ -163,9 +167,16 @@ pub struct Allocator<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     degraded: Program,
     /// The exact path's workspace and warm start.
     exact: DualNewton<N>,
-    /// Deadline of the running solve, ns since `epoch`; read by the callbacks.
+    /// Deadline of the running solve, ns since `epoch` (`u64::MAX`: none); read by
+    /// the callbacks.
     deadline_ns: Arc<AtomicU64>,
+    /// Iterations the running stage may take (`u64::MAX`: no limit); read by the
+    /// callbacks.
+    iteration_limit: Arc<AtomicU64>,
     epoch: Instant,
+    /// The interaction part of the previous allocation's forces (the warm fallback's
+    /// start), indexed like that allocation's contacts.
+    previous_interaction: Forces<N>,
 }
 
 fn settings(config: &AllocatorConfig) -> DefaultSettings<f64> {
@@ -293,13 +304,22 @@ impl<const N: usize> Allocator<N> {
             degraded,
             exact: DualNewton::new(),
             deadline_ns: Arc::new(AtomicU64::new(u64::MAX)),
+            iteration_limit: Arc::new(AtomicU64::new(u64::MAX)),
             epoch: Instant::now(),
+            previous_interaction: [Vector3::zeros(); N],
         };
         for prog in [&mut a.primary, &mut a.degraded] {
             let deadline = Arc::clone(&a.deadline_ns);
+            let limit = Arc::clone(&a.iteration_limit);
             let epoch = a.epoch;
-            prog.solver.set_termination_callback(move |_info| {
-                epoch.elapsed().as_nanos() as u64 >= deadline.load(Ordering::Relaxed)
+            // Called before each convergence check, `info.iterations` iterations done.
+            // With an iteration budget the deadline is u64::MAX and no clock is read.
+            prog.solver.set_termination_callback(move |info| {
+                if info.iterations as u64 >= limit.load(Ordering::Relaxed) {
+                    return true;
+                }
+                let d = deadline.load(Ordering::Relaxed);
+                d != u64::MAX && epoch.elapsed().as_nanos() as u64 >= d
             });
         }
         Ok(a)
@@ -340,8 +360,11 @@ impl<const N: usize> Allocator<N> {
     /// Allocates the forces for `wrench` on `contacts` into `out`.
     ///
     /// Real-time notes: the fast path allocates nothing; a solve makes one heap
-    /// allocation inside Clarabel (its timer map) and is bounded by the time budget.
-    /// An invalid wrench is the only error; a failed solve is a [`Status`].
+    /// allocation inside Clarabel (its timer map) and is bounded by the time budget
+    /// or, when `iteration_budget` is set, by that many interior-point iterations (no
+    /// clock then decides the answer: the same calls give bit-identical results).
+    /// The fallbacks allocate nothing. An invalid wrench is the only error; a failed
+    /// solve is a [`Status`].
     pub fn allocate(
         &mut self,
         contacts: &ContactSet<N>,
@@ -355,9 +378,17 @@ impl<const N: usize> Allocator<N> {
         let op = EquilibratingOperator::new(contacts);
         let mut f_eq = [Vector3::zeros(); N];
         out.field = op.field(wrench, &mut f_eq)?;
-        let budget_ns = (self.config.time_budget_us * 1e3) as u64;
-        self.deadline_ns
-            .store(self.epoch.elapsed().as_nanos() as u64 + budget_ns, Ordering::Relaxed);
+        let iteration_budget = self.config.iteration_budget;
+        if iteration_budget > 0 {
+            self.deadline_ns.store(u64::MAX, Ordering::Relaxed);
+            self.iteration_limit.store(iteration_budget as u64, Ordering::Relaxed);
+        } else {
+            let budget_ns = (self.config.time_budget_us * 1e3) as u64;
+            self.deadline_ns
+                .store(self.epoch.elapsed().as_nanos() as u64 + budget_ns, Ordering::Relaxed);
+            self.iteration_limit.store(u64::MAX, Ordering::Relaxed);
+        }
+        let mut fallback = None;
 
         let mut iterations = 0;
         let mut newton_steps = 0;
@@ -408,7 +439,9 @@ impl<const N: usize> Allocator<N> {
                     SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
                     other => {
                         self.exact.reset();
-                        Some(self.fallback(other, false, contacts, &f_eq, &mut out.forces))
+                        let (st, fb) = self.fallback(other, false, contacts, &op, wrench, &f_eq, &mut out.forces);
+                        fallback = Some(fb);
+                        Some((st, Stage::Fallback))
                     }
                 };
             }
@@ -416,6 +449,11 @@ impl<const N: usize> Allocator<N> {
                 Some(o) => o,
                 None => {
                     self.exact.reset();
+                    if iteration_budget > 0 {
+                        // The degraded stage gets what the primary stage left.
+                        let left = (iteration_budget as u64).saturating_sub(iterations as u64);
+                        self.iteration_limit.store(left, Ordering::Relaxed);
+                    }
                     self.load(contacts, wrench, &f_eq, true);
                     let st = self.run(true, &mut iterations, &mut solver_status);
                     match st {
@@ -423,12 +461,17 @@ impl<const N: usize> Allocator<N> {
                             self.read(true, contacts, &mut out.forces);
                             (Status::Degraded, Stage::Degraded)
                         }
-                        other => self.fallback(other, true, contacts, &f_eq, &mut out.forces),
+                        other => {
+                            let (st, fb) = self.fallback(other, true, contacts, &op, wrench, &f_eq, &mut out.forces);
+                            fallback = Some(fb);
+                            (st, Stage::Fallback)
+                        }
                     }
                 }
             }
         };
         self.deadline_ns.store(u64::MAX, Ordering::Relaxed);
+        self.iteration_limit.store(u64::MAX, Ordering::Relaxed);
 
         // Analysis of the final forces. Clarabel's tolerances are relative to the
         // problem's scale: with an extreme demand (say 1e4 N·m on a nearly frictionless
@@ -467,6 +510,7 @@ impl<const N: usize> Allocator<N> {
         }
         // Forces are finite and only on stance contacts, so decompose cannot fail.
         op.decompose(&out.forces, &mut out.equilibrating, &mut out.interaction)?;
+        self.previous_interaction = out.interaction;
         let residual = *wrench - op.resultant(&out.forces);
         let status = if clipped
             && status == Status::Solved
@@ -481,6 +525,7 @@ impl<const N: usize> Allocator<N> {
             stage,
             solver_status,
             iterations,
+            fallback,
             newton_steps,
             exact,
             solve_time_us: start.elapsed().as_secs_f64() * 1e6,
@@ -571,17 +616,27 @@ impl<const N: usize> Allocator<N> {
     }
 
     /// After a late or failed solve: the iterate if it meets every constraint (and,
-    /// for the primary stage, the wrench) to 1e-6 relative, else the equilibrating
-    /// forces clipped into the cones.
+    /// for the primary stage, the wrench) to 1e-6 relative; else whichever of the warm
+    /// and the cold fallback (see [`Fallback`]) meets the wrench better, both inside
+    /// every cone and limit. Allocates nothing.
+    #[allow(clippy::too_many_arguments)]
     fn fallback(
         &self,
         st: SolverStatus,
         degraded: bool,
         contacts: &ContactSet<N>,
+        op: &EquilibratingOperator<N>,
+        wrench: &Wrench,
         f_eq: &Forces<N>,
         out: &mut Forces<N>,
-    ) -> (Status, Stage) {
-        let status = if st == SolverStatus::CallbackTerminated || st == SolverStatus::MaxTime {
+    ) -> (Status, Fallback) {
+        let out_of_budget = match st {
+            SolverStatus::CallbackTerminated | SolverStatus::MaxTime => true,
+            // With a budget in iterations, Clarabel's own iteration cap is one too.
+            SolverStatus::MaxIterations => self.config.iteration_budget > 0,
+            _ => false,
+        };
+        let status = if out_of_budget {
             Status::Timeout
         } else {
             Status::SolverFailed
@@ -604,16 +659,18 @@ impl<const N: usize> Allocator<N> {
         };
         if feasible && balanced {
             *out = iterate;
-        } else {
-            for (i, c) in contacts.iter().enumerate() {
-                out[i] = if c.in_contact {
-                    cone::clip(c, &f_eq[i])
-                } else {
-                    Vector3::zeros()
-                };
-            }
+            return (status, Fallback::Iterate);
         }
-        (status, Stage::Fallback)
+        let (forces, kind) = fallback::choose(
+            contacts,
+            op,
+            wrench,
+            f_eq,
+            &self.previous_interaction,
+            &self.config.priorities.weights(),
+        );
+        *out = forces;
+        (status, kind)
     }
 
     /// Clarabel's primal solution x, dual solution z and slacks s of the last solve of

@@ -8,6 +8,11 @@
 //! cfg.solver.tol_feas = -1.0;
 //! assert_eq!(cfg.validate().unwrap_err().to_string(),
 //!            "allocator.solver.tol_feas = -1.0 is outside [1e-12, 0.01]");
+//! // A budget in interior-point iterations (0: the time budget) for repeatable runs.
+//! let cfg = AllocatorConfig { iteration_budget: 40, ..AllocatorConfig::default() };
+//! assert!(cfg.validate().is_ok());
+//! let cfg = AllocatorConfig { iteration_budget: 501, ..AllocatorConfig::default() };
+//! assert!(cfg.validate().is_err());
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -35,8 +40,19 @@ pub struct AllocatorConfig {
     /// utilisation and `max_violation`): the comparison baseline, never for hardware.
     pub friction_cones: bool,
     /// Time budget of one allocation (both stages together), µs, in [10, 1e6].
-    /// Enforced with Clarabel's termination callback.
+    /// Enforced with Clarabel's termination callback. Not used when
+    /// `iteration_budget` is set.
     pub time_budget_us: f64,
+    /// Budget of one allocation in interior-point iterations (both Clarabel stages
+    /// together) instead of time, in [1, 500]; 0 (the default) uses
+    /// `time_budget_us`. With a budget in iterations no clock decides the answer: the
+    /// same inputs in the same order give bit-identical forces on any machine and
+    /// under any load (for simulation and replay). A solve stops once it has taken
+    /// that many iterations without converging (its last iterate is then checked
+    /// like a late one), with status `timeout`. One iteration costs ~10-14 µs for a
+    /// hexapod on the development machine: the wall time is no longer bounded by a
+    /// setting, so keep the time budget on a robot.
+    pub iteration_budget: u32,
     /// Weight ε of the regulariser ε/2 ‖F − F_eq‖² in the degraded stage, in
     /// [1e-9, 1]. Keeps the degraded answer unique and close to the field.
     pub regularization: f64,
@@ -53,6 +69,7 @@ impl Default for AllocatorConfig {
         AllocatorConfig {
             friction_cones: true,
             time_budget_us: 500.0,
+            iteration_budget: 0,
             regularization: 1e-4,
             priorities: WrenchPriorities::default(),
             exact: ExactConfig::default(),
@@ -172,6 +189,9 @@ impl AllocatorConfig {
     /// Checks every field against its documented range.
     pub fn validate(&self) -> Result<(), ConfigError> {
         check("time_budget_us", self.time_budget_us, 10.0, 1e6)?;
+        if self.iteration_budget != 0 {
+            check("iteration_budget", self.iteration_budget as f64, 1.0, 500.0)?;
+        }
         check("regularization", self.regularization, 1e-9, 1.0)?;
         let p = &self.priorities;
         check("priorities.force_z", p.force_z, 1e-6, 1e6)?;

@@ -52,12 +52,14 @@ mod allocator;
 pub mod cone;
 mod config;
 pub mod exact;
+pub mod fallback;
 
 pub use allocator::{
     clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, CLIP_TOL, SOLVED_RESIDUAL_TOL,
 };
 pub use clarabel::solver::SolverStatus;
 pub use config::{AllocatorConfig, ConfigError, ExactConfig, SolverConfig, WrenchPriorities};
+pub use fallback::Fallback;
 /// How an allocation ended: the allocator produces the allocation outcomes of
 /// [`helicoid::Status`] ([`Status::ALLOCATION`]).
 pub use helicoid::Status;
