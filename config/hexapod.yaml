@@ -31,6 +31,7 @@ legs:
 allocator:                   # live
   friction_cones: true       # false: equilibrating forces only (comparison baseline, not for hardware)
   time_budget_us: 500.0      # per allocation, both stages
+  iteration_budget: 0        # 1..500: budget in interior-point iterations instead (repeatable, for simulation); 0: time
   regularization: 1.0e-4     # degraded stage: eps/2 |F - F_eq|^2
   priorities:                # degraded stage weights on squared wrench errors
     force_z: 1000.0

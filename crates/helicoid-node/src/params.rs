@@ -140,6 +140,7 @@ pub const SCHEMA: &[Spec] = &[
     spec("allocator.exact.enabled", BOOL, LIVE, NONE, "", "try the fast exact path (certified dual Newton) before Clarabel; false: Clarabel answers every solver tick"),
     spec("allocator.exact.max_steps", INT, LIVE, i(1, 100), "", "Newton step cap of the exact path; beyond it Clarabel answers"),
     spec("allocator.friction_cones", BOOL, LIVE, NONE, "", "enforce friction cones and normal-force limits; false: equilibrating forces only (comparison baseline, never for hardware)"),
+    spec("allocator.iteration_budget", INT, LIVE, i(0, 500), "", "budget of one allocation in interior-point iterations, both stages (1 to 500); 0: allocator.time_budget_us. No clock then decides the answer: repeatable runs for simulation"),
     spec("allocator.priorities.force_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the horizontal force errors"),
     spec("allocator.priorities.force_z", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the vertical force error"),
     spec("allocator.priorities.torque_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/(N m)^2", "degraded stage: weight of the roll and pitch moment errors"),
@@ -150,7 +151,7 @@ pub const SCHEMA: &[Spec] = &[
     spec("allocator.solver.tol_feas", DOUBLE, LIVE, f(1e-12, 1e-2), "", "primal and dual feasibility tolerance (relative)"),
     spec("allocator.solver.tol_gap_abs", DOUBLE, LIVE, f(1e-12, 1e-2), "", "absolute duality-gap tolerance"),
     spec("allocator.solver.tol_gap_rel", DOUBLE, LIVE, f(1e-12, 1e-2), "", "relative duality-gap tolerance"),
-    spec("allocator.time_budget_us", DOUBLE, LIVE, f(10.0, 1e6), "us", "time budget of one allocation, both stages"),
+    spec("allocator.time_budget_us", DOUBLE, LIVE, f(10.0, 1e6), "us", "time budget of one allocation, both stages; not used when allocator.iteration_budget is set"),
     spec("control.future_tolerance_ms", DOUBLE, LIVE, f(0.0, 1000.0), "ms", "a sample stamped further ahead than this is rejected"),
     spec("control.hold_ms", DOUBLE, LIVE, f(0.0, 10_000.0), "ms", "after an input timeout the last forces are held this long"),
     spec("control.input_timeout_ms", DOUBLE, LIVE, f(1.0, 10_000.0), "ms", "no fresh sample for this long: status input_timeout"),
@@ -747,7 +748,7 @@ mod tests {
         let s = Spec::find(&c, "allocator.time_budget_us").unwrap();
         assert_eq!(
             s.text(),
-            "time budget of one allocation, both stages; [10, 1000000] us; live"
+            "time budget of one allocation, both stages; not used when allocator.iteration_budget is set; [10, 1000000] us; live"
         );
         let s = Spec::find(&c, "control.rate_hz").unwrap();
         assert!(

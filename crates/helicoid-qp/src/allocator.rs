@@ -177,6 +177,19 @@ pub struct Allocator<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     /// The interaction part of the previous allocation's forces (the warm fallback's
     /// start), indexed like that allocation's contacts.
     previous_interaction: Forces<N>,
+    /// With an iteration budget: the last allocation's input and answer, repeated for
+    /// the same input (see [`Allocator::allocate`]).
+    last: Repeat<N>,
+}
+
+/// One allocation's input and answer.
+struct Repeat<const N: usize> {
+    /// Set by an allocation with an iteration budget, cleared by new settings.
+    valid: bool,
+    contacts: ContactSet<N>,
+    wrench: Wrench,
+    out: Allocation<N>,
+    report: Report,
 }
 
 fn settings(config: &AllocatorConfig) -> DefaultSettings<f64> {
@@ -307,6 +320,24 @@ impl<const N: usize> Allocator<N> {
             iteration_limit: Arc::new(AtomicU64::new(u64::MAX)),
             epoch: Instant::now(),
             previous_interaction: [Vector3::zeros(); N],
+            last: Repeat {
+                valid: false,
+                contacts: ContactSet::new(),
+                wrench: Wrench::zero(),
+                out: Allocation::default(),
+                report: Report {
+                    status: Status::NoInput,
+                    stage: Stage::Field,
+                    solver_status: None,
+                    iterations: 0,
+                    fallback: None,
+                    newton_steps: 0,
+                    exact: None,
+                    solve_time_us: 0.0,
+                    residual: Wrench::zero(),
+                    max_violation: 0.0,
+                },
+            },
         };
         for prog in [&mut a.primary, &mut a.degraded] {
             let deadline = Arc::clone(&a.deadline_ns);
@@ -354,6 +385,8 @@ impl<const N: usize> Allocator<N> {
         }
         self.degraded.solver.update_P(&Self::degraded_p(config, self.n))?;
         self.config = *config;
+        // New settings: the next allocation is computed.
+        self.last.valid = false;
         Ok(())
     }
 
@@ -365,6 +398,13 @@ impl<const N: usize> Allocator<N> {
     /// clock then decides the answer: the same calls give bit-identical results).
     /// The fallbacks allocate nothing. An invalid wrench is the only error; a failed
     /// solve is a [`Status`].
+    ///
+    /// With an iteration budget, an allocation of the same contacts and wrench as the
+    /// previous one returns the previous answer and report (only `solve_time_us` is
+    /// new) without solving: the warm starts (the exact path's multipliers, the warm
+    /// fallback's interaction forces) then depend only on the sequence of distinct
+    /// consecutive inputs, so that a caller who asks twice (a repeated or re-sent
+    /// sample) gets the same answers as one who asks once.
     pub fn allocate(
         &mut self,
         contacts: &ContactSet<N>,
@@ -374,6 +414,14 @@ impl<const N: usize> Allocator<N> {
         let start = Instant::now();
         if contacts.len() > self.n {
             return Err(InputError::TooManyContacts { capacity: self.n });
+        }
+        let last = &self.last;
+        if last.valid && self.config.iteration_budget > 0 && last.contacts == *contacts && last.wrench == *wrench {
+            *out = last.out;
+            return Ok(Report {
+                solve_time_us: start.elapsed().as_secs_f64() * 1e6,
+                ..last.report
+            });
         }
         let op = EquilibratingOperator::new(contacts);
         let mut f_eq = [Vector3::zeros(); N];
@@ -520,7 +568,7 @@ impl<const N: usize> Allocator<N> {
         } else {
             status
         };
-        Ok(Report {
+        let report = Report {
             status,
             stage,
             solver_status,
@@ -531,7 +579,17 @@ impl<const N: usize> Allocator<N> {
             solve_time_us: start.elapsed().as_secs_f64() * 1e6,
             residual,
             max_violation,
-        })
+        };
+        if self.config.iteration_budget > 0 {
+            self.last = Repeat {
+                valid: true,
+                contacts: *contacts,
+                wrench: *wrench,
+                out: *out,
+                report,
+            };
+        }
+        Ok(report)
     }
 
     /// Writes q, A and b of one stage for the current contacts and wrench.

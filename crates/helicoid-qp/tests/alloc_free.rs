@@ -1,10 +1,11 @@
 //! Heap allocations per allocation, counted by a global allocator: the fast path
-//! makes none; a solve makes what Clarabel makes (documented in the README).
+//! makes none; a solve makes what Clarabel makes (documented in the README); the
+//! fallbacks after a budget runs out add none.
 
 mod common;
 
 use helicoid::{ContactSet, Wrench};
-use helicoid_qp::{Allocation, Allocator, AllocatorConfig, Stage, Status};
+use helicoid_qp::{Allocation, Allocator, AllocatorConfig, Fallback, Stage, Status};
 use nalgebra::Vector3;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -95,4 +96,55 @@ fn fast_path_allocates_nothing_and_a_solve_little() {
     println!("heap allocations per solve: {per_solve}");
     // Clarabel 0.11 allocates its timer map once per solve() (see the README).
     assert!(per_solve <= 2.0, "a solve made {per_solve} allocations");
+
+    // Timeout ticks (a budget of two iterations) on drifting stressed cases: the
+    // fallbacks, warm and cold, add nothing to what the one primary solve makes.
+    COUNTED.with(|c| c.set(false));
+    let cases = stressed_cases(400);
+    cfg.iteration_budget = 2;
+    let mut budgeted: Allocator = Allocator::new(&cfg).unwrap();
+    let mut primary_only = 0usize;
+    let mut kinds = [0usize; 3];
+    for case in &cases[..10] {
+        budgeted.allocate(&case.set, &case.w, &mut out).unwrap(); // warm-up
+    }
+    COUNTED.with(|c| c.set(true));
+    for case in &cases[10..] {
+        let before = ALLOCS.load(Ordering::Relaxed);
+        let r = budgeted.allocate(&case.set, &case.w, &mut out).unwrap();
+        let made = ALLOCS.load(Ordering::Relaxed) - before;
+        if r.status == Status::Timeout && r.solver_status == Some(helicoid_qp::SolverStatus::CallbackTerminated) {
+            // One Clarabel solve ran (the primary stage, cut at two iterations).
+            assert_eq!(made as f64, per_solve, "a timeout tick made {made} allocations: {r:?}");
+            primary_only += 1;
+            kinds[match r.fallback {
+                Some(Fallback::Iterate) => 0,
+                Some(Fallback::Warm) => 1,
+                _ => 2,
+            }] += 1;
+        }
+    }
+    COUNTED.with(|c| c.set(false));
+    println!("timeout ticks: {primary_only} (iterate, warm, cold: {kinds:?})");
+    assert!(
+        kinds[1] > 10 && kinds[2] > 10,
+        "warm and cold fallbacks both tested: {kinds:?}"
+    );
+}
+
+/// Feasible hexapod cases with the feet's forces at 70-100 % of their cone radius,
+/// from a fixed seed.
+fn stressed_cases(count: usize) -> Vec<common::Case> {
+    use proptest::prelude::*;
+    use proptest::strategy::ValueTree;
+    let strategy = (
+        common::stance(),
+        prop::collection::vec(common::leg_in(0.3..0.8, 0.05..0.95, 0.7..1.0), 6),
+        prop::array::uniform3(-0.03..0.03f64),
+    )
+        .prop_map(|(st, legs, jitter)| common::build_case(st, &legs, jitter, 1.0, 2.0, 150.0));
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    (0..count)
+        .map(|_| strategy.new_tree(&mut runner).unwrap().current())
+        .collect()
 }

@@ -291,3 +291,29 @@ fn a_foot_that_lifts_carries_nothing_and_the_rest_stays_balanced() {
         assert_eq!((bits(&out.forces), r.fallback), (bits(&f), Some(kind)));
     }
 }
+
+#[test]
+fn asking_again_for_the_same_input_changes_nothing_that_follows() {
+    // A lockstep caller may send one state twice (a re-sent sample): with an iteration
+    // budget the answers that follow are those of a caller who sent it once.
+    let cases = cases(120);
+    for (iterations, exact) in [(2, false), (5, true)] {
+        let mut cfg = budget(iterations);
+        cfg.exact.enabled = exact;
+        let once = run(&cfg, &cases);
+        let mut alloc: Allocator<CAP> = Allocator::new(&cfg).unwrap();
+        let mut out = Allocation::default();
+        for (k, c) in cases.iter().enumerate() {
+            let repeats = 1 + k % 3;
+            for _ in 0..repeats {
+                let r = alloc.allocate(&c.set, &c.w, &mut out).unwrap();
+                assert_eq!(
+                    bits(&out.forces),
+                    bits(&once[k].0),
+                    "budget {iterations}, case {k}: {r:?}"
+                );
+                assert_eq!((r.status, r.iterations), (once[k].1.status, once[k].1.iterations));
+            }
+        }
+    }
+}
