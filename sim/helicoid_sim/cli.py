@@ -11,7 +11,8 @@ node (--transport ros2, the default: run with the venv's python), Cyclone DDS (d
 iceoryx2. Prints the summary table(s); writes summary.md, results.json, node logs and PNG
 plots to --out. Exit status: 0, or 1 when --check finds a failed criterion (a fall,
 missed answers, slip or force error over the thresholds of ``checks``), 2 on bad arguments
-or when the node could not be run.
+or when the node could not be run. Lockstep runs give the node a budget in interior-point
+iterations (--iteration-budget, default 40) instead of time: they repeat bit for bit.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import time
 
 from . import checks
 from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeError
-from .runner import RunSettings, run_suite, write_outputs
+from .runner import LOCKSTEP_ITERATION_BUDGET, RunSettings, run_suite, write_outputs
 from .scenarios import DEFAULT_SET, all_scenarios, shortened
 from .simulator import SimOptions
 from .transport import TRANSPORTS
@@ -67,6 +68,11 @@ def main(argv=None) -> int:
                    help="MuJoCo contact damping b in 1/s (solref -k -b, k MuJoCo's default "
                         "stiffness); default 1000 = 1/timestep; 0: MuJoCo's default solref "
                         "0.02 1 (b = 105/s, rolling stance feet creep)")
+    p.add_argument("--iteration-budget", type=int, default=None, metavar="N",
+                   help="the node's allocator.iteration_budget: interior-point iterations per "
+                        "allocation, 1-500, so that no clock decides an answer (repeatable runs); "
+                        "0: the node's time budget. Default: "
+                        f"{LOCKSTEP_ITERATION_BUDGET} in lockstep, 0 in real time")
     p.add_argument("--check", action="store_true",
                    help="exit 1 when a run with the friction-cone stage fails a criterion")
     a = p.parse_args(argv)
@@ -81,6 +87,8 @@ def main(argv=None) -> int:
     if not names:
         p.error("give --scenario NAME (repeatable), --all or --list")
     chosen = [scs[n] for n in dict.fromkeys(names)]
+    if a.iteration_budget is not None and not 0 <= a.iteration_budget <= 500:
+        p.error("--iteration-budget in 0..500")
     if not a.realtime_factor > 0:
         p.error("--realtime-factor must be > 0")
     if a.duration is not None:
@@ -96,7 +104,7 @@ def main(argv=None) -> int:
         out = os.path.join("out", "sim", time.strftime("%Y%m%d-%H%M%S"))
     settings = RunSettings(transport=a.transport, ros2_waiter=a.ros2_waiter, mode=a.mode,
                            domain_id=domain, binary=a.node, config=a.config, out_dir=out,
-                           plots=not a.no_plots,
+                           plots=not a.no_plots, iteration_budget=a.iteration_budget,
                            options=SimOptions(mu_override=not a.no_mu_override,
                                               contact_damping=a.contact_damping if a.contact_damping > 0 else None,
                                               realtime_factor=a.realtime_factor))

@@ -22,9 +22,6 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 DEFAULT_BINARY = os.path.join(ROOT, "target", "release", "helicoid")
 DEFAULT_CONFIG = os.path.join(ROOT, "config", "hexapod.yaml")
 
-_SECTION = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):\s*(#.*)?$")
-
-
 def _yaml_scalar(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -34,39 +31,54 @@ def _yaml_scalar(v) -> str:
 
 
 def patch_config(text: str, values: Dict[str, object]) -> str:
-    """Sets ``section.key: value`` entries in a two-level YAML text such as
-    config/hexapod.yaml, keeping everything else (comments included). A key present in its
-    section is replaced, a missing one is added at the top of the section, a missing
-    section is appended."""
+    """Sets ``section.key: value`` (or ``section.sub.key: value``) entries in a YAML text
+    laid out like config/hexapod.yaml (two spaces per level), keeping everything else
+    (comments included). A key present in its block is replaced, a missing one is added at
+    the top of the block, a missing block is appended; a key inside an inline (flow)
+    mapping is refused (ValueError)."""
     lines = text.splitlines()
     for dotted, value in values.items():
-        section, key = dotted.split(".", 1)
-        start = None
-        for i, ln in enumerate(lines):
-            m = _SECTION.match(ln)
-            if m and m.group(1) == section:
-                start = i
-                break
-        entry = f"  {key}: {_yaml_scalar(value)}"
-        if start is None:
-            lines += [f"{section}:", entry]
-            continue
-        end = len(lines)
-        for j in range(start + 1, len(lines)):
-            if lines[j] and not lines[j].startswith((" ", "\t", "#")):
-                end = j
-                break
-        key_re = re.compile(rf"^  {re.escape(key)}:(\s.*)?$")
-        for j in range(start + 1, end):
-            if key_re.match(lines[j]):
-                comment = ""
-                if "#" in lines[j]:
-                    comment = "   " + lines[j][lines[j].index("#"):]
-                lines[j] = entry + comment
-                break
-        else:
+        *path, key = dotted.split(".")
+        start, end, depth = -1, len(lines), 0
+        for name in path:
+            found = _find_key(lines, start + 1, end, depth, name)
+            if found is None:
+                head = "  " * depth
+                lines[end:end] = [f"{head}{name}:"]
+                found = end
+                end += 1
+            rest = lines[found].split(":", 1)[1].split("#", 1)[0].strip()
+            if rest:
+                raise ValueError(f"{dotted}: {name} has an inline value ({rest}), not a block")
+            start = found
+            end = _block_end(lines, start + 1, end, depth + 1)
+            depth += 1
+        entry = f"{'  ' * depth}{key}: {_yaml_scalar(value)}"
+        j = _find_key(lines, start + 1, end, depth, key)
+        if j is None:
             lines.insert(start + 1, entry)
+        else:
+            comment = "   " + lines[j][lines[j].index("#"):] if "#" in lines[j] else ""
+            lines[j] = entry + comment
     return "\n".join(lines) + "\n"
+
+
+def _find_key(lines, lo: int, hi: int, depth: int, key: str) -> Optional[int]:
+    key_re = re.compile(rf"^{'  ' * depth}{re.escape(key)}:(\s.*)?$")
+    for j in range(lo, hi):
+        if key_re.match(lines[j]):
+            return j
+    return None
+
+
+def _block_end(lines, lo: int, hi: int, depth: int) -> int:
+    """The first line from ``lo`` indented less than ``depth`` levels (blank lines and
+    comments do not end a block)."""
+    for j in range(lo, hi):
+        ln = lines[j]
+        if ln.strip() and not ln.lstrip().startswith("#") and len(ln) - len(ln.lstrip(" ")) < 2 * depth:
+            return j
+    return hi
 
 
 def unique_prefix(tag: str = "sim") -> str:

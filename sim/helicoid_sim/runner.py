@@ -19,6 +19,12 @@ from .transport import ContactStateOut, ForcesIn, make_forces_in
 from .model import LEGS
 
 VARIANTS = {"cones": True, "eq": False}
+
+#: The node's ``allocator.iteration_budget`` in lockstep runs unless told otherwise: a
+#: budget in interior-point iterations, so that no clock decides an answer and a lockstep
+#: run gives bit-identical forces run after run, however loaded the machine. 40 iterations
+#: is about the shipped 500 us time budget on the development machine (10-14 us each).
+LOCKSTEP_ITERATION_BUDGET = 40
 VARIANT_LABEL = {"cones": "friction cones (shipped)", "eq": "equilibrating forces only"}
 
 
@@ -34,6 +40,17 @@ class RunSettings:
     plots: bool = True
     options: SimOptions = field(default_factory=SimOptions)
     node_extra: Dict[str, object] = field(default_factory=dict)
+    # the node's allocator.iteration_budget; None: LOCKSTEP_ITERATION_BUDGET in lockstep,
+    # 0 (the node's time budget) in real time
+    iteration_budget: Optional[int] = None
+
+    def node_values(self) -> Dict[str, object]:
+        """The settings written into the node's configuration copy (besides the prefix,
+        domain and cone stage): the iteration budget, then ``node_extra``."""
+        budget = self.iteration_budget
+        if budget is None:
+            budget = LOCKSTEP_ITERATION_BUDGET if self.mode == "lockstep" else 0
+        return {"allocator.iteration_budget": int(budget), **self.node_extra}
     log: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True)
 
 
@@ -82,7 +99,7 @@ class Session:
         workdir = s.out_dir or None
         log_path = os.path.join(s.out_dir, f"node_{variant}_{sc.name}.log") if s.out_dir else None
         node = NodeProcess(s.binary, s.config, domain_id=s.domain_id, prefix=prefix,
-                           friction_cones=VARIANTS[variant], extra=s.node_extra,
+                           friction_cones=VARIANTS[variant], extra=s.node_values(),
                            log_path=log_path, workdir=workdir)
         opts = s.options
         opts.mode = s.mode
