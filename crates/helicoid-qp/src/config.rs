@@ -48,10 +48,14 @@ pub struct AllocatorConfig {
     /// `time_budget_us`. With a budget in iterations no clock decides the answer: the
     /// same inputs in the same order give bit-identical forces on any machine and
     /// under any load (for simulation and replay). A solve stops once it has taken
-    /// that many iterations without converging (its last iterate is then checked
-    /// like a late one), with status `timeout`. One iteration costs ~10-14 µs for a
-    /// hexapod on the development machine: the wall time is no longer bounded by a
-    /// setting, so keep the time budget on a robot.
+    /// that many iterations without converging (Clarabel checks convergence after
+    /// the budget's check, so a solve converging at exactly the last iteration stops
+    /// too; its iterate is then used when it meets the constraints, like a late one),
+    /// with status `timeout`; so does a solve stopped by `solver.max_iter` when that
+    /// is lower. A demand the primary stage finds infeasible leaves the degraded stage
+    /// what is left of the budget. One iteration costs ~10-14 µs for a hexapod on the
+    /// development machine: the wall time is no longer bounded by a setting, so keep
+    /// the time budget on a robot.
     pub iteration_budget: u32,
     /// Weight ε of the regulariser ε/2 ‖F − F_eq‖² in the degraded stage, in
     /// [1e-9, 1]. Keeps the degraded answer unique and close to the field.
