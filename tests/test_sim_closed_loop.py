@@ -3,8 +3,9 @@
 The simulator publishes contact state over iceoryx2 and reads the forces from ROS 2
 ``/foot_forces`` as a real ROS 2 node (rclpy on Fast DDS, node ``helicoid_sim``, a
 default-QoS subscription: reliable, keep last 10), the case of a user's ROS 2 simulator;
-one physics step per answer, so the runs are deterministic up to the node's solver time
-budget. One short run reads the same topic over Cyclone DDS instead (the independent DDS
+one physics step per answer, and the node's allocator on a budget in interior-point
+iterations (the simulator's lockstep default), so the runs repeat bit for bit
+(tests/test_sim_repeatable.py). One short run reads the same topic over Cyclone DDS instead (the independent DDS
 stack the simulator used before, ``--transport dds``) and one through the rclpy
 executor's ``spin_once`` (the waiter the simulator falls back to), so that every way in
 stays tested. Each run starts its own node (``target/release/helicoid``, built by
