@@ -4,9 +4,9 @@
 //! (feasible_only=1 measures only the ticks whose demand the cones can meet).
 //!
 //! Each episode is a random hexapod case near its cones' edges (slopes up to 35°, μ in
-//! [0.3, 0.8], forces at 70-100 % of the cone radius, random stance) whose demand then drifts tick by tick (a random walk of
-//! ±0.5 N and ±0.05 N·m per tick), with one stance foot lifting halfway. On every tick the
-//! budgeted allocator reports `timeout`, both fallbacks are computed from the previous
+//! [0.3, 0.8], forces at 70-100 % of the cone radius, random stance) whose demand then
+//! drifts tick by tick (a random walk of ±0.5 N and ±0.05 N·m per tick), with one stance
+//! foot lifting halfway. On every tick the budgeted allocator reports `timeout`, both fallbacks are computed from the previous
 //! tick's interaction forces (the allocator's own functions, [`helicoid_qp::fallback`])
 //! and measured: the wrench given up |w − G F| (the six components, N and N·m) and the
 //! distance ‖F − F*‖ to the optimum F* of a generous Clarabel solve (tolerances 1e-10).
