@@ -48,8 +48,8 @@ from helicoid_sim.node import DEFAULT_BINARY
 from helicoid_sim.runner import LOCKSTEP_ITERATION_BUDGET, RunSettings, Session
 from helicoid_sim.scenarios import all_scenarios, shortened
 
-# A DDS domain of our own (161-170: no other test uses them).
-DOMAIN = random.Random(os.getpid() ^ time.time_ns()).randrange(161, 171)
+# A DDS domain of our own (162-170: test_soak.py has 161, test_sim_closed_loop.py 150-160).
+DOMAIN = random.Random(os.getpid() ^ time.time_ns()).randrange(162, 171)
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
 
