@@ -27,17 +27,35 @@ use nalgebra::Vector3;
 
 const MS: u64 = 1_000_000;
 
-fn arg(i: usize, default: usize) -> usize {
-    std::env::args().nth(i).and_then(|a| a.parse().ok()).unwrap_or(default)
+/// Positional, as in the command above.
+#[derive(clap::Parser)]
+struct Args {
+    /// Interior-point iterations per allocation.
+    #[arg(default_value_t = 3)]
+    iteration_budget: u32,
+    /// Times the programme is replayed.
+    #[arg(default_value_t = 1)]
+    cycles: u64,
+    /// 1: the exact path on, 0: off.
+    #[arg(default_value_t = 1)]
+    exact: u8,
+    /// 1: only the ticks the warm or cold fallback answered.
+    #[arg(default_value_t = 0)]
+    only_clipped: u8,
 }
 
-fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
+/// Median, p99 and max of `v` (N or N·m), through an hdrhistogram of nano-units with 5
+/// significant digits (the tables print 3 decimals); NaN for no values.
+fn stats(v: Vec<f64>) -> (f64, f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN, f64::NAN);
     }
-    v.sort_by(f64::total_cmp);
-    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    (at(0.5), at(0.99), v[v.len() - 1])
+    let mut h = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1 << 50, 5).expect("valid bounds");
+    for x in v {
+        h.saturating_record((x * 1e9).round() as u64);
+    }
+    let unit = |n: u64| n as f64 / 1e9;
+    (unit(h.value_at_quantile(0.5)), unit(h.value_at_quantile(0.99)), unit(h.max()))
 }
 
 /// The contacts a tick's answer was computed for (usable μ as μ with safety 1).
@@ -59,10 +77,9 @@ fn contacts_of(r: &TickResult, cfg: &NodeConfig) -> ContactSet<MAX_CONTACTS> {
 }
 
 fn main() {
-    let budget = arg(1, 3) as u32;
-    let cycles = arg(2, 1) as u64;
-    let exact = arg(3, 1) != 0;
-    let only_clipped = arg(4, 0) != 0;
+    let args = <Args as clap::Parser>::parse();
+    let (budget, cycles) = (args.iteration_budget, args.cycles);
+    let (exact, only_clipped) = (args.exact != 0, args.only_clipped != 0);
     let mut phases = std::collections::BTreeMap::new();
     let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
     cfg.allocator.iteration_budget = budget;

@@ -22,8 +22,24 @@ use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::TestRunner;
 
-fn arg(i: usize, default: usize) -> usize {
-    std::env::args().nth(i).and_then(|a| a.parse().ok()).unwrap_or(default)
+/// Positional, as in the command above.
+#[derive(clap::Parser)]
+struct Args {
+    /// Interior-point iterations per allocation.
+    #[arg(default_value_t = 2)]
+    iteration_budget: u32,
+    /// Random cases.
+    #[arg(default_value_t = 300)]
+    episodes: usize,
+    /// Ticks per case (the demand drifts from tick to tick).
+    #[arg(default_value_t = 40)]
+    ticks: usize,
+    /// 1: the exact path on, 0: off.
+    #[arg(default_value_t = 1)]
+    exact: u8,
+    /// 1: only the ticks whose demand the cones can meet.
+    #[arg(default_value_t = 0)]
+    feasible_only: u8,
 }
 
 fn norm6(r: &Wrench) -> f64 {
@@ -34,21 +50,24 @@ fn distance(a: &Forces<CAP>, b: &Forces<CAP>) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).norm_squared()).sum::<f64>().sqrt()
 }
 
-fn stats(mut v: Vec<f64>) -> (f64, f64, f64) {
+/// Median, p99 and max of `v` (N or N·m), through an hdrhistogram of nano-units with 5
+/// significant digits (the tables print 3 decimals); NaN for no values.
+fn stats(v: Vec<f64>) -> (f64, f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN, f64::NAN);
     }
-    v.sort_by(f64::total_cmp);
-    let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize];
-    (at(0.5), at(0.99), v[v.len() - 1])
+    let mut h = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1 << 50, 5).expect("valid bounds");
+    for x in v {
+        h.saturating_record((x * 1e9).round() as u64);
+    }
+    let unit = |n: u64| n as f64 / 1e9;
+    (unit(h.value_at_quantile(0.5)), unit(h.value_at_quantile(0.99)), unit(h.max()))
 }
 
 fn main() {
-    let budget = arg(1, 2) as u32;
-    let episodes = arg(2, 300);
-    let ticks = arg(3, 40);
-    let exact = arg(4, 1) != 0;
-    let feasible_only = arg(5, 0) != 0;
+    let args = <Args as clap::Parser>::parse();
+    let (budget, episodes, ticks) = (args.iteration_budget, args.episodes, args.ticks);
+    let (exact, feasible_only) = (args.exact != 0, args.feasible_only != 0);
     let mut cfg = relaxed();
     cfg.iteration_budget = budget;
     cfg.exact.enabled = exact;
@@ -63,13 +82,8 @@ fn main() {
     )
         .prop_map(|(st, legs, jitter)| build_case(st, &legs, jitter, 1.0, 2.0, 150.0));
     let mut runner = TestRunner::deterministic();
-    let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-    let mut rand = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut rng = <rand::rngs::Xoshiro256PlusPlus as rand::SeedableRng>::seed_from_u64(0x9E37_79B9_7F4A_7C15);
+    let mut rand = move || rand::RngExt::random_range(&mut rng, -1.0..1.0);
     let (mut total, mut timeouts) = (0usize, 0usize);
     let mut chosen = [0usize; 3];
     let (mut cold_gap, mut warm_gap, mut cold_dist, mut warm_dist) = (vec![], vec![], vec![], vec![]);
