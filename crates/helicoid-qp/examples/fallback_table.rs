@@ -61,7 +61,11 @@ fn stats(v: Vec<f64>) -> (f64, f64, f64) {
         h.saturating_record((x * 1e9).round() as u64);
     }
     let unit = |n: u64| n as f64 / 1e9;
-    (unit(h.value_at_quantile(0.5)), unit(h.value_at_quantile(0.99)), unit(h.max()))
+    (
+        unit(h.value_at_quantile(0.5)),
+        unit(h.value_at_quantile(0.99)),
+        unit(h.max()),
+    )
 }
 
 fn main() {
