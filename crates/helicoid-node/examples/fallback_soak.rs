@@ -16,6 +16,8 @@
 
 #[path = "../tests/common/soak_programme.rs"]
 mod programme;
+#[path = "../../helicoid-qp/tests/common/quantiles.rs"]
+mod quantiles;
 
 use helicoid::{Contact, ContactSet, EquilibratingOperator, Forces, Wrench};
 use helicoid_ipc::ContactState;
@@ -42,24 +44,6 @@ struct Args {
     /// 1: only the ticks the warm or cold fallback answered.
     #[arg(default_value_t = 0)]
     only_clipped: u8,
-}
-
-/// Median, p99 and max of `v` (N or N·m), through an hdrhistogram of nano-units with 5
-/// significant digits (the tables print 3 decimals); NaN for no values.
-fn stats(v: Vec<f64>) -> (f64, f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    let mut h = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1 << 50, 5).expect("valid bounds");
-    for x in v {
-        h.saturating_record((x * 1e9).round() as u64);
-    }
-    let unit = |n: u64| n as f64 / 1e9;
-    (
-        unit(h.value_at_quantile(0.5)),
-        unit(h.value_at_quantile(0.99)),
-        unit(h.max()),
-    )
 }
 
 /// The contacts a tick's answer was computed for (usable μ as μ with safety 1).
@@ -156,8 +140,8 @@ fn main() {
         .iter()
         .enumerate()
     {
-        let (g50, g99, gmax) = stats(gaps[j].clone());
-        let (d50, d99, dmax) = stats(dists[j].clone());
+        let (g50, g99, gmax) = quantiles::stats(gaps[j].clone());
+        let (d50, d99, dmax) = quantiles::stats(dists[j].clone());
         println!("| {name} | {g50:.3} | {g99:.3} | {gmax:.3} | {d50:.3} | {d99:.3} | {dmax:.3} |");
     }
 }

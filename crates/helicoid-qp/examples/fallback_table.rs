@@ -13,6 +13,8 @@
 //! Deterministic: the budget is in iterations and the cases come from a fixed seed.
 #[path = "../tests/common/mod.rs"]
 mod common;
+#[path = "../tests/common/quantiles.rs"]
+mod quantiles;
 
 use common::*;
 use helicoid::{EquilibratingOperator, Forces, Wrench};
@@ -48,24 +50,6 @@ fn norm6(r: &Wrench) -> f64 {
 
 fn distance(a: &Forces<CAP>, b: &Forces<CAP>) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y).norm_squared()).sum::<f64>().sqrt()
-}
-
-/// Median, p99 and max of `v` (N or N·m), through an hdrhistogram of nano-units with 5
-/// significant digits (the tables print 3 decimals); NaN for no values.
-fn stats(v: Vec<f64>) -> (f64, f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN, f64::NAN);
-    }
-    let mut h = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 1 << 50, 5).expect("valid bounds");
-    for x in v {
-        h.saturating_record((x * 1e9).round() as u64);
-    }
-    let unit = |n: u64| n as f64 / 1e9;
-    (
-        unit(h.value_at_quantile(0.5)),
-        unit(h.value_at_quantile(0.99)),
-        unit(h.max()),
-    )
 }
 
 fn main() {
@@ -157,11 +141,11 @@ fn main() {
     println!("| fallback | given up median | p99 | max | to optimum median | p99 | max |");
     println!("|---|---|---|---|---|---|---|");
     for (name, g, d) in [("cold", &cold_gap, &cold_dist), ("warm", &warm_gap, &warm_dist)] {
-        let (g50, g99, gmax) = stats(g.clone());
-        let (d50, d99, dmax) = stats(d.clone());
+        let (g50, g99, gmax) = quantiles::stats(g.clone());
+        let (d50, d99, dmax) = quantiles::stats(d.clone());
         println!("| {name} | {g50:.3} | {g99:.3} | {gmax:.3} | {d50:.3} | {d99:.3} | {dmax:.3} |");
     }
-    let (g50, g99, gmax) = stats(optimum_gap);
+    let (g50, g99, gmax) = quantiles::stats(optimum_gap);
     println!("| (the optimum itself) | {g50:.3} | {g99:.3} | {gmax:.3} | 0 | 0 | 0 |");
     let (mut kg, mut kd) = (vec![], vec![]);
     for k in 0..cold_gap.len() {
@@ -170,7 +154,7 @@ fn main() {
         kg.push(if warm_wins { warm_gap[k] } else { cold_gap[k] });
         kd.push(if warm_wins { warm_dist[k] } else { cold_dist[k] });
     }
-    let (g50, g99, gmax) = stats(kg);
-    let (d50, d99, dmax) = stats(kd);
+    let (g50, g99, gmax) = quantiles::stats(kg);
+    let (d50, d99, dmax) = quantiles::stats(kd);
     println!("| better of the two | {g50:.3} | {g99:.3} | {gmax:.3} | {d50:.3} | {d99:.3} | {dmax:.3} |");
 }
