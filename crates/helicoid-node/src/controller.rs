@@ -79,8 +79,8 @@ pub enum SampleFaultCode {
     FutureStamp,
 }
 
-/// The controller state. Built once; [`Controller::step`] is real-time safe except
-/// for the one heap allocation Clarabel makes per solve (see docs/reliability.md).
+/// The controller state. Built once; [`Controller::step`] is real-time safe: after warm-up
+/// it allocates nothing (see docs/reliability.md).
 pub struct Controller {
     live: Live,
     allocator: Allocator<MAX_CONTACTS>,

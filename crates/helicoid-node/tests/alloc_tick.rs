@@ -1,10 +1,10 @@
 //! The per-tick path of the node under a counting global allocator, over 10,000
 //! ticks after warm-up: read (iceoryx2 `latest`) → update (`Controller::step`) →
 //! write (`fill_setpoints`, iceoryx2 `publish`, the wait-free slot to the ROS thread).
-//! Only the two documented allocations inside dependencies may happen: one per
-//! iceoryx2 `publish` (its per-loan `Arc`, upstream eclipse-iceoryx/iceoryx2#101) and
-//! one per Clarabel `solve()` (its timer map). Everything else allocates nothing: the
-//! fast path and the exact path included. The ticks run once with the shipped
+//! Only the one documented allocation inside a dependency may happen: one per iceoryx2
+//! `publish` (its per-loan `Arc`, upstream eclipse-iceoryx/iceoryx2#101). Everything else
+//! allocates nothing: the fast path, the exact path and Clarabel's solves included (the
+//! workspace's Clarabel keeps its timer tree between solves: third_party/clarabel). The ticks run once with the shipped
 //! configuration (solver ticks answered by the exact path) and once with the exact
 //! path off (answered by Clarabel).
 
@@ -131,15 +131,13 @@ fn the_tick_allocates_only_what_is_documented() {
     println!("{publishes} ticks, {exact} exact answers, {solves} Clarabel solves, {allocs} allocations");
     assert!(exact > 800, "the exact path was exercised ({exact})");
     assert_eq!(
-        exact_allocs,
-        exact_publishes + exact_solves,
-        "the shipped configuration's ticks"
+        exact_allocs, exact_publishes,
+        "the shipped configuration's ticks ({exact_solves} solves)"
     );
     assert!(solves > 800, "the Clarabel path was exercised ({solves})");
     assert_eq!(
-        allocs,
-        publishes + solves,
-        "allocations beyond one per publish and one per solve"
+        allocs, publishes,
+        "allocations beyond one per publish ({solves} Clarabel solves)"
     );
     drop((publisher, sub, out_pub));
     // SAFETY: unique prefix, every port of it dropped above.

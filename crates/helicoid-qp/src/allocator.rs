@@ -269,8 +269,8 @@ impl Program {
         Ok(Program { solver, q, a, b })
     }
 
-    /// Writes the data into the solver and solves. Allocates once inside Clarabel
-    /// (its timer map).
+    /// Writes the data into the solver and solves. Allocates nothing once warm (with the
+    /// workspace's patched Clarabel: third_party/clarabel/PATCHES.md).
     fn solve(&mut self) -> Result<(), DataUpdateError> {
         self.solver.update_q(&self.q)?;
         self.solver.update_A(&self.a)?;
@@ -392,8 +392,8 @@ impl<const N: usize> Allocator<N> {
 
     /// Allocates the forces for `wrench` on `contacts` into `out`.
     ///
-    /// Real-time notes: the fast path allocates nothing; a solve makes one heap
-    /// allocation inside Clarabel (its timer map) and is bounded by the time budget
+    /// Real-time notes: after warm-up no path allocates (a Clarabel solve neither, with
+    /// the workspace's patched Clarabel); a solve is bounded by the time budget
     /// or, when `iteration_budget` is set, by that many interior-point iterations (no
     /// clock then decides the answer: the same calls give bit-identical results).
     /// The fallbacks allocate nothing. An invalid wrench is the only error; a failed

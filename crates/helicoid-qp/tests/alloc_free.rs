@@ -1,6 +1,7 @@
-//! Heap allocations per allocation, counted by a global allocator: the fast path
-//! makes none; a solve makes what Clarabel makes (documented in docs/reliability.md); the
-//! fallbacks after a budget runs out add none.
+//! Heap allocations per allocation, counted by a global allocator: after warm-up none on
+//! any path — the fast path, the exact path, warm Clarabel solves (primary and degraded
+//! stage, with the workspace's patched Clarabel: third_party/clarabel/PATCHES.md) and the
+//! fallbacks after a budget runs out (docs/reliability.md).
 
 mod common;
 
@@ -47,7 +48,7 @@ fn hexapod(mu: [f64; 6]) -> ContactSet {
 
 /// One test function: the counter is global, so nothing else may run beside it.
 #[test]
-fn fast_path_allocates_nothing_and_a_solve_little() {
+fn no_path_allocates_after_warm_up() {
     let mut cfg = AllocatorConfig {
         time_budget_us: 1e6,
         ..AllocatorConfig::default()
@@ -92,10 +93,21 @@ fn fast_path_allocates_nothing_and_a_solve_little() {
         let r = clarabel_only.allocate(&ice, &push, &mut out).unwrap();
         assert_eq!((r.status, r.stage), (Status::Solved, Stage::Primary));
     }
-    let per_solve = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / solves as f64;
-    println!("heap allocations per solve: {per_solve}");
-    // Clarabel 0.11 allocates its timer map once per solve() (see docs/reliability.md).
-    assert!(per_solve <= 2.0, "a solve made {per_solve} allocations");
+    // Clarabel 0.11.1 as published re-creates part of its timer tree in every solve() (one
+    // allocation); the workspace's copy keeps it (third_party/clarabel/PATCHES.md).
+    let made = ALLOCS.load(Ordering::Relaxed) - before;
+    assert_eq!(made, 0, "{solves} warm Clarabel solves made {made} allocations");
+
+    // An infeasible pull: Clarabel certifies it and the degraded stage's solver answers.
+    let pull = Wrench::new(Vector3::new(0.0, 0.0, -50.0), Vector3::zeros());
+    alloc.allocate(&stand, &pull, &mut out).unwrap(); // warms the degraded solver up
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for _ in 0..200 {
+        let r = alloc.allocate(&stand, &pull, &mut out).unwrap();
+        assert_eq!((r.status, r.stage), (Status::Degraded, Stage::Degraded));
+    }
+    let made = ALLOCS.load(Ordering::Relaxed) - before;
+    assert_eq!(made, 0, "200 degraded allocations made {made} allocations");
 
     // Timeout ticks (a budget of two iterations) on drifting stressed cases: the
     // fallbacks, warm and cold, add nothing to what the one primary solve makes.
@@ -115,7 +127,7 @@ fn fast_path_allocates_nothing_and_a_solve_little() {
         let made = ALLOCS.load(Ordering::Relaxed) - before;
         if r.status == Status::Timeout && r.solver_status == Some(helicoid_qp::SolverStatus::CallbackTerminated) {
             // One Clarabel solve ran (the primary stage, cut at two iterations).
-            assert_eq!(made as f64, per_solve, "a timeout tick made {made} allocations: {r:?}");
+            assert_eq!(made, 0, "a timeout tick made {made} allocations: {r:?}");
             primary_only += 1;
             kinds[match r.fallback {
                 Some(Fallback::Iterate) => 0,
