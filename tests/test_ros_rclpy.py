@@ -1389,8 +1389,14 @@ def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
     # The node keeps publishing every tick's answer; almost all of it arrives. One second in
     # ten may lose more: with keep last 1 a datagram the subscriber's starved process drops
     # (its own Fast DDS handles every participant of the storm) cannot be repaired.
-    low_pub = [r for r in rows if r[5] < 0.95]
-    assert not low_pub, f"during the churn the ROS thread published below 95 % of the ticks in {len(low_pub)} second(s): {low_pub}"
+    # The ROS thread is not real-time: in single seconds of a fresh-clone CI run it was
+    # starved to 93-95 % of the ticks (the bare loop overran 3-8 times in those seconds).
+    # A writer blocked by the churn (the bug this guards against) publishes nothing for a
+    # while: below half in a second fails, and over the window 95 % must be published.
+    stalled_pub = [r for r in rows if r[5] < 0.5]
+    assert not stalled_pub, f"during the churn the ROS thread published below 50 % of the ticks in {len(stalled_pub)} second(s): {stalled_pub}"
+    published = sum(r[5] * max(r[0], 1) for r in rows) / sum(max(r[0], 1) for r in rows)
+    assert published >= 0.95, f"during the churn the ROS thread published {published:.3f} of the ticks: {rows}"
     delivered = sum(r[1] for r in rows) / sum(r[5] * max(r[0], 1) for r in rows)
     assert delivered >= 0.95, f"during the churn only {delivered:.3f} of the published messages arrived"
     # Per second the healthy subscriber process competes for the 2 cores with the four

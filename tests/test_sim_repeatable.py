@@ -19,9 +19,12 @@ What else could make two runs differ, and why it does not:
   sequence advances, and with an iteration budget the allocator returns its previous
   answer for a repeated input, so its warm starts (exact path, warm fallback) follow the
   sequence of distinct states only;
-* input timeouts between two slow physics steps: the held or ramped output carries the
-  previous sequence number, which the simulator does not take as the answer, and it does
-  not touch the allocator; the next state is allocated as usual;
+* input timeouts: the simulator is slow to read an answer on a loaded machine (measured:
+  the second run once took a message of the node's 50 ms input-timeout hold, status
+  ``input_timeout``, as the answer to its state: same forces, another status; past the
+  100 ms hold the ramped forces would differ too). In lockstep the simulator gives the node
+  ``control.input_timeout_ms`` 2000 (``LOCKSTEP_INPUT_TIMEOUT_MS``), above its own 0.5 s
+  lockstep timeout: a hold can then only follow a miss, which this test refuses;
 * an answer that never comes (0.5 s): counted as a miss, which this test refuses.
 
 Needs the venv of ``launch_scripts/setup_venv.sh sim/requirements.txt`` (mujoco, rclpy).
@@ -45,7 +48,7 @@ except ImportError as e:
 
 from helicoid_ipc import STATUS_FAST_PATH, STATUS_SOLVED, STATUS_TIMEOUT
 from helicoid_sim.node import DEFAULT_BINARY
-from helicoid_sim.runner import LOCKSTEP_ITERATION_BUDGET, RunSettings, Session
+from helicoid_sim.runner import LOCKSTEP_INPUT_TIMEOUT_MS, LOCKSTEP_ITERATION_BUDGET, RunSettings, Session
 from helicoid_sim.scenarios import all_scenarios, shortened
 
 # A DDS domain of our own (162-170: test_soak.py has 161, test_sim_closed_loop.py 150-160).
@@ -58,7 +61,9 @@ def test_two_lockstep_runs_give_bit_identical_forces(tmp_path):
         pytest.fail(f"{DEFAULT_BINARY} missing: cargo build --release -p helicoid-node", pytrace=False)
     default = RunSettings(mode="lockstep")
     assert default.node_values()["allocator.iteration_budget"] == LOCKSTEP_ITERATION_BUDGET > 0
-    assert RunSettings(mode="realtime").node_values()["allocator.iteration_budget"] == 0
+    assert default.node_values()["control.input_timeout_ms"] == LOCKSTEP_INPUT_TIMEOUT_MS > 500
+    realtime = RunSettings(mode="realtime").node_values()
+    assert realtime["allocator.iteration_budget"] == 0 and "control.input_timeout_ms" not in realtime
     settings = RunSettings(mode="lockstep", domain_id=DOMAIN, out_dir=str(tmp_path), plots=False,
                            iteration_budget=8, node_extra={"allocator.exact.enabled": False})
     sc = shortened(all_scenarios()["patch"], 2.0)

@@ -25,6 +25,12 @@ VARIANTS = {"cones": True, "eq": False}
 #: run gives bit-identical forces run after run, however loaded the machine. 40 iterations
 #: is about the shipped 500 us time budget on the development machine (10-14 us each).
 LOCKSTEP_ITERATION_BUDGET = 40
+#: The node's ``control.input_timeout_ms`` in lockstep runs: simulated time stands still
+#: while the simulator computes, so the node's wall-clock input timeout (50 ms shipped) must
+#: not fire between two steps of a loaded machine: held or ramped forces sent as the answer
+#: to a state would make a run depend on the machine's speed. Above the simulator's 0.5 s
+#: lockstep timeout, so a hold can only follow a miss, which fails the run anyway.
+LOCKSTEP_INPUT_TIMEOUT_MS = 2000.0
 VARIANT_LABEL = {"cones": "friction cones (shipped)", "eq": "equilibrating forces only"}
 
 
@@ -45,12 +51,15 @@ class RunSettings:
     iteration_budget: Optional[int] = None
 
     def node_values(self) -> Dict[str, object]:
-        """The settings written into the node's configuration copy (besides the prefix,
-        domain and cone stage): the iteration budget, then ``node_extra``."""
+        """The node's ``--set`` overrides (besides the prefix, domain and cone stage): the
+        iteration budget, in lockstep the input timeout, then ``node_extra``."""
         budget = self.iteration_budget
         if budget is None:
             budget = LOCKSTEP_ITERATION_BUDGET if self.mode == "lockstep" else 0
-        return {"allocator.iteration_budget": int(budget), **self.node_extra}
+        values: Dict[str, object] = {"allocator.iteration_budget": int(budget)}
+        if self.mode == "lockstep":
+            values["control.input_timeout_ms"] = LOCKSTEP_INPUT_TIMEOUT_MS
+        return {**values, **self.node_extra}
     log: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True)
 
 
