@@ -34,11 +34,15 @@ use core::fmt::Debug;
 use core::time::Duration;
 
 use iceoryx2::node::{NodeCreationFailure, NodeWaitFailure};
+use iceoryx2::port::listener::{Listener, ListenerCreateError, ListenerWaitError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
 use iceoryx2::port::{LoanError, ReceiveError, SendError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::service::service_name::ServiceNameError;
 
@@ -82,6 +86,28 @@ pub enum IpcError {
         #[source]
         source: PublishSubscribeOpenOrCreateError,
     },
+    /// The event service beside the sample service (same name, the event messaging pattern)
+    /// could not be opened or created, typically because it exists with smaller settings.
+    #[error("cannot open or create iceoryx2 event service {service:?}: {source}")]
+    EventService {
+        /// Service name.
+        service: String,
+        /// iceoryx2's error.
+        #[source]
+        source: EventOpenOrCreateError,
+    },
+    /// The notifier port could not be created (e.g. `max_notifiers` reached).
+    #[error("cannot create notifier: {0}")]
+    NotifierCreate(#[from] NotifierCreateError),
+    /// The listener port could not be created (e.g. `max_listeners` reached).
+    #[error("cannot create listener: {0}")]
+    ListenerCreate(#[from] ListenerCreateError),
+    /// The sample was sent but its signal could not be given.
+    #[error("sample sent, but its signal failed: {0}")]
+    Notify(#[from] NotifierNotifyError),
+    /// Waiting for a signal failed.
+    #[error("waiting for a signal failed: {0}")]
+    Wait(#[from] ListenerWaitError),
     /// The publisher port could not be created (e.g. `max_publishers` reached).
     #[error("cannot create publisher: {0}")]
     PublisherCreate(#[from] PublisherCreateError),
@@ -185,6 +211,27 @@ fn open_service<T: Payload>(
         })
 }
 
+/// The event service beside a sample service: same name, the event messaging pattern. Its
+/// notifiers are the publishers of the samples, its listeners their subscribers, so it asks for
+/// `max_notifiers` = `max_publishers`, `max_listeners` = `max_subscribers` and `max_nodes` =
+/// [`MAX_NODES`]; every other setting is iceoryx2's default (event id 0 is the only one used).
+fn open_event_service(node: &Node<IpcService>, cfg: &ServiceConfig) -> Result<EventFactory<IpcService>, IpcError> {
+    let name = ServiceName::new(&cfg.service_name).map_err(|reason| IpcError::InvalidServiceName {
+        name: cfg.service_name.clone(),
+        reason,
+    })?;
+    node.service_builder(&name)
+        .event()
+        .max_notifiers(cfg.max_publishers)
+        .max_listeners(cfg.max_subscribers)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+        .map_err(|source| IpcError::EventService {
+            service: cfg.service_name.clone(),
+            source,
+        })
+}
+
 fn node_wait(node: &Node<IpcService>, cycle: Duration) -> bool {
     !matches!(
         node.wait(cycle),
@@ -195,9 +242,11 @@ fn node_wait(node: &Node<IpcService>, cycle: Duration) -> bool {
 /// Publisher of a fixed-size payload `T` (see [`ContactStatePublisher`],
 /// [`ForceSetpointsPublisher`]).
 pub struct SamplePublisher<T: Payload> {
-    // Field order is drop order: port, then service, then node.
+    // Field order is drop order: ports, then services, then node.
     publisher: Publisher<IpcService, T, ()>,
+    notifier: Notifier<IpcService>,
     service: PubSubFactory<IpcService, T, ()>,
+    _events: EventFactory<IpcService>,
     node: Node<IpcService>,
 }
 
@@ -205,22 +254,31 @@ impl<T: Payload> SamplePublisher<T> {
     fn create(cfg: &ServiceConfig, node_name: &str) -> Result<Self, IpcError> {
         let node = make_node(cfg, node_name)?;
         let service = open_service::<T>(&node, cfg)?;
+        let events = open_event_service(&node, cfg)?;
         let publisher = service.publisher_builder().create()?;
+        let notifier = events.notifier_builder().create()?;
         Ok(Self {
             publisher,
+            notifier,
             service,
+            _events: events,
             node,
         })
     }
 
-    /// Publishes a copy of `value`: `loan_uninit` → `write_payload` → `send`. Returns the number
-    /// of subscribers it was delivered to (0 is not an error: with `history_size` 1 a subscriber
-    /// that connects later still gets it). One small heap allocation + free per call inside
-    /// iceoryx2's `loan_uninit` (see module docs).
+    /// Publishes a copy of `value` and signals it: `loan_uninit` → `write_payload` → `send`,
+    /// then `notify` on the event service beside the sample service, which wakes every
+    /// subscriber waiting in [`LatestSubscriber::wait_for_signal`]. Returns the number of
+    /// subscribers the sample was delivered to (0 is not an error: with `history_size` 1 a
+    /// subscriber that connects later still gets it). The signal is one datagram per listener
+    /// (a `sendto`). One small heap allocation + free per call inside iceoryx2's
+    /// `loan_uninit` (see module docs).
     pub fn publish(&self, value: &T) -> Result<usize, IpcError> {
         let sample = self.publisher.loan_uninit()?;
         let sample = sample.write_payload(*value);
-        Ok(sample.send()?)
+        let delivered = sample.send()?;
+        self.notifier.notify()?;
+        Ok(delivered)
     }
 
     /// Number of subscribers currently connected to the service (reads shared memory).
@@ -239,7 +297,9 @@ impl<T: Payload> SamplePublisher<T> {
 /// [`ForceSetpointsSubscriber`]).
 pub struct LatestSubscriber<T: Payload> {
     subscriber: Subscriber<IpcService, T, ()>,
+    listener: Listener<IpcService>,
     service: PubSubFactory<IpcService, T, ()>,
+    _events: EventFactory<IpcService>,
     node: Node<IpcService>,
     stats: ReceiveStats,
 }
@@ -248,13 +308,39 @@ impl<T: Payload> LatestSubscriber<T> {
     fn create(cfg: &ServiceConfig, node_name: &str) -> Result<Self, IpcError> {
         let node = make_node(cfg, node_name)?;
         let service = open_service::<T>(&node, cfg)?;
+        let events = open_event_service(&node, cfg)?;
         let subscriber = service.subscriber_builder().create()?;
+        let listener = events.listener_builder().create()?;
         Ok(Self {
             subscriber,
+            listener,
             service,
+            _events: events,
             node,
             stats: ReceiveStats::default(),
         })
+    }
+
+    /// Sleeps until a publisher signals a sample ([`SamplePublisher::publish`]) or `timeout`
+    /// has passed; returns whether a signal came. Every pending signal is consumed. A signal
+    /// given before the call (a sample published since the last wait) returns at once, so a
+    /// caller that drains with [`latest`](Self::latest) and waits only when it got nothing
+    /// never misses a sample; a signal whose sample an earlier `latest` already took makes one
+    /// wake-up that finds nothing. A signal (EINTR) also returns `false` early. No heap
+    /// allocation (`tests/alloc_behaviour.rs`); blocks in the kernel (`recvfrom` with a
+    /// timeout on the listener's socket). Real-time safe in the sense of the loop: bounded
+    /// by `timeout`, no lock shared with another thread of this process.
+    pub fn wait_for_signal(&self, timeout: Duration) -> Result<bool, IpcError> {
+        let waited = if timeout.is_zero() {
+            self.listener.try_wait(|_| {})
+        } else {
+            self.listener.timed_wait(|_| {}, timeout)
+        };
+        match waited {
+            Ok(n) => Ok(n > 0),
+            Err(ListenerWaitError::InterruptSignal) => Ok(false),
+            Err(e) => Err(e.into()),
+        }
     }
 
     #[inline]

@@ -302,6 +302,55 @@ fn roundtrip_latest_drains_older_samples() {
 }
 
 #[test]
+fn a_publish_signals_waiting_subscribers() {
+    use std::time::{Duration, Instant};
+    let prefix = TestPrefix::new("sig");
+    let cfg = ServiceConfig::contact_state().prefix(prefix.0.clone());
+    let mut sub = ContactStateSubscriber::new(&cfg).unwrap();
+    let publisher = ContactStatePublisher::new(&cfg).unwrap();
+
+    // Nothing published: the wait runs to its timeout and reports no signal.
+    let t = Instant::now();
+    assert!(!sub.wait_for_signal(Duration::from_millis(20)).unwrap());
+    assert!(
+        t.elapsed() >= Duration::from_millis(19),
+        "returned early: {:?}",
+        t.elapsed()
+    );
+    assert!(!sub.wait_for_signal(Duration::ZERO).unwrap());
+
+    // A signal given before the wait is kept: the wait returns at once, and consumes it
+    // (two publishes, one wake-up).
+    publisher.publish(&state(1)).unwrap();
+    publisher.publish(&state(2)).unwrap();
+    let t = Instant::now();
+    assert!(sub.wait_for_signal(Duration::from_secs(5)).unwrap());
+    assert!(t.elapsed() < Duration::from_secs(4));
+    assert_eq!(sub.latest().unwrap().unwrap().sequence, 2);
+    assert!(!sub.wait_for_signal(Duration::ZERO).unwrap(), "both signals consumed");
+
+    // Another thread publishes while this one sleeps: the wait wakes long before its timeout.
+    let publisher = std::thread::scope(|scope| {
+        let waiter = scope.spawn(|| {
+            let t = Instant::now();
+            let signalled = sub.wait_for_signal(Duration::from_secs(10)).unwrap();
+            (signalled, t.elapsed())
+        });
+        std::thread::sleep(Duration::from_millis(30));
+        publisher.publish(&state(3)).unwrap();
+        let (signalled, waited) = waiter.join().unwrap();
+        assert!(signalled);
+        assert!(
+            waited >= Duration::from_millis(25) && waited < Duration::from_secs(9),
+            "{waited:?}"
+        );
+        publisher
+    });
+    assert_eq!(sub.latest().unwrap().unwrap().sequence, 3);
+    drop(publisher);
+}
+
+#[test]
 fn late_subscriber_gets_history_sample() {
     let prefix_hist = TestPrefix::new("hist");
     let cfg = ServiceConfig::foot_forces().prefix(prefix_hist.0.clone());
