@@ -105,9 +105,12 @@ pub enum IpcError {
     /// The sample was sent but its signal could not be given.
     #[error("sample sent, but its signal failed: {0}")]
     Notify(#[from] NotifierNotifyError),
-    /// Waiting for a signal failed.
+    /// Draining the listener after a signal failed.
     #[error("waiting for a signal failed: {0}")]
     Wait(#[from] ListenerWaitError),
+    /// Polling the listener's socket failed.
+    #[error("polling for a signal failed: {0}")]
+    Poll(#[source] std::io::Error),
     /// The publisher port could not be created (e.g. `max_publishers` reached).
     #[error("cannot create publisher: {0}")]
     PublisherCreate(#[from] PublisherCreateError),
@@ -298,6 +301,8 @@ impl<T: Payload> SamplePublisher<T> {
 pub struct LatestSubscriber<T: Payload> {
     subscriber: Subscriber<IpcService, T, ()>,
     listener: Listener<IpcService>,
+    /// The listener's socket, owned by `listener` (valid as long as it lives).
+    listener_fd: i32,
     service: PubSubFactory<IpcService, T, ()>,
     _events: EventFactory<IpcService>,
     node: Node<IpcService>,
@@ -311,9 +316,12 @@ impl<T: Payload> LatestSubscriber<T> {
         let events = open_event_service(&node, cfg)?;
         let subscriber = service.subscriber_builder().create()?;
         let listener = events.listener_builder().create()?;
+        // SAFETY: only read, never closed here; `listener` owns it and outlives every use.
+        let listener_fd = unsafe { listener.file_descriptor().native_handle() };
         Ok(Self {
             subscriber,
             listener,
+            listener_fd,
             service,
             _events: events,
             node,
@@ -326,17 +334,39 @@ impl<T: Payload> LatestSubscriber<T> {
     /// given before the call (a sample published since the last wait) returns at once, so a
     /// caller that drains with [`latest`](Self::latest) and waits only when it got nothing
     /// never misses a sample; a signal whose sample an earlier `latest` already took makes one
-    /// wake-up that finds nothing. A signal (EINTR) also returns `false` early. No heap
-    /// allocation (`tests/alloc_behaviour.rs`); blocks in the kernel (`recvfrom` with a
-    /// timeout on the listener's socket). Real-time safe in the sense of the loop: bounded
-    /// by `timeout`, no lock shared with another thread of this process.
+    /// wake-up that finds nothing. A caught signal (EINTR) also returns `false` early.
+    ///
+    /// The wait is `ppoll` on the listener's socket with the timeout to the nanosecond (the
+    /// thread's timer slack applies), then a non-blocking drain of the listener. Not the
+    /// listener's own `timed_wait`: that sets `SO_RCVTIMEO`, which Linux rounds up to whole
+    /// scheduler ticks (a 1 ms wait took 4 ms here). No heap allocation
+    /// (`tests/alloc_behaviour.rs`), no lock shared with another thread of this process
+    /// (the port's own uncontended mutex); bounded by `timeout`. Real-time safe.
     pub fn wait_for_signal(&self, timeout: Duration) -> Result<bool, IpcError> {
-        let waited = if timeout.is_zero() {
-            self.listener.try_wait(|_| {})
-        } else {
-            self.listener.timed_wait(|_| {}, timeout)
-        };
-        match waited {
+        if !timeout.is_zero() {
+            let mut fds = libc::pollfd {
+                fd: self.listener_fd,
+                events: libc::POLLIN,
+                revents: 0,
+            };
+            let ts = libc::timespec {
+                tv_sec: timeout.as_secs() as libc::time_t,
+                tv_nsec: timeout.subsec_nanos() as libc::c_long,
+            };
+            // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+            let rc = unsafe { libc::ppoll(&mut fds, 1, &ts, std::ptr::null()) };
+            if rc < 0 {
+                let e = std::io::Error::last_os_error();
+                return match e.raw_os_error() {
+                    Some(libc::EINTR) => Ok(false),
+                    _ => Err(IpcError::Poll(e)),
+                };
+            }
+            if rc == 0 {
+                return Ok(false);
+            }
+        }
+        match self.listener.try_wait(|_| {}) {
             Ok(n) => Ok(n > 0),
             Err(ListenerWaitError::InterruptSignal) => Ok(false),
             Err(e) => Err(e.into()),

@@ -156,3 +156,64 @@ fn steady_state_heap_use() {
         "publish() used {publish_ops} heap operations for {publishes} publishes (expected <= 1 alloc + 1 free each)"
     );
 }
+
+/// `wait_for_signal`: a wait that a signal ends, a wait that times out, and a wait that finds a
+/// signal already given make no heap operation; nor does the drain after each.
+#[test]
+fn waiting_for_a_signal_does_not_touch_the_heap() {
+    use std::time::Duration;
+    let prefix = format!("hxnw_{}_{}_", std::process::id(), monotonic_now_ns() % 1_000_000_007);
+    let _cleanup = PrefixCleanup(prefix.clone());
+    let cfg = ServiceConfig::contact_state().prefix(prefix);
+    let mut sub = ContactStateSubscriber::new(&cfg).unwrap();
+    let publisher = ContactStatePublisher::new(&cfg).unwrap();
+    let own = ContactStatePublisher::new(&cfg).unwrap();
+    let state = ContactState::standing_hexapod(4.4);
+    for _ in 0..3 {
+        publisher.publish(&state).unwrap();
+        own.publish(&state).unwrap();
+        sub.wait_for_signal(Duration::from_millis(1)).unwrap();
+        sub.latest().unwrap();
+    }
+    let (mut ops, mut signalled, mut timeouts) = (0, 0, 0);
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<bool>(0);
+        scope.spawn(move || {
+            // A peer thread publishes when told to (true), or stays quiet (false).
+            while let Ok(publish) = rx.recv() {
+                std::thread::sleep(Duration::from_micros(300));
+                if publish {
+                    publisher.publish(&state).unwrap();
+                }
+            }
+        });
+        for i in 0..300 {
+            // A peer's publish during the wait, none (the wait times out), or this thread's
+            // own publish before it (the wait returns at once).
+            let cross_thread = i % 3 == 0;
+            let quiet = i % 3 == 1;
+            if i % 3 == 2 {
+                own.publish(&state).unwrap();
+            }
+            tx.send(cross_thread).unwrap();
+            let (got, n) = count(|| {
+                let got = sub
+                    .wait_for_signal(Duration::from_millis(if quiet { 1 } else { 500 }))
+                    .unwrap();
+                (got, sub.latest().unwrap().is_some())
+            });
+            ops += n;
+            signalled += got.0 as u32;
+            timeouts += (!got.0) as u32;
+            if !quiet {
+                assert!(got.0 && got.1, "tick {i}: the publish woke the wait");
+            }
+        }
+    });
+    eprintln!("wait_for_signal: {ops} heap operations, {signalled} signalled, {timeouts} timed out");
+    assert!(
+        signalled >= 100 && timeouts >= 100,
+        "{signalled} signalled, {timeouts} timeouts"
+    );
+    assert_eq!(ops, 0, "wait_for_signal + latest must not touch the heap");
+}

@@ -126,11 +126,43 @@ pub struct NodeConfig {
     pub realtime: RealtimeConfig,
 }
 
+/// What wakes the loop (`control.trigger`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Trigger {
+    /// A new input sample, signalled by its publisher on the event service beside the
+    /// input service, is answered at once; without one the loop ticks one period after its
+    /// previous tick, so timeouts, the hold and the ramp run as in `timer` mode and the output
+    /// never pauses for longer than a period. A publisher that does not signal is answered at
+    /// the next such tick. The default: the answer to a state estimator's or simulator's sample
+    /// no longer waits up to a period for the next tick (the phase lag a controller upstream
+    /// would otherwise have to model), and nothing is lost for a publisher that does not signal.
+    #[default]
+    Input,
+    /// A fixed grid of absolute deadlines, `rate_hz` apart, as ros2_control's loop: each tick
+    /// takes the newest sample since the previous one. For a consumer that needs the output
+    /// on a fixed grid whatever the input does.
+    Timer,
+}
+
+impl Trigger {
+    /// `input` or `timer`, as in the configuration.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Trigger::Input => "input",
+            Trigger::Timer => "timer",
+        }
+    }
+}
+
 /// The loop and its input handling.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlConfig {
-    /// Loop rate, Hz, in [1, 10000]. Restart to change.
+    /// What wakes the loop: `input` (default) or `timer`, see [`Trigger`]. Restart to change.
+    pub trigger: Trigger,
+    /// Loop rate, Hz, in [1, 10000]: the timer's rate, and in `input` mode the lowest rate
+    /// (a tick at the latest one period after the previous one). Restart to change.
     pub rate_hz: f64,
     /// A sample older than this (by its stamp), or no new sample for this long,
     /// is not fresh: status `input_timeout`. ms, in [1, 10000]. Live.
@@ -149,6 +181,7 @@ pub struct ControlConfig {
 impl Default for ControlConfig {
     fn default() -> Self {
         ControlConfig {
+            trigger: Trigger::Input,
             rate_hz: 1000.0,
             input_timeout_ms: 50.0,
             hold_ms: 100.0,
@@ -500,6 +533,9 @@ impl NodeConfig {
         if self.control.rate_hz != running.control.rate_hz {
             return Some("control.rate_hz");
         }
+        if self.control.trigger != running.control.trigger {
+            return Some("control.trigger");
+        }
         if self.control.stats_period_ms != running.control.stats_period_ms {
             return Some("control.stats_period_ms");
         }
@@ -755,6 +791,9 @@ mod tests {
         assert_eq!(b.restart_fields_differ(&a), None);
         b.control.rate_hz = 500.0;
         assert_eq!(b.restart_fields_differ(&a), Some("control.rate_hz"));
+        b.control.rate_hz = a.control.rate_hz;
+        b.control.trigger = Trigger::Timer;
+        assert_eq!(b.restart_fields_differ(&a), Some("control.trigger"));
         let mut c = a.clone();
         c.legs.list.pop();
         assert_eq!(c.restart_fields_differ(&a), Some("legs.list (names or count)"));

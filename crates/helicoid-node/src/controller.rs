@@ -93,6 +93,8 @@ pub struct Controller {
     last_sequence: Option<u64>,
     /// The newest sample was rejected: `rejected_input` until a valid one arrives.
     newest_rejected: bool,
+    /// The last step computed its answer from its sample.
+    answered: bool,
     counters: Counters,
 }
 
@@ -111,6 +113,7 @@ impl Controller {
             last_rx_ns: 0,
             last_sequence: None,
             newest_rejected: false,
+            answered: false,
             counters: Counters::default(),
         })
     }
@@ -118,6 +121,12 @@ impl Controller {
     /// The counters.
     pub fn counters(&self) -> Counters {
         self.counters
+    }
+
+    /// Whether the last [`step`](Self::step) computed its answer from its sample (otherwise it
+    /// repeated, held or ramped an earlier answer, or had none). Real-time safe.
+    pub fn answered(&self) -> bool {
+        self.answered
     }
 
     /// The live parameters in force.
@@ -144,6 +153,7 @@ impl Controller {
         let timeout_ns = (ctl.input_timeout_ms * 1e6) as u64;
         let timed_out = self.last_good.is_some() && now_ns.saturating_sub(self.last_rx_ns) > timeout_ns;
         let mut rejected = false;
+        self.answered = false;
         if let Some(s) = sample {
             match self.admit(s, now_ns, timeout_ns, timed_out) {
                 Admission::Use => match self.compute(s, now_ns, wall_ns, out) {
@@ -152,6 +162,7 @@ impl Controller {
                         self.last_rx_ns = now_ns;
                         self.last_sequence = Some(s.sequence);
                         self.newest_rejected = false;
+                        self.answered = true;
                         return;
                     }
                     Err(f) => {

@@ -118,8 +118,10 @@ fn run(cli: Cli) -> Result<()> {
                 write_summary(path, &report).map_err(|e| anyhow::anyhow!("--summary {}: {e}", path.display()))?;
             }
             tracing::info!(
-                "stopped after {} ticks: {} overruns, {} rejected and {} stale samples; wake-up p99 {:.1} µs, compute p99 {:.1} µs, p50 {:.1} µs; exact path answered {} of {} solved ticks",
+                "stopped after {} ticks ({} woken by input, trigger {}): {} overruns, {} rejected and {} stale samples; wake-up p99 {:.1} µs, compute p99 {:.1} µs, p50 {:.1} µs; exact path answered {} of {} solved ticks",
                 s.ticks,
+                s.input_ticks,
+                s.trigger.as_str(),
                 s.overruns,
                 s.rejected_samples,
                 s.stale_samples,

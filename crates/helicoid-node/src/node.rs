@@ -8,7 +8,7 @@
 //! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
 
-use crate::config::{Live, NodeConfig, Override};
+use crate::config::{Live, NodeConfig, Override, Trigger};
 use crate::controller::Controller;
 use crate::error::NodeError;
 use crate::live::LiveConfig;
@@ -16,7 +16,7 @@ use crate::reload::{self, ReloadCounters, Watcher};
 use crate::result::{StatsSnapshot, Status, TickResult};
 use crate::rt;
 use crate::stats::Histogram;
-use helicoid_ipc::{ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
+use helicoid_ipc::{ContactState, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -78,7 +78,7 @@ pub fn fill_setpoints(r: &TickResult, out: &mut ForceSetpoints) {
 /// the threads are joined. Not real-time safe itself; it starts the loop thread.
 pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, NodeError> {
     cfg.validate()?;
-    let mut controller = Controller::new(&cfg)?;
+    let controller = Controller::new(&cfg)?;
     let sub = ContactStateSubscriber::new(&service(
         &cfg,
         &cfg.ipc.contact_state_service,
@@ -136,31 +136,12 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         }
     })?;
 
-    let loop_cfg = LoopParams {
-        period_ns: (1e9 / cfg.control.rate_hz).round() as u64,
-        stats_every: ((cfg.control.stats_period_ms / 1e3) * cfg.control.rate_hz)
-            .round()
-            .max(1.0) as u64,
-        rate_hz: cfg.control.rate_hz,
-        realtime: cfg.realtime,
-        duration_ns: opts.duration_s.map(|s| (s * 1e9) as u64),
-        trace: opts.trace_path.is_some(),
-    };
+    let loop_cfg = LoopParams::new(&cfg, opts.duration_s, opts.trace_path.is_some());
     let rt_stop = Arc::clone(&stop);
-    let rt_counters = Arc::clone(&counters);
+    let io = LoopIo::new(sub, publ, results_in, stats_in, live_out, Arc::clone(&counters));
     let handle = std::thread::Builder::new()
         .name("helicoid-rt".into())
-        .spawn(move || {
-            let mut io = LoopIo {
-                sub,
-                publ,
-                results_in,
-                stats_in,
-                live_out,
-                counters: rt_counters,
-            };
-            run_loop(&mut controller, &mut io, &loop_cfg, &rt_stop)
-        })
+        .spawn(move || run_loop(controller, io, loop_cfg, &rt_stop))
         .map_err(|source| NodeError::Spawn {
             thread: "helicoid-rt",
             source,
@@ -260,16 +241,45 @@ impl Drop for StopOnDrop {
     }
 }
 
-struct LoopParams {
-    period_ns: u64,
-    stats_every: u64,
-    rate_hz: f64,
-    realtime: crate::config::RealtimeConfig,
-    duration_ns: Option<u64>,
-    trace: bool,
+/// The loop's fixed parameters, from the configuration.
+#[derive(Clone, Debug)]
+pub struct LoopParams {
+    /// What wakes the loop.
+    pub trigger: Trigger,
+    /// The period, ns: the timer's, and in input mode the longest time between two ticks.
+    pub period_ns: u64,
+    /// Statistics are handed on every this many ticks.
+    pub stats_every: u64,
+    /// The configured rate, Hz (for the statistics).
+    pub rate_hz: f64,
+    /// Real-time setup of the loop thread ([`run`] applies it; [`RtLoop`] does not).
+    pub realtime: crate::config::RealtimeConfig,
+    /// Stop after this long, ns; none = until the stop flag is set.
+    pub duration_ns: Option<u64>,
+    /// Keep a per-tick [`Trace`] (needs `duration_ns` to size it).
+    pub trace: bool,
 }
 
-struct LoopIo {
+impl LoopParams {
+    /// The parameters of `cfg`'s loop.
+    pub fn new(cfg: &NodeConfig, duration_s: Option<f64>, trace: bool) -> LoopParams {
+        LoopParams {
+            trigger: cfg.control.trigger,
+            period_ns: (1e9 / cfg.control.rate_hz).round() as u64,
+            stats_every: ((cfg.control.stats_period_ms / 1e3) * cfg.control.rate_hz)
+                .round()
+                .max(1.0) as u64,
+            rate_hz: cfg.control.rate_hz,
+            realtime: cfg.realtime,
+            duration_ns: duration_s.map(|s| (s * 1e9) as u64),
+            trace,
+        }
+    }
+}
+
+/// Everything the loop reads and writes besides the controller: the iceoryx2 ports and the
+/// wait-free slots to the other threads.
+pub struct LoopIo {
     sub: ContactStateSubscriber,
     publ: ForceSetpointsPublisher,
     results_in: triple_buffer::Input<TickResult>,
@@ -278,130 +288,288 @@ struct LoopIo {
     counters: Arc<ReloadCounters>,
 }
 
-/// Per-tick samples for the latency benchmark: wake lateness, compute, input age (ns).
-type Trace = Vec<[u64; 3]>;
+impl LoopIo {
+    /// Gathers the loop's ports and slots. Not real-time safe (moves only; the ports are made
+    /// before).
+    pub fn new(
+        sub: ContactStateSubscriber,
+        publ: ForceSetpointsPublisher,
+        results_in: triple_buffer::Input<TickResult>,
+        stats_in: triple_buffer::Input<StatsSnapshot>,
+        live_out: triple_buffer::Output<Live>,
+        counters: Arc<ReloadCounters>,
+    ) -> LoopIo {
+        LoopIo {
+            sub,
+            publ,
+            results_in,
+            stats_in,
+            live_out,
+            counters,
+        }
+    }
+}
+
+/// One tick of the trace: `[wake_ns, compute_ns, input_age_ns, flags]`. `wake_ns` is the
+/// lateness after the deadline of a deadline tick, or the time from the input's stamp to the
+/// loop running on a tick an input woke; `flags` has [`TRACE_INPUT_WOKE`] and
+/// [`TRACE_FAST_PATH`] / [`TRACE_SOLVED`].
+pub type TraceRow = [u64; 4];
+/// Per-tick samples for the latency benchmark.
+pub type Trace = Vec<TraceRow>;
+/// Trace flag: an input's signal woke this tick (otherwise its deadline did).
+pub const TRACE_INPUT_WOKE: u64 = 1;
+/// Trace flag: the tick allocated a new sample on the fast path (no solver).
+pub const TRACE_FAST_PATH: u64 = 2;
+/// Trace flag: the tick allocated a new sample with a solver (exact path or Clarabel, any
+/// outcome but `fast_path`).
+pub const TRACE_SOLVED: u64 = 4;
 
 fn write_trace(path: &PathBuf, t: &Trace) -> std::io::Result<()> {
     use std::io::Write;
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(f, "wake_late_ns,compute_ns,input_age_ns")?;
+    writeln!(f, "wake_ns,compute_ns,input_age_ns,flags")?;
     for r in t {
-        writeln!(f, "{},{},{}", r[0], r[1], r[2])?;
+        writeln!(f, "{},{},{},{}", r[0], r[1], r[2], r[3])?;
     }
     f.flush()
 }
 
-/// The loop. Everything it touches per tick is preallocated; see docs/reliability.md for the
-/// one allocation iceoryx2's `loan` makes and the one Clarabel's `solve` makes.
-fn run_loop(
-    ctrl: &mut Controller,
-    io: &mut LoopIo,
-    p: &LoopParams,
-    stop: &AtomicBool,
-) -> (StatsSnapshot, Option<Trace>) {
-    let outcome = rt::setup(&p.realtime);
-    let mut trace: Option<Trace> = p
-        .duration_ns
-        .filter(|_| p.trace)
-        .map(|d| Vec::with_capacity((d / p.period_ns) as usize + 16));
-    let (mut wake, mut compute, mut age) = (Histogram::new(), Histogram::new(), Histogram::new());
-    let mut snap = StatsSnapshot {
-        rate_hz: p.rate_hz,
-        realtime: outcome.flags(),
-        ..StatsSnapshot::default()
-    };
-    let mut result = TickResult::default();
-    let mut setpoints = ForceSetpoints::default();
-    let spin_ns = (p.realtime.spin_us * 1e3) as u64;
-    let start = rt::now_ns();
-    let mut deadline = start + p.period_ns;
-    let mut ticks = 0u64;
-    let mut ipc_errors = 0u64;
-    loop {
-        if spin_ns > 0 {
-            rt::sleep_until_ns(deadline.saturating_sub(spin_ns));
-            while rt::now_ns() < deadline {
+/// The loop's state: the controller, its I/O and every buffer a tick touches, allocated once
+/// in [`RtLoop::new`]. [`run`] drives it on `helicoid-rt`; the allocation test drives the same
+/// [`RtLoop::tick`].
+pub struct RtLoop {
+    ctrl: Controller,
+    io: LoopIo,
+    p: LoopParams,
+    trace: Option<Trace>,
+    wake: Histogram,
+    compute: Histogram,
+    age: Histogram,
+    snap: StatsSnapshot,
+    result: TickResult,
+    setpoints: ForceSetpoints,
+    spin_ns: u64,
+    start: u64,
+    deadline: u64,
+    ticks: u64,
+    ipc_errors: u64,
+}
+
+impl RtLoop {
+    /// Builds the loop; the first deadline is one period from now. Not real-time safe: it
+    /// allocates the trace buffer.
+    pub fn new(ctrl: Controller, io: LoopIo, p: LoopParams, realtime: [bool; 4]) -> RtLoop {
+        let trace = p
+            .duration_ns
+            .filter(|_| p.trace)
+            .map(|d| Vec::with_capacity((d / p.period_ns) as usize * 4 + 16));
+        let start = rt::now_ns();
+        RtLoop {
+            snap: StatsSnapshot {
+                rate_hz: p.rate_hz,
+                realtime,
+                trigger: p.trigger,
+                ..StatsSnapshot::default()
+            },
+            spin_ns: (p.realtime.spin_us * 1e3) as u64,
+            deadline: start + p.period_ns,
+            start,
+            ctrl,
+            io,
+            p,
+            trace,
+            wake: Histogram::new(),
+            compute: Histogram::new(),
+            age: Histogram::new(),
+            result: TickResult::default(),
+            setpoints: ForceSetpoints::default(),
+            ticks: 0,
+            ipc_errors: 0,
+        }
+    }
+
+    /// The newest sample, counting a receive error as none.
+    fn latest(&mut self) -> Option<ContactState> {
+        match self.io.sub.latest() {
+            Ok(s) => s,
+            Err(_) => {
+                self.ipc_errors += 1;
+                None
+            }
+        }
+    }
+
+    /// Timer mode: sleeps to the deadline (the last `spin_us` spinning), then takes the
+    /// newest sample. Real-time safe.
+    fn wait_deadline(&mut self) -> Option<ContactState> {
+        if self.spin_ns > 0 {
+            rt::sleep_until_ns(self.deadline.saturating_sub(self.spin_ns));
+            while rt::now_ns() < self.deadline {
                 std::hint::spin_loop();
             }
         } else {
-            rt::sleep_until_ns(deadline);
+            rt::sleep_until_ns(self.deadline);
         }
+        self.latest()
+    }
+
+    /// Input mode: returns the first sample that arrives before the deadline (woken by its
+    /// publisher's signal: the listener's `recvfrom` with a timeout; the last `spin_us` before
+    /// the deadline polled), or none at the deadline. A signal whose sample was already taken
+    /// makes one empty look and another wait. A failing wait is counted and sleeps instead,
+    /// so it never spins. Real-time safe: no allocation, no lock shared with another thread.
+    fn wait_input(&mut self) -> Option<ContactState> {
+        loop {
+            if let Some(s) = self.latest() {
+                return Some(s);
+            }
+            let now = rt::now_ns();
+            if now >= self.deadline {
+                return None;
+            }
+            let wake_at = self.deadline.saturating_sub(self.spin_ns);
+            if now + 1_000 < wake_at {
+                if self
+                    .io
+                    .sub
+                    .wait_for_signal(Duration::from_nanos(wake_at - now))
+                    .is_err()
+                {
+                    self.ipc_errors += 1;
+                    rt::sleep_until_ns(wake_at);
+                }
+            } else {
+                std::hint::spin_loop();
+            }
+        }
+    }
+
+    /// One tick: wait for its trigger (the deadline, or in input mode a sample's signal),
+    /// then read → update → write, record the statistics, and set the next deadline. Returns
+    /// `false` after the last tick (`stop` set, or the duration over), whose result is
+    /// published like every other. Real-time safe: after the controller's warm-up it
+    /// allocates nothing but what docs/reliability.md lists for iceoryx2's publish.
+    pub fn tick(&mut self, stop: &AtomicBool) -> bool {
+        let sample = match self.p.trigger {
+            Trigger::Timer => self.wait_deadline(),
+            Trigger::Input => self.wait_input(),
+        };
         let woke = rt::now_ns();
-        let late = woke.saturating_sub(deadline);
-        let last_tick = stop.load(Ordering::Relaxed) || p.duration_ns.is_some_and(|d| woke - start >= d);
+        let input_woke = self.p.trigger == Trigger::Input && sample.is_some();
+        let late = if input_woke {
+            sample.map_or(0, |s| woke.saturating_sub(s.stamp_ns))
+        } else {
+            woke.saturating_sub(self.deadline)
+        };
+        let last_tick = stop.load(Ordering::Relaxed) || self.p.duration_ns.is_some_and(|d| woke - self.start >= d);
 
         // read
-        if io.live_out.update() {
-            let live = *io.live_out.output_buffer();
-            if ctrl.apply_live(&live).is_err() {
+        if self.io.live_out.update() {
+            let live = *self.io.live_out.output_buffer();
+            if self.ctrl.apply_live(&live).is_err() {
                 // Validated by the reload thread; Clarabel refusing is counted as a reject.
-                io.counters.rejected.fetch_add(1, Ordering::Relaxed);
+                self.io.counters.rejected.fetch_add(1, Ordering::Relaxed);
             }
         }
-        let sample = match io.sub.latest() {
-            Ok(s) => s,
-            Err(_) => {
-                ipc_errors += 1;
-                None
-            }
-        };
         // update. The sample is judged (age, stamps from the future) and the result
         // stamped at the time it was read, not at the wake-up: a loop preempted between
         // the two must not take a sample published meanwhile for one from the future.
         let read = rt::now_ns();
-        ctrl.step(sample.as_ref(), read, rt::wall_ns(), &mut result);
-        result.tick = ticks;
+        let r = &mut self.result;
+        self.ctrl.step(sample.as_ref(), read, rt::wall_ns(), r);
+        r.tick = self.ticks;
         // write
-        fill_setpoints(&result, &mut setpoints);
-        if io.publ.publish(&setpoints).is_err() {
-            ipc_errors += 1;
+        fill_setpoints(r, &mut self.setpoints);
+        if self.io.publ.publish(&self.setpoints).is_err() {
+            self.ipc_errors += 1;
         }
-        io.results_in.write(result);
+        self.io.results_in.write(*r);
         let done = rt::now_ns();
 
-        ticks += 1;
-        snap.status_counts[result.status as usize] += 1;
-        snap.exact_answers += result.exact as u64;
-        wake.record(late);
-        compute.record(done - woke);
-        let input_age = if result.input_stamp_ns > 0 {
-            read.saturating_sub(result.input_stamp_ns)
+        let r = &self.result;
+        self.ticks += 1;
+        let snap = &mut self.snap;
+        snap.status_counts[r.status as usize] += 1;
+        snap.exact_answers += r.exact as u64;
+        snap.input_ticks += input_woke as u64;
+        self.wake.record(late);
+        self.compute.record(done - woke);
+        let input_age = if r.input_stamp_ns > 0 {
+            read.saturating_sub(r.input_stamp_ns)
         } else {
             0
         };
-        if result.status != Status::NoInput {
-            age.record(input_age);
+        if r.status != Status::NoInput {
+            self.age.record(input_age);
         }
-        if let Some(t) = trace.as_mut() {
+        if let Some(t) = self.trace.as_mut() {
             if t.len() < t.capacity() {
-                t.push([late, done - woke, input_age]);
+                let kind = match r.status {
+                    _ if !self.ctrl.answered() => 0,
+                    Status::FastPath => TRACE_FAST_PATH,
+                    _ => TRACE_SOLVED,
+                };
+                t.push([
+                    late,
+                    done - woke,
+                    input_age,
+                    kind | input_woke as u64 * TRACE_INPUT_WOKE,
+                ]);
             }
         }
-        if ticks.is_multiple_of(p.stats_every) || last_tick {
-            let c = ctrl.counters();
-            snap.ticks = ticks;
+        if self.ticks.is_multiple_of(self.p.stats_every) || last_tick {
+            let c = self.ctrl.counters();
+            snap.ticks = self.ticks;
             snap.rejected_samples = c.rejected;
             snap.stale_samples = c.stale;
             snap.input_restarts = c.restarts;
-            snap.ipc_errors = ipc_errors;
-            snap.wakeup_us = wake.summary_us();
-            snap.compute_us = compute.summary_us();
-            snap.input_age_us = age.summary_us();
-            snap.reloads_applied = io.counters.applied.load(Ordering::Relaxed);
-            snap.reloads_rejected = io.counters.rejected.load(Ordering::Relaxed);
-            io.stats_in.write(snap);
+            snap.ipc_errors = self.ipc_errors;
+            snap.wakeup_us = self.wake.summary_us();
+            snap.compute_us = self.compute.summary_us();
+            snap.input_age_us = self.age.summary_us();
+            snap.reloads_applied = self.io.counters.applied.load(Ordering::Relaxed);
+            snap.reloads_rejected = self.io.counters.rejected.load(Ordering::Relaxed);
+            self.io.stats_in.write(*snap);
         }
         if last_tick {
-            break;
+            return false;
         }
-        // Next deadline; skip (and count) the periods a long tick overran.
-        deadline += p.period_ns;
+        // Next deadline: the timer's next period, or in input mode one period after this
+        // tick. Skip (and count) the periods a long tick overran.
+        self.deadline = match self.p.trigger {
+            Trigger::Timer => self.deadline + self.p.period_ns,
+            Trigger::Input => woke + self.p.period_ns,
+        };
         let now = rt::now_ns();
-        if now > deadline {
-            let missed = (now - deadline) / p.period_ns + 1;
+        if now > self.deadline {
+            let missed = (now - self.deadline) / self.p.period_ns + 1;
             snap.overruns += missed;
-            deadline += missed * p.period_ns;
+            self.deadline += missed * self.p.period_ns;
         }
+        true
     }
-    (snap, trace)
+
+    /// The statistics so far.
+    pub fn stats(&self) -> StatsSnapshot {
+        self.snap
+    }
+
+    /// The last tick's result.
+    pub fn last_result(&self) -> &TickResult {
+        &self.result
+    }
+
+    /// Ends the loop: its final statistics and trace.
+    pub fn finish(self) -> (StatsSnapshot, Option<Trace>) {
+        (self.snap, self.trace)
+    }
+}
+
+/// The loop thread's body: real-time setup, then ticks until the last one.
+fn run_loop(ctrl: Controller, io: LoopIo, p: LoopParams, stop: &AtomicBool) -> (StatsSnapshot, Option<Trace>) {
+    let outcome = rt::setup(&p.realtime);
+    let mut l = RtLoop::new(ctrl, io, p, outcome.flags());
+    while l.tick(stop) {}
+    l.finish()
 }

@@ -123,7 +123,8 @@ pub struct StatsSnapshot {
     pub input_restarts: u64,
     /// iceoryx2 receive or send errors in the loop (the tick carried on without them).
     pub ipc_errors: u64,
-    /// Wake-up lateness after the deadline: p50, p99, p99.9, max (µs).
+    /// Wake-up latency: after the deadline on a deadline tick, after the input's stamp on a
+    /// tick an input woke; p50, p99, p99.9, max (µs).
     pub wakeup_us: [f64; 4],
     /// Compute time per tick (read → allocate → write): p50, p99, p99.9, max (µs).
     pub compute_us: [f64; 4],
@@ -139,4 +140,8 @@ pub struct StatsSnapshot {
     pub realtime: [bool; 4],
     /// Solved ticks whose forces the exact path found (the rest of `solved`: Clarabel).
     pub exact_answers: u64,
+    /// What wakes the loop (`control.trigger`).
+    pub trigger: crate::config::Trigger,
+    /// Ticks an input's signal woke (input mode); the rest ran at their deadline.
+    pub input_ticks: u64,
 }

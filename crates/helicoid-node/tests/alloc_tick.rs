@@ -1,22 +1,30 @@
-//! The per-tick path of the node under a counting global allocator, over 10,000
-//! ticks after warm-up: read (iceoryx2 `latest`) → update (`Controller::step`) →
-//! write (`fill_setpoints`, iceoryx2 `publish`, the wait-free slot to the ROS thread).
-//! Only the one documented allocation inside a dependency may happen: one per iceoryx2
-//! `publish` (its per-loan `Arc`, upstream eclipse-iceoryx/iceoryx2#101). Everything else
-//! allocates nothing: the fast path, the exact path and Clarabel's solves included (the
-//! workspace's Clarabel keeps its timer tree between solves: third_party/clarabel). The ticks run once with the shipped
-//! configuration (solver ticks answered by the exact path) and once with the exact
-//! path off (answered by Clarabel).
+//! The loop's own tick ([`RtLoop::tick`], what `helicoid-rt` runs) under a counting global
+//! allocator, 10,000 ticks per configuration after warm-up: wait (input mode: the input's
+//! signal, or the deadline when no sample comes) → read (iceoryx2 `latest`, the live-config
+//! slot) → update (`Controller::step`) → write (`fill_setpoints`, iceoryx2 `publish` and its
+//! signal, the wait-free slots to the ROS thread) → statistics. Only the one documented
+//! allocation inside a dependency may happen: [`ALLOCS_PER_PUBLISH`] per iceoryx2 `publish`.
+//! Everything else allocates nothing: the wait, the fast path, the exact path and Clarabel's
+//! solves included (the workspace's Clarabel keeps its timer tree between solves:
+//! third_party/clarabel). The ticks run once with the shipped configuration (solver ticks
+//! answered by the exact path) and once with the exact path off (answered by Clarabel), and
+//! once in timer mode.
 
 use helicoid_ipc::{
-    ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig,
+    ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher, ServiceConfig,
 };
-use helicoid_node::config::{NodeConfig, DEFAULT_CONFIG};
+use helicoid_node::config::{NodeConfig, Trigger, DEFAULT_CONFIG};
 use helicoid_node::controller::Controller;
-use helicoid_node::node::fill_setpoints;
-use helicoid_node::result::{Status, TickResult};
+use helicoid_node::node::{LoopIo, LoopParams, RtLoop};
+use helicoid_node::reload::ReloadCounters;
+use helicoid_node::result::{StatsSnapshot, Status, TickResult};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+
+/// Heap allocations per iceoryx2 publish (its per-loan `Arc`, upstream
+/// eclipse-iceoryx/iceoryx2#101).
+const ALLOCS_PER_PUBLISH: usize = 1;
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
@@ -47,99 +55,135 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
-fn the_tick_allocates_only_what_is_documented() {
-    let prefix = format!("hlcalloc{}_", std::process::id());
-    let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
-    let mut shipped = Controller::new(&cfg).unwrap();
-    cfg.allocator.exact.enabled = false;
-    let mut clarabel_only = Controller::new(&cfg).unwrap();
+/// The inputs, by tick: standing (fast path), a lateral push on ice under the middle feet (a
+/// solve), a swing phase, a rejected sample, a stale one, and no sample at all (the loop
+/// waits to its deadline and repeats the last answer).
+fn input(base: &ContactState, k: u64) -> Option<ContactState> {
+    let mut s = *base;
+    s.sequence = k + 1;
+    match k % 10 {
+        3 | 4 => {
+            s.wrench_force[1] = 60.0;
+            for i in [1, 4] {
+                s.contacts[i].has_mu = 1;
+                s.contacts[i].mu = 0.15;
+            }
+        }
+        5 => {
+            for i in [1, 3, 5] {
+                s.contacts[i].in_contact = 0;
+            }
+        }
+        7 => s.wrench_force[2] = f64::NAN,
+        8 => s.sequence = 1,
+        9 => return None,
+        _ => {}
+    }
+    Some(s)
+}
+
+/// What the counted ticks did.
+#[derive(Debug, Default)]
+struct Counted {
+    ticks: usize,
+    allocs: usize,
+    fast: usize,
+    exact: usize,
+    clarabel: usize,
+    deadline_ticks: usize,
+}
+
+/// Builds the loop of `cfg` on its own prefix and runs `warm` uncounted then `counted`
+/// counted ticks of it, publishing each tick's input from this thread first.
+fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
+    let prefix = format!("hlcalloc{tag}{}_", std::process::id());
     let in_cfg = ServiceConfig::contact_state().prefix(prefix.clone());
     let out_cfg = ServiceConfig::foot_forces().prefix(prefix.clone());
     let publisher = ContactStatePublisher::new(&in_cfg).unwrap();
-    let mut sub = ContactStateSubscriber::new(&in_cfg).unwrap();
-    let out_pub = ForceSetpointsPublisher::new(&out_cfg).unwrap();
-    let (mut slot_in, _slot_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
-    let mut result = TickResult::default();
-    let mut setpoints = ForceSetpoints::default();
-
-    // Inputs prepared beforehand: standing (fast path), a lateral push on ice under
-    // the middle feet (a solve), swing phases, a rejected sample, a stale one.
+    let (results_in, _results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
+    let (stats_in, _stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
+    let ctrl = Controller::new(cfg).unwrap();
+    let (_live_in, live_out) = triple_buffer::TripleBuffer::new(ctrl.live()).split();
+    let io = LoopIo::new(
+        ContactStateSubscriber::new(&in_cfg).unwrap(),
+        ForceSetpointsPublisher::new(&out_cfg).unwrap(),
+        results_in,
+        stats_in,
+        live_out,
+        Arc::new(ReloadCounters::default()),
+    );
+    let mut l = RtLoop::new(ctrl, io, LoopParams::new(cfg, None, false), [false; 4]);
+    let stop = AtomicBool::new(false);
     let base = ContactState::standing_hexapod(20.0);
-    let mut inputs = Vec::with_capacity(10_100);
-    for k in 0..10_100u64 {
-        let mut s = base;
-        s.sequence = k + 1;
-        s.stamp_ns = 1_000_000 * (k + 1);
-        match k % 10 {
-            3 | 4 => {
-                s.wrench_force[1] = 60.0;
-                for i in [1, 4] {
-                    s.contacts[i].has_mu = 1;
-                    s.contacts[i].mu = 0.15;
-                }
-            }
-            5 => {
-                for i in [1, 3, 5] {
-                    s.contacts[i].in_contact = 0;
-                }
-            }
-            7 => s.wrench_force[2] = f64::NAN,
-            8 => s.sequence = 1,
-            _ => {}
+    let mut c = Counted::default();
+    for k in 0..warm + counted {
+        if let Some(mut s) = input(&base, k) {
+            s.stamp_ns = helicoid_ipc::monotonic_now_ns();
+            publisher.publish(&s).unwrap(); // the test's publisher, not the tick
         }
-        inputs.push(s);
-    }
-
-    let (mut solves, mut exact, mut publishes) = (0usize, 0usize, 0usize);
-    let mut tick = |ctrl: &mut Controller,
-                    k: usize,
-                    counting: bool,
-                    solves: &mut usize,
-                    exact: &mut usize,
-                    publishes: &mut usize| {
-        publisher.publish(&inputs[k]).unwrap(); // the test's publisher, not the tick
-        COUNTING.with(|c| c.set(counting));
-        let sample = sub.latest().unwrap();
-        ctrl.step(sample.as_ref(), 1_000_000 * (k as u64 + 1), 0, &mut result);
-        fill_setpoints(&result, &mut setpoints);
-        out_pub.publish(&setpoints).unwrap();
-        slot_in.write(result);
-        COUNTING.with(|c| c.set(false));
-        if counting {
-            *publishes += 1;
-            if result.iterations > 0 && result.status != Status::RejectedInput {
-                *solves += 1;
-            }
-            *exact += result.exact as usize;
+        let counting = k >= warm;
+        let before = ALLOCS.load(Ordering::Relaxed);
+        COUNTING.with(|on| on.set(counting));
+        assert!(l.tick(&stop));
+        COUNTING.with(|on| on.set(false));
+        if !counting {
+            continue;
         }
-    };
-    for ctrl in [&mut shipped, &mut clarabel_only] {
-        for k in 0..100 {
-            tick(ctrl, k, false, &mut solves, &mut exact, &mut publishes);
-        }
+        let r = l.last_result();
+        c.ticks += 1;
+        c.allocs += ALLOCS.load(Ordering::Relaxed) - before;
+        let fresh = k % 10 < 7;
+        c.fast += (fresh && r.status == Status::FastPath) as usize;
+        c.exact += (fresh && r.exact) as usize;
+        c.clarabel += (fresh && r.iterations > 0 && !r.exact) as usize;
+        c.deadline_ticks += (k % 10 == 9) as usize;
     }
-    ALLOCS.store(0, Ordering::Relaxed);
-    for k in 100..5_100 {
-        tick(&mut shipped, k, true, &mut solves, &mut exact, &mut publishes);
+    let stats = l.stats();
+    if cfg.control.trigger == Trigger::Input {
+        // Every tick with a sample was woken by it (its signal, or the sample already there).
+        assert_eq!(stats.input_ticks, (warm + counted) * 9 / 10, "{stats:?}");
     }
-    let (exact_allocs, exact_publishes, exact_solves) = (ALLOCS.load(Ordering::Relaxed), publishes, solves);
-    for k in 5_100..10_100 {
-        tick(&mut clarabel_only, k, true, &mut solves, &mut exact, &mut publishes);
-    }
-    let allocs = ALLOCS.load(Ordering::Relaxed);
-    println!("{publishes} ticks, {exact} exact answers, {solves} Clarabel solves, {allocs} allocations");
-    assert!(exact > 800, "the exact path was exercised ({exact})");
-    assert_eq!(
-        exact_allocs, exact_publishes,
-        "the shipped configuration's ticks ({exact_solves} solves)"
-    );
-    assert!(solves > 800, "the Clarabel path was exercised ({solves})");
-    assert_eq!(
-        allocs, publishes,
-        "allocations beyond one per publish ({solves} Clarabel solves)"
-    );
-    drop((publisher, sub, out_pub));
+    drop((l, publisher));
     // SAFETY: unique prefix, every port of it dropped above.
     unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
+    println!("{tag}: {c:?}");
+    c
+}
+
+#[test]
+fn the_tick_allocates_only_what_is_documented() {
+    let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+    assert_eq!(cfg.control.trigger, Trigger::Input, "the default is tested");
+    let shipped = run(&cfg, "in", 100, 10_000);
+    cfg.allocator.exact.enabled = false;
+    let clarabel_only = run(&cfg, "cl", 100, 10_000);
+    cfg.control.trigger = Trigger::Timer;
+    cfg.control.rate_hz = 5_000.0;
+    let timer = run(&cfg, "tm", 100, 2_000);
+
+    assert!(
+        shipped.fast > 3_000 && clarabel_only.fast > 3_000,
+        "fast-path ticks exercised"
+    );
+    assert!(shipped.exact > 1_500, "the exact path was exercised ({shipped:?})");
+    assert!(
+        clarabel_only.clarabel > 1_500,
+        "the Clarabel path was exercised ({clarabel_only:?})"
+    );
+    assert!(timer.clarabel > 300 && timer.fast > 600, "{timer:?}");
+    assert_eq!(
+        shipped.deadline_ticks, 1_000,
+        "ticks woken by their deadline, not a sample"
+    );
+    for (name, c) in [
+        ("shipped", &shipped),
+        ("Clarabel only", &clarabel_only),
+        ("timer", &timer),
+    ] {
+        assert_eq!(
+            c.allocs,
+            c.ticks * ALLOCS_PER_PUBLISH,
+            "{name}: allocations beyond {ALLOCS_PER_PUBLISH} per publish ({c:?})"
+        );
+    }
 }

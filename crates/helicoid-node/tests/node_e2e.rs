@@ -395,7 +395,7 @@ fn hot_reload_changes_friction_within_100_ms_and_refuses_restart_fields() {
     // Garbage: refused too; still running.
     std::fs::write(&path, "legs: [[[").unwrap();
     let got = drive(&p, &mut out, &mut seq, 60.0, Duration::from_millis(200));
-    assert!(got.len() > 100);
+    assert!(got.len() > 100, "{} outputs", got.len());
     let prefix = node.prefix.clone();
     let (code, err) = node.stop();
     drop((p, out));

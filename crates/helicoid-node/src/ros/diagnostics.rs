@@ -129,6 +129,8 @@ impl DiagnosticsBuilder {
             }
         }
         values.push(kv("rate (Hz)", fmt_f(stats.rate_hz)));
+        values.push(kv("trigger", stats.trigger.as_str()));
+        values.push(kv("ticks woken by input", stats.input_ticks));
         values.push(kv("reloads applied", stats.reloads_applied));
         values.push(kv("reloads rejected", stats.reloads_rejected));
         for (name, on) in ["mlockall", "SCHED_FIFO", "cpu affinity", "timer slack"]

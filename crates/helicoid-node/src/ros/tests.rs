@@ -617,6 +617,8 @@ fn diagnostics_levels_and_keys() {
     assert_eq!(value(l, "compute time p99 (µs)"), "20.000");
     assert_eq!(value(l, "input age max (µs)"), "400.000");
     assert_eq!(value(l, "rate (Hz)"), "1000.000");
+    assert_eq!(value(l, "trigger"), "input");
+    assert_eq!(value(l, "ticks woken by input"), "0");
     assert_eq!(value(l, "SCHED_FIFO"), "false");
     assert_eq!(value(l, "mlockall"), "true");
     for key in [
