@@ -1,15 +1,15 @@
 //! Heap use of the steady-state calls, measured with a counting global allocator that counts the
 //! heap operations (alloc, realloc, dealloc) made by *this thread* while counting is on.
 //!
-//! Facts pinned here (iceoryx2 0.10):
+//! Facts pinned here (iceoryx2 0.10 with helicoid's patch, third_party/iceoryx2/PATCHES.md):
 //! * `latest()` / `next_sample()` (i.e. `Subscriber::receive` + dropping the sample): **no** heap
 //!   operation, whether a sample is queued or not.
-//! * `publish()` (`loan_uninit` → `write_payload` → `send`): **one allocation and one free per
-//!   call** — `loan_uninit` creates the sample's reference-counted shared state with
-//!   `Arc::new` (`Rc::new` for the `ipc` service type), 104 bytes for `ipc_threadsafe`, 48 for
-//!   `ipc`; it is freed when the sample is sent. `send_copy` goes through the same loan. Upstream
-//!   tracks this as eclipse-iceoryx/iceoryx2#101. The test fails if it ever gets worse.
-
+//! * `publish()` (`loan_uninit` → `write_payload` → `send`), of a `ContactStatePublisher` and a
+//!   `ForceSetpointsPublisher`, after a warm-up publish: **no** heap operation either. The
+//!   published iceoryx2 0.10 `loan_uninit` allocated the sample's reference-counted shared state
+//!   each time (one `Arc::new` and one free per publish, eclipse-iceoryx/iceoryx2#101); the
+//!   patched publisher reuses one that it created with the port. `send_copy` goes through the
+//!   same loan.
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -99,7 +99,8 @@ fn steady_state_heap_use() {
 
     const TICKS: u64 = 10_000;
     let mut publishes = 0u64;
-    let mut publish_ops = 0u64;
+    let mut contact_publish_ops = 0u64;
+    let mut setpoint_publish_ops = 0u64;
     let mut receive_ops = 0u64;
     let mut received = 0u64;
     for i in 10..10 + TICKS {
@@ -112,7 +113,7 @@ fn steady_state_heap_use() {
             }
         });
         publishes += 1 + u64::from(i % 3 == 0);
-        publish_ops += ops;
+        contact_publish_ops += ops;
 
         let (got, ops) = count(|| {
             let s = sub.latest().unwrap();
@@ -134,7 +135,7 @@ fn steady_state_heap_use() {
                 .unwrap();
         });
         publishes += 1;
-        publish_ops += ops;
+        setpoint_publish_ops += ops;
         let (got, ops) = count(|| {
             let r = out_sub.next_sample().unwrap();
             assert!(out_sub.latest().unwrap().is_none());
@@ -147,12 +148,16 @@ fn steady_state_heap_use() {
     assert_eq!(received, 2 * TICKS);
     assert!(sub.stats().skipped >= TICKS / 3);
     eprintln!(
-        "heap operations: receive side {receive_ops} in {} calls; publish side {publish_ops} in {publishes} publishes",
+        "heap operations: receive side {receive_ops} in {} calls; publish side {contact_publish_ops} (ContactState) + {setpoint_publish_ops} (ForceSetpoints) in {publishes} publishes",
         4 * TICKS
     );
     assert_eq!(receive_ops, 0, "latest()/next_sample() must not touch the heap");
-    assert!(
-        publish_ops <= 2 * publishes,
-        "publish() used {publish_ops} heap operations for {publishes} publishes (expected <= 1 alloc + 1 free each)"
+    assert_eq!(
+        contact_publish_ops, 0,
+        "ContactStatePublisher::publish() touched the heap in steady state"
+    );
+    assert_eq!(
+        setpoint_publish_ops, 0,
+        "ForceSetpointsPublisher::publish() touched the heap in steady state"
     );
 }

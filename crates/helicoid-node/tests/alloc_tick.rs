@@ -1,9 +1,9 @@
 //! The per-tick path of the node under a counting global allocator, over 10,000
 //! ticks after warm-up: read (iceoryx2 `latest`) → update (`Controller::step`) →
 //! write (`fill_setpoints`, iceoryx2 `publish`, the wait-free slot to the ROS thread).
-//! Only the one documented allocation inside a dependency may happen: one per iceoryx2
-//! `publish` (its per-loan `Arc`, upstream eclipse-iceoryx/iceoryx2#101). Everything else
-//! allocates nothing: the fast path, the exact path and Clarabel's solves included (the
+//! No tick allocates (0 allocations per tick), iceoryx2 `publish` included (the workspace's
+//! iceoryx2 reuses the sample's shared state instead of a per-loan `Arc`, upstream
+//! eclipse-iceoryx/iceoryx2#101: third_party/iceoryx2): the fast path, the exact path and Clarabel's solves included (the
 //! workspace's Clarabel keeps its timer tree between solves: third_party/clarabel). The ticks run once with the shipped
 //! configuration (solver ticks answered by the exact path) and once with the exact
 //! path off (answered by Clarabel).
@@ -131,14 +131,11 @@ fn the_tick_allocates_only_what_is_documented() {
     println!("{publishes} ticks, {exact} exact answers, {solves} Clarabel solves, {allocs} allocations");
     assert!(exact > 800, "the exact path was exercised ({exact})");
     assert_eq!(
-        exact_allocs, exact_publishes,
-        "the shipped configuration's ticks ({exact_solves} solves)"
+        exact_allocs, 0,
+        "the shipped configuration's {exact_publishes} ticks ({exact_solves} solves)"
     );
     assert!(solves > 800, "the Clarabel path was exercised ({solves})");
-    assert_eq!(
-        allocs, publishes,
-        "allocations beyond one per publish ({solves} Clarabel solves)"
-    );
+    assert_eq!(allocs, 0, "allocations in {publishes} ticks ({solves} Clarabel solves)");
     drop((publisher, sub, out_pub));
     // SAFETY: unique prefix, every port of it dropped above.
     unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
