@@ -2,11 +2,11 @@
 //! allocator, 10,000 ticks per configuration after warm-up: wait (input mode: the input's
 //! signal, or the deadline when no sample comes) → read (iceoryx2 `latest`, the live-config
 //! slot) → update (`Controller::step`) → write (`fill_setpoints`, iceoryx2 `publish` and its
-//! signal, the wait-free slots to the ROS thread) → statistics. Only the one documented
-//! allocation inside a dependency may happen: [`ALLOCS_PER_PUBLISH`] per iceoryx2 `publish`.
-//! Everything else allocates nothing: the wait, the fast path, the exact path and Clarabel's
-//! solves included (the workspace's Clarabel keeps its timer tree between solves:
-//! third_party/clarabel). The ticks run once with the shipped configuration (solver ticks
+//! signal, the wait-free slots to the ROS thread) → statistics. Nothing allocates: the wait,
+//! the fast path, the exact path, Clarabel's solves (the workspace's Clarabel keeps its timer
+//! tree between solves: third_party/clarabel) and iceoryx2's publish (the workspace's
+//! iceoryx2 reuses the per-loan shared state that 0.10 allocates, upstream
+//! eclipse-iceoryx/iceoryx2#101: third_party/iceoryx2). The ticks run once with the shipped configuration (solver ticks
 //! answered by the exact path) and once with the exact path off (answered by Clarabel), and
 //! once in timer mode.
 
@@ -22,9 +22,6 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-/// Heap allocations per iceoryx2 publish (its per-loan `Arc`, upstream
-/// eclipse-iceoryx/iceoryx2#101).
-const ALLOCS_PER_PUBLISH: usize = 1;
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
@@ -180,10 +177,6 @@ fn the_tick_allocates_only_what_is_documented() {
         ("Clarabel only", &clarabel_only),
         ("timer", &timer),
     ] {
-        assert_eq!(
-            c.allocs,
-            c.ticks * ALLOCS_PER_PUBLISH,
-            "{name}: allocations beyond {ALLOCS_PER_PUBLISH} per publish ({c:?})"
-        );
+        assert_eq!(c.allocs, 0, "{name}: {} allocations in {} ticks ({c:?})", c.allocs, c.ticks);
     }
 }
