@@ -10,7 +10,7 @@
 
 control:
   trigger: input             # input: answer each signalled sample at once (and tick at least
-                             # every period); timer: a fixed grid at rate_hz. Restart to change
+                             # 1.25 periods); timer: a fixed grid at rate_hz. Restart to change
   rate_hz: 1000.0            # loop rate, Hz [1, 10000] (input mode: the lowest rate)
   input_timeout_ms: 50.0     # live: no fresh sample for this long -> input_timeout
   hold_ms: 100.0             # live: then hold the last forces this long ...

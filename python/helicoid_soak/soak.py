@@ -12,7 +12,8 @@ What runs (each with its own iceoryx2 prefix and DDS domain, DDS on loopback onl
    faults (see its doc comment); it also reads the node's iceoryx2 output mirror, from whose
    stamps it reconstructs the node's deadline grid: per-window wake-up lateness and
    allocation time percentiles, and the number of periods from first to last tick.
-3. `target/release/helicoid run --config CFG --set ipc.prefix=P --summary summary.json` (the node).
+3. `target/release/helicoid run --config CFG --set ipc.prefix=P --set control.trigger=timer
+   --summary summary.json` (the node, in timer mode: the accounting below is of its deadline grid).
 
 Every `--sample-period` s the node's (and the helpers') /proc/PID/status VmRSS, VmHWM,
 RssAnon, RssFile, RssShmem, Threads and CPU time are recorded, with the load average. After
@@ -224,8 +225,10 @@ def run(s: Settings) -> dict:
         node_wall = time.time()
         node_mono = time.monotonic()
         procs['node'] = subprocess.Popen(
+            # Timer mode: the checks account for every period of the node's deadline grid,
+            # which only the timer keeps (input mode ticks when samples arrive).
             [str(s.binary), 'run', '--config', str(cfg), '--set', f'ipc.prefix={prefix}',
-             '--summary', str(s.out / 'summary.json')],
+             '--set', 'control.trigger=timer', '--summary', str(s.out / 'summary.json')],
             env=env, stdout=subprocess.DEVNULL, stderr=node_log)
         samples = []
         early_exit = None

@@ -9,15 +9,18 @@
 //! * **`latest` / `next_sample` do not allocate.** `receive` pops a chunk offset from a lock-free
 //!   queue in shared memory; the payload is copied out and the chunk released at once. No
 //!   serialisation. Measured: 0 heap operations in 40 000 calls (`tests/alloc_behaviour.rs`).
-//! * **`publish` allocates once.** It is `loan_uninit` → `write_payload` → `send` (the payload is
-//!   copied once into a shared-memory chunk from the publisher's pre-allocated pool; the
-//!   chunk's offset is pushed into each subscriber's queue; no serialisation). But in iceoryx2
-//!   0.10 `loan_uninit` wraps the loaned chunk's bookkeeping in a new `Arc` (`Rc` for the `ipc`
-//!   service type): **one `malloc` (104 bytes here, 48 with `ipc`) and one `free` per publish**,
-//!   whatever the payload size (`send_copy` loans the same way; upstream
-//!   eclipse-iceoryx/iceoryx2#101). A glibc tcache hit is cheap, but it is a heap operation: a
-//!   tick that must not allocate should hand its result to a non-real-time thread that calls
-//!   `publish`. `tests/alloc_behaviour.rs` pins "at most 1 alloc + 1 free per publish".
+//! * **`publish` does not allocate either.** It is `loan_uninit` → `write_payload` → `send`
+//!   (the payload is copied once into a shared-memory chunk from the publisher's pre-allocated
+//!   pool; the chunk's offset is pushed into each subscriber's queue; no serialisation), then
+//!   `notify` on the event service beside the sample service (an atomic bit in shared memory,
+//!   and one datagram to a listener only when it has no signal pending). Published iceoryx2
+//!   0.10 allocates the chunk's bookkeeping (an `Arc`) per loan (eclipse-iceoryx/iceoryx2#101);
+//!   the workspace's iceoryx2 (`third_party/iceoryx2/PATCHES.md`) reuses one per publisher, so
+//!   after the first publish a publish makes no heap operation (a loan made while an earlier
+//!   sample is still held allocates, as before). Measured: 0 heap operations in 23,333
+//!   publishes (`tests/alloc_behaviour.rs`).
+//! * **`wait_for_signal` does not allocate**: `ppoll` on the listener's socket, then a
+//!   non-blocking drain (`tests/alloc_behaviour.rs`).
 //! * **Exception: connection changes.** The first `send`/`receive` after a port of the other
 //!   side appeared or disappeared updates the connections (`update_connections`): it opens or
 //!   unmaps the peer's shared memory (`shm_open`, `mmap`, `munmap`) and formats a log message
@@ -274,8 +277,8 @@ impl<T: Payload> SamplePublisher<T> {
     /// subscriber waiting in [`LatestSubscriber::wait_for_signal`]. Returns the number of
     /// subscribers the sample was delivered to (0 is not an error: with `history_size` 1 a
     /// subscriber that connects later still gets it). The signal is one datagram per listener
-    /// (a `sendto`). One small heap allocation + free per call inside iceoryx2's
-    /// `loan_uninit` (see module docs).
+    /// (a `sendto`) when the listener has none pending. No heap operation in steady state
+    /// (see module docs).
     pub fn publish(&self, value: &T) -> Result<usize, IpcError> {
         let sample = self.publisher.loan_uninit()?;
         let sample = sample.write_payload(*value);

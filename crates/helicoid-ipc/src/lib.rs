@@ -84,14 +84,27 @@
 //! Every opener, Rust or Python, asks for the same settings (iceoryx2 refuses an opener asking
 //! for more than the creator made): `history_size` 1, `subscriber_max_buffer_size` 4,
 //! `max_publishers` 2, `max_subscribers` 8, `enable_safe_overflow` true,
-//! `subscriber_max_borrowed_samples` 2, `max_nodes` 20, user header `()`. See [`config`].
+//! `subscriber_max_borrowed_samples` 2, `max_nodes` 20, user header `()`; its event service:
+//! `max_notifiers` 2, `max_listeners` 8, `max_nodes` 20. See [`config`].
 //!
 //! # Real-time behaviour
 //!
 //! See [`client`]: setup allocates and creates files. In steady state `latest` / `next_sample` make no
-//! heap operation; `publish` makes exactly one small allocation and one free (iceoryx2 0.10's
-//! per-loan `Arc`, upstream #101), so a tick that must not allocate should publish from another
-//! thread. Connection changes (a peer port appearing or leaving) allocate and map memory once.
+//! heap operation, and neither does `publish` (the workspace's iceoryx2 reuses the per-loan
+//! shared state that 0.10 allocates: `third_party/iceoryx2/PATCHES.md`, upstream #101) or
+//! `wait_for_signal`, so a real-time tick can receive, wait and publish. Connection changes (a
+//! peer port appearing or leaving) allocate and map memory once.
+//!
+//! # Signals
+//!
+//! Beside each publish-subscribe service is an iceoryx2 *event* service of the same name. A
+//! publisher notifies it after every sample ([`SamplePublisher::publish`]); a subscriber sleeps
+//! until the next signal with [`LatestSubscriber::wait_for_signal`]. The node wakes on the
+//! input's signal (`control.trigger: input`) and signals each answer, so a lockstep simulator
+//! sleeps until its answer instead of polling. Every opener asks for `max_notifiers` =
+//! `max_publishers`, `max_listeners` = `max_subscribers` and `max_nodes` 20, nothing else. A
+//! program that publishes without notifying (raw iceoryx2) still works: the node answers it at
+//! its next deadline.
 //!
 //! # Dead peers
 //!

@@ -131,9 +131,11 @@ pub struct NodeConfig {
 #[serde(rename_all = "snake_case")]
 pub enum Trigger {
     /// A new input sample, signalled by its publisher on the event service beside the
-    /// input service, is answered at once; without one the loop ticks one period after its
-    /// previous tick, so timeouts, the hold and the ramp run as in `timer` mode and the output
-    /// never pauses for longer than a period. A publisher that does not signal is answered at
+    /// input service, is answered at once; without one the loop ticks 1.25 periods after a tick
+    /// an input woke, then every period, so timeouts, the hold and the ramp run as in `timer`
+    /// mode and the output never pauses for longer than 1.25 periods. (The quarter period
+    /// keeps a publisher at the loop's rate, jittering less than that, from racing a deadline
+    /// tick and doubling the output rate.) A publisher that does not signal is answered at
     /// the next such tick. The default: the answer to a state estimator's or simulator's sample
     /// no longer waits up to a period for the next tick (the phase lag a controller upstream
     /// would otherwise have to model), and nothing is lost for a publisher that does not signal.
@@ -162,7 +164,7 @@ pub struct ControlConfig {
     /// What wakes the loop: `input` (default) or `timer`, see [`Trigger`]. Restart to change.
     pub trigger: Trigger,
     /// Loop rate, Hz, in [1, 10000]: the timer's rate, and in `input` mode the lowest rate
-    /// (a tick at the latest one period after the previous one). Restart to change.
+    /// (a tick at the latest 1.25 periods after the previous one). Restart to change.
     pub rate_hz: f64,
     /// A sample older than this (by its stamp), or no new sample for this long,
     /// is not fresh: status `input_timeout`. ms, in [1, 10000]. Live.

@@ -2,8 +2,12 @@
 //! threads, in the manner of ros2_control: real-time setup (warn when refused), then
 //! read → update → write against absolute deadlines, overruns counted and skipped.
 //!
+//! The loop wakes on the input's iceoryx2 signal (`control.trigger: input`, the default) and
+//! answers at once, or at the latest 1.25 periods after its previous tick; or on a fixed grid
+//! of deadlines (`timer`). [`RtLoop::tick`] is one tick, whichever wakes it.
+//!
 //! Threads: `helicoid-rt` (the loop: no locks shared with other threads, no blocking
-//! calls; results leave through wait-free single-slot buffers), `helicoid-ros` (the
+//! calls but the bounded wait for its trigger; results leave through wait-free single-slot buffers), `helicoid-ros` (the
 //! ROS 2 publisher and parameter server, [`crate::ros`]), `helicoid-reload` (hot reload;
 //! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
@@ -310,6 +314,10 @@ impl LoopIo {
     }
 }
 
+/// In input mode, a tick an input woke is followed by a deadline one period and
+/// `1 / INPUT_GRACE_DIV` of a period later (then every period while no input comes).
+pub const INPUT_GRACE_DIV: u64 = 4;
+
 /// One tick of the trace: `[wake_ns, compute_ns, input_age_ns, flags]`. `wake_ns` is the
 /// lateness after the deadline of a deadline tick, or the time from the input's stamp to the
 /// loop running on a tick an input woke; `flags` has [`TRACE_INPUT_WOKE`] and
@@ -514,7 +522,7 @@ impl RtLoop {
                     late,
                     done - woke,
                     input_age,
-                    kind | input_woke as u64 * TRACE_INPUT_WOKE,
+                    kind | (input_woke as u64 * TRACE_INPUT_WOKE),
                 ]);
             }
         }
@@ -535,10 +543,13 @@ impl RtLoop {
         if last_tick {
             return false;
         }
-        // Next deadline: the timer's next period, or in input mode one period after this
-        // tick. Skip (and count) the periods a long tick overran.
+        // Next deadline: the timer's next period; in input mode one period after this tick,
+        // plus a quarter period after a tick an input woke, so that a publisher at the
+        // loop's rate with less jitter than that never races a deadline tick. Skip (and
+        // count) the periods a long tick overran.
         self.deadline = match self.p.trigger {
             Trigger::Timer => self.deadline + self.p.period_ns,
+            Trigger::Input if input_woke => woke + self.p.period_ns + self.p.period_ns / INPUT_GRACE_DIV,
             Trigger::Input => woke + self.p.period_ns,
         };
         let now = rt::now_ns();

@@ -158,7 +158,7 @@ pub const SCHEMA: &[Spec] = &[
     spec("control.ramp_ms", DOUBLE, LIVE, f(0.0, 10_000.0), "ms", "then they ramp to zero over this long"),
     spec("control.rate_hz", DOUBLE, RESTART, f(1.0, 10_000.0), "Hz", "loop rate"),
     spec("control.stats_period_ms", DOUBLE, RESTART, f(10.0, 10_000.0), "ms", "loop statistics are handed to /diagnostics this often"),
-    spec("control.trigger", STRING, RESTART, NONE, "", "what wakes the loop: input (each signalled sample, and at least every period) or timer (a fixed grid at rate_hz)"),
+    spec("control.trigger", STRING, RESTART, NONE, "", "what wakes the loop: input (each signalled sample at once, and a tick at the latest 1.25 periods after the previous one) or timer (a fixed grid at rate_hz)"),
     spec("ipc.contact_state_service", STRING, RESTART, NONE, "", "iceoryx2 input service (ContactState)"),
     spec("ipc.foot_forces_service", STRING, RESTART, NONE, "", "iceoryx2 output service (ForceSetpoints)"),
     spec("ipc.prefix", STRING, RESTART, NONE, "", "iceoryx2 global prefix; unset: iceoryx2's default").optional(),

@@ -22,7 +22,6 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 thread_local! {
@@ -177,6 +176,10 @@ fn the_tick_allocates_only_what_is_documented() {
         ("Clarabel only", &clarabel_only),
         ("timer", &timer),
     ] {
-        assert_eq!(c.allocs, 0, "{name}: {} allocations in {} ticks ({c:?})", c.allocs, c.ticks);
+        assert_eq!(
+            c.allocs, 0,
+            "{name}: {} allocations in {} ticks ({c:?})",
+            c.allocs, c.ticks
+        );
     }
 }
