@@ -423,18 +423,19 @@ impl RtLoop {
     }
 
     /// Input mode: returns the first sample that arrives before the deadline (woken by its
-    /// publisher's signal: the listener's `recvfrom` with a timeout; the last `spin_us` before
-    /// the deadline polled), or none at the deadline. A signal whose sample was already taken
-    /// makes one empty look and another wait. A failing wait is counted and sleeps instead,
-    /// so it never spins. Real-time safe: no allocation, no lock shared with another thread.
-    fn wait_input(&mut self) -> Option<ContactState> {
+    /// publisher's signal: `ppoll` on the listener's socket; the last `spin_us` before the
+    /// deadline polled), or the newest one there at the deadline, and whether it came before
+    /// the deadline (a signalled sample, or one already waiting) rather than being found by
+    /// the deadline tick (a publisher that does not signal). A signal whose sample was already
+    /// taken makes one empty look and another wait. A failing wait is counted and sleeps
+    /// instead, so it never spins. Real-time safe: no allocation, no lock shared with another
+    /// thread.
+    fn wait_input(&mut self) -> (Option<ContactState>, bool) {
         loop {
-            if let Some(s) = self.latest() {
-                return Some(s);
-            }
+            let sample = self.latest();
             let now = rt::now_ns();
-            if now >= self.deadline {
-                return None;
+            if sample.is_some() || now >= self.deadline {
+                return (sample, sample.is_some() && now < self.deadline);
             }
             let wake_at = self.deadline.saturating_sub(self.spin_ns);
             if now + 1_000 < wake_at {
@@ -459,12 +460,11 @@ impl RtLoop {
     /// published like every other. Real-time safe: after the controller's warm-up it
     /// allocates nothing but what docs/reliability.md lists for iceoryx2's publish.
     pub fn tick(&mut self, stop: &AtomicBool) -> bool {
-        let sample = match self.p.trigger {
-            Trigger::Timer => self.wait_deadline(),
+        let (sample, input_woke) = match self.p.trigger {
+            Trigger::Timer => (self.wait_deadline(), false),
             Trigger::Input => self.wait_input(),
         };
         let woke = rt::now_ns();
-        let input_woke = self.p.trigger == Trigger::Input && sample.is_some();
         let late = if input_woke {
             sample.map_or(0, |s| woke.saturating_sub(s.stamp_ns))
         } else {

@@ -25,6 +25,10 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 impl Node {
     fn start(name: &str, domain: u16, config: &str) -> Node {
+        Node::start_with(name, domain, config, &[])
+    }
+
+    fn start_with(name: &str, domain: u16, config: &str, extra: &[&str]) -> Node {
         let guard = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
         let prefix = format!("hlc{}{}_", name, std::process::id());
         let dir = std::env::temp_dir().join(format!("helicoid-e2e-{name}-{}", std::process::id()));
@@ -40,6 +44,7 @@ impl Node {
             // machine cannot miss, so that statuses are the allocator's, not `timeout`.
             // Both overrides hold across the hot-reload test's edits of the file.
             .args(["--set", "allocator.time_budget_us=100000"])
+            .args(extra)
             .env("ROS_DOMAIN_ID", domain.to_string())
             .env("ROS_LOCALHOST_ONLY", "1")
             .stdout(Stdio::null())
@@ -122,6 +127,24 @@ fn sample(seq: u64, lateral: f64) -> ContactState {
     s.stamp_ns = helicoid_ipc::monotonic_now_ns();
     s.wrench_force[1] = lateral;
     s
+}
+
+/// Waits (sleeping on the node's answer signal) for the answer to `seq`, up to `timeout`.
+fn answer_to(out: &mut ForceSetpointsSubscriber, seq: u64, timeout: Duration) -> Option<ForceSetpoints> {
+    let end = Instant::now() + timeout;
+    loop {
+        while let Some(s) = out.next_sample().unwrap() {
+            if s.input_sequence >= seq {
+                return Some(s);
+            }
+        }
+        let now = Instant::now();
+        if now >= end {
+            return None;
+        }
+        out.wait_for_signal((end - now).min(Duration::from_millis(100)))
+            .unwrap();
+    }
 }
 
 /// Publishes at ~500 Hz for `dur`, returning the outputs read meanwhile.
@@ -498,4 +521,68 @@ fn foot_forces_reach_a_ros2_client_subscriber() {
     drop((p, out));
     cleanup(&prefix);
     assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn input_mode_answers_each_signalled_sample_and_a_silent_publisher_at_the_deadline() {
+    // The summary outside the node's directory, which stopping the node removes.
+    let summary_path = std::env::temp_dir().join(format!("helicoid-e2e-trig-{}.json", std::process::id()));
+    let node = Node::start_with("trig", 64, DEFAULT, &["--summary", summary_path.to_str().unwrap()]);
+    let mut out = output(&node);
+    let p = publisher(&node);
+    // Samples 3.7 ms apart (no multiple of the 1 ms period), each signalled: the answer to
+    // each comes from a tick its signal woke.
+    const N: u64 = 150;
+    let mut missing = 0;
+    for seq in 1..=N {
+        p.publish(&sample(seq, 20.0)).unwrap();
+        match answer_to(&mut out, seq, Duration::from_secs(2)) {
+            Some(a) => assert_eq!(a.input_sequence, seq),
+            None => missing += 1,
+        }
+        std::thread::sleep(Duration::from_micros(3_700));
+    }
+    assert_eq!(missing, 0, "answers missing");
+
+    // A publisher that does not signal (raw iceoryx2: send, no notify) is answered at the
+    // node's next deadline tick all the same.
+    let mut config = helicoid_ipc::iceoryx2_config().0.clone();
+    use iceoryx2::prelude::SemanticString;
+    config.global.prefix = iceoryx2::prelude::FileName::new(node.prefix.as_bytes()).unwrap();
+    let raw_node = iceoryx2::prelude::NodeBuilder::new()
+        .config(&config)
+        .signal_handling_mode(iceoryx2::prelude::SignalHandlingMode::Disabled)
+        .create::<helicoid_ipc::IpcService>()
+        .unwrap();
+    let raw_service = raw_node
+        .service_builder(&iceoryx2::prelude::ServiceName::new(helicoid_ipc::DEFAULT_CONTACT_STATE_SERVICE).unwrap())
+        .publish_subscribe::<ContactState>()
+        .open()
+        .unwrap();
+    let raw = raw_service.publisher_builder().create().unwrap();
+    for seq in N + 1..=N + 20 {
+        raw.send_copy(sample(seq, 20.0)).unwrap();
+        let a = answer_to(&mut out, seq, Duration::from_secs(2)).expect("a silent publisher's sample is answered");
+        assert_eq!(a.input_sequence, seq);
+        std::thread::sleep(Duration::from_micros(3_700));
+    }
+    drop((raw, raw_service, raw_node));
+    let prefix = node.prefix.clone();
+    let (code, err) = node.stop();
+    drop((p, out));
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&summary_path).expect("summary written");
+    let _ = std::fs::remove_file(&summary_path);
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let (ticks, woken) = (s["ticks"].as_u64().unwrap(), s["input_ticks"].as_u64().unwrap());
+    assert_eq!(s["trigger"], "input");
+    // Every signalled sample woke a tick (a few may have been taken by a deadline tick that
+    // ran just before its signal); the silent publisher's never did.
+    assert!(
+        woken >= N * 9 / 10 && woken <= N,
+        "{woken} ticks woken by input for {N} signalled samples"
+    );
+    // And between samples the loop ticked on its own: the output never paused.
+    assert!(ticks > woken + 2 * N, "{ticks} ticks, {woken} woken by input");
 }
