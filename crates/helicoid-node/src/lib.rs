@@ -27,3 +27,4 @@ pub mod rt;
 pub mod scenario;
 pub mod solve;
 pub mod stats;
+pub mod wake;

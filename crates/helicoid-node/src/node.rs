@@ -20,6 +20,7 @@ use crate::reload::{self, ReloadCounters, Watcher};
 use crate::result::{StatsSnapshot, Status, TickResult};
 use crate::rt;
 use crate::stats::Histogram;
+use crate::wake::Wake;
 use helicoid_ipc::{ContactState, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -142,7 +143,15 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
 
     let loop_cfg = LoopParams::new(&cfg, opts.duration_s, opts.trace_path.is_some());
     let rt_stop = Arc::clone(&stop);
-    let io = LoopIo::new(sub, publ, results_in, stats_in, live_out, Arc::clone(&counters));
+    let io = LoopIo::new(
+        sub,
+        publ,
+        results_in,
+        stats_in,
+        live_out,
+        Arc::clone(&counters),
+        Some(ros.waker()),
+    );
     let handle = std::thread::Builder::new()
         .name("helicoid-rt".into())
         .spawn(move || run_loop(controller, io, loop_cfg, &rt_stop))
@@ -290,6 +299,7 @@ pub struct LoopIo {
     stats_in: triple_buffer::Input<StatsSnapshot>,
     live_out: triple_buffer::Output<Live>,
     counters: Arc<ReloadCounters>,
+    ros_wake: Option<Wake>,
 }
 
 impl LoopIo {
@@ -302,6 +312,7 @@ impl LoopIo {
         stats_in: triple_buffer::Input<StatsSnapshot>,
         live_out: triple_buffer::Output<Live>,
         counters: Arc<ReloadCounters>,
+        ros_wake: Option<Wake>,
     ) -> LoopIo {
         LoopIo {
             sub,
@@ -310,6 +321,7 @@ impl LoopIo {
             stats_in,
             live_out,
             counters,
+            ros_wake,
         }
     }
 }
@@ -493,6 +505,9 @@ impl RtLoop {
             self.ipc_errors += 1;
         }
         self.io.results_in.write(*r);
+        if let Some(w) = &self.io.ros_wake {
+            w.notify();
+        }
         let done = rt::now_ns();
 
         let r = &self.result;

@@ -107,6 +107,7 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
         stats_in,
         live_out,
         Arc::new(ReloadCounters::default()),
+        Some(helicoid_node::wake::Wake::new().unwrap()),
     );
     let mut l = RtLoop::new(ctrl, io, LoopParams::new(cfg, None, false), [false; 4]);
     let stop = AtomicBool::new(false);

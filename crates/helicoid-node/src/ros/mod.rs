@@ -98,6 +98,9 @@ pub enum RosError {
     /// The thread could not be started.
     #[error("cannot start the {THREAD_NAME} thread: {0}")]
     Spawn(#[source] std::io::Error),
+    /// The loop's wake-up for the thread (an eventfd) could not be created.
+    #[error("cannot create the {THREAD_NAME} thread's wake-up eventfd: {0}")]
+    Wake(#[source] std::io::Error),
     /// The thread panicked (a bug).
     #[error("the {THREAD_NAME} thread panicked: {0}")]
     Panicked(String),

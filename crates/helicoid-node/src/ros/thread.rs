@@ -21,9 +21,11 @@ use super::setup::{setup, Setup};
 use super::{RosConfig, RosError, THREAD_NAME};
 use crate::live::{LiveConfig, Notice};
 use crate::result::{StatsSnapshot, TickResult, MAX_CONTACTS};
+use crate::wake::Wake;
 
-/// Poll period of the publisher thread (it sleeps this long between checks): a
-/// quarter of the default 1 ms tick, so an answer waits at most ~250 µs for DDS.
+/// The longest the publisher thread sleeps between passes when the loop does not wake it
+/// ([`RosOutput::waker`]): a quarter of the default 1 ms tick. The loop wakes it after each
+/// result, so an answer does not wait for this period.
 pub const POLL_PERIOD: Duration = Duration::from_micros(250);
 
 /// How long the thread lingers after its final publication so that DDS sends it.
@@ -34,6 +36,7 @@ pub const FLUSH_DELAY: Duration = Duration::from_millis(200);
 pub struct RosOutput {
     thread: JoinHandle<()>,
     logger: RosLogger,
+    wake: Wake,
     domain_id: u16,
 }
 
@@ -68,6 +71,8 @@ impl RosOutput {
         let legs = leg_names.to_vec();
         let counters = Arc::new(Counters::default());
         let (logger, log_queue) = RosLogger::new(Arc::clone(&counters));
+        let wake = Wake::new().map_err(RosError::Wake)?;
+        let thread_wake = wake.clone();
         let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RosError>>();
         let thread = std::thread::Builder::new()
             .name(THREAD_NAME.into())
@@ -82,7 +87,8 @@ impl RosOutput {
                 };
                 let _ = ready_tx.send(Ok(()));
                 drop(ready_tx);
-                let mut publisher = PublisherThread::new(&cfg, &legs, s, results, stats, log_queue, counters);
+                let mut publisher =
+                    PublisherThread::new(&cfg, &legs, s, results, stats, log_queue, counters, thread_wake);
                 publisher.run(&stop);
                 publisher.shut_down();
             })
@@ -111,6 +117,7 @@ impl RosOutput {
         Ok(RosOutput {
             thread,
             logger,
+            wake,
             domain_id,
         })
     }
@@ -124,6 +131,12 @@ impl RosOutput {
     /// A handle for other threads to log to `/rosout`.
     pub fn logger(&self) -> RosLogger {
         self.logger.clone()
+    }
+
+    /// The wake-up the loop gives after handing over each result, so that `/foot_forces`
+    /// goes out at once instead of at the thread's next pass ([`POLL_PERIOD`]).
+    pub fn waker(&self) -> Wake {
+        self.wake.clone()
     }
 
     /// The DDS domain in use.
@@ -169,6 +182,8 @@ struct PublisherThread {
     errors: ErrorReport,
     /// A result arrived that `/foot_forces` has not carried yet.
     pending: bool,
+    /// The loop's wake-up after each result.
+    wake: Wake,
     warned_names: bool,
 }
 
@@ -183,6 +198,7 @@ impl PublisherThread {
         stats: Output<StatsSnapshot>,
         log_queue: mpsc::Receiver<LogRecord>,
         counters: Arc<Counters>,
+        wake: Wake,
     ) -> Self {
         let start = Instant::now();
         let diagnostics = DiagnosticsBuilder::new(
@@ -210,12 +226,14 @@ impl PublisherThread {
             log_queue,
             counters,
             pending: false,
+            wake,
             warned_names: false,
         }
     }
 
     /// The loop: each pass publishes the queued `/rosout` records, then whatever the
-    /// schedule says is due, in its table order, then sleeps [`POLL_PERIOD`]. Ends after the
+    /// schedule says is due, in its table order, then sleeps until the loop's wake-up or
+    /// [`POLL_PERIOD`]. Ends after the
     /// pass that sees `stop` (which publishes the newest answer a last time). Not real-time;
     /// no `publish` blocks (see the module docs).
     fn run(&mut self, stop: &AtomicBool) {
@@ -238,7 +256,7 @@ impl PublisherThread {
             if stopping {
                 break;
             }
-            std::thread::sleep(POLL_PERIOD);
+            self.wake.wait(POLL_PERIOD);
         }
     }
 
