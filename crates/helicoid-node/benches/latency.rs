@@ -47,6 +47,11 @@ struct Cli {
     /// Measured time per mode, s (default 60 under `cargo bench`, 2 otherwise).
     #[arg(long)]
     seconds: Option<f64>,
+    /// Run the node's loop thread with SCHED_FIFO at this priority (`realtime.priority`, 1-99;
+    /// 0: the default scheduler, as shipped). Needs CAP_SYS_NICE; refused, the node warns and
+    /// runs unprivileged.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=99))]
+    priority: u8,
     /// Passed by `cargo bench`.
     #[arg(long)]
     bench: bool,
@@ -92,12 +97,15 @@ struct ModeRun {
     ticks: u64,
     input_ticks: u64,
     statuses: String,
+    /// SCHED_FIFO took effect.
+    fifo: bool,
 }
 
-fn measure(trigger: Trigger, seconds: f64, domain: u16) -> ModeRun {
+fn measure(trigger: Trigger, seconds: f64, domain: u16, priority: u8) -> ModeRun {
     let prefix = format!("hlclat{}{}_", trigger.as_str(), std::process::id());
     let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
     cfg.control.trigger = trigger;
+    cfg.realtime.priority = priority;
     cfg.ipc.prefix = Some(prefix.clone());
     cfg.ros.domain_id = Some(domain);
     cfg.ros.localhost_only = true;
@@ -267,6 +275,7 @@ fn measure(trigger: Trigger, seconds: f64, domain: u16) -> ModeRun {
         ticks: st.ticks,
         input_ticks: st.input_ticks,
         statuses: statuses.join(", "),
+        fifo: st.realtime[1],
     }
 }
 
@@ -280,9 +289,15 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(97);
-    let runs = [Trigger::Timer, Trigger::Input].map(|t| measure(t, seconds, domain));
+    let runs = [Trigger::Timer, Trigger::Input].map(|t| measure(t, seconds, domain, cli.priority));
 
-    println!("latency benchmark: {seconds} s per mode at 1 kHz, timer mode then input mode in one run");
+    println!(
+        "latency benchmark: {seconds} s per mode at 1 kHz, timer mode then input mode in one run; loop thread {}",
+        match cli.priority {
+            0 => "on the default scheduler".to_string(),
+            p => format!("SCHED_FIFO {p} (taken: {})", runs.iter().all(|r| r.fifo)),
+        }
+    );
     println!();
     let head = runs
         .iter()
