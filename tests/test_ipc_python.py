@@ -520,3 +520,139 @@ def test_mismatched_settings_and_types_are_refused(examples, names, procs):
         assert p.publish(hi.ContactState.standing_hexapod()) == 0
     with hi.ContactStatePublisher(cfg) as p:
         assert p.publish(hi.ContactState.standing_hexapod()) == 1
+
+
+# ----------------------------------------------------------------------------------------------
+# Signals: every publish is signalled on the event service of the same name; a subscriber's
+# wait_for_signal sleeps until one comes (the Rust client's semantics).
+# ----------------------------------------------------------------------------------------------
+def test_python_publish_wakes_a_waiting_python_subscriber(names):
+    cfg = hi.ServiceConfig(service_name=names["state"], prefix=names["prefix"])
+    with hi.ContactStateSubscriber(cfg) as sub, hi.ContactStatePublisher(cfg) as pub:
+        # Nothing published: the wait runs to its timeout and reports no signal.
+        t = time.monotonic()
+        assert sub.wait_for_signal(0.05) is False
+        assert time.monotonic() - t >= 0.045
+        assert sub.wait_for_signal(0) is False
+        assert sub.wait_for_signal(-1.0) is False
+        assert sub.wait_for_signal(float("nan")) is False
+
+        # A signal given before the wait is kept: the wait returns at once and consumes it
+        # (two publishes, one wake-up).
+        for seq in (1, 2):
+            s = hi.ContactState.standing_hexapod()
+            s.sequence = seq
+            assert pub.publish(s) == 1
+        t = time.monotonic()
+        assert sub.wait_for_signal(5.0) is True
+        assert time.monotonic() - t < 4.0
+        assert sub.latest().sequence == 2
+        assert sub.wait_for_signal(0) is False, "both signals consumed"
+
+        # Another thread publishes while this one sleeps (the wait releases the GIL): the wait
+        # wakes long before its timeout.
+        def later():
+            time.sleep(0.05)
+            s = hi.ContactState.standing_hexapod()
+            s.sequence = 3
+            pub.publish(s)
+
+        th = threading.Thread(target=later)
+        t = time.monotonic()
+        th.start()
+        try:
+            assert sub.wait_for_signal(math.inf) is True
+            waited = time.monotonic() - t
+        finally:
+            th.join(timeout=10)
+        assert 0.04 <= waited < 9.0, waited
+        assert sub.latest().sequence == 3
+
+        # The event service has the Rust crate's settings (an opener asking for others fails).
+        ev = sub._events.static_config
+        assert (ev.max_notifiers, ev.max_listeners, ev.max_nodes) == (
+            hi.DEFAULT_MAX_PUBLISHERS, hi.DEFAULT_MAX_SUBSCRIBERS, hi.MAX_NODES)
+
+    # Closed ports refuse (the binding would abort the process on a released port).
+    with pytest.raises(RuntimeError):
+        sub.wait_for_signal(0.01)
+    with pytest.raises(RuntimeError):
+        pub.publish(hi.ContactState.standing_hexapod())
+    sub.close()  # idempotent
+
+
+def test_a_signal_to_the_process_ends_the_wait_early(names):
+    cfg = hi.ServiceConfig(service_name=names["state"], prefix=names["prefix"])
+    hits = []
+    old = signal.signal(signal.SIGALRM, lambda *a: hits.append(1))
+    try:
+        with hi.ContactStateSubscriber(cfg) as sub:
+            signal.setitimer(signal.ITIMER_REAL, 0.05)
+            t = time.monotonic()
+            assert sub.wait_for_signal(5.0) is False
+            assert time.monotonic() - t < 4.0
+        assert hits == [1], "Python ran the handler"
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def test_rust_publisher_wakes_a_waiting_python_subscriber(examples, names, procs):
+    cfg = hi.ServiceConfig(service_name=names["state"], prefix=names["prefix"])
+    with hi.ContactStateSubscriber(cfg) as sub:
+        pub = procs([
+            examples["publish_contact_state"],
+            "--prefix", names["prefix"],
+            "--service", names["state"],
+            "--rate", "50",
+            "--seconds", "1",
+        ])
+        # Only signals drive this reader: every wake-up must find a new sample (a wake-up
+        # may find the sample an earlier one already took, but at 50 Hz, with the wait
+        # entered right after each take, not more than once or twice).
+        wakes, got, empty = 0, [], 0
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and len(got) < 20:
+            if sub.wait_for_signal(5.0):
+                wakes += 1
+                s = sub.latest()
+                if s is None:
+                    empty += 1
+                else:
+                    got.append(s.sequence)
+            elif pub.p.poll() is not None:
+                break
+        assert pub.wait_exit(timeout=10) == 0
+    assert len(got) >= 20, (got, wakes)
+    assert got == sorted(set(got))
+    assert empty <= 2, (empty, wakes)
+
+
+def test_rust_echo_reply_wakes_python_and_python_publish_reaches_rust(examples, names, procs):
+    """A Python publisher -> the Rust echo (its reply, published with the Rust client,
+    signals) -> the Python reply subscriber, which only waits for signals."""
+    samples = make_samples()[:5]
+    echo = procs([
+        examples["echo_contact_state"],
+        "--prefix", names["prefix"],
+        "--service", names["state"],
+        "--reply-service", names["forces"],
+        "--count", str(len(samples)),
+        "--seconds", "60",
+    ])
+    echo.wait_event(lambda e: e["event"] == "ready", timeout=15)
+    state_cfg = hi.ServiceConfig(service_name=names["state"], prefix=names["prefix"])
+    forces_cfg = hi.ServiceConfig(service_name=names["forces"], prefix=names["prefix"])
+    with hi.ForceSetpointsSubscriber(forces_cfg) as replies, hi.ContactStatePublisher(state_cfg) as pub:
+        for s in samples:
+            before = time.monotonic_ns()
+            s.stamp_ns = before
+            assert pub.publish(s) == 1
+            r = None
+            deadline = time.monotonic() + 10
+            while r is None and time.monotonic() < deadline:
+                if replies.wait_for_signal(deadline - time.monotonic()):
+                    r = replies.next_sample()
+            assert r is not None, "no signalled reply within 10 s"
+            assert_reply_matches(r, s, expected_reply(s), before)
+    assert echo.wait_exit(timeout=10) == 0

@@ -58,6 +58,9 @@ STATUS_NAMES = {
 # ----------------------------------------------------------------------------------------------
 # Service settings: identical to crates/helicoid-ipc/src/config.rs. Every opener must ask for the
 # same values, otherwise iceoryx2 refuses to open a service another process created.
+# Beside each publish-subscribe service there is an iceoryx2 event service of the same name (the
+# publishers signal every sample on it): max_notifiers = max_publishers, max_listeners =
+# max_subscribers, max_nodes = MAX_NODES, every other event setting iceoryx2's default.
 # ----------------------------------------------------------------------------------------------
 DEFAULT_CONTACT_STATE_SERVICE = "helicoid/contact_state"
 DEFAULT_FOOT_FORCES_SERVICE = "helicoid/foot_forces"
@@ -72,7 +75,17 @@ MAX_NODES = 20
 
 @dataclass
 class ServiceConfig:
-    """Mirror of the Rust ``ServiceConfig`` (same fields, same defaults)."""
+    """Mirror of the Rust ``ServiceConfig`` (same fields, same defaults).
+
+    One config names two iceoryx2 services of the same name: the publish-subscribe service of
+    the samples (``history_size``, ``subscriber_max_buffer_size``, ``max_publishers``,
+    ``max_subscribers``, ``ENABLE_SAFE_OVERFLOW``, ``SUBSCRIBER_MAX_BORROWED_SAMPLES``,
+    ``MAX_NODES``) and, beside it, the event service on which every publisher signals each
+    sample it sends (``max_notifiers`` = ``max_publishers``, ``max_listeners`` =
+    ``max_subscribers``, ``max_nodes`` = ``MAX_NODES``, nothing else set), which
+    ``LatestSubscriber.wait_for_signal`` waits on. Every opener, Python or Rust, asks for both
+    with these values.
+    """
 
     service_name: str = DEFAULT_CONTACT_STATE_SERVICE
     #: iceoryx2 global prefix (default of iceoryx2: "iox2_"); a unique one isolates tests.

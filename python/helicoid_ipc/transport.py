@@ -2,8 +2,10 @@
 
 Same service settings as the Rust crate (see ``contact_state.ServiceConfig``). ``publish`` is
 ``loan_uninit`` → ``write_payload`` (one memmove of the ctypes structure into shared memory) →
-``send``; no serialisation. Receiving copies the payload out of shared memory and releases the
-sample at once.
+``send``; no serialisation, then ``notify`` on the iceoryx2 *event* service of the same name
+beside the sample service (as the Rust ``SamplePublisher``), which wakes every subscriber
+sleeping in :meth:`LatestSubscriber.wait_for_signal`. Receiving copies the payload out of
+shared memory and releases the sample at once.
 """
 
 from __future__ import annotations
@@ -23,6 +25,10 @@ from .contact_state import (
 )
 
 T = TypeVar("T", bound=ctypes.Structure)
+
+#: The longest single wait of ``wait_for_signal`` (a longer timeout, ``inf`` included, waits
+#: this long): about 31 years.
+_MAX_WAIT_S = 1e9
 
 
 _quiet_config_loaded = False
@@ -79,19 +85,46 @@ def _open_service(node, cfg: ServiceConfig, payload: Type[T]):
     )
 
 
+def _open_event_service(node, cfg: ServiceConfig):
+    """The event service beside a sample service: the same name, the event messaging pattern,
+    opened or created with exactly the Rust crate's settings (``open_event_service`` in
+    ``client.rs``): ``max_notifiers`` = ``max_publishers``, ``max_listeners`` =
+    ``max_subscribers``, ``max_nodes`` = ``MAX_NODES``, everything else iceoryx2's default
+    (only the default event id is used)."""
+    return (
+        node.service_builder(iox2.ServiceName.new(cfg.service_name))
+        .event()
+        .max_notifiers(cfg.max_publishers)
+        .max_listeners(cfg.max_subscribers)
+        .max_nodes(MAX_NODES)
+        .open_or_create()
+    )
+
+
 class _Port:
     def __init__(self, payload: Type[T], cfg: ServiceConfig, node_name: str):
         self.payload_type = payload
         self.config = cfg
         self._node = _make_node(cfg, node_name)
         self._service = _open_service(self._node, cfg, payload)
+        self._events = _open_event_service(self._node, cfg)
         self._port = None
+        self._event_port = None  # the notifier (publisher) or listener (subscriber)
 
     def close(self) -> None:
-        """Releases the port (also done when the object is garbage collected)."""
+        """Releases the ports, the sample port and its event port (also done when the object
+        is garbage collected). Idempotent."""
         if self._port is not None:
             self._port.delete()
             self._port = None
+        if self._event_port is not None:
+            self._event_port.delete()
+            self._event_port = None
+
+    def _check_open(self) -> None:
+        # the binding aborts the process (a Rust panic) on a released port: refuse instead
+        if self._port is None or self._event_port is None:
+            raise RuntimeError(f"{type(self).__name__} is closed")
 
     def __enter__(self):
         return self
@@ -104,25 +137,63 @@ class SamplePublisher(_Port, Generic[T]):
     def __init__(self, payload: Type[T], cfg: ServiceConfig, node_name: str):
         super().__init__(payload, cfg, node_name)
         self._port = self._service.publisher_builder().create()
+        self._event_port = self._events.notifier_builder().create()
 
     def publish(self, value: T) -> int:
-        """Publishes a copy of ``value``; returns the number of subscribers reached."""
+        """Publishes a copy of ``value`` and signals it: ``loan_uninit`` → ``write_payload`` →
+        ``send``, then ``notify`` on the event service beside the sample service (wakes every
+        subscriber waiting in :meth:`LatestSubscriber.wait_for_signal`, Python or Rust).
+        Returns the number of subscribers the sample was delivered to (0 is not an error:
+        with ``history_size`` 1 a subscriber that connects later still gets it)."""
         if not isinstance(value, self.payload_type):
             raise TypeError(f"expected {self.payload_type.__name__}, got {type(value).__name__}")
+        self._check_open()
         sample = self._port.loan_uninit()
         sample = sample.write_payload(value)
-        return sample.send()
+        delivered = sample.send()
+        self._event_port.notify()
+        return delivered
 
 
 class LatestSubscriber(_Port, Generic[T]):
     def __init__(self, payload: Type[T], cfg: ServiceConfig, node_name: str):
         super().__init__(payload, cfg, node_name)
         self._port = self._service.subscriber_builder().create()
+        self._event_port = self._events.listener_builder().create()
         self.received = 0
         self.skipped = 0
         self.last_skipped = 0
 
+    def wait_for_signal(self, timeout_s: float) -> bool:
+        """Sleeps until a publisher signals a sample (:meth:`SamplePublisher.publish`, or the
+        Rust ``publish``) or ``timeout_s`` seconds have passed; returns whether a signal came.
+        The Rust ``wait_for_signal``'s semantics: every pending signal is consumed; a signal
+        given before the call (a sample published since the last wait) returns at once, so a
+        caller that drains with :meth:`latest` and waits only when it got nothing never misses
+        a sample (a signal whose sample an earlier ``latest`` already took makes one wake-up
+        that finds nothing); ``timeout_s`` <= 0 only looks (``try_wait``); ``math.inf`` waits
+without end (in practice). A signal to the
+        process (EINTR) returns False early; Python runs its handler right after (Ctrl-C
+        still raises KeyboardInterrupt). The wait blocks in the kernel with the GIL released
+        (other threads run)."""
+        self._check_open()
+        try:
+            timeout_s = float(timeout_s)
+            if not timeout_s > 0:  # (NaN too)
+                got = self._event_port.try_wait()
+            else:
+                # the binding aborts the process on a duration it cannot convert (inf)
+                timeout = iox2.Duration.from_secs_f64(min(timeout_s, _MAX_WAIT_S))
+                got = self._event_port.timed_wait(timeout)
+        except iox2.ListenerWaitError as e:
+            if "InterruptSignal" in str(e):
+                return False
+            raise
+        return len(got) > 0
+
     def _take(self) -> Optional[T]:
+        if self._port is None:
+            raise RuntimeError(f"{type(self).__name__} is closed")
         sample = self._port.receive()
         if sample is None:
             return None

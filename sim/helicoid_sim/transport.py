@@ -11,7 +11,8 @@
   - ``DdsForcesIn`` ("dds"): the same topic read with Cyclone DDS (Python, no ROS), a
     second, independent DDS stack (best effort, keep last 1);
   - ``IoxForcesIn`` ("iceoryx2"): the node's iceoryx2 mirror ``helicoid/foot_forces``
-    (ForceSetpoints, same numbers, lower latency).
+    (ForceSetpoints, same numbers, lower latency); waits on the signal the node gives on
+    the event service of the same name with every answer.
 
 Every ``ForcesIn`` offers ``latest()`` (non-blocking: the newest answer since the last
 call, or None) and ``wait_for(seq, timeout_s)`` (the newest answer to an input sequence
@@ -167,9 +168,15 @@ class ForcesIn:
 
 
 class IoxForcesIn(ForcesIn):
-    """ForceSetpoints from the node's iceoryx2 mirror ``helicoid/foot_forces``."""
+    """ForceSetpoints from the node's iceoryx2 mirror ``helicoid/foot_forces``. Waiting
+    never polls: the node signals every answer it publishes on the iceoryx2 event service
+    of the same name, and ``_wait`` sleeps in the subscriber's listener
+    (``wait_for_signal``) until that signal or the end of the wait. A signal given while
+    the simulator was busy is kept, so an answer that arrives between the take and the wait
+    ends the wait at once."""
 
     name = "iceoryx2"
+    poll_s = 5e-3  # a wait returns on the node's signal; this only bounds one wait
 
     def __init__(self, n_contacts: int, prefix: Optional[str] = None,
                  service: str = DEFAULT_FOOT_FORCES_SERVICE):
@@ -192,6 +199,9 @@ class IoxForcesIn(ForcesIn):
             residual_force=np.array(s.residual_force[:]),
             residual_torque=np.array(s.residual_torque[:]),
             solve_time_us=float(s.solve_time_us), iterations=int(s.iterations))
+
+    def _wait(self, s: float) -> None:
+        self._sub.wait_for_signal(s)
 
     def close(self) -> None:
         self._sub.close()
