@@ -58,7 +58,7 @@ from helicoid_sim.model import LEGS
 from helicoid_sim.node import DEFAULT_BINARY
 from helicoid_sim.runner import RunSettings, Session
 from helicoid_sim.scenarios import all_scenarios, shortened
-from helicoid_sim.transport import DdsForcesIn, RclpyForcesIn
+from helicoid_sim.transport import DdsForcesIn, ForcesIn, IoxForcesIn, RclpyForcesIn
 
 # DDS domains of our own, 150-160 (used nowhere else in tests/): one for the rclpy node (one
 # rclpy context per process, so every rclpy run here shares it) and one for Cyclone DDS,
@@ -167,3 +167,43 @@ def test_rclpy_executor_waiter_closes_the_loop_too(session, tmp_path):
     finally:
         s.close()
     assert checks.failures("slope", m) == []
+
+
+def test_iceoryx2_reader_sleeps_until_the_nodes_signal(tmp_path, monkeypatch):
+    """--transport iceoryx2: the answers from the node's mirror helicoid/foot_forces, every
+    wait a sleep in the subscriber's listener until the node signals an answer (no sleep
+    polling: the base class's sleeping wait must not run)."""
+    from helicoid_ipc import LatestSubscriber
+
+    _need_binary()
+    calls = {"waits": 0, "woken": 0}
+    wait = LatestSubscriber.wait_for_signal
+
+    def counting(self, timeout_s):
+        woken = wait(self, timeout_s)
+        calls["waits"] += 1
+        calls["woken"] += bool(woken)
+        return woken
+
+    def polled(self, s):
+        raise AssertionError(f"{type(self).__name__} slept {s} s instead of waiting for a signal")
+
+    monkeypatch.setattr(LatestSubscriber, "wait_for_signal", counting)
+    monkeypatch.setattr(ForcesIn, "_wait", polled)
+    assert IoxForcesIn._wait is not ForcesIn._wait
+    s = Session(RunSettings(transport="iceoryx2", mode="lockstep", out_dir=str(tmp_path),
+                            plots=False))
+    try:
+        r = s.run(shortened(all_scenarios()["slope"], 1.0))
+    finally:
+        s.close()
+    m = r.metrics
+    steps = len(r.recorder.t)
+    print(f"iceoryx2: {steps} steps, {calls['waits']} waits, {calls['woken']} ended by a signal")
+    assert m["sim_s"] == pytest.approx(1.0)
+    assert m["misses"] == 0
+    assert checks.failures("slope", m) == []
+    # lockstep: the answer to a step's state arrives after the simulator started waiting for
+    # it in (nearly) every step, each such wait ended by the node's signal
+    assert calls["woken"] >= steps // 2, (calls, steps)
+    assert calls["woken"] <= calls["waits"]
