@@ -1,15 +1,15 @@
 //! Heap use of the steady-state calls, measured with a counting global allocator that counts the
 //! heap operations (alloc, realloc, dealloc) made by *this thread* while counting is on.
 //!
-//! Facts pinned here (iceoryx2 0.10):
+//! Facts pinned here (iceoryx2 0.10 with helicoid's patch, third_party/iceoryx2/PATCHES.md):
 //! * `latest()` / `next_sample()` (i.e. `Subscriber::receive` + dropping the sample): **no** heap
 //!   operation, whether a sample is queued or not.
-//! * `publish()` (`loan_uninit` → `write_payload` → `send`): **one allocation and one free per
-//!   call** — `loan_uninit` creates the sample's reference-counted shared state with
-//!   `Arc::new` (`Rc::new` for the `ipc` service type), 104 bytes for `ipc_threadsafe`, 48 for
-//!   `ipc`; it is freed when the sample is sent. `send_copy` goes through the same loan. Upstream
-//!   tracks this as eclipse-iceoryx/iceoryx2#101. The test fails if it ever gets worse.
-
+//! * `publish()` (`loan_uninit` → `write_payload` → `send`), of a `ContactStatePublisher` and a
+//!   `ForceSetpointsPublisher`, after a warm-up publish: **no** heap operation either. The
+//!   published iceoryx2 0.10 `loan_uninit` allocated the sample's reference-counted shared state
+//!   each time (one `Arc::new` and one free per publish, eclipse-iceoryx/iceoryx2#101); the
+//!   patched publisher reuses one that it created with the port. `send_copy` goes through the
+//!   same loan.
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
@@ -99,7 +99,8 @@ fn steady_state_heap_use() {
 
     const TICKS: u64 = 10_000;
     let mut publishes = 0u64;
-    let mut publish_ops = 0u64;
+    let mut contact_publish_ops = 0u64;
+    let mut setpoint_publish_ops = 0u64;
     let mut receive_ops = 0u64;
     let mut received = 0u64;
     for i in 10..10 + TICKS {
@@ -112,7 +113,7 @@ fn steady_state_heap_use() {
             }
         });
         publishes += 1 + u64::from(i % 3 == 0);
-        publish_ops += ops;
+        contact_publish_ops += ops;
 
         let (got, ops) = count(|| {
             let s = sub.latest().unwrap();
@@ -134,7 +135,7 @@ fn steady_state_heap_use() {
                 .unwrap();
         });
         publishes += 1;
-        publish_ops += ops;
+        setpoint_publish_ops += ops;
         let (got, ops) = count(|| {
             let r = out_sub.next_sample().unwrap();
             assert!(out_sub.latest().unwrap().is_none());
@@ -147,12 +148,77 @@ fn steady_state_heap_use() {
     assert_eq!(received, 2 * TICKS);
     assert!(sub.stats().skipped >= TICKS / 3);
     eprintln!(
-        "heap operations: receive side {receive_ops} in {} calls; publish side {publish_ops} in {publishes} publishes",
+        "heap operations: receive side {receive_ops} in {} calls; publish side {contact_publish_ops} (ContactState) + {setpoint_publish_ops} (ForceSetpoints) in {publishes} publishes",
         4 * TICKS
     );
     assert_eq!(receive_ops, 0, "latest()/next_sample() must not touch the heap");
-    assert!(
-        publish_ops <= 2 * publishes,
-        "publish() used {publish_ops} heap operations for {publishes} publishes (expected <= 1 alloc + 1 free each)"
+    assert_eq!(
+        contact_publish_ops, 0,
+        "ContactStatePublisher::publish() touched the heap in steady state"
     );
+    assert_eq!(
+        setpoint_publish_ops, 0,
+        "ForceSetpointsPublisher::publish() touched the heap in steady state"
+    );
+}
+
+/// `wait_for_signal`: a wait that a signal ends, a wait that times out, and a wait that finds a
+/// signal already given make no heap operation; nor does the drain after each.
+#[test]
+fn waiting_for_a_signal_does_not_touch_the_heap() {
+    use std::time::Duration;
+    let prefix = format!("hxnw_{}_{}_", std::process::id(), monotonic_now_ns() % 1_000_000_007);
+    let _cleanup = PrefixCleanup(prefix.clone());
+    let cfg = ServiceConfig::contact_state().prefix(prefix);
+    let mut sub = ContactStateSubscriber::new(&cfg).unwrap();
+    let publisher = ContactStatePublisher::new(&cfg).unwrap();
+    let own = ContactStatePublisher::new(&cfg).unwrap();
+    let state = ContactState::standing_hexapod(4.4);
+    for _ in 0..3 {
+        publisher.publish(&state).unwrap();
+        own.publish(&state).unwrap();
+        sub.wait_for_signal(Duration::from_millis(1)).unwrap();
+        sub.latest().unwrap();
+    }
+    let (mut ops, mut signalled, mut timeouts) = (0, 0, 0);
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<bool>(0);
+        scope.spawn(move || {
+            // A peer thread publishes when told to (true), or stays quiet (false).
+            while let Ok(publish) = rx.recv() {
+                std::thread::sleep(Duration::from_micros(300));
+                if publish {
+                    publisher.publish(&state).unwrap();
+                }
+            }
+        });
+        for i in 0..300 {
+            // A peer's publish during the wait, none (the wait times out), or this thread's
+            // own publish before it (the wait returns at once).
+            let cross_thread = i % 3 == 0;
+            let quiet = i % 3 == 1;
+            if i % 3 == 2 {
+                own.publish(&state).unwrap();
+            }
+            tx.send(cross_thread).unwrap();
+            let (got, n) = count(|| {
+                let got = sub
+                    .wait_for_signal(Duration::from_millis(if quiet { 1 } else { 500 }))
+                    .unwrap();
+                (got, sub.latest().unwrap().is_some())
+            });
+            ops += n;
+            signalled += got.0 as u32;
+            timeouts += (!got.0) as u32;
+            if !quiet {
+                assert!(got.0 && got.1, "tick {i}: the publish woke the wait");
+            }
+        }
+    });
+    eprintln!("wait_for_signal: {ops} heap operations, {signalled} signalled, {timeouts} timed out");
+    assert!(
+        signalled >= 100 && timeouts >= 100,
+        "{signalled} signalled, {timeouts} timeouts"
+    );
+    assert_eq!(ops, 0, "wait_for_signal + latest must not touch the heap");
 }
