@@ -536,6 +536,15 @@ def test_python_publish_wakes_a_waiting_python_subscriber(names):
         assert sub.wait_for_signal(0) is False
         assert sub.wait_for_signal(-1.0) is False
         assert sub.wait_for_signal(float("nan")) is False
+        # To the sub-millisecond (ppoll on the listener's socket), not rounded up to scheduler
+        # ticks as the listener's own timed_wait is (SO_RCVTIMEO: a 1 ms wait took 8 ms).
+        assert sub.uses_ppoll
+        waits = []
+        for _ in range(7):
+            t = time.monotonic()
+            assert sub.wait_for_signal(0.001) is False
+            waits.append(time.monotonic() - t)
+        assert min(waits) >= 0.0009 and sorted(waits)[3] < 0.004, waits
 
         # A signal given before the wait is kept: the wait returns at once and consumes it
         # (two publishes, one wake-up).

@@ -204,3 +204,54 @@ def test_a_cyclone_peer_joining_the_running_node_reports_no_malformed_packet(tmp
     finally:
         code, log = node.stop()
     assert code == 0, log[-3000:]
+
+
+def test_python_signal_wakes_the_node_and_its_answer_wakes_python(tmp_path):
+    """iceoryx2 signals across languages: the Python publisher's signal wakes the node
+    (control.trigger input, its loop at only 5 Hz otherwise), and the node's signal on
+    helicoid/foot_forces wakes the Python subscriber, which does nothing but
+    wait_for_signal: every answer within a few ms of its input, not on the 200 ms grid."""
+    import statistics
+
+    node = Node(tmp_path, "signal", 175, extra={"control.trigger": "input", "control.rate_hz": 5})
+    sub = pub = None
+    try:
+        sub = hi.ForceSetpointsSubscriber(with_prefix(hi.ServiceConfig.foot_forces(), node.prefix))
+        pub = hi.ContactStatePublisher(with_prefix(hi.ServiceConfig.contact_state(), node.prefix))
+
+        def answer(seq, timeout):
+            deadline = time.monotonic() + timeout
+            while True:
+                a = sub.latest()
+                if a is not None and a.input_sequence >= seq:
+                    return a
+                left = deadline - time.monotonic()
+                if left <= 0 or node.proc.poll() is not None:
+                    return None
+                sub.wait_for_signal(left)
+
+        seq, a = 0, None
+        deadline = time.monotonic() + 30
+        while a is None and time.monotonic() < deadline:  # the node starting up
+            seq += 1
+            pub.publish(state(seq))
+            a = answer(seq, 0.5)
+        assert a is not None, node.log_text()[-2000:]
+        lags = []
+        for _ in range(40):
+            seq += 1
+            t = time.monotonic()
+            pub.publish(state(seq))
+            a = answer(seq, 5.0)
+            assert a is not None, f"no answer to {seq}: {node.log_text()[-2000:]}"
+            lags.append(time.monotonic() - t)
+            assert a.input_sequence == seq and a.status_name in ANSWERED, (a.input_sequence, a.status_name)
+            time.sleep(0.003)
+        # on the 5 Hz grid the median would be ~100 ms
+        assert statistics.median(lags) < 0.02, sorted(lags)
+    finally:
+        for port in (pub, sub):
+            if port is not None:
+                port.close()
+        code, log = node.stop()
+    assert code == 0, log[-2000:]

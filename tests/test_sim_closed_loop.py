@@ -203,7 +203,8 @@ def test_iceoryx2_reader_sleeps_until_the_nodes_signal(tmp_path, monkeypatch):
     assert m["sim_s"] == pytest.approx(1.0)
     assert m["misses"] == 0
     assert checks.failures("slope", m) == []
-    # lockstep: the answer to a step's state arrives after the simulator started waiting for
-    # it in (nearly) every step, each such wait ended by the node's signal
-    assert calls["woken"] >= steps // 2, (calls, steps)
-    assert calls["woken"] <= calls["waits"]
+    # the simulator waited (an answer that is already there when the simulator asks for it,
+    # often with control.trigger input, needs no wait), and the node's signal, not the end of
+    # the wait, ended (nearly) every wait
+    assert calls["waits"] > 0, (calls, steps)
+    assert calls["woken"] >= 0.9 * calls["waits"], (calls, steps)

@@ -11,6 +11,9 @@ shared memory and releases the sample at once.
 from __future__ import annotations
 
 import ctypes
+import errno
+import os
+import socket
 from typing import Generic, Optional, Type, TypeVar
 
 import iceoryx2 as iox2
@@ -101,6 +104,65 @@ def _open_event_service(node, cfg: ServiceConfig):
     )
 
 
+class _PollFd(ctypes.Structure):
+    _fields_ = [("fd", ctypes.c_int), ("events", ctypes.c_short), ("revents", ctypes.c_short)]
+
+
+class _Timespec(ctypes.Structure):
+    _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
+
+
+_POLLIN = 0x001
+_libc_ppoll = None
+
+
+def _ppoll():
+    """libc's ``ppoll`` through ctypes (which releases the GIL for the call), or None."""
+    global _libc_ppoll
+    if _libc_ppoll is None:
+        try:
+            f = ctypes.CDLL(None, use_errno=True).ppoll
+            f.argtypes = [ctypes.POINTER(_PollFd), ctypes.c_ulong, ctypes.POINTER(_Timespec),
+                          ctypes.c_void_p]
+            f.restype = ctypes.c_int
+            _libc_ppoll = f
+        except (OSError, AttributeError):  # pragma: no cover - not Linux
+            _libc_ppoll = False
+    return _libc_ppoll or None
+
+
+def _fds() -> set:
+    try:
+        return {int(x) for x in os.listdir("/proc/self/fd")}
+    except OSError:  # pragma: no cover - no procfs
+        return set()
+
+
+def _listener_socket(new_fds) -> Optional[int]:
+    """The listener's socket among the descriptors its creation opened: iceoryx2's event is
+    a Unix datagram socket bound to ``<root>/<prefix><id>.event`` (the binding does not
+    expose it). None unless exactly one such socket is found (then the wait falls back to
+    the listener's own ``timed_wait``)."""
+    found = []
+    for fd in new_fds:
+        try:
+            if not os.readlink(f"/proc/self/fd/{fd}").startswith("socket:"):
+                continue
+            s = socket.socket(fileno=os.dup(fd))
+        except OSError:
+            continue
+        try:
+            name = s.getsockname()
+            if (s.family == socket.AF_UNIX and s.type == socket.SOCK_DGRAM
+                    and isinstance(name, str) and name.endswith(".event")):
+                found.append(fd)
+        except OSError:
+            pass
+        finally:
+            s.close()
+    return found[0] if len(found) == 1 else None
+
+
 class _Port:
     def __init__(self, payload: Type[T], cfg: ServiceConfig, node_name: str):
         self.payload_type = payload
@@ -110,10 +172,12 @@ class _Port:
         self._events = _open_event_service(self._node, cfg)
         self._port = None
         self._event_port = None  # the notifier (publisher) or listener (subscriber)
+        self._listener_fd = None  # the listener's socket (subscriber)
 
     def close(self) -> None:
         """Releases the ports, the sample port and its event port (also done when the object
         is garbage collected). Idempotent."""
+        self._listener_fd = None  # closed with the listener
         if self._port is not None:
             self._port.delete()
             self._port = None
@@ -159,7 +223,9 @@ class LatestSubscriber(_Port, Generic[T]):
     def __init__(self, payload: Type[T], cfg: ServiceConfig, node_name: str):
         super().__init__(payload, cfg, node_name)
         self._port = self._service.subscriber_builder().create()
+        before = _fds()
         self._event_port = self._events.listener_builder().create()
+        self._listener_fd = _listener_socket(_fds() - before) if _ppoll() else None
         self.received = 0
         self.skipped = 0
         self.last_skipped = 0
@@ -175,11 +241,22 @@ class LatestSubscriber(_Port, Generic[T]):
 without end (in practice). A signal to the
         process (EINTR) returns False early; Python runs its handler right after (Ctrl-C
         still raises KeyboardInterrupt). The wait blocks in the kernel with the GIL released
-        (other threads run)."""
+        (other threads run).
+
+        As in Rust the wait is ``ppoll`` on the listener's socket with the timeout to the
+        nanosecond, then a non-blocking drain of the listener (``try_wait``): the listener's
+        own ``timed_wait`` sets ``SO_RCVTIMEO``, which Linux rounds up to whole scheduler
+        ticks (a 0.1 ms or 1 ms wait took 8 ms here, 5 ms 12 ms). The binding does not expose
+        the socket; it is found among the descriptors the listener's creation opened, and
+        if that fails ``timed_wait`` is used (``uses_ppoll`` says which)."""
         self._check_open()
         try:
             timeout_s = float(timeout_s)
             if not timeout_s > 0:  # (NaN too)
+                got = self._event_port.try_wait()
+            elif self._listener_fd is not None:
+                if not self._poll(min(timeout_s, _MAX_WAIT_S)):
+                    return False
                 got = self._event_port.try_wait()
             else:
                 # the binding aborts the process on a duration it cannot convert (inf)
@@ -190,6 +267,25 @@ without end (in practice). A signal to the
                 return False
             raise
         return len(got) > 0
+
+    @property
+    def uses_ppoll(self) -> bool:
+        """Whether ``wait_for_signal`` polls the listener's socket (else ``timed_wait``)."""
+        return self._listener_fd is not None
+
+    def _poll(self, timeout_s: float) -> bool:
+        """ppoll on the listener's socket: True when it is readable, False after the timeout
+        or on a signal (EINTR)."""
+        fds = _PollFd(self._listener_fd, _POLLIN, 0)
+        sec = int(timeout_s)
+        ts = _Timespec(sec, min(int((timeout_s - sec) * 1e9), 999_999_999))
+        rc = _libc_ppoll(ctypes.byref(fds), 1, ctypes.byref(ts), None)
+        if rc < 0:
+            err = ctypes.get_errno()
+            if err == errno.EINTR:
+                return False
+            raise OSError(err, f"ppoll on the listener's socket: {os.strerror(err)}")
+        return rc > 0
 
     def _take(self) -> Optional[T]:
         if self._port is None:
