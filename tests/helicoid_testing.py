@@ -173,10 +173,12 @@ class Node:
         self.log.close()
 
     def final_stats(self, log=None):
-        """(ticks, overruns) of the node's last line "stopped after N ticks: M overruns ..."."""
+        """(ticks, overruns) of the node's last line "stopped after N ticks: M overruns ..."
+        (with control.trigger input: "stopped after N ticks (K woken by input, trigger
+        input): M overruns ...")."""
         import re
 
-        m = re.findall(r"stopped after (\d+) ticks: (\d+) overruns", log if log is not None else self.log_text())
+        m = re.findall(r"stopped after (\d+) ticks(?: \([^)]*\))?: (\d+) overruns", log if log is not None else self.log_text())
         assert m, (log or self.log_text())[-2000:]
         return int(m[-1][0]), int(m[-1][1])
 
