@@ -2,8 +2,12 @@
 //! threads, in the manner of ros2_control: real-time setup (warn when refused), then
 //! read → update → write against absolute deadlines, overruns counted and skipped.
 //!
+//! The loop wakes on the input's iceoryx2 signal (`control.trigger: input`, the default) and
+//! answers at once, or at the latest 1.25 periods after its previous tick; or on a fixed grid
+//! of deadlines (`timer`). [`RtLoop::tick`] is one tick, whichever wakes it.
+//!
 //! Threads: `helicoid-rt` (the loop: no locks shared with other threads, no blocking
-//! calls; results leave through wait-free single-slot buffers), `helicoid-ros` (the
+//! calls but the bounded wait for its trigger; results leave through wait-free single-slot buffers), `helicoid-ros` (the
 //! ROS 2 publisher and parameter server, [`crate::ros`]), `helicoid-reload` (hot reload;
 //! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
@@ -310,6 +314,10 @@ impl LoopIo {
     }
 }
 
+/// In input mode, a tick an input woke is followed by a deadline one period and
+/// `1 / INPUT_GRACE_DIV` of a period later (then every period while no input comes).
+pub const INPUT_GRACE_DIV: u64 = 4;
+
 /// One tick of the trace: `[wake_ns, compute_ns, input_age_ns, flags]`. `wake_ns` is the
 /// lateness after the deadline of a deadline tick, or the time from the input's stamp to the
 /// loop running on a tick an input woke; `flags` has [`TRACE_INPUT_WOKE`] and
@@ -415,18 +423,19 @@ impl RtLoop {
     }
 
     /// Input mode: returns the first sample that arrives before the deadline (woken by its
-    /// publisher's signal: the listener's `recvfrom` with a timeout; the last `spin_us` before
-    /// the deadline polled), or none at the deadline. A signal whose sample was already taken
-    /// makes one empty look and another wait. A failing wait is counted and sleeps instead,
-    /// so it never spins. Real-time safe: no allocation, no lock shared with another thread.
-    fn wait_input(&mut self) -> Option<ContactState> {
+    /// publisher's signal: `ppoll` on the listener's socket; the last `spin_us` before the
+    /// deadline polled), or the newest one there at the deadline, and whether it came before
+    /// the deadline (a signalled sample, or one already waiting) rather than being found by
+    /// the deadline tick (a publisher that does not signal). A signal whose sample was already
+    /// taken makes one empty look and another wait. A failing wait is counted and sleeps
+    /// instead, so it never spins. Real-time safe: no allocation, no lock shared with another
+    /// thread.
+    fn wait_input(&mut self) -> (Option<ContactState>, bool) {
         loop {
-            if let Some(s) = self.latest() {
-                return Some(s);
-            }
+            let sample = self.latest();
             let now = rt::now_ns();
-            if now >= self.deadline {
-                return None;
+            if sample.is_some() || now >= self.deadline {
+                return (sample, sample.is_some() && now < self.deadline);
             }
             let wake_at = self.deadline.saturating_sub(self.spin_ns);
             if now + 1_000 < wake_at {
@@ -451,12 +460,11 @@ impl RtLoop {
     /// published like every other. Real-time safe: after the controller's warm-up it
     /// allocates nothing but what docs/reliability.md lists for iceoryx2's publish.
     pub fn tick(&mut self, stop: &AtomicBool) -> bool {
-        let sample = match self.p.trigger {
-            Trigger::Timer => self.wait_deadline(),
+        let (sample, input_woke) = match self.p.trigger {
+            Trigger::Timer => (self.wait_deadline(), false),
             Trigger::Input => self.wait_input(),
         };
         let woke = rt::now_ns();
-        let input_woke = self.p.trigger == Trigger::Input && sample.is_some();
         let late = if input_woke {
             sample.map_or(0, |s| woke.saturating_sub(s.stamp_ns))
         } else {
@@ -514,7 +522,7 @@ impl RtLoop {
                     late,
                     done - woke,
                     input_age,
-                    kind | input_woke as u64 * TRACE_INPUT_WOKE,
+                    kind | (input_woke as u64 * TRACE_INPUT_WOKE),
                 ]);
             }
         }
@@ -535,10 +543,13 @@ impl RtLoop {
         if last_tick {
             return false;
         }
-        // Next deadline: the timer's next period, or in input mode one period after this
-        // tick. Skip (and count) the periods a long tick overran.
+        // Next deadline: the timer's next period; in input mode one period after this tick,
+        // plus a quarter period after a tick an input woke, so that a publisher at the
+        // loop's rate with less jitter than that never races a deadline tick. Skip (and
+        // count) the periods a long tick overran.
         self.deadline = match self.p.trigger {
             Trigger::Timer => self.deadline + self.p.period_ns,
+            Trigger::Input if input_woke => woke + self.p.period_ns + self.p.period_ns / INPUT_GRACE_DIV,
             Trigger::Input => woke + self.p.period_ns,
         };
         let now = rt::now_ns();
