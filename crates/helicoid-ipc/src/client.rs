@@ -346,28 +346,8 @@ impl<T: Payload> LatestSubscriber<T> {
     /// (`tests/alloc_behaviour.rs`), no lock shared with another thread of this process
     /// (the port's own uncontended mutex); bounded by `timeout`. Real-time safe.
     pub fn wait_for_signal(&self, timeout: Duration) -> Result<bool, IpcError> {
-        if !timeout.is_zero() {
-            let mut fds = libc::pollfd {
-                fd: self.listener_fd,
-                events: libc::POLLIN,
-                revents: 0,
-            };
-            let ts = libc::timespec {
-                tv_sec: timeout.as_secs() as libc::time_t,
-                tv_nsec: timeout.subsec_nanos() as libc::c_long,
-            };
-            // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
-            let rc = unsafe { libc::ppoll(&mut fds, 1, &ts, std::ptr::null()) };
-            if rc < 0 {
-                let e = std::io::Error::last_os_error();
-                return match e.raw_os_error() {
-                    Some(libc::EINTR) => Ok(false),
-                    _ => Err(IpcError::Poll(e)),
-                };
-            }
-            if rc == 0 {
-                return Ok(false);
-            }
+        if !timeout.is_zero() && !crate::wait_readable(self.listener_fd, timeout).map_err(IpcError::Poll)? {
+            return Ok(false);
         }
         match self.listener.try_wait(|_| {}) {
             Ok(n) => Ok(n > 0),

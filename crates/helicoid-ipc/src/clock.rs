@@ -1,4 +1,4 @@
-//! The time base of the payload stamps.
+//! The time base of the payload stamps, and the one bounded wait on a descriptor.
 
 /// `CLOCK_MONOTONIC` in nanoseconds (the clock of `stamp_ns` fields; Python's
 /// `time.monotonic_ns()` reads the same clock on Linux). One `clock_gettime` call through the
@@ -17,4 +17,31 @@ pub fn monotonic_now_ns() -> u64 {
 /// Age of a stamp in nanoseconds relative to now (0 for stamps in the future).
 pub fn age_ns(stamp_ns: u64) -> u64 {
     monotonic_now_ns().saturating_sub(stamp_ns)
+}
+
+/// Sleeps until `fd` is readable or `timeout` has passed: `ppoll` with the timeout to the
+/// nanosecond (the thread's timer slack applies). `Ok(true)` when readable, `Ok(false)` on
+/// timeout or when a caught signal ends the wait (EINTR). The clients' signal wait and the
+/// node's wake-up of its ROS thread both wait through it. No allocation; real-time safe (it
+/// blocks, bounded by `timeout`).
+pub fn wait_readable(fd: std::os::fd::RawFd, timeout: core::time::Duration) -> std::io::Result<bool> {
+    let mut fds = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs() as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
+    let rc = unsafe { libc::ppoll(&mut fds, 1, &ts, std::ptr::null()) };
+    if rc < 0 {
+        let e = std::io::Error::last_os_error();
+        return match e.raw_os_error() {
+            Some(libc::EINTR) => Ok(false),
+            _ => Err(e),
+        };
+    }
+    Ok(rc > 0)
 }

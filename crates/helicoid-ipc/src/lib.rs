@@ -127,7 +127,7 @@ pub use client::{
     ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher, ForceSetpointsSubscriber, IpcError,
     IpcService, LatestSubscriber, Payload, ReceiveStats, SamplePublisher,
 };
-pub use clock::{age_ns, monotonic_now_ns};
+pub use clock::{age_ns, monotonic_now_ns, wait_readable};
 pub use config::{remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE};
 /// The status codes of [`ForceSetpoints::status`]: helicoid's one status type.
 pub use helicoid::Status;

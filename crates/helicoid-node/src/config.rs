@@ -746,6 +746,24 @@ mod tests {
     }
 
     #[test]
+    fn the_trigger_is_input_unless_set_to_timer() {
+        assert_eq!(
+            NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap().control.trigger,
+            Trigger::Input
+        );
+        let cfg = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[set("control.trigger=timer")]).unwrap();
+        assert_eq!(cfg.control.trigger, Trigger::Timer);
+        assert_eq!(cfg.control.trigger.as_str(), "timer");
+        let e = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[set("control.trigger=sometimes")])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("--set control.trigger: unknown variant `sometimes`, expected `input` or `timer`"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn bad_overrides_name_their_key() {
         let err = |o: &[Override]| NodeConfig::from_yaml_with(DEFAULT_CONFIG, o).unwrap_err().to_string();
         let e = err(&[set("control.rate_hz=250"), set("legs.defaults.muu=0.3")]);

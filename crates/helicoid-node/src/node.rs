@@ -332,12 +332,13 @@ pub const INPUT_GRACE_DIV: u64 = 4;
 
 /// One tick of the trace: `[wake_ns, compute_ns, input_age_ns, flags]`. `wake_ns` is the
 /// lateness after the deadline of a deadline tick, or the time from the input's stamp to the
-/// loop running on a tick an input woke; `flags` has [`TRACE_INPUT_WOKE`] and
+/// loop running on a tick a sample woke; `flags` has [`TRACE_INPUT_WOKE`] and
 /// [`TRACE_FAST_PATH`] / [`TRACE_SOLVED`].
 pub type TraceRow = [u64; 4];
 /// Per-tick samples for the latency benchmark.
 pub type Trace = Vec<TraceRow>;
-/// Trace flag: an input's signal woke this tick (otherwise its deadline did).
+/// Trace flag: a sample came before this tick's deadline and woke it (input mode: its signal,
+/// or it was already waiting); otherwise the deadline did.
 pub const TRACE_INPUT_WOKE: u64 = 1;
 /// Trace flag: the tick allocated a new sample on the fast path (no solver).
 pub const TRACE_FAST_PATH: u64 = 2;
@@ -383,6 +384,7 @@ impl RtLoop {
         let trace = p
             .duration_ns
             .filter(|_| p.trace)
+            // Input mode ticks faster than the rate when samples come faster: room for 4×.
             .map(|d| Vec::with_capacity((d / p.period_ns) as usize * 4 + 16));
         let start = rt::now_ns();
         RtLoop {

@@ -50,18 +50,7 @@ impl Wake {
     /// Sleeps until a [`notify`](Self::notify) or `timeout`; returns whether one came, and
     /// consumes every pending one. Not for the loop: it blocks.
     pub fn wait(&self, timeout: Duration) -> bool {
-        let mut fds = libc::pollfd {
-            fd: self.fd.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        let ts = libc::timespec {
-            tv_sec: timeout.as_secs() as libc::time_t,
-            tv_nsec: timeout.subsec_nanos() as libc::c_long,
-        };
-        // SAFETY: one valid pollfd and timespec, no signal mask change.
-        let rc = unsafe { libc::ppoll(&mut fds, 1, &ts, std::ptr::null()) };
-        if rc <= 0 {
+        if !helicoid_ipc::wait_readable(self.fd.as_raw_fd(), timeout).unwrap_or(false) {
             return false;
         }
         let mut count: u64 = 0;

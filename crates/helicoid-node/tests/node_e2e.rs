@@ -580,7 +580,7 @@ fn input_mode_answers_each_signalled_sample_and_a_silent_publisher_at_the_deadli
     // Every signalled sample woke a tick (a few may have been taken by a deadline tick that
     // ran just before its signal); the silent publisher's never did.
     assert!(
-        woken >= N * 9 / 10 && woken <= N,
+        (N * 9 / 10..=N).contains(&woken),
         "{woken} ticks woken by input for {N} signalled samples"
     );
     // And between samples the loop ticked on its own: the output never paused.

@@ -87,8 +87,14 @@ impl RosOutput {
                 };
                 let _ = ready_tx.send(Ok(()));
                 drop(ready_tx);
-                let mut publisher =
-                    PublisherThread::new(&cfg, &legs, s, results, stats, log_queue, counters, thread_wake);
+                let inbox = Inbox {
+                    results,
+                    stats,
+                    wake: thread_wake,
+                    log_queue,
+                    counters,
+                };
+                let mut publisher = PublisherThread::new(&cfg, &legs, s, inbox);
                 publisher.run(&stop);
                 publisher.shut_down();
             })
@@ -187,19 +193,27 @@ struct PublisherThread {
     warned_names: bool,
 }
 
+/// What reaches the publisher thread from the other threads: the loop's two slots and its
+/// wake-up, and the `/rosout` queue with its counters.
+struct Inbox {
+    results: Output<TickResult>,
+    stats: Output<StatsSnapshot>,
+    wake: Wake,
+    log_queue: mpsc::Receiver<LogRecord>,
+    counters: Arc<Counters>,
+}
+
 impl PublisherThread {
     /// Builds the messages and the schedule, starting now. Not real-time: allocates the
     /// reused `FootForces` once.
-    fn new(
-        cfg: &RosConfig,
-        legs: &[String],
-        s: Setup,
-        results: Output<TickResult>,
-        stats: Output<StatsSnapshot>,
-        log_queue: mpsc::Receiver<LogRecord>,
-        counters: Arc<Counters>,
-        wake: Wake,
-    ) -> Self {
+    fn new(cfg: &RosConfig, legs: &[String], s: Setup, inbox: Inbox) -> Self {
+        let Inbox {
+            results,
+            stats,
+            wake,
+            log_queue,
+            counters,
+        } = inbox;
         let start = Instant::now();
         let diagnostics = DiagnosticsBuilder::new(
             &s.fq_name,
