@@ -238,8 +238,7 @@ class LatestSubscriber(_Port, Generic[T]):
         caller that drains with :meth:`latest` and waits only when it got nothing never misses
         a sample (a signal whose sample an earlier ``latest`` already took makes one wake-up
         that finds nothing); ``timeout_s`` <= 0 only looks (``try_wait``); ``math.inf`` waits
-without end (in practice). A signal to the
-        process (EINTR) returns False early; Python runs its handler right after (Ctrl-C
+        without end (in practice). A signal to the process (EINTR) returns False early; Python runs its handler right after (Ctrl-C
         still raises KeyboardInterrupt). The wait blocks in the kernel with the GIL released
         (other threads run).
 

@@ -319,6 +319,7 @@ impl Controller {
         out.residual = report.residual;
         out.iterations = report.iterations;
         out.exact = report.stage == helicoid_qp::Stage::Exact;
+        out.fallback = report.fallback;
         out.solve_time_us = report.solve_time_us;
         out.screw = a.field.screw;
         self.stamp(out, now_ns, wall_ns);

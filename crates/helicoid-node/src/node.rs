@@ -438,29 +438,31 @@ impl RtLoop {
 
     /// Input mode: returns the first sample that arrives before the deadline (woken by its
     /// publisher's signal: `ppoll` on the listener's socket; the last `spin_us` before the
-    /// deadline polled), or the newest one there at the deadline, and whether it came before
-    /// the deadline (a signalled sample, or one already waiting) rather than being found by
+    /// deadline polled), or the newest one there at the deadline, and whether it woke the tick
+    /// (it came on its signal, or was there before the deadline) rather than being found by
     /// the deadline tick (a publisher that does not signal). A signal whose sample was already
     /// taken makes one empty look and another wait. A failing wait is counted and sleeps
     /// instead, so it never spins. Real-time safe: no allocation, no lock shared with another
     /// thread.
     fn wait_input(&mut self) -> (Option<ContactState>, bool) {
+        // Whether the last wait ended by a signal: a sample found after it came on its
+        // signal, even when the wake-up itself ran past the deadline.
+        let mut signalled = false;
         loop {
             let sample = self.latest();
             let now = rt::now_ns();
             if sample.is_some() || now >= self.deadline {
-                return (sample, sample.is_some() && now < self.deadline);
+                return (sample, sample.is_some() && (signalled || now < self.deadline));
             }
             let wake_at = self.deadline.saturating_sub(self.spin_ns);
             if now + 1_000 < wake_at {
-                if self
-                    .io
-                    .sub
-                    .wait_for_signal(Duration::from_nanos(wake_at - now))
-                    .is_err()
-                {
-                    self.ipc_errors += 1;
-                    rt::sleep_until_ns(wake_at);
+                match self.io.sub.wait_for_signal(Duration::from_nanos(wake_at - now)) {
+                    Ok(s) => signalled = s,
+                    Err(_) => {
+                        self.ipc_errors += 1;
+                        signalled = false;
+                        rt::sleep_until_ns(wake_at);
+                    }
                 }
             } else {
                 std::hint::spin_loop();
@@ -517,6 +519,9 @@ impl RtLoop {
         let snap = &mut self.snap;
         snap.status_counts[r.status as usize] += 1;
         snap.exact_answers += r.exact as u64;
+        if let (true, Some(f)) = (self.ctrl.answered(), r.fallback) {
+            snap.fallback_answers[crate::result::fallback_index(f)] += 1;
+        }
         snap.input_ticks += input_woke as u64;
         self.wake.record(late);
         self.compute.record(done - woke);

@@ -69,6 +69,9 @@ pub struct TickResult {
     pub iterations: u32,
     /// `true` when the exact path (not Clarabel) found the solved forces.
     pub exact: bool,
+    /// Which fallback answered, when the solve ran out of budget or failed (statuses
+    /// `timeout`, `solver_failed`): the solver's last iterate, the warm or the cold fallback.
+    pub fallback: Option<helicoid_qp::Fallback>,
     /// Allocation wall time, µs.
     pub solve_time_us: f64,
     /// The screw axis of the equilibrating field.
@@ -98,9 +101,26 @@ impl Default for TickResult {
             residual: Wrench::zero(),
             iterations: 0,
             exact: false,
+            fallback: None,
             solve_time_us: 0.0,
             screw: Screw::Zero,
         }
+    }
+}
+
+/// The fallbacks in the order of [`StatsSnapshot::fallback_answers`].
+pub const FALLBACKS: [helicoid_qp::Fallback; 3] = [
+    helicoid_qp::Fallback::Iterate,
+    helicoid_qp::Fallback::Warm,
+    helicoid_qp::Fallback::Cold,
+];
+
+/// The index of `f` in [`FALLBACKS`]. Real-time safe.
+pub fn fallback_index(f: helicoid_qp::Fallback) -> usize {
+    match f {
+        helicoid_qp::Fallback::Iterate => 0,
+        helicoid_qp::Fallback::Warm => 1,
+        helicoid_qp::Fallback::Cold => 2,
     }
 }
 
@@ -142,6 +162,9 @@ pub struct StatsSnapshot {
     pub exact_answers: u64,
     /// What wakes the loop (`control.trigger`).
     pub trigger: crate::config::Trigger,
+    /// Allocations a fallback answered, by kind: the solver's last iterate, warm, cold
+    /// (indexed like [`FALLBACKS`]).
+    pub fallback_answers: [u64; 3],
     /// Ticks an input's signal woke (input mode); the rest ran at their deadline.
     pub input_ticks: u64,
 }

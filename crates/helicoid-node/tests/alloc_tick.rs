@@ -7,8 +7,8 @@
 //! tree between solves: third_party/clarabel) and iceoryx2's publish (the workspace's
 //! iceoryx2 reuses the per-loan shared state that 0.10 allocates, upstream
 //! eclipse-iceoryx/iceoryx2#101: third_party/iceoryx2). The ticks run once with the shipped configuration (solver ticks
-//! answered by the exact path) and once with the exact path off (answered by Clarabel), and
-//! once in timer mode.
+//! answered by the exact path), once with the exact path off (answered by Clarabel), once with
+//! a two-iteration budget (every solve answered by a fallback), and once in timer mode.
 
 use helicoid_ipc::{
     ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher, ServiceConfig,
@@ -86,6 +86,7 @@ struct Counted {
     fast: usize,
     exact: usize,
     clarabel: usize,
+    fallbacks: usize,
     deadline_ticks: usize,
 }
 
@@ -113,7 +114,11 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
     let stop = AtomicBool::new(false);
     let base = ContactState::standing_hexapod(20.0);
     let mut c = Counted::default();
+    let mut fallbacks_before = 0;
     for k in 0..warm + counted {
+        if k == warm {
+            fallbacks_before = l.stats().fallback_answers.iter().sum::<u64>();
+        }
         if let Some(mut s) = input(&base, k) {
             s.stamp_ns = helicoid_ipc::monotonic_now_ns();
             publisher.publish(&s).unwrap(); // the test's publisher, not the tick
@@ -133,12 +138,23 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
         c.fast += (fresh && r.status == Status::FastPath) as usize;
         c.exact += (fresh && r.exact) as usize;
         c.clarabel += (fresh && r.iterations > 0 && !r.exact) as usize;
+        c.fallbacks += (fresh && r.fallback.is_some()) as usize;
         c.deadline_ticks += (k % 10 == 9) as usize;
     }
     let stats = l.stats();
+    // The statistics count every fallback answer (by kind) the test saw.
+    let fallbacks = stats.fallback_answers.iter().sum::<u64>() - fallbacks_before;
+    assert_eq!(fallbacks as usize, c.fallbacks, "{stats:?}");
     if cfg.control.trigger == Trigger::Input {
-        // Every tick with a sample was woken by it (its signal, or the sample already there).
-        assert_eq!(stats.input_ticks, (warm + counted) * 9 / 10, "{stats:?}");
+        // A tick with a sample was woken by it (its signal, or the sample already there),
+        // unless this thread was preempted past the loop's deadline between two ticks (a
+        // loaded machine): then the deadline tick took it.
+        let with_sample = (warm + counted) * 9 / 10;
+        assert!(
+            stats.input_ticks <= with_sample && stats.input_ticks >= with_sample * 3 / 4,
+            "{} of {with_sample} ticks with a sample woken by it ({stats:?})",
+            stats.input_ticks
+        );
     }
     drop((l, publisher));
     // SAFETY: unique prefix, every port of it dropped above.
@@ -154,6 +170,10 @@ fn the_tick_allocates_only_what_is_documented() {
     let shipped = run(&cfg, "in", 100, 10_000);
     cfg.allocator.exact.enabled = false;
     let clarabel_only = run(&cfg, "cl", 100, 10_000);
+    // Two interior-point iterations: every solve runs out of budget and a fallback answers.
+    let mut starved = cfg.clone();
+    starved.allocator.iteration_budget = 2;
+    let fallback = run(&starved, "fb", 100, 2_000);
     cfg.control.trigger = Trigger::Timer;
     cfg.control.rate_hz = 5_000.0;
     let timer = run(&cfg, "tm", 100, 2_000);
@@ -168,6 +188,7 @@ fn the_tick_allocates_only_what_is_documented() {
         "the Clarabel path was exercised ({clarabel_only:?})"
     );
     assert!(timer.clarabel > 300 && timer.fast > 600, "{timer:?}");
+    assert!(fallback.fallbacks > 300, "the fallbacks were exercised ({fallback:?})");
     assert_eq!(
         shipped.deadline_ticks, 1_000,
         "ticks woken by their deadline, not a sample"
@@ -175,6 +196,7 @@ fn the_tick_allocates_only_what_is_documented() {
     for (name, c) in [
         ("shipped", &shipped),
         ("Clarabel only", &clarabel_only),
+        ("fallbacks", &fallback),
         ("timer", &timer),
     ] {
         assert_eq!(

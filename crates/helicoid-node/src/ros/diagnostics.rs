@@ -20,6 +20,13 @@ fn warn_status(s: Status) -> bool {
     )
 }
 
+/// The diagnostics keys of [`StatsSnapshot::fallback_answers`], in [`crate::result::FALLBACKS`] order.
+const FALLBACK_LABELS: [&str; 3] = [
+    "answered by the solver's last iterate",
+    "answered by the warm fallback",
+    "answered by the cold fallback",
+];
+
 fn kv(key: &str, value: impl ToString) -> KeyValue {
     KeyValue {
         key: key.to_string(),
@@ -169,6 +176,10 @@ impl DiagnosticsBuilder {
             .map(|s| kv(s.as_str(), stats.status_counts[*s as usize]))
             .collect();
         values.push(kv("solved by the exact path", stats.exact_answers));
+        for (label, n) in FALLBACK_LABELS.iter().zip(stats.fallback_answers) {
+            values.push(kv(label, n));
+        }
+        values.push(kv("last fallback", latest.fallback.map_or("none", |f| f.as_str())));
         values.push(kv("last status", latest.status.as_str()));
         values.push(kv("last iterations", latest.iterations));
         values.push(kv("last solve time (µs)", fmt_f(latest.solve_time_us)));

@@ -635,6 +635,10 @@ fn diagnostics_levels_and_keys() {
     let al = &a.status[1];
     assert_eq!(al.level, DiagnosticStatus::OK);
     assert_eq!(value(al, "fast_path"), "1000");
+    assert_eq!(value(al, "answered by the warm fallback"), "0");
+    assert_eq!(value(al, "last fallback"), "none");
+    value(al, "answered by the solver's last iterate");
+    value(al, "answered by the cold fallback");
     for s in Status::ALL {
         value(al, s.as_str());
     }
