@@ -81,7 +81,7 @@ type Seen = (u64, bool);
 
 /// Answers made by a solver (not the fast path, not a repeat).
 fn solver_status(code: u32) -> bool {
-    Status::from_code(code).is_some_and(|s| s != Status::FastPath && Status::ALLOCATION.contains(&s))
+    Status::from_code(code).is_some_and(|s| s != Status::FastPath && s.is_allocation())
 }
 
 /// What one mode measured.

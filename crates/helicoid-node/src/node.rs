@@ -474,7 +474,7 @@ impl RtLoop {
     /// then read → update → write, record the statistics, and set the next deadline. Returns
     /// `false` after the last tick (`stop` set, or the duration over), whose result is
     /// published like every other. Real-time safe: after the controller's warm-up it
-    /// allocates nothing but what docs/reliability.md lists for iceoryx2's publish.
+    /// allocates nothing (`tests/alloc_tick.rs`; docs/reliability.md).
     pub fn tick(&mut self, stop: &AtomicBool) -> bool {
         let (sample, input_woke) = match self.p.trigger {
             Trigger::Timer => (self.wait_deadline(), false),
@@ -520,7 +520,7 @@ impl RtLoop {
         snap.status_counts[r.status as usize] += 1;
         snap.exact_answers += r.exact as u64;
         if let (true, Some(f)) = (self.ctrl.answered(), r.fallback) {
-            snap.fallback_answers[crate::result::fallback_index(f)] += 1;
+            snap.fallback_answers[f.index()] += 1;
         }
         snap.input_ticks += input_woke as u64;
         self.wake.record(late);

@@ -108,22 +108,6 @@ impl Default for TickResult {
     }
 }
 
-/// The fallbacks in the order of [`StatsSnapshot::fallback_answers`].
-pub const FALLBACKS: [helicoid_qp::Fallback; 3] = [
-    helicoid_qp::Fallback::Iterate,
-    helicoid_qp::Fallback::Warm,
-    helicoid_qp::Fallback::Cold,
-];
-
-/// The index of `f` in [`FALLBACKS`]. Real-time safe.
-pub fn fallback_index(f: helicoid_qp::Fallback) -> usize {
-    match f {
-        helicoid_qp::Fallback::Iterate => 0,
-        helicoid_qp::Fallback::Warm => 1,
-        helicoid_qp::Fallback::Cold => 2,
-    }
-}
-
 /// Loop statistics published on `/diagnostics`: a snapshot the real-time thread
 /// writes every few hundred ticks. Percentiles in µs. Serialised as one JSON object
 /// with these field names by `helicoid run --summary FILE`.
@@ -163,7 +147,7 @@ pub struct StatsSnapshot {
     /// What wakes the loop (`control.trigger`).
     pub trigger: crate::config::Trigger,
     /// Allocations a fallback answered, by kind: the solver's last iterate, warm, cold
-    /// (indexed like [`FALLBACKS`]).
+    /// (indexed by [`helicoid_qp::Fallback::index`]).
     pub fallback_answers: [u64; 3],
     /// Ticks an input's signal woke (input mode); the rest ran at their deadline.
     pub input_ticks: u64,

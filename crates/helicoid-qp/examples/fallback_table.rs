@@ -95,11 +95,7 @@ fn main() {
                 continue;
             }
             timeouts += 1;
-            chosen[match r.fallback {
-                Some(Fallback::Iterate) => 0,
-                Some(Fallback::Warm) => 1,
-                _ => 2,
-            }] += 1;
+            chosen[r.fallback.unwrap_or(Fallback::Cold).index()] += 1;
             let op = EquilibratingOperator::new(&case.set);
             let mut f_eq = [Vector3::zeros(); CAP];
             op.field(&w, &mut f_eq).unwrap();

@@ -26,6 +26,8 @@
 //! let weights = helicoid_qp::WrenchPriorities::default().weights();
 //! let (f, kind) = fallback::choose(&set, &op, &w, &f_eq, &none, &weights);
 //! assert_eq!(kind, Fallback::Cold);
+//! assert_eq!(Fallback::ALL[kind.index()], kind);
+//! assert!(Fallback::ALL.iter().enumerate().all(|(i, f)| f.index() == i));
 //! assert_eq!(f, fallback::cold(&set, &f_eq));
 //! assert!(set.iter().zip(&f).all(|(c, f)| helicoid_qp::cone::violation(c, f) <= 1e-12));
 //! # Ok::<(), helicoid::InputError>(())
@@ -52,6 +54,14 @@ pub enum Fallback {
 }
 
 impl Fallback {
+    /// Every fallback, in the order of [`Fallback::index`].
+    pub const ALL: [Fallback; 3] = [Fallback::Iterate, Fallback::Warm, Fallback::Cold];
+
+    /// The position in [`Fallback::ALL`], for counters kept by kind.
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
     /// Stable snake_case name: "iterate", "warm" or "cold".
     pub const fn as_str(self) -> &'static str {
         match self {

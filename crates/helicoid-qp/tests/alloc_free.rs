@@ -129,11 +129,7 @@ fn no_path_allocates_after_warm_up() {
             // One Clarabel solve ran (the primary stage, cut at two iterations).
             assert_eq!(made, 0, "a timeout tick made {made} allocations: {r:?}");
             primary_only += 1;
-            kinds[match r.fallback {
-                Some(Fallback::Iterate) => 0,
-                Some(Fallback::Warm) => 1,
-                _ => 2,
-            }] += 1;
+            kinds[r.fallback.unwrap_or(Fallback::Cold).index()] += 1;
         }
     }
     COUNTED.with(|c| c.set(false));

@@ -20,7 +20,7 @@ fn warn_status(s: Status) -> bool {
     )
 }
 
-/// The diagnostics keys of [`StatsSnapshot::fallback_answers`], in [`crate::result::FALLBACKS`] order.
+/// The diagnostics keys of [`StatsSnapshot::fallback_answers`], in [`helicoid_qp::Fallback::ALL`] order.
 const FALLBACK_LABELS: [&str; 3] = [
     "answered by the solver's last iterate",
     "answered by the warm fallback",
