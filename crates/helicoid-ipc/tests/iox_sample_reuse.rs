@@ -6,7 +6,7 @@
 //!   sees the payload its sample was written with, in send order;
 //! * every loan is returned when its sample is sent or dropped unsent (with
 //!   `max_loaned_samples(2)`, thousands of publishes never hit `ExceedsMaxLoans`);
-//! * a publisher shared by threads (`ipc_threadsafe`) delivers every sample intact.
+//! * a publisher shared by threads (`ipc_threadsafe`) delivers every sample intact, in order.
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -65,12 +65,16 @@ impl<S: Service> Domain<S> {
             .publish_subscribe::<Payload>()
             .subscriber_max_buffer_size(64)
             .history_size(0)
+            // No overwriting: a publisher waits for room in a full subscriber queue, so no
+            // sample is lost however the receiving thread is scheduled.
+            .enable_safe_overflow(false)
             .open_or_create()
             .unwrap();
         let subscriber = service.subscriber_builder().buffer_size(64).create().unwrap();
         let publisher = service
             .publisher_builder()
             .max_loaned_samples(max_loans)
+            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
             .create()
             .unwrap();
         (publisher, subscriber)
@@ -169,9 +173,10 @@ fn shared_publisher_across_threads() {
         while std::time::Instant::now() < deadline {
             for v in drain(&subscriber) {
                 let (t, i) = ((v >> 32) as usize, v & 0xffff_ffff);
-                // Per thread, samples arrive in send order (some may be overwritten in the
-                // subscriber's queue, none repeats or goes back).
-                assert!(last[t].is_none_or(|l| i > l), "thread {t}: {i} after {:?}", last[t]);
+                // Per thread, every sample arrives, in send order (the queue does not
+                // overwrite: a full one holds the publisher back).
+                let expected = last[t].map_or(0, |l| l + 1);
+                assert_eq!(i, expected, "thread {t}: sample {i} after {:?}", last[t]);
                 last[t] = Some(i);
                 received += 1;
             }
@@ -182,4 +187,5 @@ fn shared_publisher_across_threads() {
         }
     });
     assert_eq!(last, [Some(PER_THREAD - 1); 2], "received {received} samples");
+    assert_eq!(received, 2 * PER_THREAD);
 }
