@@ -1140,7 +1140,12 @@ def test_parameter_flood_while_the_loop_runs(tmp_path):
     # invalid ones came after it.
     assert final == done["last_valid"] != 0.6, (final, done)
     assert tail and all(abs(effective_mu(m) - final) < 1e-9 for m in tail), final
-    assert len(inside) >= 0.9 * window["ticks"], (len(inside), window)
+    # /foot_forces keeps flowing: >= 80 % of the nominal 1 kHz (under the flood the ROS
+    # thread answers a request per ms and publishes the newest tick's answer, skipping older
+    # ones: 91 % once in CI; in input mode the ticks themselves can exceed 1 kHz), and what
+    # the ROS thread publishes arrives.
+    assert len(inside) >= 0.8 * 1000 * window["seconds"], (len(inside), window)
+    assert len(inside) >= 0.98 * window["published"], (len(inside), window)
     assert "panicked" not in log
     assert max(g) < 0.050, f"/foot_forces gap of {max(g) * 1e3:.1f} ms during the flood (before it: {max(g_base) * 1e3:.1f} ms)"
     # ... and answered.
@@ -1230,13 +1235,18 @@ def summary(rows):
 def check_seconds(rows, what):
     """Every second, the healthy subscriber receives >= 90 % of what the ROS thread handed
     to DDS in it (delivery, whatever the machine did to the loop); in the seconds the
-    machine left the bare loop alone, >= 90 % of the ticks; and such seconds exist."""
+    machine left the bare loop alone, >= 90 % of the ticks; and such seconds exist. One
+    second may fall to 50 %: the writer keeps only the newest sample (keep last 1), so what
+    a descheduled subscriber process drops from its socket cannot be repaired (seen once in
+    CI: 82 % in one second). The failure this guards against, the writer's ack window
+    filling, fails every second after the first 8.2 s."""
     low_delivery = [r for r in rows if r[1] < 0.9 * r[5] * max(r[0], 1)]
-    assert not low_delivery, f"{what}: below 90 % of the published messages delivered in {len(low_delivery)} second(s): {low_delivery}"
+    lost_delivery = [r for r in rows if r[1] < 0.5 * r[5] * max(r[0], 1)]
+    assert len(low_delivery) <= 1 and not lost_delivery, f"{what}: below 90 % of the published messages delivered in {len(low_delivery)} second(s) (one allowed, none below 50 %): {low_delivery}"
     q = quiet(rows)
     assert len(q) >= min(5, len(rows) // 2), f"{what}: the machine disturbed {len(rows) - len(q)} of {len(rows)} seconds (bare loop overruns); no conclusion"
     low = [r for r in q if r[2] < 0.9]
-    assert not low, f"{what}: the healthy subscriber got below 90 % of the ticks in {len(low)} quiet second(s): {low}"
+    assert len(low) <= 1 and all(r[2] >= 0.5 for r in q), f"{what}: the healthy subscriber got below 90 % of the ticks in {len(low)} quiet second(s) (one allowed, none below 50 %): {low}"
 
 
 def test_reliable_foot_forces_with_a_stopped_subscriber(tmp_path):
@@ -1245,8 +1255,8 @@ def test_reliable_foot_forces_with_a_stopped_subscriber(tmp_path):
     1 kHz (after which every publication failed for every subscriber), and shorter than the
     20 s lease of the stopped one's Fast DDS participant (a longer stop is a known
     limitation: see third_party/rustdds/PATCHES.md). Checked: the healthy one receives
-    >= 90 % every second, the loop keeps its rate, no publish errors, the node's RSS
-    bounded; the stopped one receives again after SIGCONT."""
+    >= 90 % every second but at most one (>= 50 % in that one), the loop keeps its rate, no
+    publish errors, the node's RSS bounded; the stopped one receives again after SIGCONT."""
     domain, stop_s = 179, 15.0
     bare = start_bare(tmp_path)
     node = Node(tmp_path, "stall", domain, extra=RT)

@@ -268,6 +268,7 @@ impl ContactDefaults {
             normal_min: normal_min.unwrap_or(self.normal_min),
             normal_max: normal_max.unwrap_or(self.normal_max),
             in_contact,
+            leg: None,
         }
         .validated(index)
     }

@@ -31,6 +31,7 @@ fn contact(i: usize, f: &Foot) -> Result<Contact, InputError> {
         normal_min,
         normal_max,
         in_contact: f.stance,
+        leg: None,
     }
     .validated(i)
 }

@@ -151,6 +151,7 @@ fn an_extreme_demand_on_a_nearly_frictionless_foot_stays_inside_the_cone() {
         normal_min: 1.1391278118307234e-302,
         normal_max: 0.1484375,
         in_contact: true,
+        leg: None,
     };
     let mut set: ContactSet<CAP> = ContactSet::new();
     assert!(matches!(

@@ -21,7 +21,7 @@
 //! ```
 
 use core::fmt;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// Default compile-time capacity of a [`ContactSet`]: eight contacts.
 pub const DEFAULT_CAPACITY: usize = 8;
@@ -46,6 +46,11 @@ pub const FRICTION_SAFETY_MIN: f64 = 1.0e-2;
 pub const NORMAL_MIN_NORM: f64 = 1.0e-6;
 /// Longest contact name, bytes of UTF-8.
 pub const NAME_CAPACITY: usize = 23;
+/// Largest accepted |entry| of a leg Jacobian, m (an entry is a lever arm: joint torque
+/// per unit foot force). Real legs stay below a few metres; beyond this it is corrupt.
+pub const JACOBIAN_LIMIT: f64 = 100.0;
+/// Largest accepted joint-torque limit, N·m.
+pub const JOINT_TORQUE_LIMIT: f64 = 1.0e6;
 
 /// The quantity an [`InputError`] is about. `Display` gives the configuration key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -70,6 +75,10 @@ pub enum Quantity {
     Name,
     /// A force vector handed to [`crate::EquilibratingOperator::decompose`].
     Forces,
+    /// A leg Jacobian (foot velocity per joint velocity), m.
+    Jacobian,
+    /// Per-joint torque limit τ_max, N·m.
+    JointTorqueMax,
 }
 
 impl Quantity {
@@ -86,6 +95,8 @@ impl Quantity {
             Quantity::Torque => "torque",
             Quantity::Name => "name",
             Quantity::Forces => "forces",
+            Quantity::Jacobian => "jacobian",
+            Quantity::JointTorqueMax => "torque_max",
         }
     }
 }
@@ -285,6 +296,77 @@ pub struct Contact {
     pub normal_max: f64,
     /// Stance flag: `true` while the foot is on the ground and may carry load.
     pub in_contact: bool,
+    /// The leg behind the foot, when its joint-torque limits are to be kept: the
+    /// allocation then keeps |τ_k| ≤ τ_max,k for τ = −Jᵀ F. `None`: no torque limit.
+    pub leg: Option<Leg>,
+}
+
+/// A leg's Jacobian and motor limits. The joint torques that hold a ground reaction F at
+/// the foot are τ = −Jᵀ F; the allocation keeps each |τ_k| ≤ τ_max,k, which is two linear
+/// inequalities per joint on F.
+///
+/// ```
+/// use helicoid::Leg;
+/// use nalgebra::{Matrix3, Vector3};
+///
+/// let leg = Leg::new(Matrix3::identity() * 0.1, Vector3::repeat(5.0));
+/// let f = Vector3::new(0.0, 0.0, 30.0);
+/// assert_eq!(leg.joint_torques(&f), Vector3::new(0.0, 0.0, -3.0));
+/// assert!((leg.torque_utilization(&f) - 0.6).abs() < 1e-12);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Leg {
+    /// J, body frame: foot velocity = J q̇ (rows x, y, z; one column per joint), m; each
+    /// |entry| ≤ [`JACOBIAN_LIMIT`]. A singular J (a straight leg) is valid.
+    pub jacobian: Matrix3<f64>,
+    /// Torque limit of each joint τ_max,k, N·m, in (0, [`JOINT_TORQUE_LIMIT`]].
+    pub torque_max: Vector3<f64>,
+}
+
+impl Leg {
+    /// A leg from its Jacobian and its joints' torque limits (unchecked: a contact's
+    /// validation checks it).
+    pub const fn new(jacobian: Matrix3<f64>, torque_max: Vector3<f64>) -> Leg {
+        Leg { jacobian, torque_max }
+    }
+
+    /// The joint torques τ = −Jᵀ F that hold the ground reaction `force`, N·m.
+    /// Real-time safe.
+    #[inline]
+    pub fn joint_torques(&self, force: &Vector3<f64>) -> Vector3<f64> {
+        -(self.jacobian.tr_mul(force))
+    }
+
+    /// max_k |τ_k| / τ_max,k for the torques that hold `force`: 1 at a limit. Real-time
+    /// safe.
+    #[inline]
+    pub fn torque_utilization(&self, force: &Vector3<f64>) -> f64 {
+        self.joint_torques(force).abs().component_div(&self.torque_max).max()
+    }
+
+    /// Checks the Jacobian and the limits. `site` only labels the error.
+    pub fn validate(&self, site: Site) -> Result<(), InputError> {
+        if !self.jacobian.iter().all(|x| x.is_finite()) {
+            return Err(InputError::NonFinite {
+                site,
+                field: Quantity::Jacobian,
+            });
+        }
+        let value = self.jacobian.amax();
+        if value > JACOBIAN_LIMIT {
+            return Err(InputError::OutOfRange {
+                site,
+                field: Quantity::Jacobian,
+                value,
+                min: -JACOBIAN_LIMIT,
+                max: JACOBIAN_LIMIT,
+            });
+        }
+        for &t in self.torque_max.iter() {
+            check_positive(site, Quantity::JointTorqueMax, t, 0.0, JOINT_TORQUE_LIMIT)?;
+        }
+        Ok(())
+    }
 }
 
 impl Contact {
@@ -303,6 +385,7 @@ impl Contact {
             normal_min: 0.0,
             normal_max: 1.0e4,
             in_contact: true,
+            leg: None,
         })
     }
 
@@ -334,6 +417,9 @@ impl Contact {
                 min: self.normal_min,
                 max: self.normal_max,
             });
+        }
+        if let Some(leg) = &self.leg {
+            leg.validate(site)?;
         }
         Ok(self)
     }
@@ -432,6 +518,7 @@ const EMPTY_CONTACT: Contact = Contact {
     normal_min: 0.0,
     normal_max: 0.0,
     in_contact: false,
+    leg: None,
 };
 
 impl<const N: usize> ContactSet<N> {
@@ -527,6 +614,39 @@ impl<const N: usize> ContactSet<N> {
     pub fn set_stance(&mut self, index: usize, in_contact: bool) -> Result<(), InputError> {
         self.check_index(index)?;
         self.contacts[index].in_contact = in_contact;
+        Ok(())
+    }
+
+    /// Sets the normal-force range of contact `index` for this tick (a gait's load
+    /// transfer: `normal_max` towards 0 before lift-off, up again after touchdown),
+    /// replacing the configured one; checked as [`Contact::validated`] does. Real-time
+    /// safe.
+    pub fn set_normal_range(&mut self, index: usize, normal_min: f64, normal_max: f64) -> Result<(), InputError> {
+        self.check_index(index)?;
+        let site = Site::Contact(index);
+        check_scalar(site, Quantity::NormalMin, normal_min, 0.0, FORCE_LIMIT)?;
+        check_scalar(site, Quantity::NormalMax, normal_max, 0.0, FORCE_LIMIT)?;
+        if normal_min > normal_max {
+            return Err(InputError::LimitsInverted {
+                site,
+                min: normal_min,
+                max: normal_max,
+            });
+        }
+        let c = &mut self.contacts[index];
+        c.normal_min = normal_min;
+        c.normal_max = normal_max;
+        Ok(())
+    }
+
+    /// Sets (or, with `None`, removes) the leg Jacobian and torque limits of contact
+    /// `index` for this tick, after checking them. Real-time safe.
+    pub fn set_leg(&mut self, index: usize, leg: Option<Leg>) -> Result<(), InputError> {
+        self.check_index(index)?;
+        if let Some(l) = &leg {
+            l.validate(Site::Contact(index))?;
+        }
+        self.contacts[index].leg = leg;
         Ok(())
     }
 
@@ -694,6 +814,77 @@ mod tests {
         k.normal_min = 20.0;
         k.normal_max = 10.0;
         assert!(matches!(k.validated(0), Err(InputError::LimitsInverted { .. })));
+    }
+
+    #[test]
+    fn legs_are_checked() {
+        let good = Leg::new(Matrix3::identity() * 0.2, Vector3::repeat(5.0));
+        let mut k = c(0.0);
+        k.leg = Some(good);
+        assert_eq!(k.validated(0).unwrap().leg, Some(good));
+        type Damage = fn(&mut Leg);
+        let cases: [(Damage, &str); 5] = [
+            (|l| l.jacobian[(1, 2)] = f64::NAN, "contact 3: jacobian is not finite"),
+            (
+                |l| l.jacobian[(0, 0)] = -1e3,
+                "contact 3: jacobian = 1000.0 is outside [-100.0, 100.0]",
+            ),
+            (
+                |l| l.torque_max.y = 0.0,
+                "contact 3: torque_max = 0.0 must be greater than 0",
+            ),
+            (
+                |l| l.torque_max.z = f64::INFINITY,
+                "contact 3: torque_max is not finite",
+            ),
+            (
+                |l| l.torque_max.x = 1e9,
+                "contact 3: torque_max = 1000000000.0 is outside [0.0, 1000000.0]",
+            ),
+        ];
+        for (damage, message) in cases {
+            let mut l = good;
+            damage(&mut l);
+            k.leg = Some(l);
+            assert_eq!(k.validated(3).unwrap_err().to_string(), message);
+            let mut s: ContactSet<2> = ContactSet::from_contacts(&[c(0.0)]).unwrap();
+            assert_eq!(s.set_leg(0, Some(l)).unwrap_err().site(), Some(Site::Contact(0)));
+            assert_eq!(s.get(0).unwrap().leg, None, "a refused leg is not stored");
+        }
+        // τ = −Jᵀ F, and the utilisation is the worst joint's.
+        let l = Leg::new(
+            Matrix3::new(0.0, 0.1, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.3),
+            Vector3::new(1.0, 2.0, 3.0),
+        );
+        let f = Vector3::new(1.0, 2.0, 3.0);
+        assert!((l.joint_torques(&f) + Vector3::new(0.4, 0.1, 0.9)).amax() < 1e-12);
+        assert!((l.torque_utilization(&f) - 0.4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn per_tick_normal_ranges_are_checked() {
+        let mut s: ContactSet<2> = ContactSet::from_contacts(&[c(0.0)]).unwrap();
+        s.set_normal_range(0, 0.0, 12.5).unwrap();
+        assert_eq!(
+            (s.get(0).unwrap().normal_min, s.get(0).unwrap().normal_max),
+            (0.0, 12.5)
+        );
+        assert!(matches!(
+            s.set_normal_range(0, 5.0, 1.0),
+            Err(InputError::LimitsInverted { .. })
+        ));
+        assert!(matches!(
+            s.set_normal_range(0, f64::NAN, 1.0),
+            Err(InputError::NonFinite {
+                field: Quantity::NormalMin,
+                ..
+            })
+        ));
+        assert!(matches!(
+            s.set_normal_range(1, 0.0, 1.0),
+            Err(InputError::NoSuchContact { .. })
+        ));
+        assert_eq!(s.get(0).unwrap().normal_max, 12.5, "a refused range changes nothing");
     }
 
     #[test]

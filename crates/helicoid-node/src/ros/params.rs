@@ -94,12 +94,20 @@ fn reader_known(readers: &[(Gid, [u8; 12], String)], id: &RmwRequestId, reply_to
         .any(|(gid, p, topic)| *gid == id.writer_gid || (*p == prefix && topic == reply_topic))
 }
 
-/// QoS of the service endpoints: ROS 2's `rmw_qos_profile_services_default` (reliable,
+/// QoS of the service requests: ROS 2's `rmw_qos_profile_services_default` (reliable,
 /// volatile, keep last 10), never blocking.
-fn service_qos() -> QosProfile {
+fn request_qos() -> QosProfile {
     QosProfile::subscription_default()
         .history(History::KeepLast { depth: 10 })
         .reliability_reliable(WhenFull::Fail)
+}
+
+/// QoS of the service replies: as the requests', but the writer keeps the last 1000 replies,
+/// so that a client that stops reading for a moment (a descheduled process under a burst of
+/// requests) still gets every reply repaired; with keep last 10 a 1 kHz client lost 257
+/// replies in one such stall. History depth does not take part in QoS matching.
+fn reply_qos() -> QosProfile {
+    request_qos().history(History::KeepLast { depth: 1000 })
 }
 
 /// The parameter services of one node.
@@ -131,8 +139,8 @@ where
             ServiceMapping::Enhanced,
             &name,
             &ServiceTypeName::new("rcl_interfaces", ty),
-            service_qos(),
-            service_qos(),
+            request_qos(),
+            reply_qos(),
         )
         .map_err(|e| create_err(format!("service {fq_name}/{what}"), e))?;
     Ok(Service {
