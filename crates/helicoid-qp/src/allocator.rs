@@ -97,6 +97,10 @@ pub struct Allocation<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     pub normal_force: [f64; N],
     /// Friction utilisation ‖F_t‖/(μ s F_n) (see [`cone::utilization`]).
     pub utilization: [f64; N],
+    /// Joint torques τ = −Jᵀ F of the contact's leg, N·m (zero without a leg).
+    pub joint_torques: Forces<N>,
+    /// Torque utilisation max_k |τ_k|/τ_max,k of the contact's leg (0 without a leg).
+    pub torque_utilization: [f64; N],
     /// The equilibrating field of the demanded wrench (screw axis, solvability).
     pub field: EquilibratingField,
 }
@@ -109,6 +113,8 @@ impl<const N: usize> Default for Allocation<N> {
             interaction: [Vector3::zeros(); N],
             normal_force: [0.0; N],
             utilization: [0.0; N],
+            joint_torques: [Vector3::zeros(); N],
+            torque_utilization: [0.0; N],
             field: EquilibratingField {
                 stance_count: 0,
                 centroid: Vector3::zeros(),
@@ -541,17 +547,25 @@ impl<const N: usize> Allocator<N> {
                 let (fn_, _) = cone::split(c, &out.forces[i]);
                 out.normal_force[i] = fn_;
                 out.utilization[i] = cone::utilization(c, &out.forces[i]);
+                (out.joint_torques[i], out.torque_utilization[i]) = match &c.leg {
+                    Some(leg) => (leg.joint_torques(&out.forces[i]), leg.torque_utilization(&out.forces[i])),
+                    None => (Vector3::zeros(), 0.0),
+                };
                 max_violation = max_violation.max(violation);
             } else {
                 out.forces[i] = Vector3::zeros();
                 out.normal_force[i] = 0.0;
                 out.utilization[i] = 0.0;
+                out.joint_torques[i] = Vector3::zeros();
+                out.torque_utilization[i] = 0.0;
             }
         }
         for i in contacts.len()..N {
             out.forces[i] = Vector3::zeros();
             out.normal_force[i] = 0.0;
             out.utilization[i] = 0.0;
+            out.joint_torques[i] = Vector3::zeros();
+            out.torque_utilization[i] = 0.0;
         }
         if max_violation == f64::NEG_INFINITY {
             max_violation = 0.0;
