@@ -37,6 +37,12 @@ allocator:                   # live
   time_budget_us: 500.0      # per allocation, both stages
   iteration_budget: 0        # 1..500: budget in interior-point iterations instead (repeatable, for simulation); 0: time
   regularization: 1.0e-4     # degraded stage: eps/2 |F - F_eq|^2
+  objective: min_interaction # min_interaction: smallest interaction forces (the field when feasible);
+                             # max_margin: largest smallest friction margin m (every foot keeps
+                             # m mu s N_i of tangential reserve, N_i its reference load), regularised
+                             # by the interaction norm; always a Clarabel solve (~2x the time)
+  margin_weight: 1.0         # max_margin: weight of m against |F - F_eq|^2 / 2 S^2, [1e-3, 1e3];
+                             # >= 1: the largest margin; smaller blends towards min_interaction
   priorities:                # degraded stage weights on squared wrench errors
     force_z: 1000.0
     torque_xy: 100.0

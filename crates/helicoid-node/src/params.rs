@@ -141,6 +141,8 @@ pub const SCHEMA: &[Spec] = &[
     spec("allocator.exact.max_steps", INT, LIVE, i(1, 100), "", "Newton step cap of the exact path; beyond it Clarabel answers"),
     spec("allocator.friction_cones", BOOL, LIVE, NONE, "", "enforce friction cones and normal-force limits; false: equilibrating forces only (comparison baseline, never for hardware)"),
     spec("allocator.iteration_budget", INT, LIVE, i(0, 500), "", "budget of one allocation in interior-point iterations, both stages (1 to 500); 0: allocator.time_budget_us. No clock then decides the answer: repeatable runs for simulation"),
+    spec("allocator.margin_weight", DOUBLE, LIVE, f(1e-3, 1e3), "", "max_margin only: weight alpha of the friction margin against the interaction norm (-alpha m + |F - F_eq|^2 / 2 S^2); 1 and above: the largest margin, smaller: towards min_interaction"),
+    spec("allocator.objective", STRING, LIVE, NONE, "", "what the interaction stage optimises: min_interaction (smallest interaction forces, the default) or max_margin (largest smallest friction margin, regularised by the interaction norm)"),
     spec("allocator.priorities.force_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the horizontal force errors"),
     spec("allocator.priorities.force_z", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the vertical force error"),
     spec("allocator.priorities.torque_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/(N m)^2", "degraded stage: weight of the roll and pitch moment errors"),
@@ -574,6 +576,14 @@ mod tests {
                 (ParameterValue::Boolean(b), _) => ParameterValue::Boolean(!b),
                 (ParameterValue::Integer(i), _) => ParameterValue::Integer(i + 1),
                 (ParameterValue::Double(d), _) => ParameterValue::Double(d * 0.99),
+                (ParameterValue::String(v), _) if name == "allocator.objective" => ParameterValue::String(
+                    if v == "min_interaction" {
+                        "max_margin"
+                    } else {
+                        "min_interaction"
+                    }
+                    .into(),
+                ),
                 (ParameterValue::NotSet, Range::Float(a, b)) => {
                     ParameterValue::Double(if name.ends_with("normal_max") {
                         140.0
@@ -710,6 +720,23 @@ mod tests {
             },
         ];
         assert_eq!(msg(&twice), "legs.defaults.mu is set twice in one request");
+        // The objective is a string parameter with two values.
+        let objective = |v: &str| set("allocator.objective", ParameterValue::String(v.into()));
+        let new = apply(&c, &objective("max_margin")).unwrap();
+        assert_eq!(new.allocator.objective, helicoid_qp::Objective::MaxMargin);
+        assert_eq!(
+            get(&new, "allocator.objective"),
+            Some(ParameterValue::String("max_margin".into()))
+        );
+        let e = msg(&objective("fastest"));
+        assert!(
+            e.starts_with("allocator.objective = \"fastest\": ") && e.contains("min_interaction"),
+            "{e}"
+        );
+        assert_eq!(
+            msg(&set("allocator.margin_weight", d(0.0))),
+            "allocator.margin_weight = 0: allocator.margin_weight = 0.0 is outside [0.001, 1000.0]"
+        );
         // Cross-field: both ends of the normal range in one request are fine.
         let both = [
             Parameter {

@@ -1,6 +1,8 @@
 //! Allocation time per tick on hexapod instance sets, p50/p99/max in µs, for the
 //! allocator as shipped (fast path, exact path, Clarabel) and with the exact path off
-//! (Clarabel as the allocator runs it), against
+//! (Clarabel as the allocator runs it), and with `objective: max_margin` (the
+//! friction-margin program, with the smallest friction margin of both objectives' answers),
+//! against
 //! (a) a Clarabel solver constructed fresh each tick with default settings and
 //! (b) the null-space form: 3n − 6 variables F = F_eq + B z with B from an SVD of G
 //! each tick, on a persistent solver per stance pattern. All in one run.
@@ -302,6 +304,11 @@ fn main() {
     let mut summary = Vec::new();
     let mut clarabel_only_cfg = AllocatorConfig::default();
     clarabel_only_cfg.exact.enabled = false;
+    let margin_cfg = AllocatorConfig {
+        objective: helicoid_qp::Objective::MaxMargin,
+        ..AllocatorConfig::default()
+    };
+    let mut margins = Vec::new();
     for (name, gen) in sets {
         let mut rng = Rng::seed_from_u64(0x9E37_79B9_7F4A_7C15);
         let instances: Vec<Instance> = match gen {
@@ -312,6 +319,14 @@ fn main() {
         let mut clarabel_only: Allocator<N> = Allocator::with_contacts(&clarabel_only_cfg, 6).unwrap();
         let mut out: Allocation<N> = Allocation::default();
         let mut out_c: Allocation<N> = Allocation::default();
+        let mut margin_alloc: Allocator<N> = Allocator::with_contacts(&margin_cfg, 6).unwrap();
+        let mut out_m: Allocation<N> = Allocation::default();
+        let (mut t_m, mut i_m) = (vec![], vec![]);
+        let mut paths_m: HashMap<&str, usize> = HashMap::new();
+        // Smallest friction margin (crate::margin) of each objective's answers, and of the
+        // answers where min_interaction left a foot on its cone edge (utilisation ≥ 0.999).
+        let (mut margin_min, mut margin_max) = (Vec::new(), Vec::new());
+        let (mut edge_min, mut edge_max) = (Vec::new(), Vec::new());
         let mut ns = NullSpace {
             solvers: HashMap::new(),
         };
@@ -319,6 +334,7 @@ fn main() {
         for inst in instances.iter().take(20) {
             let _ = alloc.allocate(&inst.set, &inst.w, &mut out);
             let _ = clarabel_only.allocate(&inst.set, &inst.w, &mut out_c);
+            let _ = margin_alloc.allocate(&inst.set, &inst.w, &mut out_m);
             let _ = ns.solve(inst);
         }
         let (mut t_ours, mut t_cl, mut t_fresh, mut t_ns) = (vec![], vec![], vec![], vec![]);
@@ -346,6 +362,24 @@ fn main() {
                 let c = timed(&mut clarabel_only, inst, &mut out_c);
                 (timed(&mut alloc, inst, &mut out), c)
             };
+            let (rm, tm) = timed(&mut margin_alloc, inst, &mut out_m);
+            t_m.push(tm);
+            i_m.push(rm.iterations);
+            *paths_m.entry(path(&rm)).or_default() += 1;
+            if matches!(r.status, Status::Solved | Status::FastPath) && rm.status == Status::Solved {
+                let f_eq = field_forces(inst);
+                let loads = helicoid_qp::margin::reference_loads(&inst.set, &f_eq);
+                let (a, b) = (
+                    helicoid_qp::margin::friction_margin(&inst.set, &loads, &out.forces),
+                    helicoid_qp::margin::friction_margin(&inst.set, &loads, &out_m.forces),
+                );
+                margin_min.push(a);
+                margin_max.push(b);
+                if out.utilization.iter().any(|u| *u >= 0.999) {
+                    edge_min.push(a);
+                    edge_max.push(b);
+                }
+            }
             t_ours.push(t);
             i_ours.push(r.iterations);
             newton.push(r.newton_steps);
@@ -381,6 +415,15 @@ fn main() {
         let cl = stats(&t_cl, &i_cl);
         let fresh = stats(&t_fresh, &i_fresh);
         let nsp = stats(&t_ns, &i_ns);
+        let mm = stats(&t_m, &i_m);
+        margins.push((
+            name,
+            median(&margin_min),
+            median(&margin_max),
+            edge_min.len(),
+            median(&edge_min),
+            median(&edge_max),
+        ));
         let newton_mean = newton.iter().map(|&k| k as f64).sum::<f64>() / newton.len() as f64;
         let newton_max = newton.iter().copied().max().unwrap_or(0);
         for (method, s, steps, answered) in [
@@ -403,6 +446,7 @@ fn main() {
                 String::new(),
             ),
             ("(b) null-space form + SVD basis", &nsp, String::new(), String::new()),
+            ("helicoid, objective max_margin", &mm, String::new(), table(paths_m)),
         ] {
             println!(
                 "| {name} | {method} | {:.2} | {:.2} | {:.1} | {:.1} / {} | {steps} | {answered} |",
@@ -419,12 +463,36 @@ fn main() {
             worst_disagreement,
         ));
     }
+    println!("\nsmallest friction margin m per answer (helicoid_qp::margin), medians");
+    println!("| set | min_interaction | max_margin | answers with a foot on its cone edge (min_interaction) | there: min_interaction | there: max_margin |");
+    println!("|---|---|---|---|---|---|");
+    for (name, a, b, k, ea, eb) in margins {
+        println!("| {name} | {a:.3} | {b:.3} | {k} | {ea:.3} | {eb:.3} |");
+    }
     println!("\nratios (baseline / helicoid)");
     println!("| set | (a) p50 | (a) p99 | exact path off p50 | exact path off p99 | (b) p99 | max force difference to (a), N |");
     println!("|---|---|---|---|---|---|---|");
     for (name, a50, a99, c50, c99, b99, d) in summary {
         println!("| {name} | {a50:.1}x | {a99:.1}x | {c50:.1}x | {c99:.1}x | {b99:.1}x | {d:.1e} |");
     }
+}
+
+/// The median, NaN for none.
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// The equilibrating field's forces of an instance.
+fn field_forces(inst: &Instance) -> helicoid::Forces<N> {
+    let mut f = [Vector3::zeros(); N];
+    let _ = helicoid::EquilibratingOperator::new(&inst.set).field(&inst.w, &mut f);
+    f
 }
 
 /// Which path answered: the field (fast path), the exact path, Clarabel (primary or

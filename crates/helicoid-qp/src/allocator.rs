@@ -4,6 +4,8 @@ use crate::cone;
 use crate::config::{AllocatorConfig, ConfigError};
 use crate::exact::{DualNewton, Kkt};
 use crate::fallback::{self, Fallback};
+use crate::margin::MarginProgram;
+use crate::Objective;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DataUpdateError, DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverError, SolverStatus,
@@ -37,6 +39,9 @@ pub enum Stage {
     Primary,
     /// Weighted wrench error, always feasible.
     Degraded,
+    /// The friction-margin program (`objective: max_margin`), solved by Clarabel (see
+    /// [`crate::margin`]).
+    Margin,
     /// A fallback after a failed or late solve: the iterate, or clipped forces (see
     /// [`Fallback`]).
     Fallback,
@@ -44,13 +49,14 @@ pub enum Stage {
 
 impl Stage {
     /// Stable snake_case name: "field", "exact", "clarabel" (the primary program),
-    /// "degraded" or "fallback".
+    /// "degraded", "margin" or "fallback".
     pub const fn as_str(self) -> &'static str {
         match self {
             Stage::Field => "field",
             Stage::Exact => "exact",
             Stage::Primary => "clarabel",
             Stage::Degraded => "degraded",
+            Stage::Margin => "margin",
             Stage::Fallback => "fallback",
         }
     }
@@ -171,6 +177,9 @@ pub struct Allocator<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     n: usize,
     primary: Program,
     degraded: Program,
+    /// The friction-margin program, built whatever the objective so that a live switch
+    /// needs no rebuild.
+    margin: MarginProgram,
     /// The exact path's workspace and warm start.
     exact: DualNewton<N>,
     /// Deadline of the running solve, ns since `epoch` (`u64::MAX`: none); read by
@@ -315,12 +324,14 @@ impl<const N: usize> Allocator<N> {
         }
         let s = settings(config);
         let primary = Program::build(contacts, false, &vec![1.0; 3 * contacts], s.clone())?;
-        let degraded = Program::build(contacts, true, &Self::degraded_p(config, contacts), s)?;
+        let degraded = Program::build(contacts, true, &Self::degraded_p(config, contacts), s.clone())?;
+        let margin = MarginProgram::build(contacts, s)?;
         let mut a = Allocator {
             config: *config,
             n: contacts,
             primary,
             degraded,
+            margin,
             exact: DualNewton::new(),
             deadline_ns: Arc::new(AtomicU64::new(u64::MAX)),
             iteration_limit: Arc::new(AtomicU64::new(u64::MAX)),
@@ -345,13 +356,13 @@ impl<const N: usize> Allocator<N> {
                 },
             },
         };
-        for prog in [&mut a.primary, &mut a.degraded] {
+        for solver in [&mut a.primary.solver, &mut a.degraded.solver, &mut a.margin.solver] {
             let deadline = Arc::clone(&a.deadline_ns);
             let limit = Arc::clone(&a.iteration_limit);
             let epoch = a.epoch;
             // Called before each convergence check, `info.iterations` iterations done.
             // With an iteration budget the deadline is u64::MAX and no clock is read.
-            prog.solver.set_termination_callback(move |info| {
+            solver.set_termination_callback(move |info| {
                 if info.iterations as u64 >= limit.load(Ordering::Relaxed) {
                     return true;
                 }
@@ -378,16 +389,21 @@ impl<const N: usize> Allocator<N> {
         &self.config
     }
 
-    /// Applies new settings (tolerances, budget, priorities) to the running solvers
-    /// without rebuilding them. Not real-time safe (Clarabel copies its settings),
+    /// Applies new settings (tolerances, budget, priorities, the objective and its margin
+    /// weight) to the running solvers without rebuilding them: the next allocation uses
+    /// them. Not real-time safe (Clarabel copies its settings),
     /// but cheap: microseconds. On error the previous settings stay.
     pub fn update_config(&mut self, config: &AllocatorConfig) -> Result<(), SetupError> {
         config.validate()?;
         let s = settings(config);
-        for prog in [&mut self.primary, &mut self.degraded] {
+        for solver in [
+            &mut self.primary.solver,
+            &mut self.degraded.solver,
+            &mut self.margin.solver,
+        ] {
             // Clarabel's `SettingsError` is not nameable outside it; its `SolverError`
             // wraps it as the source.
-            prog.solver.update_settings(s.clone()).map_err(SolverError::from)?;
+            solver.update_settings(s.clone()).map_err(SolverError::from)?;
         }
         self.degraded.solver.update_P(&Self::degraded_p(config, self.n))?;
         self.config = *config;
@@ -449,8 +465,12 @@ impl<const N: usize> Allocator<N> {
         let mut exact = None;
         let mut solver_status = None;
         let full = out.field.solvability.is_full();
+        // The field is the minimum-interaction optimum, not the margin one: in max_margin
+        // mode only the margin program answers (see crate::margin).
+        let margin_mode = self.config.objective == Objective::MaxMargin;
         let fast = !self.config.friction_cones
-            || full
+            || !margin_mode
+                && full
                 && contacts
                     .iter()
                     .zip(&f_eq)
@@ -462,7 +482,32 @@ impl<const N: usize> Allocator<N> {
             (Status::FastPath, Stage::Field)
         } else {
             let mut outcome = None;
-            if full && self.config.exact.enabled {
+            if full && margin_mode {
+                self.exact.reset();
+                self.margin.load(contacts, wrench, &f_eq, self.config.margin_weight);
+                let st = match self.margin.solve() {
+                    Ok(()) => self.margin.solver.solution.status,
+                    Err(_) => SolverStatus::NumericalError,
+                };
+                iterations += self.margin.solver.info.iterations;
+                solver_status = Some(st);
+                outcome = match st {
+                    SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                        self.margin.read(contacts, &mut out.forces);
+                        Some((Status::Solved, Stage::Margin))
+                    }
+                    SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
+                    other => {
+                        let mut iterate = [Vector3::zeros(); N];
+                        self.margin.read(contacts, &mut iterate);
+                        let (st, fb) =
+                            self.fallback_from(other, iterate, false, contacts, &op, wrench, &f_eq, &mut out.forces);
+                        fallback = Some(fb);
+                        Some((st, Stage::Fallback))
+                    }
+                };
+            }
+            if full && !margin_mode && self.config.exact.enabled {
                 let o = self.exact.solve(
                     contacts,
                     &out.field.centroid,
@@ -477,7 +522,7 @@ impl<const N: usize> Allocator<N> {
                     outcome = Some((Status::Solved, Stage::Exact));
                 }
             }
-            if full && outcome.is_none() {
+            if full && !margin_mode && outcome.is_none() {
                 self.load(contacts, wrench, &f_eq, false);
                 let st = self.run(false, &mut iterations, &mut solver_status);
                 outcome = match st {
@@ -533,7 +578,7 @@ impl<const N: usize> Allocator<N> {
         // more than its usual ~1e-7 N. A force outside by more than CLIP_TOL is clipped
         // into its cone and limits, so that the promise of `Solved` and `Degraded`
         // holds; a primary answer whose equilibrium the clip spoiled is `Degraded`.
-        let solved_stage = matches!(stage, Stage::Exact | Stage::Primary | Stage::Degraded);
+        let solved_stage = matches!(stage, Stage::Exact | Stage::Primary | Stage::Degraded | Stage::Margin);
         let mut clipped = false;
         let mut max_violation = f64::NEG_INFINITY;
         for (i, c) in contacts.iter().enumerate() {
@@ -548,7 +593,10 @@ impl<const N: usize> Allocator<N> {
                 out.normal_force[i] = fn_;
                 out.utilization[i] = cone::utilization(c, &out.forces[i]);
                 (out.joint_torques[i], out.torque_utilization[i]) = match &c.leg {
-                    Some(leg) => (leg.joint_torques(&out.forces[i]), leg.torque_utilization(&out.forces[i])),
+                    Some(leg) => (
+                        leg.joint_torques(&out.forces[i]),
+                        leg.torque_utilization(&out.forces[i]),
+                    ),
                     None => (Vector3::zeros(), 0.0),
                 };
                 max_violation = max_violation.max(violation);
@@ -702,6 +750,25 @@ impl<const N: usize> Allocator<N> {
         f_eq: &Forces<N>,
         out: &mut Forces<N>,
     ) -> (Status, Fallback) {
+        let mut iterate = [Vector3::zeros(); N];
+        self.read(degraded, contacts, &mut iterate);
+        self.fallback_from(st, iterate, degraded, contacts, op, wrench, f_eq, out)
+    }
+
+    /// [`Allocator::fallback`] with the stage's iterate given: `degraded` says whether it
+    /// need not meet the wrench.
+    #[allow(clippy::too_many_arguments)]
+    fn fallback_from(
+        &self,
+        st: SolverStatus,
+        iterate: Forces<N>,
+        degraded: bool,
+        contacts: &ContactSet<N>,
+        op: &EquilibratingOperator<N>,
+        wrench: &Wrench,
+        f_eq: &Forces<N>,
+        out: &mut Forces<N>,
+    ) -> (Status, Fallback) {
         let out_of_budget = match st {
             SolverStatus::CallbackTerminated | SolverStatus::MaxTime => true,
             // With a budget in iterations, Clarabel's own iteration cap is one too.
@@ -713,8 +780,6 @@ impl<const N: usize> Allocator<N> {
         } else {
             Status::SolverFailed
         };
-        let mut iterate = [Vector3::zeros(); N];
-        self.read(degraded, contacts, &mut iterate);
         let scale = contacts
             .iter()
             .map(|c| if c.in_contact { c.normal_max } else { 0.0 })
@@ -760,6 +825,22 @@ impl<const N: usize> Allocator<N> {
             &self.primary.solver.solution
         };
         (&s.x, &s.z, &s.s)
+    }
+
+    /// The margin program's last solve: x, z, s as for [`Allocator::last_dual`], with
+    /// x[3n] = m after the 3n scaled force variables, and S (N) the scale of its forces
+    /// (x[3i..3i + 3] = (t1·F_i, t2·F_i, n·F_i) / S). Rows: 6 equality rows (w / S),
+    /// 2 limit rows per contact, m ≥ 0, 1 − m ≥ 0, then 3 cone rows per contact
+    /// (μ s (n·F / S − m N_i / S), t1·F / S, t2·F / S). See [`crate::margin`].
+    pub fn last_margin_solve(&self) -> (&[f64], &[f64], &[f64], f64) {
+        let s = &self.margin.solver.solution;
+        (&s.x, &s.z, &s.s, self.margin.scale())
+    }
+
+    /// The margin m of the margin program's last solve (its optimum when the last
+    /// allocation's stage was [`Stage::Margin`]).
+    pub fn last_margin(&self) -> f64 {
+        self.margin.margin()
     }
 }
 

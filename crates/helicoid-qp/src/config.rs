@@ -13,6 +13,11 @@
 //! assert!(cfg.validate().is_ok());
 //! let cfg = AllocatorConfig { iteration_budget: 501, ..AllocatorConfig::default() };
 //! assert!(cfg.validate().is_err());
+//! // The friction-margin objective, from YAML names.
+//! use helicoid_qp::Objective;
+//! let cfg = AllocatorConfig { objective: Objective::MaxMargin, margin_weight: 0.1, ..AllocatorConfig::default() };
+//! assert!(cfg.validate().is_ok());
+//! assert_eq!(Objective::MaxMargin.as_str(), "max_margin");
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -66,6 +71,41 @@ pub struct AllocatorConfig {
     pub exact: ExactConfig,
     /// Interior-point solver settings.
     pub solver: SolverConfig,
+    /// What the interaction stage optimises when the cones are enforced:
+    /// `min_interaction` (the default: the smallest interaction norm, the field itself when
+    /// it is feasible) or `max_margin` (the largest smallest friction margin, see
+    /// [`crate::margin`]). Live: a change applies from the next allocation.
+    pub objective: Objective,
+    /// `max_margin` only: weight α of the margin against the interaction norm, in
+    /// [1e-3, 1e3] (dimensionless). The margin program minimises
+    /// −α m + ½ ‖F − F_eq‖² / S² (S: the norm of the reference normal loads, N). Large
+    /// values (≥ 1, the default 1) give the largest margin, the interaction norm only
+    /// choosing among the forces that reach it; small ones blend towards the
+    /// minimum-interaction answer (α → 0), trading margin for smaller interaction forces.
+    pub margin_weight: f64,
+}
+
+/// The interaction stage's objective (`allocator.objective`, snake_case in YAML).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Objective {
+    /// Minimise the interaction norm ½‖F − F_eq‖² (the field when it is feasible; the
+    /// fast path, the exact path and Clarabel's primary program).
+    #[default]
+    MinInteraction,
+    /// Maximise the smallest friction margin m of the stance feet, regularised by the
+    /// interaction norm (Clarabel's margin program; no fast or exact path).
+    MaxMargin,
+}
+
+impl Objective {
+    /// The YAML name: "min_interaction" or "max_margin".
+    pub const fn as_str(self) -> &'static str {
+        match self {
+            Objective::MinInteraction => "min_interaction",
+            Objective::MaxMargin => "max_margin",
+        }
+    }
 }
 
 impl Default for AllocatorConfig {
@@ -78,6 +118,8 @@ impl Default for AllocatorConfig {
             priorities: WrenchPriorities::default(),
             exact: ExactConfig::default(),
             solver: SolverConfig::default(),
+            objective: Objective::MinInteraction,
+            margin_weight: 1.0,
         }
     }
 }
@@ -197,6 +239,7 @@ impl AllocatorConfig {
             check("iteration_budget", self.iteration_budget as f64, 1.0, 500.0)?;
         }
         check("regularization", self.regularization, 1e-9, 1.0)?;
+        check("margin_weight", self.margin_weight, 1e-3, 1e3)?;
         let p = &self.priorities;
         check("priorities.force_z", p.force_z, 1e-6, 1e6)?;
         check("priorities.torque_xy", p.torque_xy, 1e-6, 1e6)?;

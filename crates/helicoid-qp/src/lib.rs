@@ -16,7 +16,12 @@
 //! the stance set degenerate), a second, always-feasible program keeps every cone and
 //! limit and minimises the weighted wrench error ([`Status::Degraded`]).
 //!
-//! Both programs are built once in [`Allocator::new`] over a fixed pattern for all
+//! With `objective: max_margin` ([`Objective::MaxMargin`]) the interaction stage instead
+//! maximises the smallest friction margin of the stance feet, regularised by the
+//! interaction norm: a third persistent Clarabel program ([`margin`], [`Stage::Margin`]),
+//! with no fast or exact path; an infeasible demand goes to the same degraded stage.
+//!
+//! The programs are built once in [`Allocator::new`] over a fixed pattern for all
 //! `N` contacts (swing contacts get zero rows), and only their data are overwritten
 //! each tick.
 //!
@@ -53,12 +58,13 @@ pub mod cone;
 mod config;
 pub mod exact;
 pub mod fallback;
+pub mod margin;
 
 pub use allocator::{
     clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, CLIP_TOL, SOLVED_RESIDUAL_TOL,
 };
 pub use clarabel::solver::SolverStatus;
-pub use config::{AllocatorConfig, ConfigError, ExactConfig, SolverConfig, WrenchPriorities};
+pub use config::{AllocatorConfig, ConfigError, ExactConfig, Objective, SolverConfig, WrenchPriorities};
 pub use fallback::Fallback;
 /// How an allocation ended: the allocator produces the allocation outcomes of
 /// [`helicoid::Status`] ([`Status::ALLOCATION`]).

@@ -1,6 +1,7 @@
 //! Heap allocations per allocation, counted by a global allocator: after warm-up none on
 //! any path — the fast path, the exact path, warm Clarabel solves (primary and degraded
-//! stage, with the workspace's patched Clarabel: third_party/clarabel/PATCHES.md) and the
+//! stage, with the workspace's patched Clarabel: third_party/clarabel/PATCHES.md), the
+//! friction-margin program (switched to live, its first solve included) and the
 //! fallbacks after a budget runs out (docs/reliability.md).
 
 mod common;
@@ -108,6 +109,26 @@ fn no_path_allocates_after_warm_up() {
     }
     let made = ALLOCS.load(Ordering::Relaxed) - before;
     assert_eq!(made, 0, "200 degraded allocations made {made} allocations");
+
+    // The margin program (objective max_margin), switched to live on the warmed
+    // allocator: its first solve after the switch included (it was solved once when
+    // the allocator was built), none either.
+    COUNTED.with(|c| c.set(false));
+    let mut margin_cfg = *alloc.config();
+    margin_cfg.objective = helicoid_qp::Objective::MaxMargin;
+    alloc.update_config(&margin_cfg).unwrap(); // copies settings: not a tick
+    COUNTED.with(|c| c.set(true));
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for k in 0..1000 {
+        let w = Wrench::new(
+            Vector3::new(0.0, 40.0 + (k % 100) as f64 * 0.2, 196.2),
+            Vector3::zeros(),
+        );
+        let r = alloc.allocate(&ice, &w, &mut out).unwrap();
+        assert_eq!((r.status, r.stage), (Status::Solved, Stage::Margin));
+    }
+    let made = ALLOCS.load(Ordering::Relaxed) - before;
+    assert_eq!(made, 0, "1000 margin allocations made {made} allocations");
 
     // Timeout ticks (a budget of two iterations) on drifting stressed cases: the
     // fallbacks, warm and cold, add nothing to what the one primary solve makes.

@@ -1,0 +1,369 @@
+//! The friction-margin program (`allocator.objective: max_margin`): among the forces that
+//! meet the wrench within every cone and normal-force limit, those whose tightest foot is
+//! furthest from slipping.
+//!
+//! # Formulation
+//!
+//! The quantity one would like to minimise, the largest friction utilisation
+//! u = max_i ‖F_t,i‖ / (μ_i s F_n,i), is quasi-convex but not convex: its epigraph
+//! ‖F_t,i‖ ≤ u μ_i s F_n,i is bilinear in (u, F). helicoid instead measures the margin
+//! against a **reference normal load** N_i of each stance foot, fixed before the solve,
+//! and solves the convex (second-order cone) program
+//!
+//! maximise α m − ½ ‖F − F_eq‖² / S²  subject to  G F = w,
+//! ‖F_t,i‖ + m μ_i s N_i ≤ μ_i s F_n,i,  f_min,i ≤ F_n,i ≤ f_max,i,  0 ≤ m ≤ 1,
+//!
+//! with one variable more than the minimum-interaction program (m). What m means: every
+//! stance foot keeps a tangential-force reserve of at least m μ_i s N_i newtons, the
+//! fraction m of its cone's radius at the reference load; equivalently its force stays in
+//! its cone even if its normal load dropped by m N_i. Where F_n,i = N_i this is
+//! u_i ≤ 1 − m, and in general u_i ≤ 1 − m N_i / F_n,i. The program is the cone program
+//! of the minimum-interaction stage with each cone's apex lifted by m N_i along its
+//! normal. m = 0 is that program's feasible set, so the margin program is feasible exactly
+//! when the minimum-interaction one is; an infeasible demand goes to the degraded stage.
+//!
+//! - N_i ([`reference_loads`]): the equilibrating field's normal force n_i·F_eq,i, raised
+//!   to the foot's `normal_min` and to [`LOAD_FLOOR`] of the mean field normal load (so
+//!   that a foot the field unloads is still held to a margin), then capped at its
+//!   `normal_max` (a foot ramped towards lift-off, `normal_max` → 0, asks for no margin it
+//!   cannot have and does not cap everyone's m at 0).
+//! - S = max(‖N‖, 1 N): the norm of the reference loads makes the objective dimensionless;
+//!   the program's force variables are F / S (Clarabel then sees data of order one).
+//! - α (`allocator.margin_weight`, [1e-3, 1e3], default 1): the blend. The margin is
+//!   concave in F and has a kink where it reaches its largest value, so for α above a
+//!   finite threshold (the multiplier of that kink; ≥ 1 was enough on every case tried) the
+//!   answer is exactly the largest margin with the smallest interaction norm among those
+//!   forces (an exact penalty); small α blend towards the minimum-interaction answer.
+//! - m ≤ 1: on flat ground with no horizontal demand the field carries no tangential
+//!   force, reaches m = 1 and is the answer. Without the cap m would reward pressing feet
+//!   into the ground (interaction forces raising normal loads) without end where the
+//!   normals allow it; with it, and the regulariser, it does so only as far as the margin
+//!   needs.
+//!
+//! The fast path and the exact path do not apply: the field is not the margin optimum
+//! (it is the minimum-norm answer), so in `max_margin` mode every allocation with the
+//! cones on and a full-rank stance is a Clarabel solve of this program ([`crate::Stage::Margin`]).
+//!
+//! # Layout (for rows appended later, e.g. joint-torque limits)
+//!
+//! Variables: y_i = (t1·F_i, t2·F_i, n·F_i) / S per contact (3n), then m. Rows: the 6
+//! equality rows (zero cone), 2 limit rows per contact and the 2 rows of 0 ≤ m ≤ 1
+//! (one nonnegative cone of 2n + 2), then 3 cone rows per contact (second-order cones).
+//! Further rows go after the cone rows as cones of their own, each contact's three columns
+//! gaining their entries after the entries listed in `pattern` (see the crate's design
+//! notes).
+//!
+//! ```
+//! use helicoid::{Contact, ContactSet, EquilibratingOperator, Wrench};
+//! use helicoid_qp::margin;
+//! use nalgebra::Vector3;
+//!
+//! let mut set: ContactSet = ContactSet::new();
+//! for (x, y) in [(0.2, 0.15), (0.2, -0.15), (-0.2, 0.0)] {
+//!     set.push(Contact::at("foot", Vector3::new(x, y, -0.1))?)?;
+//! }
+//! let w = Wrench::new(Vector3::new(0.0, 0.0, 90.0), Vector3::zeros());
+//! let mut f_eq = [Vector3::zeros(); 8];
+//! EquilibratingOperator::new(&set).field(&w, &mut f_eq)?;
+//! let loads = margin::reference_loads(&set, &f_eq);
+//! assert!((loads[0] - 30.0).abs() < 1e-9);
+//! // Upright forces have the whole margin; the capped value is 1.
+//! assert_eq!(margin::friction_margin(&set, &loads, &f_eq), 1.0);
+//! # Ok::<(), helicoid::InputError>(())
+//! ```
+
+use crate::allocator::SetupError;
+use crate::cone;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DataUpdateError, DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+use helicoid::{ContactSet, Forces, Wrench};
+use nalgebra::Vector3;
+
+/// Share of the mean normal load of the field below which no reference load N_i falls
+/// (unless the foot's `normal_max` is lower).
+pub const LOAD_FLOOR: f64 = 0.1;
+
+/// The reference normal loads N_i of the stance contacts (0 for swing contacts and
+/// beyond the set), N: n_i·F_eq,i raised to `normal_min` and to [`LOAD_FLOOR`] times the
+/// mean of the field's positive normal loads, then capped at `normal_max`.
+pub fn reference_loads<const N: usize>(contacts: &ContactSet<N>, f_eq: &Forces<N>) -> [f64; N] {
+    let mut loads = [0.0; N];
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (c, f) in contacts.iter().zip(f_eq) {
+        if c.in_contact {
+            sum += c.normal.dot(f).max(0.0);
+            count += 1;
+        }
+    }
+    let floor = if count > 0 {
+        LOAD_FLOOR * sum / count as f64
+    } else {
+        0.0
+    };
+    for (i, (c, f)) in contacts.iter().zip(f_eq).enumerate() {
+        if c.in_contact {
+            loads[i] = c.normal.dot(f).max(c.normal_min).max(floor).min(c.normal_max).max(0.0);
+        }
+    }
+    loads
+}
+
+/// The friction margin of `forces`: the smallest over stance contacts with a positive
+/// reference load of (μ s F_n,i − ‖F_t,i‖) / (μ s N_i), capped at 1 (the margin program's
+/// m at its optimum). 1 − u_i where F_n,i = N_i; negative when a force leaves its cone.
+/// 1 when no stance contact has a positive reference load.
+pub fn friction_margin<const N: usize>(contacts: &ContactSet<N>, loads: &[f64; N], forces: &Forces<N>) -> f64 {
+    let mut m = 1.0f64;
+    for (i, c) in contacts.iter().enumerate() {
+        if c.in_contact && loads[i] > 0.0 {
+            let (fn_, ft) = cone::split(c, &forces[i]);
+            let mus = c.usable_mu();
+            m = m.min((mus * fn_ - ft.norm()) / (mus * loads[i]));
+        }
+    }
+    m
+}
+
+/// Entries of A per contact, as in the minimum-interaction program: y_t1 and y_t2 have
+/// the 6 equality rows and their cone row (7 each), y_n the 6 equality rows, its 2 limit
+/// rows and the cone's first row (9).
+const PER_CONTACT: usize = 23;
+
+/// Row of contact i's lower limit (its upper limit is the next).
+const fn limit_row(i: usize) -> usize {
+    6 + 2 * i
+}
+
+/// Row of m ≥ 0 (m ≤ 1 is the next).
+const fn margin_row(n: usize) -> usize {
+    6 + 2 * n
+}
+
+/// First of contact i's three cone rows.
+const fn cone_row(n: usize, i: usize) -> usize {
+    8 + 2 * n + 3 * i
+}
+
+/// Rows of A.
+const fn rows(n: usize) -> usize {
+    8 + 5 * n
+}
+
+/// The column-compressed pattern of A for `n` contacts, independent of stance and
+/// normals: per contact y_t1, y_t2, y_n ([`PER_CONTACT`] entries), then the m column
+/// (its two bound rows, then every contact's first cone row).
+fn pattern(n: usize) -> (Vec<usize>, Vec<usize>) {
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    for i in 0..n {
+        let base = cone_row(n, i);
+        for k in 1..3 {
+            rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, base + k]);
+            colptr.push(rowval.len());
+        }
+        rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, limit_row(i), limit_row(i) + 1, base]);
+        colptr.push(rowval.len());
+    }
+    rowval.extend_from_slice(&[margin_row(n), margin_row(n) + 1]);
+    rowval.extend((0..n).map(|i| cone_row(n, i)));
+    colptr.push(rowval.len());
+    (colptr, rowval)
+}
+
+fn cones(n: usize) -> Vec<SupportedConeT<f64>> {
+    let mut c = vec![
+        SupportedConeT::ZeroConeT(6),
+        SupportedConeT::NonnegativeConeT(2 * n + 2),
+    ];
+    c.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
+    c
+}
+
+/// b entries of a swing contact: limit and cone slacks held at a constant interior point.
+fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
+    b[limit_row(i)] = 1.0;
+    b[limit_row(i) + 1] = 1.0;
+    let base = cone_row(n, i);
+    b[base] = 1.0;
+    b[base + 1] = 0.0;
+    b[base + 2] = 0.0;
+}
+
+/// The persistent margin program: built once, its q, A and b overwritten every tick.
+pub(crate) struct MarginProgram {
+    pub(crate) solver: DefaultSolver<f64>,
+    n: usize,
+    q: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    /// S of the loaded data, N.
+    scale: f64,
+}
+
+impl MarginProgram {
+    /// Builds the program for `n` contacts (all in swing, w = 0) and solves it once, so that
+    /// the first real solve (maybe after a live switch of the objective) allocates nothing.
+    /// Not real-time safe.
+    pub(crate) fn build(n: usize, settings: DefaultSettings<f64>) -> Result<MarginProgram, SetupError> {
+        let nx = 3 * n + 1;
+        // P = diag(1, ..., 1, 0): the regulariser on the scaled forces, nothing on m.
+        let p = CscMatrix::new(
+            nx,
+            nx,
+            (0..nx).chain([nx - 1]).collect(),
+            (0..nx - 1).collect(),
+            vec![1.0; nx - 1],
+        );
+        let (colptr, rowval) = pattern(n);
+        let mut a = vec![0.0; rowval.len()];
+        let mut b = vec![0.0; rows(n)];
+        for i in 0..n {
+            swing_rows(n, i, &mut b);
+        }
+        a[PER_CONTACT * n] = -1.0;
+        a[PER_CONTACT * n + 1] = 1.0;
+        b[margin_row(n) + 1] = 1.0;
+        let mut q = vec![0.0; nx];
+        q[nx - 1] = -1.0;
+        let am = CscMatrix::new(rows(n), nx, colptr, rowval, a.clone());
+        let mut solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)?;
+        solver.solve();
+        Ok(MarginProgram {
+            solver,
+            n,
+            q,
+            a,
+            b,
+            scale: 1.0,
+        })
+    }
+
+    /// Writes q, A and b for `contacts` (at most n of them), `w`, the field `f_eq` and the
+    /// margin weight `alpha`. Allocates nothing.
+    pub(crate) fn load<const N: usize>(&mut self, contacts: &ContactSet<N>, w: &Wrench, f_eq: &Forces<N>, alpha: f64) {
+        let n = self.n;
+        let loads = reference_loads(contacts, f_eq);
+        let scale = loads.iter().map(|l| l * l).sum::<f64>().sqrt().max(1.0);
+        self.scale = scale;
+        let (a, b, q) = (&mut self.a, &mut self.b, &mut self.q);
+        for k in 0..3 {
+            b[k] = w.force[k] / scale;
+            b[3 + k] = w.torque[k] / scale;
+        }
+        let m_col = PER_CONTACT * n;
+        for i in 0..n {
+            let col = &mut a[PER_CONTACT * i..PER_CONTACT * (i + 1)];
+            let qi = &mut q[3 * i..3 * i + 3];
+            let Some(c) = contacts.get(i).filter(|c| c.in_contact) else {
+                col.iter_mut().for_each(|v| *v = 0.0);
+                qi.iter_mut().for_each(|v| *v = 0.0);
+                a[m_col + 2 + i] = 0.0;
+                swing_rows(n, i, b);
+                continue;
+            };
+            let (r, normal, mu) = (c.position, c.normal, c.usable_mu());
+            let (t1, t2) = cone::tangents(&normal);
+            for (j, t) in [t1, t2, normal].iter().enumerate() {
+                // ½‖y − Rᵀ F_eq / S‖²: the frame R = (t1, t2, n) is orthonormal.
+                qi[j] = -t.dot(&f_eq[i]) / scale;
+                let e = &mut col[7 * j..7 * j + 6];
+                e[..3].copy_from_slice(t.as_slice());
+                e[3..].copy_from_slice(r.cross(t).as_slice());
+            }
+            // Cone: s = (μ s (y_n − m N_i / S), y_t1, y_t2) ∈ SOC.
+            col[6] = -1.0;
+            col[13] = -1.0;
+            col[20] = -1.0;
+            col[21] = 1.0;
+            col[22] = -mu;
+            a[m_col + 2 + i] = mu * loads[i] / scale;
+            b[limit_row(i)] = -c.normal_min / scale;
+            b[limit_row(i) + 1] = c.normal_max / scale;
+            let base = cone_row(n, i);
+            b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
+        }
+        q[3 * n] = -alpha;
+    }
+
+    /// Writes the data into the solver and solves. Allocates nothing once warm.
+    pub(crate) fn solve(&mut self) -> Result<(), DataUpdateError> {
+        self.solver.update_q(&self.q)?;
+        self.solver.update_A(&self.a)?;
+        self.solver.update_b(&self.b)?;
+        self.solver.solve();
+        Ok(())
+    }
+
+    /// The forces of the last solution (or iterate), indexed like `contacts`, N.
+    pub(crate) fn read<const N: usize>(&self, contacts: &ContactSet<N>, out: &mut Forces<N>) {
+        let x = &self.solver.solution.x;
+        for i in 0..N {
+            out[i] = match contacts.get(i).filter(|c| i < self.n && c.in_contact) {
+                Some(c) => {
+                    let (t1, t2) = cone::tangents(&c.normal);
+                    (t1 * x[3 * i] + t2 * x[3 * i + 1] + c.normal * x[3 * i + 2]) * self.scale
+                }
+                None => Vector3::zeros(),
+            };
+        }
+    }
+
+    /// m of the last solution.
+    pub(crate) fn margin(&self) -> f64 {
+        self.solver.solution.x[3 * self.n]
+    }
+
+    /// S of the last loaded data, N.
+    pub(crate) fn scale(&self) -> f64 {
+        self.scale
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use helicoid::Contact;
+
+    #[test]
+    fn pattern_matches_the_layout() {
+        for n in [1, 3, 6, 8] {
+            let (colptr, rowval) = pattern(n);
+            assert_eq!(colptr.len(), 3 * n + 2);
+            assert_eq!(rowval.len(), PER_CONTACT * n + 2 + n);
+            assert!(rowval.iter().all(|&r| r < rows(n)));
+            // Rows sorted within each column, as CSC requires.
+            for c in 0..3 * n + 1 {
+                assert!(rowval[colptr[c]..colptr[c + 1]].windows(2).all(|w| w[0] < w[1]));
+            }
+        }
+    }
+
+    #[test]
+    fn reference_loads_follow_the_rules() {
+        let mut set: ContactSet<4> = ContactSet::new();
+        for (k, x) in [0.0, 1.0, 2.0, 3.0].iter().enumerate() {
+            let mut c = Contact::at("f", Vector3::new(*x, 0.0, 0.0)).unwrap();
+            c.normal_min = if k == 3 { 0.0 } else { 1.0 };
+            c.normal_max = if k == 3 { 0.5 } else { 100.0 };
+            set.push(c).unwrap();
+        }
+        let f = [
+            Vector3::new(0.0, 0.0, 40.0),
+            Vector3::new(5.0, 0.0, 0.3),
+            Vector3::new(0.0, 0.0, -10.0),
+            Vector3::new(0.0, 0.0, 40.0),
+        ];
+        let loads = reference_loads(&set, &f);
+        // Mean positive load (40 + 0.3 + 0 + 40) / 4 = 20.075; floor 2.0075.
+        assert_eq!(loads[0], 40.0);
+        assert!((loads[1] - 2.0075).abs() < 1e-12);
+        assert!((loads[2] - 2.0075).abs() < 1e-12);
+        assert_eq!(loads[3], 0.5, "capped at normal_max");
+        set.set_stance(2, false).unwrap();
+        assert_eq!(reference_loads(&set, &f)[2], 0.0);
+        // The margin of these forces: contact 1 leaves its cone (5 > 0.6 · 0.9 · 0.3).
+        let m = friction_margin(&set, &loads, &f);
+        let mus = set.get(1).unwrap().usable_mu();
+        assert!((m - (mus * 0.3 - 5.0) / (mus * loads[1])).abs() < 1e-12);
+    }
+}
