@@ -40,7 +40,8 @@ allocator:                   # live
   objective: min_interaction # min_interaction: smallest interaction forces (the field when feasible);
                              # max_margin: largest smallest friction margin m (every foot keeps
                              # m mu s N_i of tangential reserve, N_i its reference load), regularised
-                             # by the interaction norm; always a Clarabel solve (~2x the time)
+                             # by the interaction norm; every tick a Clarabel solve (60-90 us p50
+                             # here, no fast or exact path)
   margin_weight: 1.0         # max_margin: weight of m against |F - F_eq|^2 / 2 S^2, [1e-3, 1e3];
                              # >= 1: the largest margin; smaller blends towards min_interaction
   priorities:                # degraded stage weights on squared wrench errors

@@ -59,7 +59,7 @@
 //! use nalgebra::Vector3;
 //!
 //! let mut set: ContactSet = ContactSet::new();
-//! for (x, y) in [(0.2, 0.15), (0.2, -0.15), (-0.2, 0.0)] {
+//! for (x, y) in [(0.2, 0.15), (0.2, -0.15), (-0.4, 0.0)] {
 //!     set.push(Contact::at("foot", Vector3::new(x, y, -0.1))?)?;
 //! }
 //! let w = Wrench::new(Vector3::new(0.0, 0.0, 90.0), Vector3::zeros());

@@ -249,8 +249,8 @@ fn sideways_slope_margin_beats_minimum_interaction() {
         let f_eq = field(&set, &w);
         let loads = margin::reference_loads(&set, &f_eq);
         let rule = loads_by_rule(&set, &f_eq);
-        for i in 0..6 {
-            assert!((loads[i] - rule[i]).abs() < 1e-12, "reference load {i}");
+        for (i, (l, r)) in loads.iter().zip(&rule).enumerate() {
+            assert!((l - r).abs() < 1e-12, "reference load {i}");
         }
         let mut min_int: Allocator<CAP> = Allocator::new(&config(Objective::MinInteraction, 1.0)).unwrap();
         let mut max_m: Allocator<CAP> = Allocator::new(&config(Objective::MaxMargin, 1.0)).unwrap();
@@ -319,13 +319,8 @@ fn upright_on_flat_ground_is_the_field() {
     let r = alloc.allocate(&set, &w, &mut out).unwrap();
     assert_eq!((r.status, r.stage), (Status::Solved, Stage::Margin));
     let f_eq = field(&set, &w);
-    for i in 0..6 {
-        assert!(
-            (out.forces[i] - f_eq[i]).amax() < 1e-4,
-            "{:?} vs {:?}",
-            out.forces[i],
-            f_eq[i]
-        );
+    for (f, e) in out.forces.iter().zip(&f_eq) {
+        assert!((f - e).amax() < 1e-4, "{f:?} vs {e:?}");
     }
     assert!((alloc.last_margin() - 1.0).abs() < 1e-6);
 }
