@@ -571,4 +571,34 @@ mod tests {
             "60 N sideways on μ s = 0.18 cannot be met"
         );
     }
+
+    /// `allocator.objective` switches live: the same sample, needing friction on μ 0.3,
+    /// leaves a foot on its cone edge with min_interaction and every foot inside with
+    /// max_margin, and back.
+    #[test]
+    fn the_objective_switches_live() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
+        cfg.allocator.time_budget_us = 1e5;
+        cfg.legs.defaults.mu = 0.3;
+        c.apply_live(&cfg.live().unwrap()).unwrap();
+        let mut push = sample(&s, 1, 10 * MS);
+        push.wrench_force[1] = 45.0;
+        push.wrench_torque[0] = 14.0;
+        let max_util = |r: &TickResult| r.utilization.iter().copied().fold(0.0, f64::max);
+        c.step(Some(&push), 10 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::Solved, "{:?}", out.utilization);
+        assert!(max_util(&out) > 1.0 - 1e-6, "{:?}", out.utilization);
+        cfg.allocator.objective = helicoid_qp::Objective::MaxMargin;
+        c.apply_live(&cfg.live().unwrap()).unwrap();
+        c.step(Some(&sample(&push, 2, 11 * MS)), 11 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::Solved);
+        assert!(!out.exact);
+        assert!(max_util(&out) < 0.95, "{:?}", out.utilization);
+        cfg.allocator.objective = helicoid_qp::Objective::MinInteraction;
+        c.apply_live(&cfg.live().unwrap()).unwrap();
+        c.step(Some(&sample(&push, 3, 12 * MS)), 12 * MS, 0, &mut out);
+        assert!(max_util(&out) > 1.0 - 1e-6, "{:?}", out.utilization);
+    }
 }
