@@ -25,6 +25,31 @@ pub const CLIP_TOL: f64 = 1e-6;
 /// w, at least 1 N or N·m) of a `Solved` answer after clipping into the cones.
 pub const SOLVED_RESIDUAL_TOL: f64 = 1e-6;
 
+/// Tolerance of the torque-limit flag, dimensionless: a contact's torque limit counts as
+/// active ([`Allocation::torque_limited`], [`torque_limit_active`]) when its torque
+/// utilisation max_k |τ_k|/τ_max,k is at least 1 − `TORQUE_ACTIVE_TOL`, i.e. some joint is
+/// within one part in a million of its limit (or beyond it). The solvers keep limits to
+/// about 1e-7 relative, so a force the allocation holds on a limit is flagged.
+pub const TORQUE_ACTIVE_TOL: f64 = 1e-6;
+
+/// Whether a torque utilisation (max_k |τ_k|/τ_max,k, see [`helicoid::Leg::torque_utilization`])
+/// means an active torque limit: `utilization ≥ 1 − TORQUE_ACTIVE_TOL`. `false` for NaN.
+/// Real-time safe.
+///
+/// ```
+/// use helicoid_qp::{torque_limit_active, TORQUE_ACTIVE_TOL};
+/// assert!(torque_limit_active(1.0));
+/// assert!(torque_limit_active(1.0 - TORQUE_ACTIVE_TOL));
+/// assert!(torque_limit_active(1.3));
+/// assert!(!torque_limit_active(1.0 - 2.0 * TORQUE_ACTIVE_TOL));
+/// assert!(!torque_limit_active(0.0));
+/// assert!(!torque_limit_active(f64::NAN));
+/// ```
+#[inline]
+pub fn torque_limit_active(utilization: f64) -> bool {
+    utilization >= 1.0 - TORQUE_ACTIVE_TOL
+}
+
 /// Which stage produced the forces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Stage {
@@ -101,6 +126,10 @@ pub struct Allocation<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     pub joint_torques: Forces<N>,
     /// Torque utilisation max_k |τ_k|/τ_max,k of the contact's leg (0 without a leg).
     pub torque_utilization: [f64; N],
+    /// A torque limit of the contact's leg is active: `torque_utilization` ≥
+    /// 1 − [`TORQUE_ACTIVE_TOL`] (at or beyond a limit). `false` without a leg and for swing
+    /// contacts.
+    pub torque_limited: [bool; N],
     /// The equilibrating field of the demanded wrench (screw axis, solvability).
     pub field: EquilibratingField,
 }
@@ -115,6 +144,7 @@ impl<const N: usize> Default for Allocation<N> {
             utilization: [0.0; N],
             joint_torques: [Vector3::zeros(); N],
             torque_utilization: [0.0; N],
+            torque_limited: [false; N],
             field: EquilibratingField {
                 stance_count: 0,
                 centroid: Vector3::zeros(),
@@ -548,9 +578,13 @@ impl<const N: usize> Allocator<N> {
                 out.normal_force[i] = fn_;
                 out.utilization[i] = cone::utilization(c, &out.forces[i]);
                 (out.joint_torques[i], out.torque_utilization[i]) = match &c.leg {
-                    Some(leg) => (leg.joint_torques(&out.forces[i]), leg.torque_utilization(&out.forces[i])),
+                    Some(leg) => (
+                        leg.joint_torques(&out.forces[i]),
+                        leg.torque_utilization(&out.forces[i]),
+                    ),
                     None => (Vector3::zeros(), 0.0),
                 };
+                out.torque_limited[i] = torque_limit_active(out.torque_utilization[i]);
                 max_violation = max_violation.max(violation);
             } else {
                 out.forces[i] = Vector3::zeros();
@@ -558,6 +592,7 @@ impl<const N: usize> Allocator<N> {
                 out.utilization[i] = 0.0;
                 out.joint_torques[i] = Vector3::zeros();
                 out.torque_utilization[i] = 0.0;
+                out.torque_limited[i] = false;
             }
         }
         for i in contacts.len()..N {
@@ -566,6 +601,7 @@ impl<const N: usize> Allocator<N> {
             out.utilization[i] = 0.0;
             out.joint_torques[i] = Vector3::zeros();
             out.torque_utilization[i] = 0.0;
+            out.torque_limited[i] = false;
         }
         if max_violation == f64::NEG_INFINITY {
             max_violation = 0.0;
@@ -784,5 +820,66 @@ mod tests {
         let top = err.source().expect("a source");
         assert!(top.is::<SolverError>());
         assert!(top.source().is_some(), "Clarabel's settings error under it");
+    }
+
+    /// `torque_limited` is `torque_utilization ≥ 1 − TORQUE_ACTIVE_TOL`, per contact, from
+    /// the analysis of the final forces: false without a leg and for swing contacts.
+    #[test]
+    fn torque_limited_flags_legs_at_or_beyond_their_limits() {
+        use helicoid::{Contact, Leg};
+        use nalgebra::Matrix3;
+        let mut set: ContactSet = ContactSet::new();
+        for (x, y) in [
+            (0.25, 0.15),
+            (0.0, 0.2),
+            (-0.25, 0.15),
+            (0.25, -0.15),
+            (0.0, -0.2),
+            (-0.25, -0.15),
+        ] {
+            let mut c = Contact::at("foot", Vector3::new(x, y, -0.12)).unwrap();
+            c.mu = 0.8;
+            c.normal_max = 150.0;
+            set.push(c).unwrap();
+        }
+        let j = Matrix3::new(0.0, 0.1, 0.0, 0.0, 0.0, 0.1, 0.1, 0.0, 0.0);
+        // Standing on six feet with 60 N: 10 N each (the fast path), τ = −Jᵀ F = (−1, 0, 0) N·m.
+        let w = Wrench::new(Vector3::new(0.0, 0.0, 60.0), Vector3::zeros());
+        let legs = [
+            Some(Leg::new(j, Vector3::repeat(0.5))),                 // 200 %
+            Some(Leg::new(j, Vector3::new(1.0, 2.0, 2.0))),          // exactly at the limit
+            Some(Leg::new(j, Vector3::new(1.0 + 1.5e-6, 2.0, 2.0))), // just inside
+            Some(Leg::new(j, Vector3::repeat(5.0))),                 // 20 %
+            None,
+            Some(Leg::new(j, Vector3::repeat(0.5))), // in swing below
+        ];
+        for (i, leg) in legs.into_iter().enumerate() {
+            set.set_leg(i, leg).unwrap();
+        }
+        let mut alloc: Allocator = Allocator::new(&AllocatorConfig::default()).unwrap();
+        let mut out = Allocation::default();
+        out.torque_limited = [true; helicoid::DEFAULT_CAPACITY];
+        alloc.allocate(&set, &w, &mut out).unwrap();
+        let f = out.forces[0];
+        assert!((f - Vector3::new(0.0, 0.0, 10.0)).amax() < 1e-9, "{f:?}");
+        assert!((out.joint_torques[0] - Vector3::new(-1.0, 0.0, 0.0)).amax() < 1e-9);
+        assert!((out.torque_utilization[0] - 2.0).abs() < 1e-9);
+        assert!((out.torque_utilization[1] - 1.0).abs() < 1e-12);
+        assert_eq!(&out.torque_limited[..6], &[true, true, false, false, false, true]);
+        assert_eq!(out.torque_utilization[4], 0.0);
+        assert!(out.torque_limited[6..].iter().all(|l| !l));
+
+        // A swing contact with a leg: nothing on it, not limited.
+        let mut set2 = set.clone();
+        let mut c = *set2.get(5).unwrap();
+        c.in_contact = false;
+        set2.clear();
+        for (i, s) in set.iter().enumerate() {
+            set2.push(if i == 5 { c } else { *s }).unwrap();
+        }
+        alloc.allocate(&set2, &w, &mut out).unwrap();
+        assert!(!out.torque_limited[5]);
+        assert_eq!(out.torque_utilization[5], 0.0);
+        assert_eq!(out.joint_torques[5], Vector3::zeros());
     }
 }

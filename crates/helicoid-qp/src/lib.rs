@@ -55,7 +55,8 @@ pub mod exact;
 pub mod fallback;
 
 pub use allocator::{
-    clarabel_settings, Allocation, Allocator, Report, SetupError, Stage, CLIP_TOL, SOLVED_RESIDUAL_TOL,
+    clarabel_settings, torque_limit_active, Allocation, Allocator, Report, SetupError, Stage, CLIP_TOL,
+    SOLVED_RESIDUAL_TOL, TORQUE_ACTIVE_TOL,
 };
 pub use clarabel::solver::SolverStatus;
 pub use config::{AllocatorConfig, ConfigError, ExactConfig, SolverConfig, WrenchPriorities};
