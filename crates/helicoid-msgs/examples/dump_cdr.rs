@@ -13,7 +13,8 @@
 //! * `type_hashes`: `{ros_type: "RIHS01_..."}` of every type `type_description` describes
 //!   (the crate's messages and the rcl_interfaces, rmw_dds_common and service_msgs types the
 //!   node's endpoints carry), for the comparison with the hashes rosidl generates;
-//! * `constants`: the integer constants of FootForces, DiagnosticStatus and Marker;
+//! * `constants`: the integer constants of FootForces (`STATUS_*` then `FALLBACK_*`, the
+//!   `.msg` order), DiagnosticStatus and Marker;
 //! * `samples`: `{name, ros_type, value, field_types, cdr_hex}`, where `value` is the message
 //!   as JSON with the keys in struct field order (so the order can be checked too),
 //!   `field_types` the same tree with each primitive replaced by its ROS type (`"float64"`,
@@ -42,7 +43,8 @@ fn foot_forces() -> FootForces {
         header: Header::new(Time::new(1_754_000_123, 456_789_012), "base_link"),
         input_sequence: 9_007_199_254_740_993, // 2^53 + 1: exact only as an integer
         input_stamp: Time::new(1_754_000_123, 455_000_001),
-        status: FootForces::STATUS_SOLVED,
+        status: FootForces::STATUS_TIMEOUT,
+        fallback: FootForces::FALLBACK_WARM,
         contacts: vec![
             ContactForce {
                 name: "lf".into(),
@@ -53,6 +55,11 @@ fn foot_forces() -> FootForces {
                 in_contact: true,
                 normal_force: 47.903_118_2,
                 friction_utilization: 0.081_234_567_890_123,
+                // A leg: tau = -J^T F, one joint at its limit.
+                has_leg: true,
+                joint_torques: [-0.812_5, 4.999_999_5, -2.25e-3],
+                torque_utilization: 0.999_999_9,
+                torque_limited: true,
             },
             ContactForce {
                 name: "right_middle".into(),
@@ -63,6 +70,11 @@ fn foot_forces() -> FootForces {
                 in_contact: false,
                 normal_force: 0.0,
                 friction_utilization: 0.0,
+                // In swing with a leg: the torques are zero.
+                has_leg: true,
+                joint_torques: [0.0, -0.0, 0.0],
+                torque_utilization: 0.0,
+                torque_limited: false,
             },
             ContactForce {
                 name: "left_hind_foot_x".into(),
@@ -73,6 +85,10 @@ fn foot_forces() -> FootForces {
                 in_contact: true,
                 normal_force: 39.377,
                 friction_utilization: 0.987_654_321,
+                has_leg: false,
+                joint_torques: [0.0; 3],
+                torque_utilization: 0.0,
+                torque_limited: false,
             },
         ],
         residual: Wrench {
@@ -284,7 +300,11 @@ fn main() {
         type_entry::<FootForces>(),
     ];
 
-    let status: Vec<(&str, i64)> = FootForces::STATUSES.iter().map(|&(n, v)| (n, v as i64)).collect();
+    let status: Vec<(&str, i64)> = FootForces::STATUSES
+        .iter()
+        .chain(&FootForces::FALLBACKS)
+        .map(|&(n, v)| (n, v as i64))
+        .collect();
     let level = [
         ("OK", DiagnosticStatus::OK as i64),
         ("WARN", DiagnosticStatus::WARN as i64),

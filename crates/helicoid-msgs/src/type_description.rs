@@ -370,6 +370,10 @@ impl TypeDescription {
                 f("in_contact", scalar(BOOLEAN)),
                 f("normal_force", scalar(DOUBLE)),
                 f("friction_utilization", scalar(DOUBLE)),
+                f("has_leg", scalar(BOOLEAN)),
+                f("joint_torques", array(DOUBLE, 3)),
+                f("torque_utilization", scalar(DOUBLE)),
+                f("torque_limited", scalar(BOOLEAN)),
             ],
         ),
         ty(
@@ -379,6 +383,7 @@ impl TypeDescription {
                 f("input_sequence", scalar(UINT64)),
                 f("input_stamp", nested("builtin_interfaces/msg/Time")),
                 f("status", scalar(UINT8)),
+                f("fallback", scalar(UINT8)),
                 f("contacts", nested_sequence("helicoid_msgs/msg/ContactForce")),
                 f("residual", nested("geometry_msgs/msg/Wrench")),
                 f("iterations", scalar(UINT32)),
@@ -873,6 +878,14 @@ mod tests {
 
     /// The field type of a .msg type token, for the types helicoid_msgs uses.
     fn msg_field_type(t: &str) -> FieldType {
+        // A fixed-size array `T[N]` of a base type.
+        if let Some((base, n)) = t.strip_suffix(']').and_then(|r| r.split_once('[')) {
+            if !n.is_empty() {
+                let FieldType { type_id, .. } = msg_field_type(base);
+                assert!(type_id < NESTED_TYPE + ARRAY && type_id != NESTED_TYPE, "{t}");
+                return array(type_id, n.parse().expect("an array length"));
+            }
+        }
         let (base, seq) = match t.strip_suffix("[]") {
             Some(b) => (b, true),
             None => (t, false),

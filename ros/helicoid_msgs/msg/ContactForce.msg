@@ -38,3 +38,21 @@ float64 normal_force
 # 0 = purely normal force, 1 = on the boundary of the usable cone, > 1 outside it.
 # 0 for a swing foot.
 float64 friction_utilization
+
+# True when the contact has a leg model this tick (its Jacobian J and joint-torque limits,
+# from the input): joint_torques, torque_utilization and torque_limited are then computed
+# and the allocation keeps the limits. False: no leg, those three are zero / false.
+bool has_leg
+
+# Joint torques that hold force, tau = -J^T force, in newton metres (N m), one per joint in
+# the order of the columns of the leg's Jacobian J (body frame, foot velocity = J qdot).
+# Zero without a leg and for a swing foot.
+float64[3] joint_torques
+
+# Torque utilization max_k |tau_k| / tau_max_k, dimensionless: 0 = no torque, 1 = some joint
+# at its limit, > 1 beyond it. 0 without a leg and for a swing foot.
+float64 torque_utilization
+
+# True when a torque limit of this contact's leg is active: torque_utilization >= 1 - 1e-6
+# (helicoid_qp::TORQUE_ACTIVE_TOL). False without a leg and for a swing foot.
+bool torque_limited

@@ -24,6 +24,19 @@ uint8 STATUS_REJECTED_INPUT=6
 # The solver stopped without an answer (iteration cap or numerical trouble); fallback forces.
 uint8 STATUS_SOLVER_FAILED=7
 
+# Which fallback answer the forces are (values of the fallback field): the solve ran out of
+# its budget or failed (STATUS_TIMEOUT, STATUS_SOLVER_FAILED) and a fallback answered.
+# The forces were not produced by a fallback.
+uint8 FALLBACK_NONE=0
+# The solver's last iterate: it met every cone and limit (and the wrench, in the primary
+# stage) to 1e-6 relative.
+uint8 FALLBACK_LAST_ITERATE=1
+# Warm: the previous answer's interaction forces on the current stance plus the current
+# equilibrating forces, clipped into the cones and limits.
+uint8 FALLBACK_WARM=2
+# Cold: the equilibrating forces clipped into the cones and limits.
+uint8 FALLBACK_COLD=3
+
 # stamp: time the forces were computed (ROS time); frame_id: the body frame of every vector below.
 std_msgs/Header header
 
@@ -36,6 +49,11 @@ builtin_interfaces/Time input_stamp
 
 # Outcome of the allocation: one of the STATUS_* constants above.
 uint8 status
+
+# Which fallback produced the forces: one of the FALLBACK_* constants above. FALLBACK_NONE
+# unless status is STATUS_TIMEOUT or STATUS_SOLVER_FAILED, or the answer repeated or held
+# (STATUS_REJECTED_INPUT, STATUS_INPUT_TIMEOUT) was a fallback's.
+uint8 fallback
 
 # One entry per configured contact (stance and swing feet), in configuration order.
 ContactForce[] contacts
