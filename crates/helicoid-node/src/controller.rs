@@ -217,6 +217,10 @@ impl Controller {
             out.equilibrating[i] *= factor;
             out.interaction[i] *= factor;
             out.normal_force[i] *= factor;
+            // τ = −Jᵀ F and its utilisation scale with the forces; the flag follows.
+            out.joint_torques[i] *= factor;
+            out.torque_utilization[i] *= factor;
+            out.torque_limited[i] = helicoid_qp::torque_limit_active(out.torque_utilization[i]);
             if factor == 0.0 {
                 out.utilization[i] = 0.0;
             }
@@ -299,29 +303,9 @@ impl Controller {
             .allocator
             .allocate(&self.set, &w, &mut self.out)
             .map_err(SampleFault::Value)?;
-        let a = &self.out;
-        out.status = report.status;
+        out.set_allocation(&self.set, &self.out, &report);
         out.input_sequence = s.sequence;
         out.input_stamp_ns = s.stamp_ns;
-        out.contact_count = self.live.leg_count;
-        for (i, c) in self.set.iter().enumerate() {
-            out.names[i] = c.name;
-            out.positions[i] = c.position;
-            out.normals[i] = c.normal;
-            out.usable_mu[i] = c.usable_mu();
-            out.in_contact[i] = c.in_contact;
-        }
-        out.forces = a.forces;
-        out.equilibrating = a.equilibrating;
-        out.interaction = a.interaction;
-        out.normal_force = a.normal_force;
-        out.utilization = a.utilization;
-        out.residual = report.residual;
-        out.iterations = report.iterations;
-        out.exact = report.stage == helicoid_qp::Stage::Exact;
-        out.fallback = report.fallback;
-        out.solve_time_us = report.solve_time_us;
-        out.screw = a.field.screw;
         self.stamp(out, now_ns, wall_ns);
         if !finite(out) {
             // Cannot happen for validated input; never let it reach the wire.
@@ -387,10 +371,15 @@ enum Admission {
 fn finite(r: &TickResult) -> bool {
     let v = |a: &[Vector3<f64>; MAX_CONTACTS]| a.iter().all(|x| x.iter().all(|c| c.is_finite()));
     v(&r.forces)
+        && v(&r.joint_torques)
         && v(&r.equilibrating)
         && v(&r.interaction)
         && v(&r.positions)
-        && r.normal_force.iter().chain(&r.utilization).all(|x| x.is_finite())
+        && r.normal_force
+            .iter()
+            .chain(&r.utilization)
+            .chain(&r.torque_utilization)
+            .all(|x| x.is_finite())
         && r.residual
             .force
             .iter()

@@ -12,7 +12,8 @@
 //! assert_eq!(output.read().tick, 7); // I/O side: the newest value
 //! ```
 
-use helicoid::{Name, Screw, Wrench};
+use helicoid::{ContactSet, Name, Screw, Wrench};
+use helicoid_qp::{Allocation, Report};
 use nalgebra::Vector3;
 
 /// Capacity of the node: contacts per message, the core crate's capacity (which the
@@ -63,6 +64,16 @@ pub struct TickResult {
     pub normal_force: [f64; MAX_CONTACTS],
     /// Friction utilisation ‖F_t‖/(μ s F_n).
     pub utilization: [f64; MAX_CONTACTS],
+    /// Whether the contact had a leg (Jacobian and joint-torque limits) this tick.
+    pub has_leg: [bool; MAX_CONTACTS],
+    /// Joint torques τ = −Jᵀ F of the contact's leg, N·m, one per Jacobian column (zero
+    /// without a leg and in swing).
+    pub joint_torques: [Vector3<f64>; MAX_CONTACTS],
+    /// Torque utilisation max_k |τ_k|/τ_max,k (0 without a leg and in swing).
+    pub torque_utilization: [f64; MAX_CONTACTS],
+    /// A torque limit of the leg is active ([`helicoid_qp::torque_limit_active`] of
+    /// `torque_utilization`).
+    pub torque_limited: [bool; MAX_CONTACTS],
     /// w − G F, the part of the demand not produced.
     pub residual: Wrench,
     /// Interior-point iterations.
@@ -98,6 +109,10 @@ impl Default for TickResult {
             interaction: [Vector3::zeros(); MAX_CONTACTS],
             normal_force: [0.0; MAX_CONTACTS],
             utilization: [0.0; MAX_CONTACTS],
+            has_leg: [false; MAX_CONTACTS],
+            joint_torques: [Vector3::zeros(); MAX_CONTACTS],
+            torque_utilization: [0.0; MAX_CONTACTS],
+            torque_limited: [false; MAX_CONTACTS],
             residual: Wrench::zero(),
             iterations: 0,
             exact: false,
@@ -105,6 +120,43 @@ impl Default for TickResult {
             solve_time_us: 0.0,
             screw: Screw::Zero,
         }
+    }
+}
+
+impl TickResult {
+    /// Writes an allocation of `set` into this result: the contacts (names, positions,
+    /// normals, usable μ, stance, whether each has a leg), the forces and their analysis
+    /// (friction and torque utilisation, joint torques, the torque-limit flags), the
+    /// status, residual, iterations, stage, fallback, solve time and screw. Leaves the tick,
+    /// the stamps and the input's sequence and stamp alone. Real-time safe: copies only.
+    pub fn set_allocation(&mut self, set: &ContactSet<MAX_CONTACTS>, a: &Allocation<MAX_CONTACTS>, report: &Report) {
+        self.status = report.status;
+        self.contact_count = set.len();
+        for (i, c) in set.iter().enumerate() {
+            self.names[i] = c.name;
+            self.positions[i] = c.position;
+            self.normals[i] = c.normal;
+            self.usable_mu[i] = c.usable_mu();
+            self.in_contact[i] = c.in_contact;
+            self.has_leg[i] = c.leg.is_some();
+        }
+        for i in set.len()..MAX_CONTACTS {
+            self.has_leg[i] = false;
+        }
+        self.forces = a.forces;
+        self.equilibrating = a.equilibrating;
+        self.interaction = a.interaction;
+        self.normal_force = a.normal_force;
+        self.utilization = a.utilization;
+        self.joint_torques = a.joint_torques;
+        self.torque_utilization = a.torque_utilization;
+        self.torque_limited = a.torque_limited;
+        self.residual = report.residual;
+        self.iterations = report.iterations;
+        self.exact = report.stage == helicoid_qp::Stage::Exact;
+        self.fallback = report.fallback;
+        self.solve_time_us = report.solve_time_us;
+        self.screw = a.field.screw;
     }
 }
 

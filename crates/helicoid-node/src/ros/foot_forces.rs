@@ -9,9 +9,20 @@ use helicoid_msgs::{
     std_msgs::Header,
     ContactForce, FootForces,
 };
+use helicoid_qp::Fallback;
 
 use super::convert::{p3, time_from_ns, v3};
 use crate::result::{TickResult, MAX_CONTACTS};
+
+/// The `FootForces.fallback` value of a fallback kind: [`FootForces::FALLBACK_NONE`] for
+/// none, else `1 + Fallback::index` (`FALLBACK_LAST_ITERATE`, `FALLBACK_WARM`,
+/// `FALLBACK_COLD`).
+pub const fn fallback_code(fallback: Option<Fallback>) -> u8 {
+    match fallback {
+        None => FootForces::FALLBACK_NONE,
+        Some(f) => 1 + f.index() as u8,
+    }
+}
 
 /// The `FootForces` of one node, allocated once and refilled every tick.
 #[derive(Debug, Clone)]
@@ -54,25 +65,29 @@ impl FootForcesFill {
     /// Overwrites every number of the message from `r`; allocates nothing.
     ///
     /// Contact `i` of the message is contact `i` of the result. Contacts the result does
-    /// not have (`i >= r.contact_count`) are zero and out of contact; swing contacts carry
-    /// zero force (whatever the result holds) but keep their position.
+    /// not have (`i >= r.contact_count`) are zero, out of contact and without a leg; swing
+    /// contacts carry zero force and zero torques (whatever the result holds) but keep their
+    /// position and `has_leg`. `fallback` is [`fallback_code`] of the result's.
     pub fn fill(&mut self, r: &TickResult) {
         let m = &mut self.msg;
         m.header.stamp = time_from_ns(r.wall_ns);
         m.input_sequence = r.input_sequence;
         m.input_stamp = Time::from_nanos(i64::try_from(r.input_stamp_ns).unwrap_or(i64::MAX));
         m.status = r.status.code();
+        m.fallback = fallback_code(r.fallback);
         let n = r.contact_count.min(MAX_CONTACTS);
         for (i, c) in m.contacts.iter_mut().enumerate() {
             if i >= n {
                 c.position = Point::default();
                 c.in_contact = false;
+                c.has_leg = false;
             } else {
                 if !self.name_mismatch && r.names[i].as_str() != c.name {
                     self.name_mismatch = true;
                 }
                 c.position = p3(&r.positions[i]);
                 c.in_contact = r.in_contact[i];
+                c.has_leg = r.has_leg[i];
             }
             if c.in_contact {
                 c.force = v3(&r.forces[i]);
@@ -86,6 +101,17 @@ impl FootForcesFill {
                 c.interaction = RosVector3::ZERO;
                 c.normal_force = 0.0;
                 c.friction_utilization = 0.0;
+            }
+            // τ = −Jᵀ F: only a stance contact with a leg has torques.
+            if c.in_contact && c.has_leg {
+                let t = &r.joint_torques[i];
+                c.joint_torques = [t.x, t.y, t.z];
+                c.torque_utilization = r.torque_utilization[i];
+                c.torque_limited = r.torque_limited[i];
+            } else {
+                c.joint_torques = [0.0; 3];
+                c.torque_utilization = 0.0;
+                c.torque_limited = false;
             }
         }
         m.residual = RosWrench {

@@ -1,5 +1,6 @@
-//! `visualization_msgs/msg/MarkerArray`: force arrows, friction cones and the screw axis,
-//! built anew each time (about 10 Hz).
+//! `visualization_msgs/msg/MarkerArray`: force arrows, friction cones, the joint-torque
+//! utilisation of each foot with a leg, and the screw axis, built anew each time (about
+//! 10 Hz).
 
 use helicoid::Screw;
 use helicoid_msgs::{
@@ -19,6 +20,29 @@ pub const NS_FORCES: &str = "helicoid/forces";
 pub const NS_CONES: &str = "helicoid/friction_cones";
 /// The screw axis.
 pub const NS_AXIS: &str = "helicoid/screw_axis";
+/// Joint-torque utilisation: a text per stance foot with a leg.
+pub const NS_TORQUE: &str = "helicoid/joint_torque";
+
+/// Height of the joint-torque text, m.
+pub const TORQUE_TEXT_HEIGHT_M: f64 = 0.03;
+/// Distance of the joint-torque text from the foot, against the contact normal (below the
+/// foot, clear of the force arrow and the cone), m.
+pub const TORQUE_TEXT_OFFSET_M: f64 = 0.04;
+
+/// The joint-torque text of a foot: `τ 63%` (the utilisation max_k |τ_k|/τ_max,k in per
+/// cent), `τ LIMIT 100%` when a torque limit is active.
+pub fn torque_text(utilization: f64, limited: bool) -> String {
+    let pct = if utilization.is_finite() {
+        (utilization * 100.0).round()
+    } else {
+        0.0
+    };
+    if limited {
+        format!("τ LIMIT {pct:.0}%")
+    } else {
+        format!("τ {pct:.0}%")
+    }
+}
 
 /// Sides of a drawn friction cone.
 pub const CONE_SEGMENTS: usize = 16;
@@ -44,6 +68,7 @@ pub struct MarkerBuilder {
     settings: MarkerSettings,
     shown_force: [bool; MAX_CONTACTS],
     shown_cone: [bool; MAX_CONTACTS],
+    shown_torque: [bool; MAX_CONTACTS],
     shown_axis: bool,
 }
 
@@ -79,6 +104,7 @@ impl MarkerBuilder {
             settings,
             shown_force: [false; MAX_CONTACTS],
             shown_cone: [false; MAX_CONTACTS],
+            shown_torque: [false; MAX_CONTACTS],
             shown_axis: false,
         }
     }
@@ -103,9 +129,11 @@ impl MarkerBuilder {
         }
     }
 
-    /// The markers of `r` stamped `stamp`: per stance contact a force ARROW and a friction
-    /// cone TRIANGLE_LIST, and a LINE_LIST for a helical screw axis; DELETE for markers
-    /// shown before and gone now.
+    /// The markers of `r` stamped `stamp`: per stance contact a force ARROW (coloured by
+    /// friction utilisation) and a friction cone TRIANGLE_LIST; per stance contact with a
+    /// leg a TEXT_VIEW_FACING with its joint-torque utilisation ([`torque_text`], coloured
+    /// green through yellow at 80 % to red at a limit); a LINE_LIST for a helical screw
+    /// axis; DELETE for markers shown before and gone now.
     pub fn build(&mut self, stamp: Time, r: &TickResult) -> MarkerArray {
         let s = self.settings;
         let mut markers = Vec::new();
@@ -151,7 +179,28 @@ impl MarkerBuilder {
                     markers.push(self.delete(stamp, NS_CONES, id));
                     self.shown_cone[i] = false;
                 }
+                if r.has_leg[i] {
+                    let mut text = self.base(stamp, NS_TORQUE, id, Marker::TEXT_VIEW_FACING);
+                    let down = if (unit - 1.0).abs() < 1e-3 {
+                        normal / unit
+                    } else {
+                        Vector3::z()
+                    };
+                    text.pose.position = p3(&(p - down * TORQUE_TEXT_OFFSET_M));
+                    text.scale = RosVector3::new(0.0, 0.0, TORQUE_TEXT_HEIGHT_M);
+                    text.color = utilization_color(r.torque_utilization[i]);
+                    text.text = torque_text(r.torque_utilization[i], r.torque_limited[i]);
+                    markers.push(text);
+                    self.shown_torque[i] = true;
+                } else if self.shown_torque[i] {
+                    markers.push(self.delete(stamp, NS_TORQUE, id));
+                    self.shown_torque[i] = false;
+                }
             } else {
+                if self.shown_torque[i] {
+                    markers.push(self.delete(stamp, NS_TORQUE, id));
+                    self.shown_torque[i] = false;
+                }
                 if self.shown_force[i] {
                     markers.push(self.delete(stamp, NS_FORCES, id));
                     self.shown_force[i] = false;

@@ -420,6 +420,29 @@ fn output_status_codes_match_the_message_constants() {
     assert_eq!(FootForces::STATUSES.len(), Status::ALL.len());
 }
 
+/// `FootForces.fallback` is 1 + `Fallback::index`, and each constant's name is the
+/// fallback's (`iterate` is the solver's last iterate: `FALLBACK_LAST_ITERATE`).
+#[test]
+fn fallback_codes_match_the_message_constants() {
+    use helicoid_qp::Fallback;
+    assert_eq!(fallback_code(None), FootForces::FALLBACK_NONE);
+    assert_eq!(FootForces::FALLBACKS.len(), 1 + Fallback::ALL.len());
+    for f in Fallback::ALL {
+        let name = FootForces::fallback_name(fallback_code(Some(f))).unwrap();
+        let want = match f {
+            Fallback::Iterate => "FALLBACK_LAST_ITERATE".to_string(),
+            _ => format!("FALLBACK_{}", f.as_str().to_uppercase()),
+        };
+        assert_eq!(name, want);
+    }
+    assert_eq!(fallback_code(Some(Fallback::Warm)), FootForces::FALLBACK_WARM);
+    assert_eq!(fallback_code(Some(Fallback::Cold)), FootForces::FALLBACK_COLD);
+    assert_eq!(
+        fallback_code(Some(Fallback::Iterate)),
+        FootForces::FALLBACK_LAST_ITERATE
+    );
+}
+
 fn legs() -> Vec<String> {
     ["left_front", "rf", "lh_leg", "right_hind"]
         .iter()
@@ -427,7 +450,9 @@ fn legs() -> Vec<String> {
         .collect()
 }
 
-/// A result with 4 contacts, the second in swing (with junk values that must not leak).
+/// A result with 4 contacts, the second in swing (with junk values that must not leak);
+/// contacts 0, 1 (swing) and 3 have legs, contact 0 at a torque limit; contact 2 has no leg
+/// (junk torques that must not leak).
 fn sample_result() -> TickResult {
     let mut r = TickResult {
         tick: 1234,
@@ -460,6 +485,10 @@ fn sample_result() -> TickResult {
         r.interaction[i] = r.forces[i] - r.equilibrating[i];
         r.normal_force[i] = 30.0 + k;
         r.utilization[i] = 0.1 * (k + 1.0);
+        r.has_leg[i] = i != 2;
+        r.joint_torques[i] = Vector3::new(-1.0 + k, 2.5, 0.5 * k);
+        r.torque_utilization[i] = [1.0, 7.0, 3.0, 0.06][i];
+        r.torque_limited[i] = i != 3;
     }
     r
 }
@@ -497,7 +526,25 @@ fn foot_forces_are_filled_field_by_field() {
             assert_eq!(<[f64; 3]>::from(c.interaction), [0.0; 3]);
             assert_eq!(c.normal_force, 0.0);
             assert_eq!(c.friction_utilization, 0.0);
+            // A swing foot's leg stays known; it holds no torque.
+            assert!(c.has_leg);
+            assert_eq!(
+                (c.joint_torques, c.torque_utilization, c.torque_limited),
+                ([0.0; 3], 0.0, false)
+            );
+        } else if i == 2 {
+            assert!(c.in_contact && !c.has_leg);
+            assert_eq!(
+                (c.joint_torques, c.torque_utilization, c.torque_limited),
+                ([0.0; 3], 0.0, false)
+            );
         } else {
+            assert!(c.has_leg);
+            assert_eq!(c.joint_torques, <[f64; 3]>::from(r.joint_torques[i]));
+            assert_eq!(c.torque_utilization, r.torque_utilization[i]);
+            assert_eq!(c.torque_limited, i == 0);
+        }
+        if c.in_contact {
             assert!(c.in_contact);
             assert_eq!(<[f64; 3]>::from(c.force), <[f64; 3]>::from(r.forces[i]));
             assert_eq!(<[f64; 3]>::from(c.equilibrating), <[f64; 3]>::from(r.equilibrating[i]));
@@ -508,7 +555,9 @@ fn foot_forces_are_filled_field_by_field() {
         for v in [c.force, c.equilibrating, c.interaction] {
             assert!(v.x.is_finite() && v.y.is_finite() && v.z.is_finite());
         }
+        assert!(c.joint_torques.iter().all(|t| t.is_finite()) && c.torque_utilization.is_finite());
     }
+    assert_eq!(m.fallback, FootForces::FALLBACK_NONE);
     assert!(!f.name_mismatch);
     // The message round-trips through CDR as it goes on the wire.
     let bytes = helicoid_msgs::cdr::to_payload(m).unwrap();
@@ -552,10 +601,28 @@ fn refilling_reuses_the_buffers_and_clears_missing_contacts() {
     f.fill(&r);
     assert!(f.msg().screw_translation);
     assert_eq!(<[f64; 3]>::from(f.msg().screw_axis_direction), [0.0; 3]);
-    // Default (no input yet): zero forces, status no_input.
+    // Contacts beyond the result's have no leg.
+    let m = f.msg();
+    assert!(
+        m.contacts[0].has_leg
+            && m.contacts[2..]
+                .iter()
+                .all(|c| !c.has_leg && c.joint_torques == [0.0; 3])
+    );
+    // A fallback answered.
+    r.status = Status::Timeout;
+    r.fallback = Some(helicoid_qp::Fallback::Cold);
+    f.fill(&r);
+    assert_eq!(f.msg().fallback, FootForces::FALLBACK_COLD);
+    // Default (no input yet): zero forces, status no_input, no fallback, no legs.
     f.fill(&TickResult::default());
     assert_eq!(f.msg().status, FootForces::STATUS_NO_INPUT);
-    assert!(f.msg().contacts.iter().all(|c| !c.in_contact && c.force.z == 0.0));
+    assert_eq!(f.msg().fallback, FootForces::FALLBACK_NONE);
+    assert!(f
+        .msg()
+        .contacts
+        .iter()
+        .all(|c| !c.in_contact && c.force.z == 0.0 && !c.has_leg));
 }
 
 #[test]
@@ -686,6 +753,22 @@ fn markers_for_stance_swing_and_the_axis() {
     let arrows = of(&a, NS_FORCES);
     let cones = of(&a, NS_CONES);
     let axis = of(&a, NS_AXIS);
+    let torques = of(&a, NS_TORQUE);
+    // Torque texts for the stance contacts with a leg: 0 (at its limit) and 3.
+    assert_eq!(torques.iter().map(|m| m.id).collect::<Vec<_>>(), [0, 3]);
+    for t in &torques {
+        assert_eq!(t.r#type, Marker::TEXT_VIEW_FACING);
+        assert_eq!(t.scale.z, TORQUE_TEXT_HEIGHT_M);
+        let p = r.positions[t.id as usize];
+        assert_eq!(t.pose.position, Point3::p(&(p - Vector3::z() * TORQUE_TEXT_OFFSET_M)));
+    }
+    assert_eq!(torques[0].text, "τ LIMIT 100%");
+    assert_eq!((torques[0].color.r, torques[0].color.g), (1.0, 0.0), "red at the limit");
+    assert_eq!(torques[1].text, "τ 6%");
+    assert!(
+        torques[1].color.g > 0.8 && torques[1].color.r < 0.1,
+        "green well inside"
+    );
     // Contacts 0, 2, 3 in stance; 1 never shown, so no DELETE for it.
     assert_eq!(arrows.iter().map(|m| m.id).collect::<Vec<_>>(), [0, 2, 3]);
     assert_eq!(cones.len(), 3);
@@ -725,9 +808,11 @@ fn markers_for_stance_swing_and_the_axis() {
     assert!((ax.points[0].z + 0.5).abs() < 1e-12 && (ax.points[1].z - 0.5).abs() < 1e-12);
     assert_eq!((ax.points[0].x, ax.points[0].y), (0.01, -0.02));
 
-    // Contact 2 goes to swing and the field becomes a translation: DELETEs, once.
+    // Contact 2 goes to swing, contact 3 loses its leg and the field becomes a
+    // translation: DELETEs, once.
     let mut r2 = r;
     r2.in_contact[2] = false;
+    r2.has_leg[3] = false;
     r2.screw = Screw::Translation {
         direction: Vector3::z(),
     };
@@ -743,14 +828,33 @@ fn markers_for_stance_swing_and_the_axis() {
         [
             (NS_FORCES.to_string(), 2),
             (NS_CONES.to_string(), 2),
+            (NS_TORQUE.to_string(), 3),
             (NS_AXIS.to_string(), 0)
         ]
     );
     let a = b.build(stamp, &r2);
     assert!(a.markers.iter().all(|m| m.action == Marker::ADD));
     assert_eq!(of(&a, NS_FORCES).len(), 2);
+    assert_eq!(of(&a, NS_TORQUE).len(), 1);
+    // Contact 0 goes to swing: its torque text goes too.
+    r2.in_contact[0] = false;
+    let a = b.build(stamp, &r2);
+    assert!(a
+        .markers
+        .iter()
+        .any(|m| m.ns == NS_TORQUE && m.id == 0 && m.action == Marker::DELETE));
+    assert!(of(&a, NS_TORQUE).iter().all(|m| m.action == Marker::DELETE));
     // The markers serialise.
     helicoid_msgs::cdr::to_payload(&a).unwrap();
+}
+
+#[test]
+fn torque_texts() {
+    assert_eq!(torque_text(0.0, false), "τ 0%");
+    assert_eq!(torque_text(0.634, false), "τ 63%");
+    assert_eq!(torque_text(0.999_999_5, true), "τ LIMIT 100%");
+    assert_eq!(torque_text(1.5, true), "τ LIMIT 150%");
+    assert_eq!(torque_text(f64::NAN, false), "τ 0%");
 }
 
 struct Point3;
@@ -833,4 +937,117 @@ fn the_publish_schedule_is_the_documented_table() {
     assert!(!ff(&mut s, 40, false), "no new result");
     assert!(ff(&mut s, 41, true), "missed periods are skipped, not burst");
     assert!(!ff(&mut s, 45, true));
+}
+
+/// The node's conversion end to end with legs: a hexapod `ContactSet` whose contacts have
+/// `Contact.leg = Some(..)` (one without, one in swing with a leg), allocated by the
+/// allocator, written into a `TickResult` (`set_allocation`) and a `FootForces`, serialised
+/// to CDR and decoded: on the wire every stance contact with a leg carries τ = −Jᵀ F of its
+/// own published force, its utilisation max_k |τ_k|/τ_max,k and the flag; the others zeros.
+#[test]
+fn torques_on_the_wire_are_minus_j_transpose_f() {
+    use helicoid::{Contact, ContactSet, Leg};
+    use helicoid_qp::{Allocation, Allocator, AllocatorConfig};
+    use nalgebra::Matrix3;
+
+    let names = ["lf", "lm", "lh", "rf", "rm", "rh"];
+    let feet = [
+        (0.25, 0.15),
+        (0.0, 0.2),
+        (-0.25, 0.15),
+        (0.25, -0.15),
+        (0.0, -0.2),
+        (-0.25, -0.15),
+    ];
+    let mut set: ContactSet = ContactSet::new();
+    for (name, (x, y)) in names.iter().zip(feet) {
+        let mut c = Contact::at(name, Vector3::new(x, y, -0.12)).unwrap();
+        c.mu = 0.6;
+        c.normal_max = 200.0;
+        set.push(c).unwrap();
+    }
+    // Body-frame Jacobians of different shapes (a leg's 3 joints; entries in m).
+    let jac = |i: usize| {
+        let k = i as f64;
+        Matrix3::new(
+            0.02 * k,
+            -0.12,
+            0.05,
+            0.10 + 0.01 * k,
+            0.03,
+            -0.02 * k,
+            -0.04,
+            0.08,
+            0.11 - 0.01 * k,
+        )
+    };
+    // 60 N on each of five stance feet needs 1-7 N·m per joint: leg 0's limit is 4 N·m,
+    // which the forces either meet at the limit (torque-aware allocation) or exceed.
+    let limits = [4.0, 50.0, 50.0, 50.0, 50.0, 50.0];
+    for i in 0..6 {
+        if i != 2 {
+            set.set_leg(i, Some(Leg::new(jac(i), Vector3::repeat(limits[i]))))
+                .unwrap();
+        }
+    }
+    let mut swing = *set.get(4).unwrap();
+    swing.in_contact = false;
+    let contacts: Vec<Contact> = set
+        .iter()
+        .enumerate()
+        .map(|(i, c)| if i == 4 { swing } else { *c })
+        .collect();
+    set.clear();
+    for c in contacts {
+        set.push(c).unwrap();
+    }
+    let w = Wrench::new(Vector3::new(15.0, -5.0, 300.0), Vector3::new(1.0, -2.0, 0.5));
+    let mut alloc: Allocator = Allocator::new(&AllocatorConfig::default()).unwrap();
+    let mut a = Allocation::default();
+    let report = alloc.allocate(&set, &w, &mut a).unwrap();
+
+    let mut r = TickResult::default();
+    r.set_allocation(&set, &a, &report);
+    assert_eq!(r.contact_count, 6);
+    let leg_names: Vec<String> = names.iter().map(|s| s.to_string()).collect();
+    let mut f = FootForcesFill::new("base_link", &leg_names);
+    f.fill(&r);
+    let bytes = helicoid_msgs::cdr::to_payload(f.msg()).unwrap();
+    let m: FootForces = helicoid_msgs::cdr::from_payload(&bytes).unwrap();
+    assert!(!f.name_mismatch);
+    let mut limited = 0;
+    for (i, c) in m.contacts.iter().enumerate() {
+        let force = Vector3::new(c.force.x, c.force.y, c.force.z);
+        assert_eq!(c.has_leg, i != 2, "{i}");
+        assert_eq!(c.in_contact, i != 4, "{i}");
+        if !(c.in_contact && c.has_leg) {
+            assert_eq!(
+                (c.joint_torques, c.torque_utilization, c.torque_limited),
+                ([0.0; 3], 0.0, false),
+                "{i}"
+            );
+            continue;
+        }
+        assert!(force.z > 1.0, "{i}: a loaded foot");
+        let tau = -(jac(i).transpose() * force);
+        for k in 0..3 {
+            assert!(
+                (c.joint_torques[k] - tau[k]).abs() <= 1e-12 * (1.0 + tau.amax()),
+                "{i}/{k}: {c:?} vs {tau}"
+            );
+        }
+        let util = tau.abs().max() / limits[i];
+        assert!(
+            (c.torque_utilization - util).abs() <= 1e-12,
+            "{i}: {} vs {util}",
+            c.torque_utilization
+        );
+        assert_eq!(c.torque_limited, util >= 1.0 - helicoid_qp::TORQUE_ACTIVE_TOL, "{i}");
+        limited += c.torque_limited as usize;
+    }
+    // Leg 0 is at (or, with an allocation that ignores torque limits, beyond) its limit.
+    assert!(m.contacts[0].torque_limited, "{:?}", m.contacts[0]);
+    assert!(m.contacts[0].torque_utilization >= 1.0 - helicoid_qp::TORQUE_ACTIVE_TOL);
+    assert_eq!(limited, 1);
+    assert!(m.contacts[1].torque_utilization > 0.0 && m.contacts[1].torque_utilization < 0.5);
 }
