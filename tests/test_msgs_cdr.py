@@ -10,6 +10,11 @@ compared byte for byte; the Rust bytes are also deserialised by rosbags and chec
 field names and order (JSON keys) and the primitive type of every field (the sample's
 `field_types`) are compared with the msg definitions too, since equal bytes alone cannot
 tell, e.g., a small uint32 before padding from a uint16.
+
+The same bytes are also decoded by rclpy (`rclpy.serialization.deserialize_message`) with the
+helicoid_msgs type support that launch_scripts/setup_ros.sh built from these msg files into
+the venv, i.e. as a ROS 2 subscriber decodes them, and helicoid's computed RIHS01 type hashes
+are compared with the ones rosidl generated for that build.
 """
 
 from __future__ import annotations
@@ -277,7 +282,7 @@ def test_constants_match(dump, store):
         assert list(consts.items()) == want, typename
 
 
-def test_foot_forces_status_constants_are_uint8(store):
+def test_foot_forces_status_and_fallback_constants_are_uint8(store):
     consts = store.fielddefs['helicoid_msgs/msg/FootForces'][0]
     assert [(n, t) for n, t, _ in consts] == [
         (n, 'uint8')
@@ -290,8 +295,109 @@ def test_foot_forces_status_constants_are_uint8(store):
             'STATUS_NO_INPUT',
             'STATUS_REJECTED_INPUT',
             'STATUS_SOLVER_FAILED',
+            'FALLBACK_NONE',
+            'FALLBACK_LAST_ITERATE',
+            'FALLBACK_WARM',
+            'FALLBACK_COLD',
         )
     ]
+
+
+def test_contact_force_torque_fields(store):
+    """Interface 0.2.0: per contact has_leg, joint_torques (3 doubles), torque_utilization,
+    torque_limited, after friction_utilization; FootForces.fallback after status."""
+    fields = dict(store.fielddefs['helicoid_msgs/msg/ContactForce'][1])
+    names = list(fields)
+    assert names[-5:] == ['friction_utilization', 'has_leg', 'joint_torques', 'torque_utilization',
+                          'torque_limited']
+    assert fields['joint_torques'] == (Nodetype.ARRAY, ((Nodetype.BASE, ('float64', 0)), 3))
+    ff = [name for name, _ in store.fielddefs['helicoid_msgs/msg/FootForces'][1]]
+    assert ff[ff.index('status') + 1] == 'fallback'
+    assert 'version' not in names + ff, 'the interface version is the package version'
+    assert '<version>0.2.0</version>' in (MSG_DIR.parent / 'package.xml').read_text()
+
+
+def _rclpy_type(ros_type: str):
+    import importlib
+
+    pkg, kind, name = ros_type.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def _check_rclpy_value(got, want, path: str) -> None:
+    """The rclpy message `got` holds exactly the JSON `want` of the Rust sample."""
+    if isinstance(want, dict):
+        for name, w in want.items():
+            _check_rclpy_value(getattr(got, name), w, f'{path}.{name}')
+    elif isinstance(want, list):
+        assert len(got) == len(want), path
+        for i, (g, w) in enumerate(zip(got, want)):
+            _check_rclpy_value(g, w, f'{path}[{i}]')
+    elif isinstance(want, bool):
+        assert got is want, f'{path}: {got!r} != {want!r}'
+    elif isinstance(want, float):
+        assert same_float(float(got), want), f'{path}: {got!r} != {want!r}'
+    elif isinstance(got, bytes) and len(got) == 1:  # rclpy gives a `byte` field as bytes
+        assert got[0] == want, f'{path}: {got!r} != {want!r}'
+    else:
+        assert got == want, f'{path}: {got!r} != {want!r}'
+
+
+@pytest.mark.parametrize('name', EXPECTED_SAMPLES)
+def test_rclpy_decodes_rust_bytes(dump, name):
+    """rclpy with the rebuilt helicoid_msgs decodes the bytes RustDDS sends into exactly the
+    values, and serialises the message back to the same bytes (Fast DDS may pad to 4)."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    sample = samples(dump)[name]
+    cls = _rclpy_type(sample['ros_type'])
+    rust = bytes.fromhex(sample['cdr_hex'])
+    msg = deserialize_message(rust, cls)
+    _check_rclpy_value(msg, sample['value'], sample['ros_type'])
+    back = bytes(serialize_message(msg))
+    assert back[:len(rust)] == rust and set(back[len(rust):]) <= {0} and len(back) - len(rust) <= 3
+
+
+def test_foot_forces_torques_through_rclpy(dump):
+    """The torque fields as a ROS 2 user reads them: float64[3] is a numpy array of 3."""
+    from rclpy.serialization import deserialize_message
+
+    from helicoid_msgs.msg import FootForces
+
+    sample = samples(dump)['foot_forces']
+    m = deserialize_message(bytes.fromhex(sample['cdr_hex']), FootForces)
+    assert m.fallback == FootForces.FALLBACK_WARM and m.status == FootForces.STATUS_TIMEOUT
+    c = m.contacts[0]
+    assert c.has_leg and c.torque_limited
+    assert len(c.joint_torques) == 3 and list(c.joint_torques) == sample['value']['contacts'][0]['joint_torques']
+    assert not m.contacts[2].has_leg and list(m.contacts[2].joint_torques) == [0.0, 0.0, 0.0]
+
+
+def test_type_hashes_equal_rosidls(dump):
+    """helicoid's RIHS01 hashes (type_description.rs) of helicoid_msgs and of every other
+    type it describes equal the ones rosidl generated (the installed type descriptions)."""
+    import helicoid_ros
+
+    ours = dump['type_hashes']
+    for t in ('helicoid_msgs/msg/FootForces', 'helicoid_msgs/msg/ContactForce'):
+        rosidl = helicoid_ros.type_hashes(t)
+        for ref, h in rosidl.items():
+            assert ours[ref] == h, ref
+    compared = 0
+    for t, h in ours.items():
+        pkg, kind, name = t.split('/')
+        base = name.rsplit('_', 1)[0] if kind == 'srv' and name.endswith(('_Request', '_Response', '_Event')) else name
+        try:
+            rosidl = helicoid_ros.type_hashes(f'{pkg}/{kind}/{base}')
+        except FileNotFoundError:
+            continue
+        assert rosidl[t] == h, t
+        compared += 1
+    assert compared == len(ours), f'only {compared} of {len(ours)} hashes have a rosidl description'
+    # The interface bump changed both hashes (0.1.0: 89e15825..., 17c83b6e...).
+    assert ours['helicoid_msgs/msg/FootForces'] != 'RIHS01_89e158250c00a813c253da7aeb7b6bdad7a14f2db5e205c0e40fbb259fafec60'
+    assert ours['helicoid_msgs/msg/ContactForce'] != 'RIHS01_17c83b6e7e5da3e8ba2a909803542ecfb332d8e75b9b1f49f31246890a3c36d7'
+
 
 
 def swap_lines(text: str, a: str, b: str) -> str:
@@ -311,6 +417,9 @@ def swap_lines(text: str, a: str, b: str) -> str:
             'geometry_msgs/Vector3 interaction',
         ),
         ('helicoid_msgs/msg/FootForces', 'float64 screw_pitch', 'float64 screw_magnitude'),
+        ('helicoid_msgs/msg/ContactForce', 'bool has_leg', 'bool torque_limited'),
+        ('helicoid_msgs/msg/ContactForce', 'float64 friction_utilization', 'float64 torque_utilization'),
+        ('helicoid_msgs/msg/FootForces', 'uint8 status', 'uint8 fallback'),
         (
             'helicoid_msgs/msg/FootForces',
             'uint64 input_sequence',
@@ -338,6 +447,8 @@ def test_a_swapped_field_order_is_detected(dump, typename, line_a, line_b):
         ('helicoid_msgs/msg/FootForces', 'uint32 iterations', 'uint16 iterations'),
         ('helicoid_msgs/msg/FootForces', 'uint32 iterations', 'int32 iterations'),
         ('helicoid_msgs/msg/ContactForce', 'float64 normal_force', 'float32 normal_force'),
+        ('helicoid_msgs/msg/ContactForce', 'float64[3] joint_torques', 'float32[3] joint_torques'),
+        ('helicoid_msgs/msg/ContactForce', 'float64[3] joint_torques', 'float64[4] joint_torques'),
     ],
 )
 def test_a_changed_field_type_is_detected(dump, typename, old, new):
@@ -348,5 +459,5 @@ def test_a_changed_field_type_is_detected(dump, typename, old, new):
     texts[typename] = texts[typename].replace(old, new)
     changed = make_typestore(texts)
     sample = samples(dump)['foot_forces']
-    with pytest.raises(AssertionError, match='the msg file says'):
+    with pytest.raises(AssertionError, match='the msg file says|array of 3, not 4'):
         check_types(changed, sample['ros_type'], sample['field_types'], set())

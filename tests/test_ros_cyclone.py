@@ -131,6 +131,10 @@ def expected_contact(k: int, i: int) -> dict:
         'in_contact': stance,
         'normal_force': 0.0,
         'friction_utilization': 0.0,
+        'has_leg': i % 2 == 0,
+        'joint_torques': [0.0, 0.0, 0.0],
+        'torque_utilization': 0.0,
+        'torque_limited': False,
     }
     if stance:
         f = {'x': 0.5 + fi, 'y': -0.25 * fi, 'z': 20.0 + fi + k / 1000.0}
@@ -142,6 +146,10 @@ def expected_contact(k: int, i: int) -> dict:
             normal_force=f['z'],
             friction_utilization=0.01 * fi,
         )
+        if c['has_leg']:  # J = 0.1 I: tau = -0.1 F; limits 5 N m (leg 0), 2 N m (leg 2)
+            tau = [-0.1 * f[a] for a in 'xyz']
+            util = max(abs(t) for t in tau) / (5.0 if i == 0 else 2.0)
+            c.update(joint_torques=tau, torque_utilization=util, torque_limited=util >= 1.0 - 1e-6)
     return c
 
 
@@ -154,6 +162,7 @@ def expected_foot_forces(k: int) -> dict:
         'input_sequence': k,
         'input_stamp': {'sec': stamp // 10**9, 'nanosec': stamp % 10**9},
         'status': STATUS_SOLVED,
+        'fallback': 0,
         'contacts': [expected_contact(k, i) for i in range(len(LEGS))],
         'residual': {'force': {'x': 0.0, 'y': 0.0, 'z': 1e-9},
                      'torque': {'x': 0.0, 'y': 0.0, 'z': -1e-9}},
@@ -176,6 +185,7 @@ def expected_final(k: int) -> dict:
             c[f] = {'x': 0.0, 'y': 0.0, 'z': 0.0}
         c['normal_force'] = 0.0
         c['friction_utilization'] = 0.0
+        c.update(joint_torques=[0.0, 0.0, 0.0], torque_utilization=0.0, torque_limited=False)
     m.update(screw_axis_point={'x': 0.0, 'y': 0.0, 'z': 0.0}, screw_pitch=0.0,
              screw_magnitude=0.0, screw_translation=True)
     return m

@@ -51,8 +51,11 @@ def test_helicoid_msgs_round_trip_through_rclpy(node):
     msg = FootForces(input_sequence=2**40 + 7, status=FootForces.STATUS_SOLVED, iterations=12,
                      solve_time_us=41.5, screw_translation=True)
     msg.header.frame_id = "base_link"
+    msg.fallback = FootForces.FALLBACK_LAST_ITERATE
     msg.contacts = [ContactForce(name="left_front", in_contact=True, normal_force=98.1,
-                                 friction_utilization=0.25),
+                                 friction_utilization=0.25, has_leg=True,
+                                 joint_torques=[-4.9, 0.5, 1e-3], torque_utilization=0.98,
+                                 torque_limited=False),
                     ContactForce(name="right_rear", in_contact=False)]
     msg.contacts[0].force.z = 98.1
     msg.residual.torque.x = -1e-9
@@ -66,6 +69,7 @@ def test_helicoid_msgs_round_trip_through_rclpy(node):
     assert got, "no FootForces came back through Fast DDS within 10 s"
     assert got[0] == msg
     assert [c.name for c in got[0].contacts] == ["left_front", "right_rear"]
+    assert list(got[0].contacts[0].joint_torques) == [-4.9, 0.5, 1e-3] and got[0].fallback == 1
     # The endpoint announces the hash that the build wrote into the type description.
     (info,) = node.get_publishers_info_by_topic("/test_ros_env/foot_forces")
     assert info.topic_type == "helicoid_msgs/msg/FootForces"

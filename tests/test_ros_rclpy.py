@@ -272,9 +272,14 @@ def check_foot_forces(m, swing, stamps, first_seq, mu=MU):
     stance = [i for i in range(6) if i not in swing]
     feq = dict(zip(stance, equilibrating([FEET[i] for i in stance], Q, T)))
     total_f, total_t = np.zeros(3), np.zeros(3)
+    # Which fallback: none (fast path, solved). The helper sends no legs (payload v1): no
+    # contact has joint torques.
+    assert m.fallback == m.FALLBACK_NONE, (k, m.fallback)
     for i, c in enumerate(m.contacts):
         assert vec(c.position) == FEET[i], (k, i)
         assert c.in_contact == (i not in swing), (k, i)
+        assert not c.has_leg and not c.torque_limited, (k, i)
+        assert list(c.joint_torques) == [0.0, 0.0, 0.0] and c.torque_utilization == 0.0, (k, i)
         f, e, it = np.array(vec(c.force)), np.array(vec(c.equilibrating)), np.array(vec(c.interaction))
         if i in swing:
             # A swing foot carries exactly nothing.

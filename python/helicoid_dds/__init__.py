@@ -116,6 +116,10 @@ class ContactForce(IdlStruct, typename='helicoid_msgs::msg::dds_::ContactForce_'
     in_contact: bool
     normal_force: types.float64
     friction_utilization: types.float64
+    has_leg: bool
+    joint_torques: types.array[types.float64, 3]
+    torque_utilization: types.float64
+    torque_limited: bool
 
 
 @dataclass
@@ -125,6 +129,7 @@ class FootForces(IdlStruct, typename='helicoid_msgs::msg::dds_::FootForces_'):
     input_sequence: types.uint64
     input_stamp: Time
     status: types.uint8
+    fallback: types.uint8
     contacts: types.sequence[ContactForce]
     residual: Wrench
     iterations: types.uint32
@@ -146,6 +151,14 @@ STATUS_NAMES = {
     5: 'no_input',
     6: 'rejected_input',
     7: 'solver_failed',
+}
+
+#: FootForces.fallback values (the FALLBACK_* constants of FootForces.msg), by code.
+FALLBACK_NAMES = {
+    0: 'none',
+    1: 'last_iterate',
+    2: 'warm',
+    3: 'cold',
 }
 
 

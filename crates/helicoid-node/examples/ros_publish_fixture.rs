@@ -16,6 +16,9 @@
 //! * stance leg i: position `(0.3 - 0.2 i, 0.15 i, -0.4)`, force `(0.5 + i, -0.25 i,
 //!   20 + i + k / 1000)`, equilibrating `(0.5, 0, 20 + i)`, interaction = force −
 //!   equilibrating, normal force = force z, utilisation `0.01 i`, normal +z, usable μ 0.5;
+//! * legs 0 and 2 have a leg (J = 0.1 I): in stance joint torques `−0.1 force`, torque
+//!   limits 5 N·m (leg 0) and 2 N·m (leg 2), torque utilisation `max_k |τ_k| / limit`,
+//!   limited when it is ≥ 1 − 1e-6 (leg 2 always, leg 0 never); fallback none;
 //! * status `solved`, iterations `k % 50`, solve time `k / 100` µs, residual
 //!   `((0, 0, 1e-9), (0, 0, -1e-9))`, screw helix u = z, L = 2, h = 0.01, ρ = (0.05, 0, 0);
 //! * the final result (tick N + 1): status `input_timeout`, every force zero, the screw a
@@ -74,6 +77,14 @@ fn synthetic(k: u64) -> TickResult {
             r.interaction[i] = r.forces[i] - r.equilibrating[i];
             r.normal_force[i] = r.forces[i].z;
             r.utilization[i] = 0.01 * fi;
+        }
+        r.has_leg[i] = i % 2 == 0;
+        if stance && r.has_leg[i] {
+            let f = r.forces[i];
+            r.joint_torques[i] = Vector3::new(-0.1 * f.x, -0.1 * f.y, -0.1 * f.z);
+            let limit = if i == 0 { 5.0 } else { 2.0 };
+            r.torque_utilization[i] = r.joint_torques[i].abs().max() / limit;
+            r.torque_limited[i] = helicoid_qp::torque_limit_active(r.torque_utilization[i]);
         }
     }
     r
@@ -185,6 +196,9 @@ fn main() {
         last.interaction[i] = Vector3::zeros();
         last.normal_force[i] = 0.0;
         last.utilization[i] = 0.0;
+        last.joint_torques[i] = Vector3::zeros();
+        last.torque_utilization[i] = 0.0;
+        last.torque_limited[i] = false;
     }
     last.screw = Screw::Translation {
         direction: Vector3::z(),
