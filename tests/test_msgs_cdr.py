@@ -344,9 +344,9 @@ def _check_rclpy_value(got, want, path: str) -> None:
 
 
 @pytest.mark.parametrize('name', EXPECTED_SAMPLES)
-def test_rclpy_decodes_rust_bytes(dump, name):
+def test_rclpy_decodes_rust_bytes(dump, store, name):
     """rclpy with the rebuilt helicoid_msgs decodes the bytes RustDDS sends into exactly the
-    values, and serialises the message back to the same bytes (Fast DDS may pad to 4)."""
+    values, and serialises the message back to bytes that hold the same values."""
     from rclpy.serialization import deserialize_message, serialize_message
 
     sample = samples(dump)[name]
@@ -354,8 +354,12 @@ def test_rclpy_decodes_rust_bytes(dump, name):
     rust = bytes.fromhex(sample['cdr_hex'])
     msg = deserialize_message(rust, cls)
     _check_rclpy_value(msg, sample['value'], sample['ros_type'])
+    # rclpy's own bytes: the same length (Fast DDS may pad to 4, and leaves its alignment
+    # padding unset, so the bytes are compared through rosbags' decoding of them).
     back = bytes(serialize_message(msg))
-    assert back[:len(rust)] == rust and set(back[len(rust):]) <= {0} and len(back) - len(rust) <= 3
+    assert len(rust) <= len(back) <= len(rust) + 3
+    decoded = store.deserialize_cdr(back[:len(rust)], sample['ros_type'])
+    check_value(store, (Nodetype.NAME, sample['ros_type']), decoded, sample['value'], sample['ros_type'])
 
 
 def test_foot_forces_torques_through_rclpy(dump):

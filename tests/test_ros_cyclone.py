@@ -373,7 +373,10 @@ def test_python_types_serialise_like_the_rust_structs(dump_json):
         assert hd.to_dict(cls.deserialize(rust)) == sample['value'], sample['name']
     assert seen == set(types)
     names = {n: v for n, v in dump_json['constants']['helicoid_msgs/msg/FootForces'].items()}
-    assert {v: n[len('STATUS_'):].lower() for n, v in names.items()} == hd.STATUS_NAMES
+    for prefix, table in (('STATUS_', hd.STATUS_NAMES), ('FALLBACK_', hd.FALLBACK_NAMES)):
+        got = {v: n[len(prefix):].lower() for n, v in names.items() if n.startswith(prefix)}
+        assert got == table, prefix
+    assert len(names) == len(hd.STATUS_NAMES) + len(hd.FALLBACK_NAMES)
 
 
 def test_cli_rejects_bad_arguments():
