@@ -857,8 +857,10 @@ mod tests {
             set.set_leg(i, leg).unwrap();
         }
         let mut alloc: Allocator = Allocator::new(&AllocatorConfig::default()).unwrap();
-        let mut out = Allocation::default();
-        out.torque_limited = [true; helicoid::DEFAULT_CAPACITY];
+        let mut out = Allocation {
+            torque_limited: [true; helicoid::DEFAULT_CAPACITY],
+            ..Default::default()
+        };
         alloc.allocate(&set, &w, &mut out).unwrap();
         let f = out.forces[0];
         assert!((f - Vector3::new(0.0, 0.0, 10.0)).amax() < 1e-9, "{f:?}");
@@ -870,7 +872,7 @@ mod tests {
         assert!(out.torque_limited[6..].iter().all(|l| !l));
 
         // A swing contact with a leg: nothing on it, not limited.
-        let mut set2 = set.clone();
+        let mut set2 = set;
         let mut c = *set2.get(5).unwrap();
         c.in_contact = false;
         set2.clear();

@@ -984,10 +984,9 @@ fn torques_on_the_wire_are_minus_j_transpose_f() {
     // 60 N on each of five stance feet needs 1-7 N·m per joint: leg 0's limit is 4 N·m,
     // which the forces either meet at the limit (torque-aware allocation) or exceed.
     let limits = [4.0, 50.0, 50.0, 50.0, 50.0, 50.0];
-    for i in 0..6 {
+    for (i, limit) in limits.iter().enumerate() {
         if i != 2 {
-            set.set_leg(i, Some(Leg::new(jac(i), Vector3::repeat(limits[i]))))
-                .unwrap();
+            set.set_leg(i, Some(Leg::new(jac(i), Vector3::repeat(*limit)))).unwrap();
         }
     }
     let mut swing = *set.get(4).unwrap();
