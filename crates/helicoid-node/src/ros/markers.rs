@@ -181,12 +181,13 @@ impl MarkerBuilder {
                 }
                 if r.has_leg[i] {
                     let mut text = self.base(stamp, NS_TORQUE, id, Marker::TEXT_VIEW_FACING);
-                    let down = if (unit - 1.0).abs() < 1e-3 {
+                    // Below the foot: against the (unit) contact normal.
+                    let n_hat = if (unit - 1.0).abs() < 1e-3 {
                         normal / unit
                     } else {
                         Vector3::z()
                     };
-                    text.pose.position = p3(&(p - down * TORQUE_TEXT_OFFSET_M));
+                    text.pose.position = p3(&(p - n_hat * TORQUE_TEXT_OFFSET_M));
                     text.scale = RosVector3::new(0.0, 0.0, TORQUE_TEXT_HEIGHT_M);
                     text.color = utilization_color(r.torque_utilization[i]);
                     text.text = torque_text(r.torque_utilization[i], r.torque_limited[i]);
