@@ -12,13 +12,15 @@ use clarabel::solver::{
 use helicoid::{
     ContactSet, EquilibratingField, EquilibratingOperator, Forces, InputError, Screw, Solvability, Status, Wrench,
 };
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
 /// Largest cone or limit violation of a solved force left as the solver gave it, N
-/// per N of `normal_max` (at least 1 N); beyond it the force is clipped.
+/// per N of `normal_max` (at least 1 N), and largest joint-torque violation, N·m per
+/// N·m of the leg's largest `torque_max` (at least 1 N·m); beyond either the force is
+/// clipped ([`cone::clip`]).
 pub const CLIP_TOL: f64 = 1e-6;
 
 /// Largest residual |w − G F| (per component, relative to the largest component of
@@ -78,9 +80,15 @@ pub struct Report {
     pub solve_time_us: f64,
     /// w − G F: the part of the demanded wrench the forces do not produce.
     pub residual: Wrench,
-    /// Largest constraint violation over stance contacts, N (≤ 0 when all hold;
-    /// Clarabel's tolerance can leave ~1e-7 N).
+    /// Largest cone or normal-force-limit violation over stance contacts, N (≤ 0 when
+    /// all hold; Clarabel's tolerance can leave ~1e-7 N). Joint torques are in
+    /// `max_torque_violation`.
     pub max_violation: f64,
+    /// Largest joint-torque violation max_k |(Jᵀ F)_k| − τ_max,k over the stance
+    /// contacts with a leg, N·m: positive when a joint would exceed its limit by that
+    /// much, zero or negative when every joint holds (−value the smallest margin); 0
+    /// when no stance contact has a leg.
+    pub max_torque_violation: f64,
 }
 
 /// The forces of one allocation and their analysis, indexed like the contacts;
@@ -151,9 +159,34 @@ pub enum SetupError {
 
 /// Entries of A per contact. The variables are the contact-frame components
 /// y_i = (t1·F_i, t2·F_i, n·F_i) (see [`cone::tangents`]): each tangential column
-/// has the 6 equality rows and its cone row (7 entries), the normal column the 6
-/// equality rows, the 2 limit rows and the cone's first row (9).
-const PER_CONTACT: usize = 23;
+/// has the 6 equality rows, its cone row and the 6 torque rows (13 entries), the
+/// normal column the 6 equality rows, the 2 limit rows, the cone's first row and the
+/// 6 torque rows (15).
+const PER_CONTACT: usize = 41;
+
+/// Entries of one tangential column of a contact (see [`PER_CONTACT`]).
+const TANGENT_COLUMN: usize = 13;
+
+/// Offsets in a contact's [`PER_CONTACT`] entries of A: of the three columns' first
+/// torque entry.
+const TORQUE_ENTRIES: [usize; 3] = [7, TANGENT_COLUMN + 7, 2 * TANGENT_COLUMN + 9];
+
+/// First of the [`cone::TORQUE_ROWS`] torque rows of contact `i` of `n`: after the 6
+/// equality rows, the 2n limit rows and the 3n cone rows.
+pub(crate) const fn torque_row(n: usize, i: usize) -> usize {
+    6 + 5 * n + cone::TORQUE_ROWS * i
+}
+
+/// Writes the coefficients `a` of a contact's torque rows ([`cone::torque_rows`]) into
+/// its [`PER_CONTACT`] entries of A `col`: column j (y_t1, y_t2, y_n) holds a[r][j] at
+/// its torque entries, rows in order.
+pub(crate) fn write_torque_entries(col: &mut [f64], a: &[[f64; 3]; cone::TORQUE_ROWS]) {
+    for (j, start) in TORQUE_ENTRIES.iter().enumerate() {
+        for (r, row) in a.iter().enumerate() {
+            col[start + r] = row[j];
+        }
+    }
+}
 
 /// One persistent Clarabel solver and the data it was built from.
 struct Program {
@@ -219,25 +252,30 @@ pub fn clarabel_settings(s: &crate::SolverConfig) -> DefaultSettings<f64> {
         .unwrap_or_default()
 }
 
-/// Rows of A: 6 equality, 2 per contact for the limits, 3 per contact for the cone.
+/// Rows of A: 6 equality, 2 per contact for the limits, 3 per contact for the cone,
+/// 6 per contact for the joint torques.
 const fn rows(n: usize) -> usize {
-    6 + 5 * n
+    6 + 5 * n + cone::TORQUE_ROWS * n
 }
 
 /// The column-compressed pattern of A for `n` contacts, the same whatever the
-/// contacts' stance or normals: per contact the columns y_t1, y_t2 (equality rows,
-/// cone rows 1 and 2) and y_n (equality rows, limit rows, cone row 0), [`PER_CONTACT`]
-/// entries; `extra` error columns (degraded stage) add −1 on the equality rows.
+/// contacts' stance, normals or legs: per contact the columns y_t1, y_t2 (equality
+/// rows, cone rows 1 and 2, torque rows) and y_n (equality rows, limit rows, cone row
+/// 0, torque rows), [`PER_CONTACT`] entries; `extra` error columns (degraded stage)
+/// add −1 on the equality rows.
 fn pattern(n: usize, extra: bool) -> (Vec<usize>, Vec<usize>) {
     let mut colptr = vec![0];
     let mut rowval = Vec::new();
     for i in 0..n {
         let base = 6 + 2 * n + 3 * i;
+        let torque = torque_row(n, i)..torque_row(n, i) + cone::TORQUE_ROWS;
         for k in 1..3 {
             rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, base + k]);
+            rowval.extend(torque.clone());
             colptr.push(rowval.len());
         }
         rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, 6 + 2 * i, 7 + 2 * i, base]);
+        rowval.extend(torque);
         colptr.push(rowval.len());
     }
     if extra {
@@ -252,6 +290,7 @@ fn pattern(n: usize, extra: bool) -> (Vec<usize>, Vec<usize>) {
 fn cones(n: usize) -> Vec<SupportedConeT<f64>> {
     let mut c = vec![SupportedConeT::ZeroConeT(6), SupportedConeT::NonnegativeConeT(2 * n)];
     c.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
+    c.push(SupportedConeT::NonnegativeConeT(cone::TORQUE_ROWS * n));
     c
 }
 
@@ -286,8 +325,8 @@ impl Program {
     }
 }
 
-/// b entries of a swing contact: limit and cone slacks held at a constant interior
-/// point (rows of A are zero).
+/// b entries of a swing contact: limit, cone and torque slacks held at a constant
+/// interior point (rows of A are zero).
 fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
     b[6 + 2 * i] = 1.0;
     b[7 + 2 * i] = 1.0;
@@ -295,6 +334,35 @@ fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
     b[base] = 1.0;
     b[base + 1] = 0.0;
     b[base + 2] = 0.0;
+    let t = torque_row(n, i);
+    b[t..t + cone::TORQUE_ROWS].iter_mut().for_each(|v| *v = 1.0);
+}
+
+/// The lower normal-force limit the degraded stage keeps at contact `c`: `normal_min`,
+/// unless the torque limits exclude even the force `normal_min` n along the normal
+/// (f_min |(Jᵀ n)_k| > τ_max,k for some joint); then the largest normal force they
+/// allow along n, min_k τ_max,k / |(Jᵀ n)_k|, so that the degraded program stays
+/// feasible (the force f n is in every cone and limit): the torque limits take
+/// precedence over `normal_min`, as in [`cone::clip`].
+pub(crate) fn degraded_normal_min(c: &helicoid::Contact) -> f64 {
+    match &c.leg {
+        Some(leg) => {
+            let s = leg.jacobian.tr_mul(&c.normal).abs();
+            let cap = (0..3)
+                .filter(|&k| s[k] > 0.0)
+                .map(|k| leg.torque_max[k] / s[k])
+                .fold(f64::INFINITY, f64::min);
+            c.normal_min.min(cap)
+        }
+        None => c.normal_min,
+    }
+}
+
+/// Largest joint-torque violation of `f` at `c` as a multiple of its clip scale
+/// (the largest `torque_max`, at least 1 N·m); `None` without a leg.
+fn relative_torque_violation(c: &helicoid::Contact, f: &Vector3<f64>) -> Option<f64> {
+    let leg = c.leg.as_ref()?;
+    cone::torque_violation(c, f).map(|v| v / leg.torque_max.max().max(1.0))
 }
 
 impl<const N: usize> Allocator<N> {
@@ -342,6 +410,7 @@ impl<const N: usize> Allocator<N> {
                     solve_time_us: 0.0,
                     residual: Wrench::zero(),
                     max_violation: 0.0,
+                    max_torque_violation: 0.0,
                 },
             },
         };
@@ -398,6 +467,19 @@ impl<const N: usize> Allocator<N> {
 
     /// Allocates the forces for `wrench` on `contacts` into `out`.
     ///
+    /// Joint-torque limits: every stage keeps |(Jᵢᵀ Fᵢ)_k| ≤ τ_max,k for the stance
+    /// contacts with a leg. The field is returned (fast path) only when it meets them
+    /// too (with `friction_cones: false` it is returned as it is and
+    /// [`Report::max_torque_violation`] reports what it exceeds); the exact path's
+    /// answer only when it meets them (it solves the program without them); Clarabel's
+    /// programs have them as rows. The degraded stage keeps them as hard limits: where
+    /// a leg's limits exclude even the force `normal_min` n along its normal
+    /// (f_min |(Jᵀ n)_k| > τ_max,k), that stage lowers the contact's lower normal-force
+    /// limit to min_k τ_max,k / |(Jᵀ n)_k| so that its program stays feasible (torque
+    /// limits take precedence over `normal_min`; a force left below `normal_min`
+    /// shows in `max_violation`). A solved force outside its torque limits by more
+    /// than [`CLIP_TOL`] is clipped like one outside its cone ([`cone::clip`]).
+    ///
     /// Real-time notes: after warm-up no path allocates (a Clarabel solve neither, with
     /// the workspace's patched Clarabel); a solve is bounded by the time budget
     /// or, when `iteration_budget` is set, by that many interior-point iterations (no
@@ -451,10 +533,10 @@ impl<const N: usize> Allocator<N> {
         let full = out.field.solvability.is_full();
         let fast = !self.config.friction_cones
             || full
-                && contacts
-                    .iter()
-                    .zip(&f_eq)
-                    .all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 0.0);
+                && contacts.iter().zip(&f_eq).all(|(c, f)| {
+                    !c.in_contact
+                        || cone::violation(c, f) <= 0.0 && cone::torque_violation(c, f).is_none_or(|v| v <= 0.0)
+                });
         let (status, stage) = if fast {
             out.forces = f_eq;
             // λ = 0 is the optimum's multiplier.
@@ -536,19 +618,28 @@ impl<const N: usize> Allocator<N> {
         let solved_stage = matches!(stage, Stage::Exact | Stage::Primary | Stage::Degraded);
         let mut clipped = false;
         let mut max_violation = f64::NEG_INFINITY;
+        let mut max_torque_violation = f64::NEG_INFINITY;
         for (i, c) in contacts.iter().enumerate() {
             if c.in_contact {
                 let mut violation = cone::violation(c, &out.forces[i]);
-                if solved_stage && violation > CLIP_TOL * c.normal_max.max(1.0) {
+                let outside = violation > CLIP_TOL * c.normal_max.max(1.0)
+                    || relative_torque_violation(c, &out.forces[i]).is_some_and(|v| v > CLIP_TOL);
+                if solved_stage && outside {
                     out.forces[i] = cone::clip(c, &out.forces[i]);
                     violation = cone::violation(c, &out.forces[i]);
                     clipped = true;
+                }
+                if let Some(v) = cone::torque_violation(c, &out.forces[i]) {
+                    max_torque_violation = max_torque_violation.max(v);
                 }
                 let (fn_, _) = cone::split(c, &out.forces[i]);
                 out.normal_force[i] = fn_;
                 out.utilization[i] = cone::utilization(c, &out.forces[i]);
                 (out.joint_torques[i], out.torque_utilization[i]) = match &c.leg {
-                    Some(leg) => (leg.joint_torques(&out.forces[i]), leg.torque_utilization(&out.forces[i])),
+                    Some(leg) => (
+                        leg.joint_torques(&out.forces[i]),
+                        leg.torque_utilization(&out.forces[i]),
+                    ),
                     None => (Vector3::zeros(), 0.0),
                 };
                 max_violation = max_violation.max(violation);
@@ -569,6 +660,9 @@ impl<const N: usize> Allocator<N> {
         }
         if max_violation == f64::NEG_INFINITY {
             max_violation = 0.0;
+        }
+        if max_torque_violation == f64::NEG_INFINITY {
+            max_torque_violation = 0.0;
         }
         // Forces are finite and only on stance contacts, so decompose cannot fail.
         op.decompose(&out.forces, &mut out.equilibrating, &mut out.interaction)?;
@@ -593,6 +687,7 @@ impl<const N: usize> Allocator<N> {
             solve_time_us: start.elapsed().as_secs_f64() * 1e6,
             residual,
             max_violation,
+            max_torque_violation,
         };
         if self.config.iteration_budget > 0 {
             self.last = Repeat {
@@ -634,21 +729,33 @@ impl<const N: usize> Allocator<N> {
             for (j, t) in [t1, t2, normal].iter().enumerate() {
                 qi[j] = -q_scale * t.dot(&f_eq[i]);
                 // Equality rows: column j of G R, (t, r × t).
-                let e = &mut col[7 * j..7 * j + 6];
+                let e = &mut col[TANGENT_COLUMN * j..TANGENT_COLUMN * j + 6];
                 e[..3].copy_from_slice(t.as_slice());
                 e[3..].copy_from_slice(r.cross(t).as_slice());
             }
             // Cone: s = (μ s y_n, y_t1, y_t2) ∈ SOC; rows 1 and 2 on the tangents.
             col[6] = -1.0;
-            col[13] = -1.0;
+            col[TANGENT_COLUMN + 6] = -1.0;
             // Limits on y_n: s = y_n − f_min ≥ 0 and s = f_max − y_n ≥ 0; then cone row 0.
-            col[20] = -1.0;
-            col[21] = 1.0;
-            col[22] = -mu;
-            b[6 + 2 * i] = -c.normal_min;
+            let nc = 2 * TANGENT_COLUMN;
+            col[nc + 6] = -1.0;
+            col[nc + 7] = 1.0;
+            col[nc + 8] = -mu;
+            b[6 + 2 * i] = -if degraded { degraded_normal_min(c) } else { c.normal_min };
             b[7 + 2 * i] = c.normal_max;
             let base = 6 + 2 * n + 3 * i;
             b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
+            // Joint torques: |(J e_k)ᵀ R y| ≤ τ_max,k (inactive rows without a leg).
+            let (mut ta, mut tb) = ([[0.0; 3]; cone::TORQUE_ROWS], [0.0; cone::TORQUE_ROWS]);
+            cone::torque_rows(
+                c.leg.as_ref(),
+                &Matrix3::from_columns(&[t1, t2, normal]),
+                &mut ta,
+                &mut tb,
+            );
+            write_torque_entries(col, &ta);
+            let t = torque_row(n, i);
+            b[t..t + cone::TORQUE_ROWS].copy_from_slice(&tb);
         }
     }
 
@@ -690,7 +797,7 @@ impl<const N: usize> Allocator<N> {
     /// After a late or failed solve: the iterate if it meets every constraint (and,
     /// for the primary stage, the wrench) to 1e-6 relative; else whichever of the warm
     /// and the cold fallback (see [`Fallback`]) meets the wrench better, both inside
-    /// every cone and limit. Allocates nothing.
+    /// every cone, limit and joint-torque box ([`cone::clip`]). Allocates nothing.
     #[allow(clippy::too_many_arguments)]
     fn fallback(
         &self,
@@ -721,10 +828,11 @@ impl<const N: usize> Allocator<N> {
             .fold(1.0, f64::max);
         let finite = iterate.iter().all(|v| v.iter().all(|x| x.is_finite()));
         let feasible = finite
-            && contacts
-                .iter()
-                .zip(&iterate)
-                .all(|(c, f)| !c.in_contact || cone::violation(c, f) <= 1e-6 * scale);
+            && contacts.iter().zip(&iterate).all(|(c, f)| {
+                !c.in_contact
+                    || cone::violation(c, f) <= 1e-6 * scale
+                        && relative_torque_violation(c, f).is_none_or(|v| v <= 1e-6)
+            });
         let balanced = degraded || {
             let r = contacts.resultant(&iterate) - contacts.resultant(f_eq);
             r.max_abs() <= 1e-6 * scale
@@ -752,7 +860,11 @@ impl<const N: usize> Allocator<N> {
     /// (t1, t2) = [`cone::tangents`]`(n_i)` (zero for swing contacts), then, for the
     /// degraded stage, the 6 wrench errors. Rows of z and s: the 6 equality rows
     /// (force, moment), 2 limit rows per contact (n·F ≥ f_min, n·F ≤ f_max), then 3
-    /// cone rows per contact (μ s n·F, t1·F, t2·F).
+    /// cone rows per contact (μ s n·F, t1·F, t2·F), then 6 torque rows per contact
+    /// (for joint k: (Jᵀ F)_k ≤ τ_max,k, then −(Jᵀ F)_k ≤ τ_max,k; inactive, zero
+    /// coefficients and b = 1, without a leg or in swing). In the degraded stage the
+    /// lower limit row holds the relaxed limit of a contact whose torque limits
+    /// exclude `normal_min` (see `Allocator::allocate`).
     pub fn last_dual(&self, degraded: bool) -> (&[f64], &[f64], &[f64]) {
         let s = if degraded {
             &self.degraded.solver.solution

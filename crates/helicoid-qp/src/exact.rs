@@ -14,6 +14,15 @@
 //! dual feasibility, complementarity) and the duality gap recomputed from the
 //! multipliers λ, u, ν to [`KKT_TOL`]. Anything else goes to Clarabel.
 //!
+//! **Joint-torque limits.** The path solves the program *without* the legs'
+//! joint-torque limits |(Jᵢᵀ Fᵢ)_k| ≤ τ_max,k: a relaxation, whose projections stay in
+//! closed form. Its optimum is the optimum of the program with the limits whenever it
+//! also meets them (it is feasible there, and no feasible point of the smaller set
+//! can do better than the optimum over the larger one), so the certificate also
+//! checks every torque limit ([`Kkt::torque`], to [`KKT_TOL`] relative to the limit);
+//! an answer that exceeds one is not certified and Clarabel, which keeps the limits as
+//! constraints, answers instead.
+//!
 //! ```
 //! use helicoid::Contact;
 //! use helicoid_qp::exact::{project, Face};
@@ -180,6 +189,11 @@ pub struct Kkt {
     /// least 1 N²): with large multipliers (a demand near what the cones allow) a
     /// tiny equilibrium residual can still be worth objective.
     pub gap: f64,
+    /// Largest joint-torque violation max_k |(Jᵀ F)_k| − τ_max,k over the stance
+    /// contacts with a leg, relative to that limit (at least 1 N·m); 0 when every
+    /// joint holds or no contact has a leg. Above [`KKT_TOL`]: the
+    /// relaxation's optimum is not the program's (see the module docs).
+    pub torque: f64,
 }
 
 impl Kkt {
@@ -191,6 +205,7 @@ impl Kkt {
             && self.dual <= KKT_TOL
             && self.complementarity <= KKT_TOL
             && self.gap <= KKT_TOL
+            && self.torque <= KKT_TOL
     }
 }
 
@@ -481,6 +496,16 @@ impl<const N: usize> DualNewton<N> {
             k.primal = k.primal.max(primal);
             k.dual = k.dual.max(dual);
             k.complementarity = k.complementarity.max(comp);
+            if let Some(leg) = &c.leg {
+                let over =
+                    (leg.jacobian.tr_mul(&f).abs() - leg.torque_max).component_div(&leg.torque_max.map(|t| t.max(1.0)));
+                // NaN fails the certificate.
+                k.torque = k.torque.max(if over.iter().all(|x| x.is_finite()) {
+                    over.max()
+                } else {
+                    f64::INFINITY
+                });
+            }
         }
         k.gap = (lf.dot(&r.force) + lt.dot(&r.torque)).abs() / objective.max(1.0);
         if !k.equilibrium.is_finite() || !k.gap.is_finite() {

@@ -6,15 +6,26 @@
 //! stance foot inside its exact friction cone and normal-force limits:
 //!
 //! minimise ½‖F − F_eq‖²  subject to  G F = w,
-//! ‖F_i − (n_i·F_i) n_i‖ ≤ μ_i s (n_i·F_i),  f_min,i ≤ n_i·F_i ≤ f_max,i,  F_swing = 0.
+//! ‖F_i − (n_i·F_i) n_i‖ ≤ μ_i s (n_i·F_i),  f_min,i ≤ n_i·F_i ≤ f_max,i,
+//! |(J_iᵀ F_i)_k| ≤ τ_max,i,k (k = 0..2, contacts with a leg),  F_swing = 0.
 //!
 //! When F_eq already satisfies every constraint it is the optimum and the solver is
 //! skipped ([`Status::FastPath`]). Otherwise the fast exact path ([`exact`]: the
 //! six-variable dual by semismooth Newton, warm-started) answers when it can certify
-//! its answer by the KKT conditions ([`Stage::Exact`]), and Clarabel, the solver of
-//! record, answers the rest ([`Stage::Primary`]). When the demand is infeasible (or
-//! the stance set degenerate), a second, always-feasible program keeps every cone and
-//! limit and minimises the weighted wrench error ([`Status::Degraded`]).
+//! its answer by the KKT conditions ([`Stage::Exact`]; it solves the program without
+//! the joint-torque limits and is accepted only when its answer meets them too), and
+//! Clarabel, the solver of record, answers the rest ([`Stage::Primary`]). When the
+//! demand is infeasible (or the stance set degenerate), a second, always-feasible
+//! program keeps every cone, limit and joint-torque limit and minimises the weighted
+//! wrench error ([`Status::Degraded`]; where a leg's torque limits exclude its
+//! `normal_min` even along the normal, that stage lowers it to what they allow, see
+//! [`Allocator::allocate`]). The fallbacks clip into the cones, limits and torque
+//! limits ([`cone::clip`]).
+//!
+//! Joint-torque limits (`Contact::leg`, [`helicoid::Leg`]) are six linear
+//! inequalities per contact with a leg, rows of both programs whatever the legs
+//! (inactive, zero coefficients, for a contact without one): see [`cone::torque_rows`].
+//! [`Report::max_torque_violation`] says what was not met, in N·m.
 //!
 //! Both programs are built once in [`Allocator::new`] over a fixed pattern for all
 //! `N` contacts (swing contacts get zero rows), and only their data are overwritten

@@ -1,7 +1,8 @@
 //! Heap allocations per allocation, counted by a global allocator: after warm-up none on
 //! any path — the fast path, the exact path, warm Clarabel solves (primary and degraded
-//! stage, with the workspace's patched Clarabel: third_party/clarabel/PATCHES.md) and the
-//! fallbacks after a budget runs out (docs/reliability.md).
+//! stage, with the workspace's patched Clarabel: third_party/clarabel/PATCHES.md), with
+//! joint-torque limits active, and the fallbacks after a budget runs out
+//! (docs/reliability.md).
 
 mod common;
 
@@ -108,6 +109,31 @@ fn no_path_allocates_after_warm_up() {
     }
     let made = ALLOCS.load(Ordering::Relaxed) - before;
     assert_eq!(made, 0, "200 degraded allocations made {made} allocations");
+
+    // Joint-torque limits: the exact path's answer exceeds a limit of the left middle
+    // leg and Clarabel answers with the torque rows active; motors too weak for the
+    // body, the degraded stage with the torque rows (and a relaxed normal_min).
+    let mut tau = [Vector3::repeat(30.0); 6];
+    tau[1] = Vector3::repeat(5.0);
+    let legged = common::with_legs(&common::hexapod_with_mu([0.6; 6], 2.0), 0.6, &tau);
+    let weak = common::with_legs(
+        &common::hexapod_with_mu([0.1; 6], 30.0),
+        0.6,
+        &[Vector3::repeat(2.0); 6],
+    );
+    let heavy = |k: usize| Wrench::new(Vector3::new(0.0, (k % 10) as f64 * 0.5, 400.0), Vector3::zeros());
+    alloc.allocate(&legged, &heavy(0), &mut out).unwrap();
+    alloc.allocate(&weak, &heavy(0), &mut out).unwrap();
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for k in 0..200 {
+        let r = alloc.allocate(&legged, &heavy(k), &mut out).unwrap();
+        assert_eq!((r.status, r.stage), (Status::Solved, Stage::Primary), "{r:?}");
+        assert!(out.torque_utilization[1] > 1.0 - 1e-6);
+        let r = alloc.allocate(&weak, &heavy(k), &mut out).unwrap();
+        assert_eq!((r.status, r.stage), (Status::Degraded, Stage::Degraded), "{r:?}");
+    }
+    let made = ALLOCS.load(Ordering::Relaxed) - before;
+    assert_eq!(made, 0, "400 torque-limited allocations made {made} allocations");
 
     // Timeout ticks (a budget of two iterations) on drifting stressed cases: the
     // fallbacks, warm and cold, add nothing to what the one primary solve makes.

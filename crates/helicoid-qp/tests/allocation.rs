@@ -28,53 +28,6 @@ fn clarabel() -> AllocatorConfig {
     c
 }
 
-/// KKT conditions of min ½‖F − F_eq‖² s.t. G F = w, limits, cones, rebuilt from the
-/// contacts in Clarabel's variables, the contact-frame components y_i = Rᵢᵀ F_i with
-/// Rᵢ = (t1, t2, n) from `cone::tangents`: stationarity, dual feasibility and
-/// complementarity, to `tol`.
-fn check_kkt(alloc: &Allocator<CAP>, set: &ContactSet<CAP>, w: &Wrench, out: &Allocation<CAP>, tol: f64) {
-    let n = alloc.contacts();
-    let (x, z, _s) = alloc.last_dual(false);
-    let op = EquilibratingOperator::new(set);
-    let mut f_eq = [Vector3::zeros(); CAP];
-    op.field(w, &mut f_eq).unwrap();
-    let z_eq = Vector3::new(z[0], z[1], z[2]);
-    let z_tq = Vector3::new(z[3], z[4], z[5]);
-    let scale = 1.0 + f_eq.iter().map(|v| v.amax()).fold(0.0, f64::max);
-    for (i, c) in set.iter().enumerate() {
-        let y = Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-        if !c.in_contact {
-            assert!(y.norm() < tol * scale, "swing force {y:?}");
-            continue;
-        }
-        let (t1, t2) = cone::tangents(&c.normal);
-        let rot = nalgebra::Matrix3::from_columns(&[t1, t2, c.normal]);
-        let f = rot * y;
-        assert!((f - out.forces[i]).norm() < 1e-12 * scale);
-        let (zlo, zhi) = (z[6 + 2 * i], z[7 + 2 * i]);
-        let base = 6 + 2 * n + 3 * i;
-        let (z0, z1, z2) = (z[base], z[base + 1], z[base + 2]);
-        let mu = c.usable_mu();
-        // Column of contact i in the equality rows: G Rᵢ = [Rᵢ; skew(r_i) Rᵢ], so its
-        // transpose applied to z is Rᵢᵀ (z_F + (skew r_i)ᵀ z_T) = Rᵢᵀ (z_F + z_T × r_i).
-        let g_t = rot.transpose() * (z_eq + z_tq.cross(&c.position));
-        // Limit rows −y_n, +y_n; cone rows −(μ y_n, y_t1, y_t2).
-        let limits_and_cone = Vector3::new(-z1, -z2, -zlo + zhi - mu * z0);
-        let stat = (y - rot.transpose() * f_eq[i]) + g_t + limits_and_cone;
-        assert!(stat.amax() < tol * scale, "stationarity at {i}: {stat:?}");
-        // Dual feasibility: z in the dual cones (SOC is self-dual).
-        assert!(zlo >= -tol && zhi >= -tol);
-        assert!(z0 >= (z1 * z1 + z2 * z2).sqrt() - tol * scale, "dual cone at {i}");
-        // Complementarity.
-        let fn_ = y.z;
-        assert!((fn_ - c.normal.dot(&f)).abs() < 1e-12 * scale);
-        assert!((zlo * (fn_ - c.normal_min)).abs() < tol * scale * scale);
-        assert!((zhi * (c.normal_max - fn_)).abs() < tol * scale * scale);
-        let sz = mu * fn_ * z0 + y.x * z1 + y.y * z2;
-        assert!(sz.abs() < tol * scale * scale, "cone complementarity at {i}: {sz:e}");
-    }
-}
-
 fn hexapod_on(angle: f64, mu: f64) -> ContactSet<CAP> {
     let pts: Vec<_> = HEXAPOD.iter().map(|p| Vector3::from(*p)).collect();
     let normals = vec![slope_normal(angle, 0.0); 6];

@@ -5,7 +5,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use helicoid::{Contact, ContactSet, EquilibratingOperator, Forces, Wrench};
 use helicoid_qp::{cone, AllocatorConfig};
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
 
 pub const CAP: usize = 8;
@@ -206,13 +206,15 @@ pub struct Reference {
     /// Clarabel's absolute duality gap at its answer (primal minus dual cost).
     pub gap: f64,
     /// Clarabel's dual variables z: the equality rows first (6), then the limits
-    /// (2 per stance contact) and the cones (3 per stance contact).
+    /// (2 per stance contact), the cones (3 per stance contact) and the joint torques
+    /// (6 per stance contact with a leg).
     pub z: Vec<f64>,
 }
 
 /// The full 3n-variable program, written here from the problem statement (not from
 /// the allocator's code), built from triplets and solved by a fresh Clarabel solver
-/// with `settings`.
+/// with `settings`. The variables are the body-frame forces; a stance contact with a
+/// leg adds, for each joint k, (J e_k)ᵀ F ≤ τ_max,k and −(J e_k)ᵀ F ≤ τ_max,k.
 pub fn fresh_solve(set: &ContactSet<CAP>, w: &Wrench, settings: DefaultSettings<f64>) -> Reference {
     let cs = stance_contacts(set);
     let n = cs.len();
@@ -221,7 +223,9 @@ pub fn fresh_solve(set: &ContactSet<CAP>, w: &Wrench, settings: DefaultSettings<
     let p = CscMatrix::identity(nx);
     let q: Vec<f64> = f_eq.iter().flat_map(|f| [-f.x, -f.y, -f.z]).collect();
     let (mut ri, mut ci, mut v) = (vec![], vec![], vec![]);
-    let mut b = vec![0.0; 6 + 5 * n];
+    let legs: Vec<usize> = (0..n).filter(|&i| cs[i].leg.is_some()).collect();
+    let m = 6 + 5 * n + 6 * legs.len();
+    let mut b = vec![0.0; m];
     b[..3].copy_from_slice(w.force.as_slice());
     b[3..6].copy_from_slice(w.torque.as_slice());
     let mut push = |r: usize, c: usize, x: f64| {
@@ -248,9 +252,24 @@ pub fn fresh_solve(set: &ContactSet<CAP>, w: &Wrench, settings: DefaultSettings<
         b[6 + 2 * i] = -c.normal_min;
         b[7 + 2 * i] = c.normal_max;
     }
-    let a = CscMatrix::new_from_triplets(6 + 5 * n, nx, ri, ci, v);
+    for (l, &i) in legs.iter().enumerate() {
+        let leg = cs[i].leg.unwrap();
+        for k in 0..3 {
+            let row = 6 + 5 * n + 6 * l + 2 * k;
+            for comp in 0..3 {
+                push(row, 3 * i + comp, leg.jacobian[(comp, k)]);
+                push(row + 1, 3 * i + comp, -leg.jacobian[(comp, k)]);
+            }
+            b[row] = leg.torque_max[k];
+            b[row + 1] = leg.torque_max[k];
+        }
+    }
+    let a = CscMatrix::new_from_triplets(m, nx, ri, ci, v);
     let mut cones = vec![SupportedConeT::ZeroConeT(6), SupportedConeT::NonnegativeConeT(2 * n)];
     cones.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
+    if !legs.is_empty() {
+        cones.push(SupportedConeT::NonnegativeConeT(6 * legs.len()));
+    }
     let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings).unwrap();
     solver.solve();
     Reference {
@@ -273,4 +292,119 @@ pub fn by_contact(set: &ContactSet<CAP>, x: &[f64]) -> Forces<CAP> {
         }
     }
     f
+}
+
+/// The Jacobian of a three-joint insect leg (coxa yaw at `hip` about +z, femur and
+/// tibia pitch about the horizontal axis a = z × u across the leg, u the horizontal
+/// direction from hip to foot, the knee `knee_up` m above the point halfway from
+/// hip to foot): column k is a_k × (foot − o_k), so (Jᵀ F)_k = a_k · ((foot − o_k) × F),
+/// the moment of F about joint k's axis, m.
+pub fn insect_leg(hip: Vector3<f64>, foot: Vector3<f64>, knee_up: f64) -> Matrix3<f64> {
+    let d = foot - hip;
+    let u = Vector3::new(d.x, d.y, 0.0).normalize();
+    let a = Vector3::z().cross(&u);
+    let knee = hip + Vector3::new(d.x, d.y, 0.0) * 0.5 + Vector3::new(0.0, 0.0, knee_up);
+    Matrix3::from_columns(&[Vector3::z().cross(&d), a.cross(&d), a.cross(&(foot - knee))])
+}
+
+/// The hip of the hexapod's foot `p`: `inset` of the way from the foot towards the
+/// body's long axis, at height 0.
+pub fn hip_of(p: &Vector3<f64>, inset: f64) -> Vector3<f64> {
+    Vector3::new(p.x, p.y * (1.0 - inset), 0.0)
+}
+
+/// `set` with an insect leg ([`insect_leg`], hips [`hip_of`] `inset`) on every contact,
+/// its joints limited to `tau_max[i]` N·m.
+pub fn with_legs(set: &ContactSet<CAP>, inset: f64, tau_max: &[Vector3<f64>]) -> ContactSet<CAP> {
+    let mut out = *set;
+    for (i, (c, tau)) in set.iter().zip(tau_max).enumerate() {
+        let j = insect_leg(hip_of(&c.position, inset), c.position, 0.08);
+        out.set_leg(i, Some(helicoid::Leg::new(j, *tau))).unwrap();
+    }
+    out
+}
+
+/// KKT conditions of min ½‖F − F_eq‖² s.t. G F = w, limits, cones, rebuilt from the
+/// contacts in Clarabel's variables, the contact-frame components y_i = Rᵢᵀ F_i with
+/// Rᵢ = (t1, t2, n) from `cone::tangents`: stationarity, dual feasibility and
+/// complementarity, to `tol`; with the joint-torque rows of contacts with a leg (and
+/// the inactive ones, whose multipliers must vanish, of those without).
+pub fn check_kkt(
+    alloc: &helicoid_qp::Allocator<CAP>,
+    set: &ContactSet<CAP>,
+    w: &Wrench,
+    out: &helicoid_qp::Allocation<CAP>,
+    tol: f64,
+) {
+    let n = alloc.contacts();
+    let (x, z, _s) = alloc.last_dual(false);
+    let op = EquilibratingOperator::new(set);
+    let mut f_eq = [Vector3::zeros(); CAP];
+    op.field(w, &mut f_eq).unwrap();
+    let z_eq = Vector3::new(z[0], z[1], z[2]);
+    let z_tq = Vector3::new(z[3], z[4], z[5]);
+    let scale = 1.0 + f_eq.iter().map(|v| v.amax()).fold(0.0, f64::max);
+    for (i, c) in set.iter().enumerate() {
+        let y = Vector3::new(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+        if !c.in_contact {
+            assert!(y.norm() < tol * scale, "swing force {y:?}");
+            continue;
+        }
+        let (t1, t2) = cone::tangents(&c.normal);
+        let rot = nalgebra::Matrix3::from_columns(&[t1, t2, c.normal]);
+        let f = rot * y;
+        assert!((f - out.forces[i]).norm() < 1e-12 * scale);
+        let (zlo, zhi) = (z[6 + 2 * i], z[7 + 2 * i]);
+        let base = 6 + 2 * n + 3 * i;
+        let (z0, z1, z2) = (z[base], z[base + 1], z[base + 2]);
+        let mu = c.usable_mu();
+        // Column of contact i in the equality rows: G Rᵢ = [Rᵢ; skew(r_i) Rᵢ], so its
+        // transpose applied to z is Rᵢᵀ (z_F + (skew r_i)ᵀ z_T) = Rᵢᵀ (z_F + z_T × r_i).
+        let g_t = rot.transpose() * (z_eq + z_tq.cross(&c.position));
+        // Limit rows −y_n, +y_n; cone rows −(μ y_n, y_t1, y_t2).
+        let limits_and_cone = Vector3::new(-z1, -z2, -zlo + zhi - mu * z0);
+        // Torque rows: Σ_k (z₊ − z₋)_k Rᵢᵀ J e_k = Rᵢᵀ J (z₊ − z₋).
+        let tzv = &z[6 + 5 * n + 6 * i..6 + 5 * n + 6 * i + 6];
+        let torque = match &c.leg {
+            Some(leg) => {
+                rot.transpose() * leg.jacobian * Vector3::new(tzv[0] - tzv[1], tzv[2] - tzv[3], tzv[4] - tzv[5])
+            }
+            None => Vector3::zeros(),
+        };
+        let stat = (y - rot.transpose() * f_eq[i]) + g_t + limits_and_cone + torque;
+        assert!(stat.amax() < tol * scale, "stationarity at {i}: {stat:?}");
+        // Dual feasibility: z in the dual cones (SOC is self-dual).
+        assert!(zlo >= -tol && zhi >= -tol);
+        assert!(z0 >= (z1 * z1 + z2 * z2).sqrt() - tol * scale, "dual cone at {i}");
+        // Complementarity.
+        let fn_ = y.z;
+        assert!((fn_ - c.normal.dot(&f)).abs() < 1e-12 * scale);
+        assert!((zlo * (fn_ - c.normal_min)).abs() < tol * scale * scale);
+        assert!((zhi * (c.normal_max - fn_)).abs() < tol * scale * scale);
+        let sz = mu * fn_ * z0 + y.x * z1 + y.y * z2;
+        assert!(sz.abs() < tol * scale * scale, "cone complementarity at {i}: {sz:e}");
+        // Joint torques: rows ±(J e_k)ᵀ F ≤ τ_max,k after the cones, six per contact.
+        let tz = &z[6 + 5 * n + 6 * i..6 + 5 * n + 6 * i + 6];
+        assert!(tz.iter().all(|z| *z >= -tol), "torque multipliers at {i}: {tz:?}");
+        match &c.leg {
+            Some(leg) => {
+                let t = leg.jacobian.tr_mul(&f);
+                for k in 0..3 {
+                    let tscale = scale * (1.0 + leg.torque_max[k]);
+                    assert!(
+                        (tz[2 * k] * (leg.torque_max[k] - t[k])).abs() < tol * tscale * scale,
+                        "torque complementarity at {i}/{k}"
+                    );
+                    assert!(
+                        (tz[2 * k + 1] * (leg.torque_max[k] + t[k])).abs() < tol * tscale * scale,
+                        "torque complementarity at {i}/{k}"
+                    );
+                }
+            }
+            None => assert!(
+                tz.iter().all(|z| z.abs() < tol * scale),
+                "inactive torque rows at {i}: {tz:?}"
+            ),
+        }
+    }
 }
