@@ -6,12 +6,19 @@
 //! let (set, w) = s.build::<8>().unwrap();
 //! assert_eq!(set.len(), 3);
 //! assert_eq!(w.force.z, 30.0);
+//!
+//! // A contact may carry its leg: the Jacobian (rows) and per-joint torque limits.
+//! let yaml = yaml.replace("{name: a, position: [0.3, 0, 0]}",
+//!     "{name: a, position: [0.3, 0, 0], leg: {jacobian: [[0, 0.1, 0], [0.2, 0, 0], [0, 0.1, 0.15]], torque_max: [5, 5, 5]}}");
+//! let (set, _) = helicoid_node::scenario::Scenario::from_yaml(&yaml).unwrap().build::<8>().unwrap();
+//! let leg = set.get(0).unwrap().leg.unwrap();
+//! assert_eq!((leg.jacobian[(1, 0)], leg.torque_max.x), (0.2, 5.0));
 //! ```
 
 use crate::config::ContactDefaults;
-use helicoid::{ContactSet, InputError, Name, Site, Wrench};
+use helicoid::{ContactSet, InputError, Leg, Name, Site, Wrench};
 use helicoid_qp::AllocatorConfig;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -107,6 +114,36 @@ pub struct ContactSpec {
     /// Overrides `defaults.normal_max`, N.
     #[serde(default)]
     pub normal_max: Option<f64>,
+    /// The leg behind the foot: the allocation then keeps its joint torques within
+    /// their limits. Default none (no torque limit).
+    #[serde(default)]
+    pub leg: Option<LegSpec>,
+}
+
+/// A contact's leg: its Jacobian and its joints' torque limits. The joint torques that
+/// hold a ground reaction F are τ = −Jᵀ F; the allocation keeps |τ_k| ≤ τ_max,k.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegSpec {
+    /// J in the body frame, as its three rows (foot velocity x, y, z = J q̇; one column
+    /// per joint), m; each |entry| ≤ 100 ([`helicoid::JACOBIAN_LIMIT`]).
+    pub jacobian: [[f64; 3]; 3],
+    /// Torque limit of each joint τ_max,k, N·m, in (0, 1e6]
+    /// ([`helicoid::JOINT_TORQUE_LIMIT`]).
+    pub torque_max: [f64; 3],
+}
+
+impl LegSpec {
+    /// The core's leg (unchecked: the contact set validates it).
+    pub fn leg(&self) -> Leg {
+        let j = &self.jacobian;
+        Leg::new(
+            Matrix3::new(
+                j[0][0], j[0][1], j[0][2], j[1][0], j[1][1], j[1][2], j[2][0], j[2][1], j[2][2],
+            ),
+            Vector3::from(self.torque_max),
+        )
+    }
 }
 
 /// A scenario file.
@@ -185,7 +222,7 @@ impl Scenario {
             let name = Name::new(&c.name).ok_or(invalid(InputError::NameTooLong { site: Site::Contact(i) }))?;
             let overrides = [c.mu, c.friction_safety, c.normal_min, c.normal_max];
             let normal = Vector3::from(c.normal.unwrap_or([0.0, 0.0, 1.0]));
-            let contact = d
+            let mut contact = d
                 .contact(
                     i,
                     name,
@@ -195,6 +232,8 @@ impl Scenario {
                     overrides,
                 )
                 .map_err(invalid)?;
+            // Checked with the rest of the contact by `push`.
+            contact.leg = c.leg.as_ref().map(LegSpec::leg);
             set.push(contact).map_err(invalid)?;
         }
         let w = Wrench::new(Vector3::from(self.wrench.force), Vector3::from(self.wrench.torque));
@@ -249,5 +288,77 @@ mod tests {
                 .contains("normal_min = 9 N is greater than normal_max = 3 N"),
             "{e}"
         );
+    }
+
+    const LEG: &str = "leg: {jacobian: [[0, -0.1, 0.05], [0.2, 0, 0], [0, 0.15, 0.1]], torque_max: [4, 5, 6]}";
+
+    #[test]
+    fn legs_are_read_by_rows() {
+        let (set, _) = Scenario::from_yaml(&OK.replace("mu: 0.4", LEG))
+            .unwrap()
+            .build::<8>()
+            .unwrap();
+        let leg = set.get(0).unwrap().leg.expect("a leg");
+        assert_eq!(
+            leg.jacobian.row(0).iter().copied().collect::<Vec<_>>(),
+            [0.0, -0.1, 0.05]
+        );
+        assert_eq!(
+            leg.jacobian.column(0).iter().copied().collect::<Vec<_>>(),
+            [0.0, 0.2, 0.0]
+        );
+        assert_eq!(leg.torque_max, Vector3::new(4.0, 5.0, 6.0));
+        assert_eq!(set.get(1).unwrap().leg, None, "no leg: no torque limit");
+        // JSON too, and the per-contact normal-force range beside it.
+        let json = r#"{"wrench": {"force": [0, 0, 30]}, "contacts": [{"name": "a", "position": [0.3, 0, 0], "normal_min": 0, "normal_max": 20, "leg": {"jacobian": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "torque_max": [1, 2, 3]}}]}"#;
+        let s: Scenario = serde_json::from_str(json).unwrap();
+        let (set, _) = s.build::<8>().unwrap();
+        let c = set.get(0).unwrap();
+        assert_eq!((c.normal_min, c.normal_max), (0.0, 20.0));
+        assert_eq!(c.leg.unwrap().jacobian, Matrix3::identity());
+    }
+
+    #[test]
+    fn bad_legs_name_the_contact_and_the_field() {
+        let text = |leg: &str| OK.replace("mu: 0.4", leg);
+        let build = |leg: &str| {
+            Scenario::from_yaml(&text(leg))
+                .unwrap()
+                .build::<8>()
+                .unwrap_err()
+                .to_string()
+        };
+        let e = build(&LEG.replace("0.2", "200"));
+        assert_eq!(
+            e,
+            "contacts[0] (a): contact 0: jacobian = 200.0 is outside [-100.0, 100.0]"
+        );
+        let e = build(&LEG.replace("0.2", ".nan"));
+        assert_eq!(e, "contacts[0] (a): contact 0: jacobian is not finite");
+        let e = build(&LEG.replace("[4, 5, 6]", "[4, 0, 6]"));
+        assert!(e.starts_with("contacts[0] (a): contact 0: torque_max = 0.0"), "{e}");
+        let e = build(&LEG.replace("[4, 5, 6]", "[4, -5, 6]"));
+        assert!(e.starts_with("contacts[0] (a): contact 0: torque_max = -5.0"), "{e}");
+        let e = build(&LEG.replace("[4, 5, 6]", "[4, 5, 2e6]"));
+        assert!(
+            e.starts_with("contacts[0] (a): contact 0: torque_max = 2000000.0"),
+            "{e}"
+        );
+        // Schema errors: a short row, a missing field, an unknown field.
+        let e = Scenario::from_yaml(&text(&LEG.replace("[0.2, 0, 0]", "[0.2, 0]")))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("contacts[0].leg.jacobian[1]") && e.contains("length 2"),
+            "{e}"
+        );
+        let e = Scenario::from_yaml(&text("leg: {jacobian: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("missing field `torque_max`"), "{e}");
+        let e = Scenario::from_yaml(&text(&LEG.replace("torque_max", "torque_maxx")))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `torque_maxx`"), "{e}");
     }
 }

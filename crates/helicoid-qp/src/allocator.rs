@@ -18,8 +18,10 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// Largest cone or limit violation of a solved force left as the solver gave it, N
-/// per N of `normal_max` (at least 1 N), and largest joint-torque violation, N·m per
-/// N·m of the leg's largest `torque_max` (at least 1 N·m); beyond either the force is
+/// per N of `normal_max` (at least 1 N), largest excess of its friction utilisation
+/// over 1 (so that a lightly loaded foot's cone is kept to the same relative
+/// accuracy as a loaded one's), and largest joint-torque violation, N·m per N·m of
+/// the leg's largest `torque_max` (at least 1 N·m); beyond any of them the force is
 /// clipped ([`cone::clip`]).
 pub const CLIP_TOL: f64 = 1e-6;
 
@@ -623,6 +625,7 @@ impl<const N: usize> Allocator<N> {
             if c.in_contact {
                 let mut violation = cone::violation(c, &out.forces[i]);
                 let outside = violation > CLIP_TOL * c.normal_max.max(1.0)
+                    || cone::utilization(c, &out.forces[i]) > 1.0 + CLIP_TOL
                     || relative_torque_violation(c, &out.forces[i]).is_some_and(|v| v > CLIP_TOL);
                 if solved_stage && outside {
                     out.forces[i] = cone::clip(c, &out.forces[i]);
