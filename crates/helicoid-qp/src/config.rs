@@ -35,9 +35,11 @@ pub struct ConfigError {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AllocatorConfig {
-    /// Enforce friction cones and normal-force limits (the interaction stage). `false`
-    /// returns the equilibrating forces alone (status `fast_path`, violations reported in
-    /// utilisation and `max_violation`): the comparison baseline, never for hardware.
+    /// Enforce friction cones, normal-force limits and joint-torque limits (the
+    /// interaction stage). `false` returns the equilibrating forces alone (status
+    /// `fast_path`, violations reported in utilisation, torque utilisation,
+    /// `max_violation` and `max_torque_violation`): the comparison baseline, never for
+    /// hardware.
     pub friction_cones: bool,
     /// Time budget of one allocation (both stages together), µs, in [10, 1e6].
     /// Enforced with Clarabel's termination callback. Not used when
