@@ -1046,7 +1046,13 @@ mod tests {
         for (i, leg) in legs.into_iter().enumerate() {
             set.set_leg(i, leg).unwrap();
         }
-        let mut alloc: Allocator = Allocator::new(&AllocatorConfig::default()).unwrap();
+        // The baseline (no cone stage) returns the field as it is, limits exceeded or not,
+        // so that the flags are seen on known torques.
+        let baseline = AllocatorConfig {
+            friction_cones: false,
+            ..AllocatorConfig::default()
+        };
+        let mut alloc: Allocator = Allocator::new(&baseline).unwrap();
         let mut out = Allocation {
             torque_limited: [true; helicoid::DEFAULT_CAPACITY],
             ..Default::default()
