@@ -1,9 +1,11 @@
 """Python side of helicoid's iceoryx2 shared-memory interface.
 
-* ``contact_state``: ctypes structures ``ContactSample``, ``ContactState``, ``ForceSetpoints``
-  with the exact layout and iceoryx2 type names of ``crates/helicoid-ipc``, and the service
+* ``contact_state``: ctypes structures ``ContactSample``, ``ContactState``, ``ContactSampleV2``,
+  ``ContactStateV2`` (payload version 2: per-tick normal ranges, leg Jacobians and joint-torque
+  limits), ``ForceSetpoints`` with the exact layout and iceoryx2 type names of ``crates/helicoid-ipc``, and the service
   settings (``ServiceConfig``) every opener must use.
 * ``transport``: ``ContactStatePublisher`` / ``ContactStateSubscriber`` /
+  ``ContactStateV2Publisher`` / ``ContactStateV2Subscriber`` /
   ``ForceSetpointsPublisher`` / ``ForceSetpointsSubscriber`` over the PyPI ``iceoryx2``
   binding (imported lazily, so the structures work without it).
 
@@ -12,6 +14,17 @@ Example::
     from helicoid_ipc import ContactState, ContactStatePublisher, ServiceConfig
     pub = ContactStatePublisher(ServiceConfig.contact_state())
     s = ContactState.standing_hexapod(4.4)
+    s.sequence = 1
+    s.stamp_now()
+    pub.publish(s)
+
+Version 2 (its own service, ``helicoid/contact_state_v2``)::
+
+    from helicoid_ipc import ContactStateV2, ContactStateV2Publisher
+    pub = ContactStateV2Publisher()  # ServiceConfig.contact_state_v2()
+    s = ContactStateV2.standing_hexapod(4.4)
+    s.set_normal_range(2, (0.0, 5.0))  # N, this tick only
+    s.set_leg(2, [[0.0, 0.1, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.1]], [5.0, 5.0, 5.0])
     s.sequence = 1
     s.stamp_now()
     pub.publish(s)
@@ -25,6 +38,8 @@ __all__ = list(_contact_state.__all__)
 _TRANSPORT = (
     "ContactStatePublisher",
     "ContactStateSubscriber",
+    "ContactStateV2Publisher",
+    "ContactStateV2Subscriber",
     "ForceSetpointsPublisher",
     "ForceSetpointsSubscriber",
     "SamplePublisher",

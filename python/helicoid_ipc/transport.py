@@ -23,6 +23,7 @@ from .contact_state import (
     MAX_NODES,
     SUBSCRIBER_MAX_BORROWED_SAMPLES,
     ContactState,
+    ContactStateV2,
     ForceSetpoints,
     ServiceConfig,
 )
@@ -323,6 +324,20 @@ class ContactStatePublisher(SamplePublisher[ContactState]):
 class ContactStateSubscriber(LatestSubscriber[ContactState]):
     def __init__(self, cfg: Optional[ServiceConfig] = None):
         super().__init__(ContactState, cfg or ServiceConfig.contact_state(), "helicoid-py-contact-state-sub")
+
+
+class ContactStateV2Publisher(SamplePublisher[ContactStateV2]):
+    """Publishes ``ContactStateV2`` (payload version 2: per-tick normal ranges and legs) on
+    ``helicoid/contact_state_v2`` by default, with the same service settings and the same
+    signal after every sample as :class:`ContactStatePublisher`."""
+
+    def __init__(self, cfg: Optional[ServiceConfig] = None):
+        super().__init__(ContactStateV2, cfg or ServiceConfig.contact_state_v2(), "helicoid-py-contact-state-v2-pub")
+
+
+class ContactStateV2Subscriber(LatestSubscriber[ContactStateV2]):
+    def __init__(self, cfg: Optional[ServiceConfig] = None):
+        super().__init__(ContactStateV2, cfg or ServiceConfig.contact_state_v2(), "helicoid-py-contact-state-v2-sub")
 
 
 class ForceSetpointsPublisher(SamplePublisher[ForceSetpoints]):
