@@ -50,7 +50,7 @@ use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFac
 use iceoryx2::service::service_name::ServiceNameError;
 
 use crate::config::{ServiceConfig, ENABLE_SAFE_OVERFLOW, MAX_NODES, SUBSCRIBER_MAX_BORROWED_SAMPLES};
-use crate::payload::{ContactState, ForceSetpoints};
+use crate::payload::{ContactState, ContactStateV2, ForceSetpoints};
 
 /// The iceoryx2 service type of all helicoid clients.
 pub type IpcService = iceoryx2::service::ipc_threadsafe::Service;
@@ -138,6 +138,12 @@ pub trait Payload: Debug + Copy + ZeroCopySend + 'static {
 }
 
 impl Payload for ContactState {
+    fn sequence(&self) -> Option<u64> {
+        Some(self.sequence)
+    }
+}
+
+impl Payload for ContactStateV2 {
     fn sequence(&self) -> Option<u64> {
         Some(self.sequence)
     }
@@ -423,6 +429,10 @@ impl<T: Payload> LatestSubscriber<T> {
 pub struct ContactStatePublisher(SamplePublisher<ContactState>);
 /// Subscribes to [`ContactState`] (force-allocation node side).
 pub struct ContactStateSubscriber(LatestSubscriber<ContactState>);
+/// Publishes [`ContactStateV2`] (payload version 2; state estimator / simulator side).
+pub struct ContactStateV2Publisher(SamplePublisher<ContactStateV2>);
+/// Subscribes to [`ContactStateV2`] (force-allocation node side).
+pub struct ContactStateV2Subscriber(LatestSubscriber<ContactStateV2>);
 /// Publishes [`ForceSetpoints`] (force-allocation node side).
 pub struct ForceSetpointsPublisher(SamplePublisher<ForceSetpoints>);
 /// Subscribes to [`ForceSetpoints`] (local consumers).
@@ -464,6 +474,18 @@ wrapper!(
     LatestSubscriber,
     ContactState,
     "helicoid-contact-state-sub"
+);
+wrapper!(
+    ContactStateV2Publisher,
+    SamplePublisher,
+    ContactStateV2,
+    "helicoid-contact-state-v2-pub"
+);
+wrapper!(
+    ContactStateV2Subscriber,
+    LatestSubscriber,
+    ContactStateV2,
+    "helicoid-contact-state-v2-sub"
 );
 wrapper!(
     ForceSetpointsPublisher,

@@ -9,6 +9,9 @@
 
 /// Default iceoryx2 service name of the [`ContactState`](crate::ContactState) input.
 pub const DEFAULT_CONTACT_STATE_SERVICE: &str = "helicoid/contact_state";
+/// Default iceoryx2 service name of the [`ContactStateV2`](crate::ContactStateV2) input (payload
+/// version 2, its own service beside the version-1 one).
+pub const DEFAULT_CONTACT_STATE_V2_SERVICE: &str = "helicoid/contact_state_v2";
 /// Default iceoryx2 service name of the [`ForceSetpoints`](crate::ForceSetpoints) output.
 pub const DEFAULT_FOOT_FORCES_SERVICE: &str = "helicoid/foot_forces";
 
@@ -62,6 +65,11 @@ impl ServiceConfig {
     /// Settings of the contact-state input service.
     pub fn contact_state() -> Self {
         Self::with_name(DEFAULT_CONTACT_STATE_SERVICE)
+    }
+
+    /// Settings of the version-2 contact-state input service.
+    pub fn contact_state_v2() -> Self {
+        Self::with_name(DEFAULT_CONTACT_STATE_V2_SERVICE)
     }
 
     /// Settings of the foot-force output service.

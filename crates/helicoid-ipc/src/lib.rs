@@ -58,6 +58,36 @@
 //! |     48 |   24 | `[f64;3]`            | `wrench_torque` |
 //! |     72 |  512 | `[ContactSample;8]`  | `contacts` (contact `i` at 72 + 64 i) |
 //!
+//! Payload version 2 ([`ContactStateV2`], its own service [`DEFAULT_CONTACT_STATE_V2_SERVICE`];
+//! version 1 stays accepted): per contact an optional normal-force range for this tick and an
+//! optional leg (Jacobian and joint-torque limits). `ContactSampleV2` (176 bytes, type name
+//! `helicoid::ContactSampleV2`):
+//!
+//! | offset | size | type      | field              |
+//! |-------:|-----:|-----------|--------------------|
+//! |      0 |   24 | `[f64;3]` | `position`         |
+//! |     24 |   24 | `[f64;3]` | `normal`           |
+//! |     48 |    1 | `u8`      | `in_contact`       |
+//! |     49 |    1 | `u8`      | `has_mu`           |
+//! |     50 |    1 | `u8`      | `has_normal_range` |
+//! |     51 |    1 | `u8`      | `has_leg`          |
+//! |     52 |    4 | `[u8;4]`  | `_pad`             |
+//! |     56 |    8 | `f64`     | `mu`               |
+//! |     64 |    8 | `f64`     | `normal_min` (N)   |
+//! |     72 |    8 | `f64`     | `normal_max` (N)   |
+//! |     80 |   72 | `[f64;9]` | `jacobian` (m), row-major: J\[r\]\[c\] at 80 + 8·(3r + c) |
+//! |    152 |   24 | `[f64;3]` | `torque_max` (N·m) |
+//!
+//! Flags are 0 or 1. With `has_normal_range` the range (finite, 0 ≤ `normal_min` ≤
+//! `normal_max` ≤ 1e8 N) replaces the configured normal-force range of that contact for that
+//! tick; with `has_leg` the Jacobian (body frame, foot velocity = J q̇, finite, |entry| ≤ 100 m)
+//! and the limits (finite, 0 < τ_max ≤ 1e6 N·m) are the contact's leg for that tick, so the
+//! allocation keeps |(Jᵀ F)_k| ≤ τ_max,k (τ = −Jᵀ F); without it, no torque limit.
+//!
+//! `ContactStateV2` (1480 bytes, type name `helicoid::ContactStateV2`): the header of
+//! `ContactState` (offsets 0–71, `version` = 2), then `contacts: [ContactSampleV2; 8]` at 72
+//! (contact `i` at 72 + 176 i).
+//!
 //! `ForceSetpoints` (432 bytes, type name `helicoid::ForceSetpoints`):
 //!
 //! | offset | size | type          | field            |
@@ -124,17 +154,22 @@ mod validate;
 
 pub use cleanup::{remove_dead_nodes, DeadNode, SweepError, SweepReport};
 pub use client::{
-    ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher, ForceSetpointsSubscriber, IpcError,
-    IpcService, LatestSubscriber, Payload, ReceiveStats, SamplePublisher,
+    ContactStatePublisher, ContactStateSubscriber, ContactStateV2Publisher, ContactStateV2Subscriber,
+    ForceSetpointsPublisher, ForceSetpointsSubscriber, IpcError, IpcService, LatestSubscriber, Payload, ReceiveStats,
+    SamplePublisher,
 };
 pub use clock::{age_ns, monotonic_now_ns, wait_readable};
-pub use config::{remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_FOOT_FORCES_SERVICE};
+pub use config::{
+    remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_CONTACT_STATE_V2_SERVICE,
+    DEFAULT_FOOT_FORCES_SERVICE,
+};
 /// The status codes of [`ForceSetpoints::status`]: helicoid's one status type.
 pub use helicoid::Status;
 pub use iox_config::{iceoryx2_config, Iceoryx2ConfigSource};
 pub use payload::{
-    ContactSample, ContactState, ForceSetpoints, CONTACT_STATE_TYPE_NAME, CONTACT_STATE_VERSION,
-    FORCE_SETPOINTS_TYPE_NAME, FORCE_SETPOINTS_VERSION, HEXAPOD_FEET, MAX_CONTACTS,
+    ContactSample, ContactSampleV2, ContactState, ContactStateV2, ForceSetpoints, CONTACT_STATE_TYPE_NAME,
+    CONTACT_STATE_V2_TYPE_NAME, CONTACT_STATE_V2_VERSION, CONTACT_STATE_VERSION, FORCE_SETPOINTS_TYPE_NAME,
+    FORCE_SETPOINTS_VERSION, HEXAPOD_FEET, MAX_CONTACTS,
 };
 pub use validate::{PayloadError, PayloadField, MIN_NORMAL_NORM};
 

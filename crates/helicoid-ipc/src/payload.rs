@@ -1,7 +1,8 @@
-//! The two shared-memory payloads: [`ContactState`] (input of the force allocator) and
+//! The shared-memory payloads: [`ContactState`] (input of the force allocator, version 1),
+//! [`ContactStateV2`] (its input, version 2: per-tick normal ranges and legs) and
 //! [`ForceSetpoints`] (its output).
 //!
-//! Both are `#[repr(C)]`, fixed size, `Copy`, contain no pointers and have **no implicit
+//! All are `#[repr(C)]`, fixed size, `Copy`, contain no pointers and have **no implicit
 //! padding**: every gap is an explicit, zero-initialised `_pad` field, and the layout is checked
 //! at compile time (see the `const` assertions at the end of this file). A C or Python
 //! (`ctypes.Structure`) definition with the same fields in the same order has the same layout on
@@ -33,12 +34,18 @@ pub const MAX_CONTACTS: usize = helicoid::DEFAULT_CAPACITY;
 /// Value of [`ContactState::version`] this crate writes and accepts.
 pub const CONTACT_STATE_VERSION: u32 = 1;
 
+/// Value of [`ContactStateV2::version`] this crate writes and accepts (payload version 2).
+pub const CONTACT_STATE_V2_VERSION: u32 = 2;
+
 /// Value of [`ForceSetpoints::version`] this crate writes.
 pub const FORCE_SETPOINTS_VERSION: u32 = 1;
 
 /// iceoryx2 type name of [`ContactState`] (every publisher and subscriber, Rust or Python, must
 /// use exactly this name, otherwise opening the service fails).
 pub const CONTACT_STATE_TYPE_NAME: &str = "helicoid::ContactState";
+
+/// iceoryx2 type name of [`ContactStateV2`].
+pub const CONTACT_STATE_V2_TYPE_NAME: &str = "helicoid::ContactStateV2";
 
 /// iceoryx2 type name of [`ForceSetpoints`].
 pub const FORCE_SETPOINTS_TYPE_NAME: &str = "helicoid::ForceSetpoints";
@@ -180,6 +187,228 @@ impl ContactState {
     }
 }
 
+/// One (potential) contact point of payload version 2, 176 bytes: the fields of
+/// [`ContactSample`], then an optional normal-force range for this tick and an optional leg
+/// (Jacobian and joint-torque limits).
+///
+/// | offset | size | field              |
+/// |-------:|-----:|--------------------|
+/// |      0 |   24 | `position`         |
+/// |     24 |   24 | `normal`           |
+/// |     48 |    1 | `in_contact`       |
+/// |     49 |    1 | `has_mu`           |
+/// |     50 |    1 | `has_normal_range` |
+/// |     51 |    1 | `has_leg`          |
+/// |     52 |    4 | `_pad`             |
+/// |     56 |    8 | `mu`               |
+/// |     64 |    8 | `normal_min`       |
+/// |     72 |    8 | `normal_max`       |
+/// |     80 |   72 | `jacobian`         |
+/// |    152 |   24 | `torque_max`       |
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("helicoid::ContactSampleV2")]
+pub struct ContactSampleV2 {
+    /// Contact point in the body frame, m.
+    pub position: [f64; 3],
+    /// Outward surface normal (from the ground into the robot), body frame; as in
+    /// [`ContactSample::normal`].
+    pub normal: [f64; 3],
+    /// 1 = stance, 0 = swing; other values are rejected.
+    pub in_contact: u8,
+    /// 1 = `mu` overrides the configured friction coefficient; 0 or 1.
+    pub has_mu: u8,
+    /// 1 = `normal_min`/`normal_max` replace the configured normal-force range of this contact
+    /// for this tick (tighter or looser); 0 = the configured range; other values are rejected.
+    pub has_normal_range: u8,
+    /// 1 = `jacobian`/`torque_max` are this contact's leg for this tick (the allocation keeps
+    /// |(Jᵀ F)_k| ≤ τ_max,k); 0 = no torque limit; other values are rejected.
+    pub has_leg: u8,
+    /// Explicit padding, write zeros.
+    pub _pad: [u8; 4],
+    /// Friction coefficient override, used only when `has_mu == 1` (as in [`ContactSample::mu`]).
+    pub mu: f64,
+    /// Smallest normal force this tick, N, used only when `has_normal_range == 1`:
+    /// finite, 0 ≤ `normal_min` ≤ `normal_max` ≤ [`helicoid::FORCE_LIMIT`] (1e8 N).
+    pub normal_min: f64,
+    /// Largest normal force this tick, N (0 unloads the foot), used only when
+    /// `has_normal_range == 1`.
+    pub normal_max: f64,
+    /// The leg Jacobian J, body frame (foot velocity = J q̇: rows x, y, z, one column per
+    /// joint), row-major: J\[r\]\[c\] = `jacobian[3 r + c]`, m; used only when `has_leg == 1`:
+    /// finite, |entry| ≤ [`helicoid::JACOBIAN_LIMIT`] (100 m). The joint torques that hold a
+    /// ground reaction F are τ = −Jᵀ F.
+    pub jacobian: [f64; 9],
+    /// Torque limit of each joint, N·m, used only when `has_leg == 1`: finite, in
+    /// (0, [`helicoid::JOINT_TORQUE_LIMIT`]] (1e6 N·m).
+    pub torque_max: [f64; 3],
+}
+
+impl ContactSampleV2 {
+    /// An all-zero entry (swing, no override, no range, no leg).
+    pub const ZERO: Self = Self {
+        position: [0.0; 3],
+        normal: [0.0; 3],
+        in_contact: 0,
+        has_mu: 0,
+        has_normal_range: 0,
+        has_leg: 0,
+        _pad: [0; 4],
+        mu: 0.0,
+        normal_min: 0.0,
+        normal_max: 0.0,
+        jacobian: [0.0; 9],
+        torque_max: [0.0; 3],
+    };
+
+    /// A contact in stance at `position` with surface normal `normal`, nothing overridden.
+    pub const fn stance(position: [f64; 3], normal: [f64; 3]) -> Self {
+        let mut c = Self::ZERO;
+        c.position = position;
+        c.normal = normal;
+        c.in_contact = 1;
+        c
+    }
+
+    /// The version-2 entry of a version-1 one (no range, no leg).
+    pub const fn from_v1(c: &ContactSample) -> Self {
+        let mut v = Self::ZERO;
+        v.position = c.position;
+        v.normal = c.normal;
+        v.in_contact = c.in_contact;
+        v.has_mu = c.has_mu;
+        v.mu = c.mu;
+        v
+    }
+
+    /// The friction override, if any.
+    pub fn mu_override(&self) -> Option<f64> {
+        (self.has_mu != 0).then_some(self.mu)
+    }
+
+    /// Whether the foot is in stance.
+    pub fn is_in_contact(&self) -> bool {
+        self.in_contact != 0
+    }
+
+    /// The normal-force range of this tick `(normal_min, normal_max)` N, if given.
+    pub fn normal_range(&self) -> Option<(f64, f64)> {
+        (self.has_normal_range != 0).then_some((self.normal_min, self.normal_max))
+    }
+
+    /// Sets (or with `None` clears) the normal-force range of this tick, N.
+    pub fn set_normal_range(&mut self, range: Option<(f64, f64)>) {
+        let (flag, (lo, hi)) = match range {
+            Some(r) => (1, r),
+            None => (0, (0.0, 0.0)),
+        };
+        self.has_normal_range = flag;
+        self.normal_min = lo;
+        self.normal_max = hi;
+    }
+
+    /// The leg of this tick as the core's [`helicoid::Leg`], if given (unchecked: validate the
+    /// state first). Real-time safe.
+    pub fn leg(&self) -> Option<helicoid::Leg> {
+        (self.has_leg != 0).then(|| {
+            let j = &self.jacobian;
+            helicoid::Leg::new(
+                nalgebra::Matrix3::new(j[0], j[1], j[2], j[3], j[4], j[5], j[6], j[7], j[8]),
+                nalgebra::Vector3::from(self.torque_max),
+            )
+        })
+    }
+
+    /// Sets (or with `None` clears) the leg: J row-major from `leg.jacobian`, the limits from
+    /// `leg.torque_max`.
+    pub fn set_leg(&mut self, leg: Option<&helicoid::Leg>) {
+        match leg {
+            Some(l) => {
+                self.has_leg = 1;
+                for r in 0..3 {
+                    for c in 0..3 {
+                        self.jacobian[3 * r + c] = l.jacobian[(r, c)];
+                    }
+                }
+                self.torque_max = [l.torque_max.x, l.torque_max.y, l.torque_max.z];
+            }
+            None => {
+                self.has_leg = 0;
+                self.jacobian = [0.0; 9];
+                self.torque_max = [0.0; 3];
+            }
+        }
+    }
+}
+
+/// Input of the force allocator, payload version 2, 1480 bytes: the header of
+/// [`ContactState`] (with `version` = [`CONTACT_STATE_V2_VERSION`]) and eight
+/// [`ContactSampleV2`]. Published on its own service
+/// ([`DEFAULT_CONTACT_STATE_V2_SERVICE`](crate::DEFAULT_CONTACT_STATE_V2_SERVICE)); see the
+/// crate documentation for the byte layout.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("helicoid::ContactStateV2")]
+pub struct ContactStateV2 {
+    /// Must be [`CONTACT_STATE_V2_VERSION`].
+    pub version: u32,
+    /// Number of valid entries in `contacts`, 0..=[`MAX_CONTACTS`].
+    pub contact_count: u32,
+    /// Incremented by one per published sample; the subscriber counts gaps.
+    pub sequence: u64,
+    /// Publisher's `CLOCK_MONOTONIC` time in ns when the state was valid.
+    pub stamp_ns: u64,
+    /// Desired net force on the body, N, body frame.
+    pub wrench_force: [f64; 3],
+    /// Desired net moment on the body about the body-frame origin, N·m.
+    pub wrench_torque: [f64; 3],
+    /// Contact points; entries `contact_count..` are ignored.
+    pub contacts: [ContactSampleV2; 8],
+}
+
+impl Default for ContactStateV2 {
+    fn default() -> Self {
+        Self {
+            version: CONTACT_STATE_V2_VERSION,
+            contact_count: 0,
+            sequence: 0,
+            stamp_ns: 0,
+            wrench_force: [0.0; 3],
+            wrench_torque: [0.0; 3],
+            contacts: [ContactSampleV2::ZERO; MAX_CONTACTS],
+        }
+    }
+}
+
+impl ContactStateV2 {
+    /// The valid contact entries (`contacts[..contact_count]`, clamped to [`MAX_CONTACTS`]).
+    pub fn active_contacts(&self) -> &[ContactSampleV2] {
+        let n = (self.contact_count as usize).min(MAX_CONTACTS);
+        &self.contacts[..n]
+    }
+
+    /// The same state as version 2: every entry without range and leg.
+    pub fn from_v1(v1: &ContactState) -> Self {
+        let mut s = Self {
+            contact_count: v1.contact_count,
+            sequence: v1.sequence,
+            stamp_ns: v1.stamp_ns,
+            wrench_force: v1.wrench_force,
+            wrench_torque: v1.wrench_torque,
+            ..Self::default()
+        };
+        for (d, c) in s.contacts.iter_mut().zip(v1.contacts.iter()) {
+            *d = ContactSampleV2::from_v1(c);
+        }
+        s
+    }
+
+    /// [`ContactState::standing_hexapod`] as version 2 (no ranges, no legs).
+    pub fn standing_hexapod(mass_kg: f64) -> Self {
+        Self::from_v1(&ContactState::standing_hexapod(mass_kg))
+    }
+}
+
 /// Output of the force allocator, 432 bytes. See the crate documentation for the byte layout.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -290,6 +519,31 @@ assert_layout!(ContactState, size = 584, align = 8, {
     wrench_force: [f64; 3] = 24,
     wrench_torque: [f64; 3] = 48,
     contacts: [ContactSample; MAX_CONTACTS] = 72,
+});
+
+assert_layout!(ContactSampleV2, size = 176, align = 8, {
+    position: [f64; 3] = 0,
+    normal: [f64; 3] = 24,
+    in_contact: u8 = 48,
+    has_mu: u8 = 49,
+    has_normal_range: u8 = 50,
+    has_leg: u8 = 51,
+    _pad: [u8; 4] = 52,
+    mu: f64 = 56,
+    normal_min: f64 = 64,
+    normal_max: f64 = 72,
+    jacobian: [f64; 9] = 80,
+    torque_max: [f64; 3] = 152,
+});
+
+assert_layout!(ContactStateV2, size = 1480, align = 8, {
+    version: u32 = 0,
+    contact_count: u32 = 4,
+    sequence: u64 = 8,
+    stamp_ns: u64 = 16,
+    wrench_force: [f64; 3] = 24,
+    wrench_torque: [f64; 3] = 48,
+    contacts: [ContactSampleV2; MAX_CONTACTS] = 72,
 });
 
 assert_layout!(ForceSetpoints, size = 432, align = 8, {

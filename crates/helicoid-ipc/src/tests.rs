@@ -116,7 +116,10 @@ fn validate_rejects() {
 
     let mut s = base;
     s.version = 2;
-    assert_eq!(s.validate(), Err(PayloadError::UnknownVersion(2)));
+    assert_eq!(
+        s.validate(),
+        Err(PayloadError::UnknownVersion { found: 2, expected: 1 })
+    );
 
     let mut s = base;
     s.contact_count = 9;
@@ -422,4 +425,322 @@ fn invalid_names_are_reported() {
         ContactStatePublisher::new(&cfg),
         Err(IpcError::InvalidServiceName { .. })
     ));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Payload version 2
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn v2_layout_and_type_names() {
+    assert_eq!(size_of::<ContactSampleV2>(), 176);
+    assert_eq!(size_of::<ContactStateV2>(), 1480);
+    assert_eq!(align_of::<ContactStateV2>(), 8);
+    assert_eq!(offset_of!(ContactSampleV2, has_normal_range), 50);
+    assert_eq!(offset_of!(ContactSampleV2, has_leg), 51);
+    assert_eq!(offset_of!(ContactSampleV2, normal_min), 64);
+    assert_eq!(offset_of!(ContactSampleV2, jacobian), 80);
+    assert_eq!(offset_of!(ContactSampleV2, torque_max), 152);
+    assert_eq!(offset_of!(ContactStateV2, contacts), 72);
+    // SAFETY: type_name has no preconditions.
+    unsafe {
+        assert_eq!(
+            <ContactStateV2 as ZeroCopySend>::type_name(),
+            CONTACT_STATE_V2_TYPE_NAME
+        );
+        assert_eq!(
+            <ContactSampleV2 as ZeroCopySend>::type_name(),
+            "helicoid::ContactSampleV2"
+        );
+    }
+    assert_eq!(CONTACT_STATE_V2_TYPE_NAME, "helicoid::ContactStateV2");
+    assert_eq!(CONTACT_STATE_V2_VERSION, 2);
+    assert_eq!(
+        ServiceConfig::contact_state_v2().service_name,
+        "helicoid/contact_state_v2"
+    );
+    assert_eq!(DEFAULT_CONTACT_STATE_V2_SERVICE, "helicoid/contact_state_v2");
+}
+
+fn v2_leg() -> helicoid::Leg {
+    helicoid::Leg::new(
+        nalgebra::Matrix3::new(0.0, 0.1, 0.2, -0.1, 0.0, 0.3, 0.05, -0.2, 0.0),
+        nalgebra::Vector3::new(5.0, 6.0, 7.0),
+    )
+}
+
+#[test]
+fn v2_byte_image_and_leg_round_trip() {
+    let mut s = ContactStateV2::standing_hexapod(4.4);
+    s.version = CONTACT_STATE_V2_VERSION;
+    s.sequence = 77;
+    s.contacts[3].set_normal_range(Some((1.5, 20.0)));
+    s.contacts[3].set_leg(Some(&v2_leg()));
+    // SAFETY: ContactStateV2 is repr(C) without implicit padding: every byte is initialised.
+    let bytes: &[u8] =
+        unsafe { core::slice::from_raw_parts((&s as *const ContactStateV2).cast::<u8>(), size_of::<ContactStateV2>()) };
+    assert_eq!(&bytes[0..4], &2u32.to_le_bytes());
+    assert_eq!(&bytes[4..8], &6u32.to_le_bytes());
+    let c3 = 72 + 3 * 176;
+    assert_eq!(&bytes[c3..c3 + 8], &0.25f64.to_le_bytes());
+    assert_eq!(bytes[c3 + 48], 1);
+    assert_eq!((bytes[c3 + 49], bytes[c3 + 50], bytes[c3 + 51]), (0, 1, 1));
+    assert_eq!(&bytes[c3 + 52..c3 + 56], &[0; 4]);
+    assert_eq!(&bytes[c3 + 64..c3 + 72], &1.5f64.to_le_bytes());
+    assert_eq!(&bytes[c3 + 72..c3 + 80], &20.0f64.to_le_bytes());
+    // J[1][2] = 0.3 at 80 + 8 (3·1 + 2), row-major.
+    assert_eq!(&bytes[c3 + 80 + 8 * 5..c3 + 80 + 8 * 6], &0.3f64.to_le_bytes());
+    assert_eq!(&bytes[c3 + 80 + 8 * 7..c3 + 80 + 8 * 8], &(-0.2f64).to_le_bytes());
+    assert_eq!(&bytes[c3 + 152 + 16..c3 + 176], &7.0f64.to_le_bytes());
+    assert_eq!(s.contacts[3].leg(), Some(v2_leg()));
+    assert_eq!(s.contacts[3].normal_range(), Some((1.5, 20.0)));
+    assert_eq!(s.contacts[2].leg(), None);
+    assert_eq!(s.contacts[2].normal_range(), None);
+    assert_eq!(s.validate(), Ok(()));
+    s.contacts[3].set_leg(None);
+    s.contacts[3].set_normal_range(None);
+    assert_eq!(s.contacts[3], ContactSampleV2::stance(HEXAPOD_FEET[3], [0.0, 0.0, 1.0]));
+}
+
+#[test]
+fn v2_from_v1_keeps_every_v1_field() {
+    let mut v1 = ContactState::standing_hexapod(3.0);
+    v1.sequence = 9;
+    v1.stamp_ns = 123;
+    v1.wrench_torque = [1.0, 2.0, 3.0];
+    v1.contacts[1].has_mu = 1;
+    v1.contacts[1].mu = 0.3;
+    v1.contacts[4].in_contact = 0;
+    let v2 = ContactStateV2::from_v1(&v1);
+    assert_eq!(v2.version, 2);
+    assert_eq!(
+        (
+            v2.contact_count,
+            v2.sequence,
+            v2.stamp_ns,
+            v2.wrench_force,
+            v2.wrench_torque
+        ),
+        (
+            v1.contact_count,
+            v1.sequence,
+            v1.stamp_ns,
+            v1.wrench_force,
+            v1.wrench_torque
+        )
+    );
+    for (a, b) in v1.contacts.iter().zip(v2.contacts.iter()) {
+        assert_eq!(
+            (a.position, a.normal, a.in_contact, a.has_mu, a.mu),
+            (b.position, b.normal, b.in_contact, b.has_mu, b.mu)
+        );
+        assert_eq!((b.has_normal_range, b.has_leg), (0, 0));
+    }
+    assert_eq!(v2.contacts[1].mu_override(), Some(0.3));
+    assert!(!v2.contacts[4].is_in_contact());
+    assert_eq!(v2.validate(), Ok(()));
+}
+
+#[test]
+fn v2_validate_accepts_edges_and_ignores_unflagged_fields() {
+    let mut s = ContactStateV2::standing_hexapod(4.4);
+    // Range edges: [0, 0] (unloaded foot) and [0, 1e8]; a singular Jacobian; the largest limit.
+    s.contacts[0].set_normal_range(Some((0.0, 0.0)));
+    s.contacts[1].set_normal_range(Some((0.0, helicoid::FORCE_LIMIT)));
+    s.contacts[2].set_leg(Some(&helicoid::Leg::new(
+        nalgebra::Matrix3::zeros(),
+        nalgebra::Vector3::repeat(helicoid::JOINT_TORQUE_LIMIT),
+    )));
+    s.contacts[3].set_leg(Some(&helicoid::Leg::new(
+        nalgebra::Matrix3::repeat(-helicoid::JACOBIAN_LIMIT),
+        nalgebra::Vector3::repeat(1e-9),
+    )));
+    // Garbage behind a 0 flag, and past contact_count.
+    s.contacts[4].normal_min = f64::NAN;
+    s.contacts[4].jacobian = [f64::INFINITY; 9];
+    s.contacts[5].torque_max = [-1.0; 3];
+    s.contacts[7].has_leg = 9;
+    assert_eq!(s.validate(), Ok(()));
+    // The wrong version for the type is refused in both directions.
+    let mut w = s;
+    w.version = 1;
+    assert_eq!(
+        w.validate(),
+        Err(PayloadError::UnknownVersion { found: 1, expected: 2 })
+    );
+    assert_eq!(
+        w.validate().unwrap_err().to_string(),
+        "unknown ContactStateV2 version 1 (expected 2)"
+    );
+    let mut v1 = ContactState::standing_hexapod(1.0);
+    v1.version = 2;
+    assert_eq!(
+        v1.validate().unwrap_err().to_string(),
+        "unknown ContactState version 2 (expected 1)"
+    );
+}
+
+#[test]
+fn v2_validate_rejects_with_contact_and_field() {
+    let base = ContactStateV2::standing_hexapod(4.4);
+    let check = |mutate: &dyn Fn(&mut ContactStateV2), want: PayloadError, text: &str| {
+        let mut s = base;
+        mutate(&mut s);
+        assert_eq!(s.validate(), Err(want), "{text}");
+        assert_eq!(want.to_string(), text);
+    };
+    check(
+        &|s| s.contacts[2].has_leg = 2,
+        PayloadError::InvalidFlag {
+            field: PayloadField::HasLeg,
+            contact: 2,
+            value: 2,
+        },
+        "contacts[2].has_leg = 2, expected 0 or 1",
+    );
+    check(
+        &|s| s.contacts[5].has_normal_range = 255,
+        PayloadError::InvalidFlag {
+            field: PayloadField::HasNormalRange,
+            contact: 5,
+            value: 255,
+        },
+        "contacts[5].has_normal_range = 255, expected 0 or 1",
+    );
+    check(
+        &|s| s.contacts[1].set_normal_range(Some((f64::NAN, 5.0))),
+        PayloadError::NonFinite {
+            field: PayloadField::NormalMin,
+            contact: Some(1),
+        },
+        "non-finite value in contacts[1].normal_min",
+    );
+    check(
+        &|s| s.contacts[1].set_normal_range(Some((0.0, f64::INFINITY))),
+        PayloadError::NonFinite {
+            field: PayloadField::NormalMax,
+            contact: Some(1),
+        },
+        "non-finite value in contacts[1].normal_max",
+    );
+    check(
+        &|s| s.contacts[0].set_normal_range(Some((-1.0, 5.0))),
+        PayloadError::OutOfRange {
+            field: PayloadField::NormalMin,
+            contact: 0,
+        },
+        "contacts[0].normal_min outside [0, 1e8] N",
+    );
+    check(
+        &|s| s.contacts[0].set_normal_range(Some((0.0, 2e8))),
+        PayloadError::OutOfRange {
+            field: PayloadField::NormalMax,
+            contact: 0,
+        },
+        "contacts[0].normal_max outside [0, 1e8] N",
+    );
+    check(
+        &|s| s.contacts[3].set_normal_range(Some((10.0, 5.0))),
+        PayloadError::InvertedNormalRange { contact: 3 },
+        "contacts[3].normal_min exceeds normal_max",
+    );
+    check(
+        &|s| {
+            s.contacts[4].set_leg(Some(&v2_leg()));
+            s.contacts[4].jacobian[7] = f64::NAN;
+        },
+        PayloadError::NonFinite {
+            field: PayloadField::Jacobian,
+            contact: Some(4),
+        },
+        "non-finite value in contacts[4].jacobian",
+    );
+    check(
+        &|s| {
+            s.contacts[4].set_leg(Some(&v2_leg()));
+            s.contacts[4].jacobian[0] = -100.5;
+        },
+        PayloadError::OutOfRange {
+            field: PayloadField::Jacobian,
+            contact: 4,
+        },
+        "contacts[4].jacobian has an entry beyond ±100 m (JACOBIAN_LIMIT)",
+    );
+    check(
+        &|s| {
+            s.contacts[4].set_leg(Some(&v2_leg()));
+            s.contacts[4].torque_max[1] = f64::NEG_INFINITY;
+        },
+        PayloadError::NonFinite {
+            field: PayloadField::TorqueMax,
+            contact: Some(4),
+        },
+        "non-finite value in contacts[4].torque_max",
+    );
+    for bad in [0.0, -5.0, 1.5e6] {
+        check(
+            &|s| {
+                s.contacts[4].set_leg(Some(&v2_leg()));
+                s.contacts[4].torque_max[2] = bad;
+            },
+            PayloadError::OutOfRange {
+                field: PayloadField::TorqueMax,
+                contact: 4,
+            },
+            "contacts[4].torque_max outside (0, 1e6] N·m",
+        );
+    }
+    // The checks shared with version 1 apply to version 2 unchanged.
+    check(
+        &|s| s.contacts[5].normal = [0.0; 3],
+        PayloadError::ZeroNormal { contact: 5 },
+        "contacts[5].normal is (near) zero for a contact in stance",
+    );
+    check(
+        &|s| s.contact_count = 9,
+        PayloadError::TooManyContacts(9),
+        "contact_count 9 exceeds MAX_CONTACTS = 8",
+    );
+    check(
+        &|s| {
+            s.contacts[2].has_mu = 1;
+            s.contacts[2].mu = -0.1;
+        },
+        PayloadError::NegativeMu { contact: 2 },
+        "contacts[2].mu is negative",
+    );
+}
+
+const _: () = {
+    const fn is_send<T: Send>() {}
+    is_send::<ContactStateV2Publisher>();
+    is_send::<ContactStateV2Subscriber>();
+};
+
+#[test]
+fn v2_roundtrip_on_its_own_service_beside_v1() {
+    use std::time::Duration;
+    let prefix = TestPrefix::new("v2");
+    let v1_cfg = ServiceConfig::contact_state().prefix(prefix.0.clone());
+    let v2_cfg = ServiceConfig::contact_state_v2().prefix(prefix.0.clone());
+    let mut sub2 = ContactStateV2Subscriber::new(&v2_cfg).unwrap();
+    let mut sub1 = ContactStateSubscriber::new(&v1_cfg).unwrap();
+    let pub2 = ContactStateV2Publisher::new(&v2_cfg).unwrap();
+    let mut s = ContactStateV2::standing_hexapod(4.4);
+    s.sequence = 5;
+    s.stamp_ns = monotonic_now_ns();
+    s.contacts[0].set_normal_range(Some((0.0, 0.0)));
+    s.contacts[1].set_leg(Some(&v2_leg()));
+    assert_eq!(pub2.publish(&s).unwrap(), 1);
+    assert!(sub2.wait_for_signal(Duration::from_secs(5)).unwrap());
+    assert_eq!(sub2.latest().unwrap(), Some(s));
+    assert_eq!(sub2.stats().last_sequence, Some(5));
+    assert_eq!(sub1.latest().unwrap(), None, "v1 subscribers do not see v2 samples");
+    assert!(!sub1.wait_for_signal(Duration::ZERO).unwrap());
+    // Same service name, the other version's type: refused.
+    match ContactStateSubscriber::new(&v2_cfg) {
+        Err(IpcError::Service { .. }) => {}
+        Err(e) => panic!("unexpected error {e}"),
+        Ok(_) => panic!("a v1 subscriber on the v2 service must be refused"),
+    }
 }

@@ -1,7 +1,7 @@
 //! The C header `include/helicoid_ipc.h` against the Rust payloads: compiled with the
 //! system C compiler, every offset and size compared.
 
-use helicoid_ipc::{ContactSample, ContactState, ForceSetpoints};
+use helicoid_ipc::{ContactSample, ContactSampleV2, ContactState, ContactStateV2, ForceSetpoints};
 use std::mem::{offset_of, size_of};
 use std::process::Command;
 
@@ -28,6 +28,13 @@ int main(void) {{
   P(helicoid_force_setpoints, normal_force); P(helicoid_force_setpoints, utilization); P(helicoid_force_setpoints, in_contact);
   P(helicoid_force_setpoints, residual_force); P(helicoid_force_setpoints, residual_torque); P(helicoid_force_setpoints, iterations);
   P(helicoid_force_setpoints, solve_time_us);
+  printf("sample_v2 %zu\nstate_v2 %zu\nversion_v2 %d\n", sizeof(helicoid_contact_sample_v2), sizeof(helicoid_contact_state_v2), HELICOID_CONTACT_STATE_V2_VERSION);
+  P(helicoid_contact_sample_v2, normal); P(helicoid_contact_sample_v2, in_contact); P(helicoid_contact_sample_v2, has_mu);
+  P(helicoid_contact_sample_v2, has_normal_range); P(helicoid_contact_sample_v2, has_leg); P(helicoid_contact_sample_v2, _pad);
+  P(helicoid_contact_sample_v2, mu); P(helicoid_contact_sample_v2, normal_min); P(helicoid_contact_sample_v2, normal_max);
+  P(helicoid_contact_sample_v2, jacobian); P(helicoid_contact_sample_v2, torque_max);
+  P(helicoid_contact_state_v2, contact_count); P(helicoid_contact_state_v2, sequence); P(helicoid_contact_state_v2, stamp_ns);
+  P(helicoid_contact_state_v2, wrench_force); P(helicoid_contact_state_v2, wrench_torque); P(helicoid_contact_state_v2, contacts);
   return 0;
 }}
 "#
@@ -124,8 +131,70 @@ int main(void) {{
             offset_of!(ForceSetpoints, solve_time_us),
         ),
     ];
-    for (k, v) in rust {
+    let rust_v2 = [
+        ("sample_v2", size_of::<ContactSampleV2>()),
+        ("state_v2", size_of::<ContactStateV2>()),
+        ("version_v2", helicoid_ipc::CONTACT_STATE_V2_VERSION as usize),
+        ("helicoid_contact_sample_v2.normal", offset_of!(ContactSampleV2, normal)),
+        (
+            "helicoid_contact_sample_v2.in_contact",
+            offset_of!(ContactSampleV2, in_contact),
+        ),
+        ("helicoid_contact_sample_v2.has_mu", offset_of!(ContactSampleV2, has_mu)),
+        (
+            "helicoid_contact_sample_v2.has_normal_range",
+            offset_of!(ContactSampleV2, has_normal_range),
+        ),
+        (
+            "helicoid_contact_sample_v2.has_leg",
+            offset_of!(ContactSampleV2, has_leg),
+        ),
+        ("helicoid_contact_sample_v2._pad", offset_of!(ContactSampleV2, _pad)),
+        ("helicoid_contact_sample_v2.mu", offset_of!(ContactSampleV2, mu)),
+        (
+            "helicoid_contact_sample_v2.normal_min",
+            offset_of!(ContactSampleV2, normal_min),
+        ),
+        (
+            "helicoid_contact_sample_v2.normal_max",
+            offset_of!(ContactSampleV2, normal_max),
+        ),
+        (
+            "helicoid_contact_sample_v2.jacobian",
+            offset_of!(ContactSampleV2, jacobian),
+        ),
+        (
+            "helicoid_contact_sample_v2.torque_max",
+            offset_of!(ContactSampleV2, torque_max),
+        ),
+        (
+            "helicoid_contact_state_v2.contact_count",
+            offset_of!(ContactStateV2, contact_count),
+        ),
+        (
+            "helicoid_contact_state_v2.sequence",
+            offset_of!(ContactStateV2, sequence),
+        ),
+        (
+            "helicoid_contact_state_v2.stamp_ns",
+            offset_of!(ContactStateV2, stamp_ns),
+        ),
+        (
+            "helicoid_contact_state_v2.wrench_force",
+            offset_of!(ContactStateV2, wrench_force),
+        ),
+        (
+            "helicoid_contact_state_v2.wrench_torque",
+            offset_of!(ContactStateV2, wrench_torque),
+        ),
+        (
+            "helicoid_contact_state_v2.contacts",
+            offset_of!(ContactStateV2, contacts),
+        ),
+    ];
+    for (k, v) in rust.into_iter().chain(rust_v2) {
         assert_eq!(c.get(k), Some(&v), "{k}");
     }
+    assert_eq!(c.len(), rust.len() + rust_v2.len(), "every C line is checked");
     std::fs::remove_dir_all(&dir).unwrap();
 }

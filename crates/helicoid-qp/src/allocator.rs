@@ -548,7 +548,10 @@ impl<const N: usize> Allocator<N> {
                 out.normal_force[i] = fn_;
                 out.utilization[i] = cone::utilization(c, &out.forces[i]);
                 (out.joint_torques[i], out.torque_utilization[i]) = match &c.leg {
-                    Some(leg) => (leg.joint_torques(&out.forces[i]), leg.torque_utilization(&out.forces[i])),
+                    Some(leg) => (
+                        leg.joint_torques(&out.forces[i]),
+                        leg.torque_utilization(&out.forces[i]),
+                    ),
                     None => (Vector3::zeros(), 0.0),
                 };
                 max_violation = max_violation.max(violation);
