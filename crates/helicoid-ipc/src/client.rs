@@ -362,6 +362,14 @@ impl<T: Payload> LatestSubscriber<T> {
         }
     }
 
+    /// The listener's socket: readable while a signal is pending. For a caller that waits on
+    /// several subscribers at once ([`crate::wait_readable_any`]) and then consumes each one's
+    /// signals with `wait_for_signal(Duration::ZERO)`. Owned by the subscriber (valid while it
+    /// lives); do not read from or close it.
+    pub fn signal_fd(&self) -> std::os::fd::RawFd {
+        self.listener_fd
+    }
+
     #[inline]
     fn account(&mut self, value: &T) {
         self.stats.received += 1;

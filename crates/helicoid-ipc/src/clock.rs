@@ -25,17 +25,30 @@ pub fn age_ns(stamp_ns: u64) -> u64 {
 /// node's wake-up of its ROS thread both wait through it. No allocation; real-time safe (it
 /// blocks, bounded by `timeout`).
 pub fn wait_readable(fd: std::os::fd::RawFd, timeout: core::time::Duration) -> std::io::Result<bool> {
-    let mut fds = libc::pollfd {
+    wait_readable_any([fd], timeout)
+}
+
+/// [`wait_readable`] on several descriptors at once: sleeps until one of `fds` is readable or
+/// `timeout` has passed (one `ppoll` on `N` descriptors, kept on the stack). `Ok(true)` when
+/// at least one is readable. A negative descriptor is ignored (as `poll` does). The node waits
+/// on the signals of both its input services through it
+/// ([`LatestSubscriber::signal_fd`](crate::LatestSubscriber::signal_fd)). No allocation;
+/// real-time safe (it blocks, bounded by `timeout`).
+pub fn wait_readable_any<const N: usize>(
+    fds: [std::os::fd::RawFd; N],
+    timeout: core::time::Duration,
+) -> std::io::Result<bool> {
+    let mut pfds = fds.map(|fd| libc::pollfd {
         fd,
         events: libc::POLLIN,
         revents: 0,
-    };
+    });
     let ts = libc::timespec {
         tv_sec: timeout.as_secs() as libc::time_t,
         tv_nsec: timeout.subsec_nanos() as libc::c_long,
     };
-    // SAFETY: one valid pollfd, a valid timespec, no signal mask change.
-    let rc = unsafe { libc::ppoll(&mut fds, 1, &ts, std::ptr::null()) };
+    // SAFETY: `N` valid pollfds, a valid timespec, no signal mask change.
+    let rc = unsafe { libc::ppoll(pfds.as_mut_ptr(), N as libc::nfds_t, &ts, std::ptr::null()) };
     if rc < 0 {
         let e = std::io::Error::last_os_error();
         return match e.raw_os_error() {

@@ -158,7 +158,7 @@ pub use client::{
     ForceSetpointsPublisher, ForceSetpointsSubscriber, IpcError, IpcService, LatestSubscriber, Payload, ReceiveStats,
     SamplePublisher,
 };
-pub use clock::{age_ns, monotonic_now_ns, wait_readable};
+pub use clock::{age_ns, monotonic_now_ns, wait_readable, wait_readable_any};
 pub use config::{
     remove_prefix_segment, ServiceConfig, DEFAULT_CONTACT_STATE_SERVICE, DEFAULT_CONTACT_STATE_V2_SERVICE,
     DEFAULT_FOOT_FORCES_SERVICE,

@@ -316,8 +316,15 @@ impl LegsConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IpcConfig {
-    /// Input service (ContactState). Restart to change.
+    /// Input service of payload version 1 (`helicoid::ContactState`, 584 bytes): an iceoryx2
+    /// service name, 1 to 200 characters without whitespace. Restart to change.
     pub contact_state_service: String,
+    /// Input service of payload version 2 (`helicoid::ContactStateV2`, 1480 bytes: per-tick
+    /// normal-force ranges and leg Jacobians with joint-torque limits): an iceoryx2 service
+    /// name, 1 to 200 characters without whitespace, distinct from the other two services.
+    /// The node subscribes to both inputs and takes the newer sample (by `stamp_ns`) when
+    /// both bring one in a tick. Restart to change.
+    pub contact_state_v2_service: String,
     /// Output service (ForceSetpoints) for local zero-copy consumers. Restart to change.
     pub foot_forces_service: String,
     /// iceoryx2 global prefix (isolates test runs); none = iceoryx2's default.
@@ -328,6 +335,7 @@ impl Default for IpcConfig {
     fn default() -> Self {
         IpcConfig {
             contact_state_service: helicoid_ipc::DEFAULT_CONTACT_STATE_SERVICE.to_owned(),
+            contact_state_v2_service: helicoid_ipc::DEFAULT_CONTACT_STATE_V2_SERVICE.to_owned(),
             foot_forces_service: helicoid_ipc::DEFAULT_FOOT_FORCES_SERVICE.to_owned(),
             prefix: None,
         }
@@ -461,6 +469,7 @@ impl NodeConfig {
         self.ros.validate()?;
         for (key, name) in [
             ("ipc.contact_state_service", &self.ipc.contact_state_service),
+            ("ipc.contact_state_v2_service", &self.ipc.contact_state_v2_service),
             ("ipc.foot_forces_service", &self.ipc.foot_forces_service),
         ] {
             if name.is_empty() || name.len() > 200 || name.chars().any(|ch| ch.is_whitespace() || ch.is_control()) {
@@ -475,6 +484,17 @@ impl NodeConfig {
                 key: "ipc.foot_forces_service".into(),
                 message: "must differ from ipc.contact_state_service".into(),
             });
+        }
+        for (other_key, other) in [
+            ("ipc.contact_state_service", &self.ipc.contact_state_service),
+            ("ipc.foot_forces_service", &self.ipc.foot_forces_service),
+        ] {
+            if self.ipc.contact_state_v2_service == *other {
+                return Err(ConfigError::Invalid {
+                    key: "ipc.contact_state_v2_service".into(),
+                    message: format!("must differ from {other_key}"),
+                });
+            }
         }
         let r = &self.realtime;
         range("realtime.priority", r.priority as f64, 0.0, 99.0)?;
@@ -858,6 +878,21 @@ mod tests {
                 "services",
                 "legs: {list: [{name: a}]}\nipc: {contact_state_service: x, foot_forces_service: x}",
                 "ipc.foot_forces_service: must differ",
+            ),
+            (
+                "v2 service = v1 service",
+                "legs: {list: [{name: a}]}\nipc: {contact_state_service: x, contact_state_v2_service: x}",
+                "ipc.contact_state_v2_service: must differ from ipc.contact_state_service",
+            ),
+            (
+                "v2 service = output",
+                "legs: {list: [{name: a}]}\nipc: {contact_state_v2_service: helicoid/foot_forces}",
+                "ipc.contact_state_v2_service: must differ from ipc.foot_forces_service",
+            ),
+            (
+                "v2 service name",
+                "legs: {list: [{name: a}]}\nipc: {contact_state_v2_service: \"a b\"}",
+                "ipc.contact_state_v2_service",
             ),
         ];
         for (what, text, needle) in cases {

@@ -30,10 +30,92 @@
 
 use crate::config::{Live, NodeConfig};
 use crate::result::{Status, TickResult, MAX_CONTACTS};
-use helicoid::{ContactSet, Wrench};
-use helicoid_ipc::ContactState;
+use helicoid::{ContactSet, Leg, Wrench};
+use helicoid_ipc::{ContactState, ContactStateV2};
 use helicoid_qp::{Allocation, Allocator};
 use nalgebra::Vector3;
+
+/// The newest input sample of a tick, of either payload version (version 1 on
+/// `ipc.contact_state_service`, version 2 on `ipc.contact_state_v2_service`). `Copy`, no
+/// allocation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Input<'a> {
+    /// Payload version 1: the configured normal-force range and no leg for every contact.
+    V1(&'a ContactState),
+    /// Payload version 2: per contact, optionally a normal-force range for this tick and a leg.
+    V2(&'a ContactStateV2),
+}
+
+impl Input<'_> {
+    /// The payload version: 1 or 2.
+    pub const fn version(&self) -> u8 {
+        match self {
+            Input::V1(_) => 1,
+            Input::V2(_) => 2,
+        }
+    }
+
+    /// The sample's `sequence`.
+    pub const fn sequence(&self) -> u64 {
+        match self {
+            Input::V1(s) => s.sequence,
+            Input::V2(s) => s.sequence,
+        }
+    }
+
+    /// The sample's `stamp_ns`.
+    pub const fn stamp_ns(&self) -> u64 {
+        match self {
+            Input::V1(s) => s.stamp_ns,
+            Input::V2(s) => s.stamp_ns,
+        }
+    }
+
+    fn contact_count(&self) -> u32 {
+        match self {
+            Input::V1(s) => s.contact_count,
+            Input::V2(s) => s.contact_count,
+        }
+    }
+
+    fn validate(&self) -> Result<(), helicoid_ipc::PayloadError> {
+        match self {
+            Input::V1(s) => s.validate(),
+            Input::V2(s) => s.validate(),
+        }
+    }
+
+    fn wrench(&self) -> Wrench {
+        let (f, t) = match self {
+            Input::V1(s) => (s.wrench_force, s.wrench_torque),
+            Input::V2(s) => (s.wrench_force, s.wrench_torque),
+        };
+        Wrench::new(Vector3::from(f), Vector3::from(t))
+    }
+
+    /// Contact `i`: position, normal, stance, μ override, and for version 2 the range and
+    /// the leg of this tick (`Some(None)`: no leg; `None`: version 1, the configured leg).
+    #[allow(clippy::type_complexity)]
+    fn entry(&self, i: usize) -> ([f64; 3], [f64; 3], bool, Option<f64>, Option<(f64, f64)>, Option<Option<Leg>>) {
+        match self {
+            Input::V1(s) => {
+                let p = &s.contacts[i];
+                (p.position, p.normal, p.is_in_contact(), p.mu_override(), None, None)
+            }
+            Input::V2(s) => {
+                let p = &s.contacts[i];
+                (
+                    p.position,
+                    p.normal,
+                    p.is_in_contact(),
+                    p.mu_override(),
+                    p.normal_range(),
+                    Some(p.leg()),
+                )
+            }
+        }
+    }
+}
 
 /// Why a sample was not used.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,6 +178,7 @@ pub struct Controller {
     /// The last step computed its answer from its sample.
     answered: bool,
     counters: Counters,
+    last_fault: Option<SampleFault>,
 }
 
 impl Controller {
@@ -115,6 +198,7 @@ impl Controller {
             newest_rejected: false,
             answered: false,
             counters: Counters::default(),
+            last_fault: None,
         })
     }
 
@@ -127,6 +211,20 @@ impl Controller {
     /// repeated, held or ramped an earlier answer, or had none). Real-time safe.
     pub fn answered(&self) -> bool {
         self.answered
+    }
+
+    /// The last sample fault with its detail (for a payload fault the [`PayloadError`]
+    /// naming contact and field), if any sample was refused. Real-time safe.
+    ///
+    /// [`PayloadError`]: helicoid_ipc::PayloadError
+    pub fn last_fault(&self) -> Option<SampleFault> {
+        self.last_fault
+    }
+
+    /// The allocation of the last tick that computed one (joint torques and their
+    /// utilisation included). Real-time safe.
+    pub fn allocation(&self) -> &Allocation<MAX_CONTACTS> {
+        &self.out
     }
 
     /// The live parameters in force.
@@ -145,10 +243,17 @@ impl Controller {
         Ok(())
     }
 
-    /// One tick: `sample` is the newest input since the previous tick (if any),
-    /// `now_ns` CLOCK_MONOTONIC and `wall_ns` CLOCK_REALTIME. Fills `out`
-    /// completely; every value in it is finite.
+    /// One tick with a version-1 sample: [`step_input`](Self::step_input) with
+    /// [`Input::V1`].
     pub fn step(&mut self, sample: Option<&ContactState>, now_ns: u64, wall_ns: i64, out: &mut TickResult) {
+        self.step_input(sample.map(Input::V1), now_ns, wall_ns, out);
+    }
+
+    /// One tick: `sample` is the newest input since the previous tick (if any), of either
+    /// payload version, `now_ns` CLOCK_MONOTONIC and `wall_ns` CLOCK_REALTIME. Fills `out`
+    /// completely; every value in it is finite. Both versions share one sequence and
+    /// freshness state (a publisher may switch versions). Real-time safe.
+    pub fn step_input(&mut self, sample: Option<Input<'_>>, now_ns: u64, wall_ns: i64, out: &mut TickResult) {
         let ctl = self.live.control;
         let timeout_ns = (ctl.input_timeout_ms * 1e6) as u64;
         let timed_out = self.last_good.is_some() && now_ns.saturating_sub(self.last_rx_ns) > timeout_ns;
@@ -160,7 +265,7 @@ impl Controller {
                     Ok(()) => {
                         self.last_good = Some(*out);
                         self.last_rx_ns = now_ns;
-                        self.last_sequence = Some(s.sequence);
+                        self.last_sequence = Some(s.sequence());
                         self.newest_rejected = false;
                         self.answered = true;
                         return;
@@ -227,6 +332,7 @@ impl Controller {
     }
 
     fn fault(&mut self, f: SampleFault) {
+        self.last_fault = Some(f);
         self.counters.rejected += 1;
         self.counters.last_fault = Some(match f {
             SampleFault::Payload(_) => SampleFaultCode::Payload,
@@ -236,25 +342,25 @@ impl Controller {
         });
     }
 
-    fn admit(&mut self, s: &ContactState, now_ns: u64, timeout_ns: u64, timed_out: bool) -> Admission {
+    fn admit(&mut self, s: Input<'_>, now_ns: u64, timeout_ns: u64, timed_out: bool) -> Admission {
         if let Err(e) = s.validate() {
             return Admission::Reject(SampleFault::Payload(e));
         }
-        if s.contact_count as usize != self.live.leg_count {
+        if s.contact_count() as usize != self.live.leg_count {
             return Admission::Reject(SampleFault::ContactCount {
-                got: s.contact_count,
+                got: s.contact_count(),
                 legs: self.live.leg_count,
             });
         }
         let future_ns = (self.live.control.future_tolerance_ms * 1e6) as u64;
-        if s.stamp_ns > now_ns.saturating_add(future_ns) {
+        if s.stamp_ns() > now_ns.saturating_add(future_ns) {
             return Admission::Reject(SampleFault::FutureStamp);
         }
-        if now_ns.saturating_sub(s.stamp_ns) > timeout_ns {
+        if now_ns.saturating_sub(s.stamp_ns()) > timeout_ns {
             return Admission::Stale;
         }
         match self.last_sequence {
-            Some(prev) if s.sequence <= prev => {
+            Some(prev) if s.sequence() <= prev => {
                 if timed_out {
                     // The publisher restarted (its sequence began again) after going
                     // quiet: a new stream.
@@ -269,40 +375,46 @@ impl Controller {
     }
 
     /// Builds the contact set from the sample and the legs, and allocates.
-    fn compute(
-        &mut self,
-        s: &ContactState,
-        now_ns: u64,
-        wall_ns: i64,
-        out: &mut TickResult,
-    ) -> Result<(), SampleFault> {
+    ///
+    /// Every tick starts from the configured legs, so a version-1 sample, or a version-2
+    /// contact without `has_normal_range`, has the configured normal-force range; a
+    /// version-2 range replaces it for this tick ([`ContactSet::set_normal_range`]), and a
+    /// version-2 contact's leg is its `has_leg` leg or none ([`ContactSet::set_leg`]).
+    fn compute(&mut self, s: Input<'_>, now_ns: u64, wall_ns: i64, out: &mut TickResult) -> Result<(), SampleFault> {
         self.set.clear();
         for i in 0..self.live.leg_count {
-            let p = &s.contacts[i];
+            let (position, normal, in_contact, mu, range, leg) = s.entry(i);
             let mut c = self.live.legs[i];
-            c.position = Vector3::from(p.position);
-            let n = Vector3::from(p.normal);
+            c.position = Vector3::from(position);
+            let n = Vector3::from(normal);
             // A swing foot may carry no normal.
-            c.normal = if p.is_in_contact() || n.norm() > helicoid_ipc::MIN_NORMAL_NORM {
+            c.normal = if in_contact || n.norm() > helicoid_ipc::MIN_NORMAL_NORM {
                 n
             } else {
                 Vector3::z()
             };
-            c.in_contact = p.is_in_contact();
-            if let Some(mu) = p.mu_override() {
+            c.in_contact = in_contact;
+            if let Some(mu) = mu {
                 c.mu = mu;
             }
             self.set.push(c).map_err(SampleFault::Value)?;
+            if let Some((lo, hi)) = range {
+                self.set.set_normal_range(i, lo, hi).map_err(SampleFault::Value)?;
+            }
+            if let Some(leg) = leg {
+                self.set.set_leg(i, leg).map_err(SampleFault::Value)?;
+            }
         }
-        let w = Wrench::new(Vector3::from(s.wrench_force), Vector3::from(s.wrench_torque));
+        let w = s.wrench();
         let report = self
             .allocator
             .allocate(&self.set, &w, &mut self.out)
             .map_err(SampleFault::Value)?;
         let a = &self.out;
         out.status = report.status;
-        out.input_sequence = s.sequence;
-        out.input_stamp_ns = s.stamp_ns;
+        out.input_sequence = s.sequence();
+        out.input_stamp_ns = s.stamp_ns();
+        out.input_version = s.version();
         out.contact_count = self.live.leg_count;
         for (i, c) in self.set.iter().enumerate() {
             out.names[i] = c.name;
@@ -330,8 +442,9 @@ impl Controller {
                 ..TickResult::default()
             };
             *out = TickResult {
-                input_sequence: s.sequence,
-                input_stamp_ns: s.stamp_ns,
+                input_sequence: s.sequence(),
+                input_stamp_ns: s.stamp_ns(),
+                input_version: s.version(),
                 ..zero
             };
             self.fill_legs(out);
@@ -545,6 +658,42 @@ mod tests {
         }
         assert!((out.usable_mu[0] - 0.2 * 0.9).abs() < 1e-12);
         assert!(out.utilization[0] <= 1.0 + 1e-6);
+    }
+
+    #[test]
+    fn v2_ranges_and_legs_apply_for_their_tick_and_v1_restores_the_configuration() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        let mut v2 = ContactStateV2::from_v1(&sample(&s, 1, 10 * MS));
+        // Foot 4 unloaded by its range; foot 0 with a leg (J = 0.1 I: τ = −0.1 F).
+        v2.contacts[4].set_normal_range(Some((0.0, 0.0)));
+        let leg = Leg::new(nalgebra::Matrix3::identity() * 0.1, Vector3::repeat(100.0));
+        v2.contacts[0].set_leg(Some(&leg));
+        c.step_input(Some(Input::V2(&v2)), 10 * MS, 0, &mut out);
+        assert!(matches!(out.status, Status::FastPath | Status::Solved), "{:?}", out.status);
+        assert_eq!(out.input_version, 2);
+        assert!(out.forces[4].norm() < 1e-6, "{:?}", out.forces[4]);
+        assert!((total_z(&out) - 196.2).abs() < 1e-6);
+        let a = c.allocation();
+        assert!((a.joint_torques[0] + out.forces[0] * 0.1).norm() < 1e-9, "{:?}", a.joint_torques[0]);
+        assert!(a.torque_utilization[0] > 0.0);
+        assert_eq!(a.joint_torques[1], Vector3::zeros(), "no leg, no torques");
+        // A relaxed range: normal_min 40 N on foot 2 (above its share of about 33 N).
+        let mut relaxed = ContactStateV2::from_v1(&sample(&s, 2, 11 * MS));
+        relaxed.contacts[2].set_normal_range(Some((40.0, 300.0)));
+        c.step_input(Some(Input::V2(&relaxed)), 11 * MS, 0, &mut out);
+        assert!(out.normal_force[2] >= 40.0 - 1e-6, "{}", out.normal_force[2]);
+        assert_eq!(c.allocation().joint_torques[0], Vector3::zeros(), "the leg was for one tick");
+        // Version 1 again: the configured range [2, 150] N and no leg.
+        c.step(Some(&sample(&s, 3, 12 * MS)), 12 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath);
+        assert_eq!(out.input_version, 1);
+        assert!(out.normal_force[4] > 2.0 - 1e-9 && out.normal_force[2] < 40.0);
+        // A v2 sample whose sequence does not advance is stale, as for v1.
+        let old = ContactStateV2::from_v1(&sample(&s, 3, 12 * MS));
+        c.step_input(Some(Input::V2(&old)), 13 * MS, 0, &mut out);
+        assert_eq!(c.counters().stale, 1);
+        assert_eq!(out.input_version, 1);
     }
 
     #[test]

@@ -2,8 +2,12 @@
 //! threads, in the manner of ros2_control: real-time setup (warn when refused), then
 //! read → update → write against absolute deadlines, overruns counted and skipped.
 //!
-//! The loop wakes on the input's iceoryx2 signal (`control.trigger: input`, the default) and
-//! answers at once, or at the latest 1.25 periods after its previous tick; or on a fixed grid
+//! The input comes on two services, payload version 1 (`ipc.contact_state_service`) and
+//! version 2 (`ipc.contact_state_v2_service`); the loop reads both every tick and takes the
+//! newer sample (by `stamp_ns`) when both bring one, and counts the samples per version.
+//!
+//! The loop wakes on the inputs' iceoryx2 signals (`control.trigger: input`, the default;
+//! one `ppoll` on both listeners) and answers at once, or at the latest 1.25 periods after its previous tick; or on a fixed grid
 //! of deadlines (`timer`). [`RtLoop::tick`] is one tick, whichever wakes it.
 //!
 //! Threads: `helicoid-rt` (the loop: no locks shared with other threads, no blocking
@@ -13,7 +17,7 @@
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
 
 use crate::config::{Live, NodeConfig, Override, Trigger};
-use crate::controller::Controller;
+use crate::controller::{Controller, Input};
 use crate::error::NodeError;
 use crate::live::LiveConfig;
 use crate::reload::{self, ReloadCounters, Watcher};
@@ -21,7 +25,10 @@ use crate::result::{StatsSnapshot, Status, TickResult};
 use crate::rt;
 use crate::stats::Histogram;
 use crate::wake::Wake;
-use helicoid_ipc::{ContactState, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher, ServiceConfig};
+use helicoid_ipc::{
+    ContactState, ContactStateSubscriber, ContactStateV2, ContactStateV2Subscriber, ForceSetpoints,
+    ForceSetpointsPublisher, ServiceConfig,
+};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -89,6 +96,11 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         &cfg.ipc.contact_state_service,
         ServiceConfig::contact_state(),
     ))?;
+    let sub_v2 = ContactStateV2Subscriber::new(&service(
+        &cfg,
+        &cfg.ipc.contact_state_v2_service,
+        ServiceConfig::contact_state_v2(),
+    ))?;
     let publ = ForceSetpointsPublisher::new(&service(
         &cfg,
         &cfg.ipc.foot_forces_service,
@@ -145,6 +157,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let rt_stop = Arc::clone(&stop);
     let io = LoopIo::new(
         sub,
+        sub_v2,
         publ,
         results_in,
         stats_in,
@@ -294,6 +307,7 @@ impl LoopParams {
 /// wait-free slots to the other threads.
 pub struct LoopIo {
     sub: ContactStateSubscriber,
+    sub_v2: ContactStateV2Subscriber,
     publ: ForceSetpointsPublisher,
     results_in: triple_buffer::Input<TickResult>,
     stats_in: triple_buffer::Input<StatsSnapshot>,
@@ -305,8 +319,10 @@ pub struct LoopIo {
 impl LoopIo {
     /// Gathers the loop's ports and slots. Not real-time safe (moves only; the ports are made
     /// before).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         sub: ContactStateSubscriber,
+        sub_v2: ContactStateV2Subscriber,
         publ: ForceSetpointsPublisher,
         results_in: triple_buffer::Input<TickResult>,
         stats_in: triple_buffer::Input<StatsSnapshot>,
@@ -316,6 +332,7 @@ impl LoopIo {
     ) -> LoopIo {
         LoopIo {
             sub,
+            sub_v2,
             publ,
             results_in,
             stats_in,
@@ -354,6 +371,26 @@ fn write_trace(path: &PathBuf, t: &Trace) -> std::io::Result<()> {
         writeln!(f, "{},{},{},{}", r[0], r[1], r[2], r[3])?;
     }
     f.flush()
+}
+
+/// The newest sample of a tick, of either payload version (a copy out of shared memory).
+#[derive(Clone, Copy, Debug)]
+enum Sample {
+    V1(ContactState),
+    V2(ContactStateV2),
+}
+
+impl Sample {
+    fn input(&self) -> Input<'_> {
+        match self {
+            Sample::V1(s) => Input::V1(s),
+            Sample::V2(s) => Input::V2(s),
+        }
+    }
+
+    fn stamp_ns(&self) -> u64 {
+        self.input().stamp_ns()
+    }
 }
 
 /// The loop's state: the controller, its I/O and every buffer a tick touches, allocated once
@@ -411,20 +448,54 @@ impl RtLoop {
         }
     }
 
-    /// The newest sample, counting a receive error as none.
-    fn latest(&mut self) -> Option<ContactState> {
-        match self.io.sub.latest() {
+    /// The newest sample of both inputs, counting a receive error as none: when both
+    /// services bring one, the one with the newer `stamp_ns` (version 2 on a tie). Each
+    /// sample taken is counted under its version; the version of the one returned becomes
+    /// the reported input version. Real-time safe.
+    fn latest(&mut self) -> Option<Sample> {
+        let v1 = match self.io.sub.latest() {
             Ok(s) => s,
             Err(_) => {
                 self.ipc_errors += 1;
                 None
             }
+        };
+        let v2 = match self.io.sub_v2.latest() {
+            Ok(s) => s,
+            Err(_) => {
+                self.ipc_errors += 1;
+                None
+            }
+        };
+        self.snap.samples_by_version[0] += v1.is_some() as u64;
+        self.snap.samples_by_version[1] += v2.is_some() as u64;
+        let newest = match (v1, v2) {
+            (Some(a), Some(b)) if a.stamp_ns > b.stamp_ns => Some(Sample::V1(a)),
+            (_, Some(b)) => Some(Sample::V2(b)),
+            (Some(a), None) => Some(Sample::V1(a)),
+            (None, None) => None,
+        };
+        if let Some(s) = &newest {
+            self.snap.input_version = s.input().version();
         }
+        newest
+    }
+
+    /// Sleeps up to `timeout` for a signal on either input; returns whether one came (and
+    /// consumes every pending signal of both). Real-time safe.
+    fn wait_signals(&mut self, timeout: Duration) -> Result<bool, helicoid_ipc::IpcError> {
+        let fds = [self.io.sub.signal_fd(), self.io.sub_v2.signal_fd()];
+        if !helicoid_ipc::wait_readable_any(fds, timeout).map_err(helicoid_ipc::IpcError::Poll)? {
+            return Ok(false);
+        }
+        let a = self.io.sub.wait_for_signal(Duration::ZERO)?;
+        let b = self.io.sub_v2.wait_for_signal(Duration::ZERO)?;
+        Ok(a || b)
     }
 
     /// Timer mode: sleeps to the deadline (the last `spin_us` spinning), then takes the
     /// newest sample. Real-time safe.
-    fn wait_deadline(&mut self) -> Option<ContactState> {
+    fn wait_deadline(&mut self) -> Option<Sample> {
         if self.spin_ns > 0 {
             rt::sleep_until_ns(self.deadline.saturating_sub(self.spin_ns));
             while rt::now_ns() < self.deadline {
@@ -436,15 +507,15 @@ impl RtLoop {
         self.latest()
     }
 
-    /// Input mode: returns the first sample that arrives before the deadline (woken by its
-    /// publisher's signal: `ppoll` on the listener's socket; the last `spin_us` before the
-    /// deadline polled), or the newest one there at the deadline, and whether it woke the tick
+    /// Input mode: returns the first sample that arrives before the deadline on either input
+    /// (woken by its publisher's signal: one `ppoll` on both listeners' sockets; the last
+    /// `spin_us` before the deadline polled), or the newest one there at the deadline, and whether it woke the tick
     /// (it came on its signal, or was there before the deadline) rather than being found by
     /// the deadline tick (a publisher that does not signal). A signal whose sample was already
     /// taken makes one empty look and another wait. A failing wait is counted and sleeps
     /// instead, so it never spins. Real-time safe: no allocation, no lock shared with another
     /// thread.
-    fn wait_input(&mut self) -> (Option<ContactState>, bool) {
+    fn wait_input(&mut self) -> (Option<Sample>, bool) {
         // Whether the last wait ended by a signal: a sample found after it came on its
         // signal, even when the wake-up itself ran past the deadline.
         let mut signalled = false;
@@ -456,7 +527,7 @@ impl RtLoop {
             }
             let wake_at = self.deadline.saturating_sub(self.spin_ns);
             if now + 1_000 < wake_at {
-                match self.io.sub.wait_for_signal(Duration::from_nanos(wake_at - now)) {
+                match self.wait_signals(Duration::from_nanos(wake_at - now)) {
                     Ok(s) => signalled = s,
                     Err(_) => {
                         self.ipc_errors += 1;
@@ -482,7 +553,7 @@ impl RtLoop {
         };
         let woke = rt::now_ns();
         let late = if input_woke {
-            sample.map_or(0, |s| woke.saturating_sub(s.stamp_ns))
+            sample.map_or(0, |s| woke.saturating_sub(s.stamp_ns()))
         } else {
             woke.saturating_sub(self.deadline)
         };
@@ -501,7 +572,7 @@ impl RtLoop {
         // the two must not take a sample published meanwhile for one from the future.
         let read = rt::now_ns();
         let r = &mut self.result;
-        self.ctrl.step(sample.as_ref(), read, rt::wall_ns(), r);
+        self.ctrl.step_input(sample.as_ref().map(Sample::input), read, rt::wall_ns(), r);
         r.tick = self.ticks;
         // write
         fill_setpoints(r, &mut self.setpoints);

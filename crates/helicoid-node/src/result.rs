@@ -39,6 +39,9 @@ pub struct TickResult {
     pub input_sequence: u64,
     /// The input sample's stamp (publisher's CLOCK_MONOTONIC, ns).
     pub input_stamp_ns: u64,
+    /// Payload version of the input sample answered: 1 (`ContactState`), 2
+    /// (`ContactStateV2`), 0 before any input.
+    pub input_version: u8,
     /// How the forces were obtained.
     pub status: Status,
     /// Number of valid contacts below.
@@ -86,6 +89,7 @@ impl Default for TickResult {
             mono_ns: 0,
             input_sequence: 0,
             input_stamp_ns: 0,
+            input_version: 0,
             status: Status::NoInput,
             contact_count: 0,
             names: [Name::default(); MAX_CONTACTS],
@@ -151,4 +155,10 @@ pub struct StatsSnapshot {
     pub fallback_answers: [u64; 3],
     /// Ticks an input's signal woke (input mode); the rest ran at their deadline.
     pub input_ticks: u64,
+    /// Samples the loop took per payload version: `[version 1, version 2]` (the newest of
+    /// each tick, valid or not; older ones queued behind it are not counted).
+    pub samples_by_version: [u64; 2],
+    /// Payload version of the newest sample the loop took: 1, 2, or 0 before any
+    /// (`/diagnostics` "input version": 1, 2 or "none").
+    pub input_version: u8,
 }

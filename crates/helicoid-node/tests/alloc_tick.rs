@@ -8,10 +8,13 @@
 //! iceoryx2 reuses the per-loan shared state that 0.10 allocates, upstream
 //! eclipse-iceoryx/iceoryx2#101: third_party/iceoryx2). The ticks run once with the shipped configuration (solver ticks
 //! answered by the exact path), once with the exact path off (answered by Clarabel), once with
-//! a two-iteration budget (every solve answered by a fallback), and once in timer mode.
+//! a two-iteration budget (every solve answered by a fallback), once in timer mode, and once
+//! with every other sample sent as payload version 2 (its own service; contact 0 with a
+//! per-tick normal range and a leg), so the tick reads and waits on both inputs.
 
 use helicoid_ipc::{
-    ContactState, ContactStatePublisher, ContactStateSubscriber, ForceSetpointsPublisher, ServiceConfig,
+    ContactState, ContactStatePublisher, ContactStateSubscriber, ContactStateV2, ContactStateV2Publisher,
+    ContactStateV2Subscriber, ForceSetpointsPublisher, ServiceConfig,
 };
 use helicoid_node::config::{NodeConfig, Trigger, DEFAULT_CONFIG};
 use helicoid_node::controller::Controller;
@@ -92,17 +95,21 @@ struct Counted {
 
 /// Builds the loop of `cfg` on its own prefix and runs `warm` uncounted then `counted`
 /// counted ticks of it, publishing each tick's input from this thread first.
-fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
+/// With `v2`, the odd ticks' samples go out as payload version 2.
+fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool) -> Counted {
     let prefix = format!("hlcalloc{tag}{}_", std::process::id());
     let in_cfg = ServiceConfig::contact_state().prefix(prefix.clone());
+    let in_v2_cfg = ServiceConfig::contact_state_v2().prefix(prefix.clone());
     let out_cfg = ServiceConfig::foot_forces().prefix(prefix.clone());
     let publisher = ContactStatePublisher::new(&in_cfg).unwrap();
+    let publisher_v2 = ContactStateV2Publisher::new(&in_v2_cfg).unwrap();
     let (results_in, _results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
     let (stats_in, _stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
     let ctrl = Controller::new(cfg).unwrap();
     let (_live_in, live_out) = triple_buffer::TripleBuffer::new(ctrl.live()).split();
     let io = LoopIo::new(
         ContactStateSubscriber::new(&in_cfg).unwrap(),
+        ContactStateV2Subscriber::new(&in_v2_cfg).unwrap(),
         ForceSetpointsPublisher::new(&out_cfg).unwrap(),
         results_in,
         stats_in,
@@ -121,7 +128,18 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
         }
         if let Some(mut s) = input(&base, k) {
             s.stamp_ns = helicoid_ipc::monotonic_now_ns();
-            publisher.publish(&s).unwrap(); // the test's publisher, not the tick
+            // the test's publishers, not the tick
+            if v2 && k % 2 == 1 {
+                let mut s2 = ContactStateV2::from_v1(&s);
+                s2.contacts[0].set_normal_range(Some((1.0, 120.0)));
+                s2.contacts[0].set_leg(Some(&helicoid::Leg::new(
+                    nalgebra::Matrix3::identity() * 0.1,
+                    nalgebra::Vector3::repeat(1e3),
+                )));
+                publisher_v2.publish(&s2).unwrap();
+            } else {
+                publisher.publish(&s).unwrap();
+            }
         }
         let counting = k >= warm;
         let before = ALLOCS.load(Ordering::Relaxed);
@@ -132,6 +150,11 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
             continue;
         }
         let r = l.last_result();
+        if v2 && k % 10 < 7 {
+            // A fresh, valid sample: answered from the version it came in.
+            let want = if k % 2 == 1 { 2 } else { 1 };
+            assert_eq!(r.input_version, want, "tick {k}: {:?}", r.status);
+        }
         c.ticks += 1;
         c.allocs += ALLOCS.load(Ordering::Relaxed) - before;
         let fresh = k % 10 < 7;
@@ -156,7 +179,11 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
             stats.input_ticks
         );
     }
-    drop((l, publisher));
+    if v2 {
+        let n = stats.samples_by_version;
+        assert!(n[0] > 0 && n[1] > 0 && n[0].abs_diff(n[1]) <= n[0] / 4 + 2, "{n:?}");
+    }
+    drop((l, publisher, publisher_v2));
     // SAFETY: unique prefix, every port of it dropped above.
     unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
     println!("{tag}: {c:?}");
@@ -167,16 +194,17 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64) -> Counted {
 fn the_tick_allocates_only_what_is_documented() {
     let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
     assert_eq!(cfg.control.trigger, Trigger::Input, "the default is tested");
-    let shipped = run(&cfg, "in", 100, 10_000);
+    let shipped = run(&cfg, "in", 100, 10_000, false);
+    let both_versions = run(&cfg, "v2", 100, 2_000, true);
     cfg.allocator.exact.enabled = false;
-    let clarabel_only = run(&cfg, "cl", 100, 10_000);
+    let clarabel_only = run(&cfg, "cl", 100, 10_000, false);
     // Two interior-point iterations: every solve runs out of budget and a fallback answers.
     let mut starved = cfg.clone();
     starved.allocator.iteration_budget = 2;
-    let fallback = run(&starved, "fb", 100, 2_000);
+    let fallback = run(&starved, "fb", 100, 2_000, false);
     cfg.control.trigger = Trigger::Timer;
     cfg.control.rate_hz = 5_000.0;
-    let timer = run(&cfg, "tm", 100, 2_000);
+    let timer = run(&cfg, "tm", 100, 2_000, false);
 
     assert!(
         shipped.fast > 3_000 && clarabel_only.fast > 3_000,
@@ -189,6 +217,10 @@ fn the_tick_allocates_only_what_is_documented() {
     );
     assert!(timer.clarabel > 300 && timer.fast > 600, "{timer:?}");
     assert!(fallback.fallbacks > 300, "the fallbacks were exercised ({fallback:?})");
+    assert!(
+        both_versions.fast > 600 && both_versions.exact + both_versions.clarabel > 200,
+        "both versions answered ({both_versions:?})"
+    );
     assert_eq!(
         shipped.deadline_ticks, 1_000,
         "ticks woken by their deadline, not a sample"
@@ -198,6 +230,7 @@ fn the_tick_allocates_only_what_is_documented() {
         ("Clarabel only", &clarabel_only),
         ("fallbacks", &fallback),
         ("timer", &timer),
+        ("both payload versions", &both_versions),
     ] {
         assert_eq!(
             c.allocs, 0,

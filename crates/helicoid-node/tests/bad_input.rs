@@ -397,3 +397,47 @@ fn every_parameter_row_has_its_outcome() {
         }
     }
 }
+
+/// The version-2 rows through the node's controller: each is refused on the same path as a
+/// bad version-1 sample (status `rejected_input`, a payload fault, the last good forces
+/// kept), its error naming contact and field; a valid version-2 sample between them is used.
+#[test]
+fn v2_rows_have_their_outcome_in_the_node_controller() {
+    use helicoid_node::controller::{Input, SampleFault};
+    let mut ctrl = controller();
+    let mut out = TickResult::default();
+    let mut t = 1000 * MS;
+    let mut seq = 10;
+    for (name, damage, needle) in matrix::v2_rows() {
+        t += MS;
+        let valid = matrix::payload_v2(seq, t);
+        assert_eq!(valid.validate(), Ok(()), "{name}: setup");
+        ctrl.step_input(Some(Input::V2(&valid)), t, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath, "{name}: setup");
+        assert_eq!(out.input_version, 2, "{name}");
+        assert!(out.normal_force[2] <= 100.0 + TOL_N, "{name}: the v2 range holds");
+        let good = out;
+        let before = ctrl.counters();
+        t += MS;
+        let s = matrix::damaged_v2(damage, seq + 1, t);
+        ctrl.step_input(Some(Input::V2(&s)), t, 0, &mut out);
+        check_output(name, &out);
+        let after = ctrl.counters();
+        assert_eq!(out.status, Status::RejectedInput, "{name}");
+        assert_eq!(
+            after.last_fault,
+            Some(helicoid_node::controller::SampleFaultCode::Payload),
+            "{name}"
+        );
+        assert_eq!(after.rejected, before.rejected + 1, "{name}");
+        assert_eq!(out.forces, good.forces, "{name}: the sample must not be used");
+        match ctrl.last_fault() {
+            Some(SampleFault::Payload(e)) => {
+                let msg = e.to_string();
+                assert!(msg.contains(needle), "{name}: {msg:?} lacks {needle:?}");
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+        seq += 2;
+    }
+}

@@ -586,3 +586,70 @@ fn input_mode_answers_each_signalled_sample_and_a_silent_publisher_at_the_deadli
     // And between samples the loop ticked on its own: the output never paused.
     assert!(ticks > woken + 2 * N, "{ticks} ticks, {woken} woken by input");
 }
+
+/// Payload version 2 through the node process: a v2 sample's per-tick range reaches the
+/// allocation (normal_max 0 on the middle left foot: it carries nothing, the others the
+/// weight), a v1 sample afterwards restores the configured range, each answer is woken by
+/// its own service's signal, and the summary counts the samples per version and reports
+/// the version last received.
+#[test]
+fn v2_ranges_reach_the_allocation_and_the_summary_reports_the_version() {
+    use helicoid_ipc::{ContactStateV2, ContactStateV2Publisher};
+    let summary_path = std::env::temp_dir().join(format!("helicoid-e2e-v2-{}.json", std::process::id()));
+    let node = Node::start_with("v2", 65, DEFAULT, &["--summary", summary_path.to_str().unwrap()]);
+    let mut out = output(&node);
+    let p1 = publisher(&node);
+    let p2 = ContactStateV2Publisher::new(&node.service(ServiceConfig::contact_state_v2())).unwrap();
+    let v2 = |seq: u64| {
+        let mut s = ContactStateV2::from_v1(&sample(seq, 0.0));
+        s.contacts[1].set_normal_range(Some((0.0, 0.0)));
+        // A leg on foot 0 with limits far above this load: accepted, never binding.
+        s.contacts[0].set_leg(Some(&helicoid::Leg::new(
+            nalgebra::Matrix3::identity() * 0.1,
+            nalgebra::Vector3::repeat(100.0),
+        )));
+        s
+    };
+    let (mut n1, mut n2) = (0u64, 0u64);
+    let mut seq = 0;
+    // v1, then v2, then v1 again, then v2: 40 samples each, every one answered.
+    for phase in 0..4 {
+        for _ in 0..40 {
+            seq += 1;
+            if phase % 2 == 0 {
+                p1.publish(&sample(seq, 0.0)).unwrap();
+                n1 += 1;
+            } else {
+                p2.publish(&v2(seq)).unwrap();
+                n2 += 1;
+            }
+            let a = answer_to(&mut out, seq, Duration::from_secs(2)).expect("answered");
+            assert_eq!(a.input_sequence, seq);
+            assert!(
+                matches!(status(&a), "fast_path" | "solved"),
+                "phase {phase}: {}",
+                status(&a)
+            );
+            assert!((total_z(&a) - 196.2).abs() < 1e-4, "phase {phase}: {}", total_z(&a));
+            if phase % 2 == 1 {
+                assert!(a.normal_force[1].abs() < 1e-6, "phase {phase}: foot 1 carries {} N", a.normal_force[1]);
+                assert!(a.forces[1].iter().all(|f| f.abs() < 1e-6), "{:?}", a.forces[1]);
+            } else {
+                // The configured range [2, 150] N is back.
+                assert!(a.normal_force[1] > 2.0 - 1e-6, "phase {phase}: foot 1 {} N", a.normal_force[1]);
+            }
+            std::thread::sleep(Duration::from_millis(3));
+        }
+    }
+    let prefix = node.prefix.clone();
+    let (code, err) = node.stop();
+    drop((p1, p2, out));
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&summary_path).expect("summary written");
+    let _ = std::fs::remove_file(&summary_path);
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(s["input_version"], 2, "{text}");
+    assert_eq!(s["samples_by_version"], serde_json::json!([n1, n2]), "{text}");
+    assert_eq!(s["rejected_samples"], 0, "{text}");
+}

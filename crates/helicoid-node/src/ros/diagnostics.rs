@@ -124,6 +124,15 @@ impl DiagnosticsBuilder {
             kv("rejected samples", stats.rejected_samples),
             kv("stale samples", stats.stale_samples),
             kv("publisher restarts", stats.input_restarts),
+            kv(
+                "input version",
+                match stats.input_version {
+                    0 => "none".to_string(),
+                    v => v.to_string(),
+                },
+            ),
+            kv("samples version 1", stats.samples_by_version[0]),
+            kv("samples version 2", stats.samples_by_version[1]),
             kv("iceoryx2 errors", stats.ipc_errors),
         ];
         for (name, q) in [

@@ -621,6 +621,14 @@ fn diagnostics_levels_and_keys() {
     assert_eq!(value(l, "ticks woken by input"), "0");
     assert_eq!(value(l, "SCHED_FIFO"), "false");
     assert_eq!(value(l, "mlockall"), "true");
+    assert_eq!(value(l, "input version"), "none", "no sample taken yet");
+    let mut v2 = stats(1000, 0);
+    v2.input_version = 2;
+    v2.samples_by_version = [3, 997];
+    let a2 = DiagnosticsBuilder::new("/helicoid", Duration::from_secs(1)).build(t0, Time::ZERO, &v2, &r, &own);
+    assert_eq!(value(&a2.status[0], "input version"), "2");
+    assert_eq!(value(&a2.status[0], "samples version 1"), "3");
+    assert_eq!(value(&a2.status[0], "samples version 2"), "997");
     for key in [
         "overruns",
         "rejected samples",

@@ -5,7 +5,7 @@
 //! is this table.
 #![allow(dead_code)]
 
-use helicoid_ipc::{ContactSample, ContactState};
+use helicoid_ipc::{ContactSample, ContactState, ContactStateV2};
 use helicoid_node::controller::SampleFaultCode;
 
 /// The hexapod's feet (config/hexapod.yaml leg order), m.
@@ -435,6 +435,90 @@ pub fn damaged(d: Damage, sequence: u64, last: u64, now_ns: u64) -> ContactState
         Damage::SequenceBack(k) => s.sequence = last - k,
         Damage::FutureMs(ms) => s.stamp_ns = now_ns + ms * 1_000_000,
         Damage::OldMs(ms) => s.stamp_ns = now_ns.saturating_sub(ms * 1_000_000),
+    }
+    // A heavier demand: using the sample by mistake would show in the forces.
+    s.wrench_force[2] = 1.5 * WEIGHT;
+    s
+}
+
+/// How a version-2 row damages an otherwise valid version-2 sample (contact 2 carries a
+/// range and a leg).
+#[derive(Clone, Copy, Debug)]
+pub enum DamageV2 {
+    /// A NaN entry of contact 2's Jacobian.
+    NanJacobian,
+    /// A Jacobian entry beyond 100 m.
+    HugeJacobian,
+    /// `normal_min > normal_max` on contact 2.
+    InvertedRange,
+    /// A negative `normal_min`.
+    NegativeRange,
+    /// One joint's `torque_max` 0.
+    TorqueMaxZero,
+    /// `has_leg` of contact 2 set to this byte.
+    LegFlag(u8),
+    /// `has_normal_range` of contact 2 set to this byte.
+    RangeFlag(u8),
+}
+
+/// The version-2 rows: each is rejected as a payload fault whose message names contact 2
+/// and the field.
+pub fn v2_rows() -> Vec<(&'static str, DamageV2, &'static str)> {
+    vec![
+        ("v2 NaN Jacobian", DamageV2::NanJacobian, "non-finite value in contacts[2].jacobian"),
+        (
+            "v2 Jacobian entry 1000 m",
+            DamageV2::HugeJacobian,
+            "contacts[2].jacobian has an entry beyond ±100 m",
+        ),
+        (
+            "v2 inverted normal range",
+            DamageV2::InvertedRange,
+            "contacts[2].normal_min exceeds normal_max",
+        ),
+        (
+            "v2 negative normal_min",
+            DamageV2::NegativeRange,
+            "contacts[2].normal_min outside [0, 1e8] N",
+        ),
+        (
+            "v2 torque_max 0",
+            DamageV2::TorqueMaxZero,
+            "contacts[2].torque_max outside (0, 1e6] N·m",
+        ),
+        ("v2 has_leg flag 2", DamageV2::LegFlag(2), "contacts[2].has_leg = 2, expected 0 or 1"),
+        (
+            "v2 has_normal_range flag 9",
+            DamageV2::RangeFlag(9),
+            "contacts[2].has_normal_range = 9, expected 0 or 1",
+        ),
+    ]
+}
+
+/// A valid version-2 sample: `cases()[0]` with, on contact 2, a normal range of [2, 100] N
+/// and a leg (a diagonal 0.1 m Jacobian, 50 N·m per joint: never binding at this load).
+pub fn payload_v2(sequence: u64, stamp_ns: u64) -> ContactStateV2 {
+    let mut s = ContactStateV2::from_v1(&payload(&cases()[0], sequence, stamp_ns));
+    s.contacts[2].set_normal_range(Some((2.0, 100.0)));
+    s.contacts[2].set_leg(Some(&helicoid::Leg::new(
+        nalgebra::Matrix3::identity() * 0.1,
+        nalgebra::Vector3::repeat(50.0),
+    )));
+    s
+}
+
+/// A version-2 row applied to [`payload_v2`].
+pub fn damaged_v2(d: DamageV2, sequence: u64, now_ns: u64) -> ContactStateV2 {
+    let mut s = payload_v2(sequence, now_ns);
+    let c = &mut s.contacts[2];
+    match d {
+        DamageV2::NanJacobian => c.jacobian[4] = f64::NAN,
+        DamageV2::HugeJacobian => c.jacobian[8] = -1000.0,
+        DamageV2::InvertedRange => c.set_normal_range(Some((80.0, 20.0))),
+        DamageV2::NegativeRange => c.normal_min = -1.0,
+        DamageV2::TorqueMaxZero => c.torque_max[1] = 0.0,
+        DamageV2::LegFlag(b) => c.has_leg = b,
+        DamageV2::RangeFlag(b) => c.has_normal_range = b,
     }
     // A heavier demand: using the sample by mistake would show in the forces.
     s.wrench_force[2] = 1.5 * WEIGHT;
