@@ -53,7 +53,11 @@ allocator:                   # live
     iterative_refinement: false
 
 ipc:
-  contact_state_service: helicoid/contact_state   # input (ContactState)
+  contact_state_service: helicoid/contact_state   # input, payload version 1 (ContactState, 584 bytes)
+  # input, payload version 2 (ContactStateV2, 1480 bytes: per-tick normal ranges, leg Jacobians and
+  # joint-torque limits); the node reads both inputs (the newer sample by stamp_ns when both
+  # bring one in a tick). A service name distinct from the other two; restart to change.
+  contact_state_v2_service: helicoid/contact_state_v2
   foot_forces_service: helicoid/foot_forces       # output mirror (ForceSetpoints)
 
 ros:                         # restart; every field is also a ROS 2 parameter (live ones writable)

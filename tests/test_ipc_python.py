@@ -366,16 +366,18 @@ def test_python_mirrors_rust_constants_and_layout_tables():
         assert json.loads(value) == py, (name, value, py)
 
     payload_rs = (CRATE / "src" / "payload.rs").read_text()
-    for m in ("CONTACT_STATE_VERSION", "FORCE_SETPOINTS_VERSION"):
+    for m in ("CONTACT_STATE_VERSION", "CONTACT_STATE_V2_VERSION", "FORCE_SETPOINTS_VERSION"):
         assert int(re.search(rf"pub const {m}: \w+ = (\d+);", payload_rs).group(1)) == getattr(hi, m)
     # The capacity is the core crate's, fixed by the layout with a compile-time assertion.
     assert int(re.search(r"const _: \(\) = assert!\(MAX_CONTACTS == (\d+)\);", payload_rs).group(1)) == hi.MAX_CONTACTS
-    for m in ("CONTACT_STATE_TYPE_NAME", "FORCE_SETPOINTS_TYPE_NAME"):
+    for m in ("CONTACT_STATE_TYPE_NAME", "CONTACT_STATE_V2_TYPE_NAME", "FORCE_SETPOINTS_TYPE_NAME"):
         assert re.search(rf'pub const {m}: &str = "([^"]+)";', payload_rs).group(1) == getattr(hi, m)
     blocks = dict(re.findall(r"assert_layout!\((\w+), size = \d+, align = 8, \{(.*?)\}\);", payload_rs, re.S))
     tables = {
         "ContactSample": hi.CONTACT_SAMPLE_LAYOUT,
         "ContactState": hi.CONTACT_STATE_LAYOUT,
+        "ContactSampleV2": hi.CONTACT_SAMPLE_V2_LAYOUT,
+        "ContactStateV2": hi.CONTACT_STATE_V2_LAYOUT,
         "ForceSetpoints": hi.FORCE_SETPOINTS_LAYOUT,
     }
     assert set(blocks) == set(tables)
@@ -384,6 +386,23 @@ def test_python_mirrors_rust_constants_and_layout_tables():
         py_fields = [(f, off) for f, (off, _size) in tables[struct].items()]
         assert rust_fields == py_fields, struct
         assert [f for f, _ in getattr(hi, struct)._fields_] == [f for f, _ in rust_fields], struct
+
+
+def test_v2_layout_type_names_and_limits():
+    assert ctypes.sizeof(hi.ContactSampleV2) == 176
+    assert ctypes.sizeof(hi.ContactStateV2) == 1480
+    assert hi.ContactSampleV2.jacobian.offset == 80
+    assert hi.ContactSampleV2.torque_max.offset == 152
+    assert hi.ContactStateV2.contacts.offset == 72
+    assert iox2.get_type_name(hi.ContactStateV2) == "helicoid::ContactStateV2"
+    assert hi.ServiceConfig.contact_state_v2().service_name == "helicoid/contact_state_v2"
+    # The limits are the core crate's.
+    import re
+
+    contact_rs = (REPO / "crates" / "helicoid" / "src" / "contact.rs").read_text()
+    for name in ("FORCE_LIMIT", "JACOBIAN_LIMIT", "JOINT_TORQUE_LIMIT"):
+        value = float(re.search(rf"pub const {name}: f64 = ([^;]+);", contact_rs).group(1))
+        assert value == getattr(hi, name), name
 
 
 def test_python_status_table_mirrors_rust():
@@ -665,3 +684,123 @@ def test_rust_echo_reply_wakes_python_and_python_publish_reaches_rust(examples, 
             assert r is not None, "no signalled reply within 10 s"
             assert_reply_matches(r, s, expected_reply(s), before)
     assert echo.wait_exit(timeout=10) == 0
+
+
+def make_v2_samples() -> list:
+    """Valid v2 samples with ranges and legs on some contacts, then every v2 rejection."""
+    rng = random.Random(20261216)
+    samples = []
+    for k in range(6):
+        s = hi.ContactStateV2.new()
+        s.contact_count = 6
+        s.sequence = 100 + k
+        s.wrench_force[:] = [rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(20, 80)]
+        s.wrench_torque[:] = [rng.uniform(-5, 5) for _ in range(3)]
+        for i in range(6):
+            lo = rng.uniform(0, 20)
+            s.set_contact(
+                i,
+                position=[rng.uniform(-0.4, 0.4), rng.uniform(-0.3, 0.3), rng.uniform(-0.2, -0.05)],
+                normal=[rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(0.8, 1.5)],
+                in_contact=(i == 0) or rng.random() < 0.7,
+                mu=rng.uniform(0.2, 1.0) if rng.random() < 0.5 else None,
+                normal_range=(lo, lo + rng.uniform(0, 100)) if rng.random() < 0.5 else None,
+                jacobian=[[rng.uniform(-0.3, 0.3) for _ in range(3)] for _ in range(3)] if i % 2 == k % 2 else None,
+                torque_max=[rng.uniform(0.5, 10) for _ in range(3)] if i % 2 == k % 2 else None,
+            )
+        # Garbage behind zero flags and past contact_count is ignored.
+        s.contacts[5].has_leg = 0
+        s.contacts[5].jacobian[3] = float("nan")
+        s.contacts[7].has_normal_range = 5
+        samples.append(s)
+
+    def bad(mutate):
+        s = hi.ContactStateV2.standing_hexapod(4.4)
+        s.set_leg(2, [[0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]], [5, 5, 5])
+        s.set_normal_range(3, (1.0, 50.0))
+        s.sequence = 5000 + len(samples)
+        mutate(s)
+        samples.append(s)
+
+    bad(lambda s: s.contacts[2].jacobian.__setitem__(4, float("nan")))
+    bad(lambda s: s.contacts[2].jacobian.__setitem__(0, 100.5))
+    bad(lambda s: s.contacts[2].torque_max.__setitem__(1, 0.0))
+    bad(lambda s: s.contacts[2].torque_max.__setitem__(2, float("inf")))
+    bad(lambda s: s.set_normal_range(3, (60.0, 50.0)))
+    bad(lambda s: s.set_normal_range(3, (0.0, 2e8)))
+    bad(lambda s: s.set_normal_range(3, (float("nan"), 5.0)))
+    bad(lambda s: setattr(s.contacts[4], "has_leg", 2))
+    bad(lambda s: setattr(s.contacts[1], "has_normal_range", 3))
+    bad(lambda s: setattr(s, "version", 1))
+    return samples
+
+
+def test_python_v2_to_rust_every_field_and_the_same_validation(examples, names, procs):
+    """Python ContactStateV2 → the Rust echo (--v2): every field of every contact arrives at
+    its place (same layout), Rust's ContactStateV2::validate agrees with Python's message for
+    message, and the echo's reply comes back."""
+    samples = make_v2_samples()
+    assert sum(s.validate() is None for s in samples) == 6
+    echo = procs([
+        examples["echo_contact_state"],
+        "--v2",
+        "--prefix", names["prefix"],
+        "--service", names["state"],
+        "--reply-service", names["forces"],
+        "--count", str(len(samples)),
+        "--seconds", "60",
+    ])
+    echo.wait_event(lambda e: e["event"] == "ready", timeout=15)
+    state_cfg = hi.ServiceConfig(service_name=names["state"], prefix=names["prefix"])
+    forces_cfg = hi.ServiceConfig(service_name=names["forces"], prefix=names["prefix"])
+    with hi.ForceSetpointsSubscriber(forces_cfg) as replies, hi.ContactStateV2Publisher(state_cfg) as pub:
+        # A v1 publisher on the v2 service is refused (another payload type).
+        with pytest.raises(Exception):
+            hi.ContactStatePublisher(state_cfg)
+        for s in samples:
+            s.stamp_ns = time.monotonic_ns()
+            assert pub.publish(s) == 1
+            ev = echo.wait_event(lambda e: e["event"] == "sample", timeout=10)
+            assert ev["version"] == s.version and ev["sequence"] == s.sequence
+            assert ev["wrench_force"] == [jnum(x) for x in s.wrench_force]
+            assert len(ev["contacts"]) == s.contact_count
+            for i, got in enumerate(ev["contacts"]):
+                c = s.contacts[i]
+                for f in ("position", "normal", "jacobian", "torque_max"):
+                    assert got[f] == [jnum(x) for x in getattr(c, f)], (i, f)
+                for f in ("in_contact", "has_mu", "has_normal_range", "has_leg"):
+                    assert got[f] == getattr(c, f), (i, f)
+                for f in ("mu", "normal_min", "normal_max"):
+                    assert got[f] == jnum(getattr(c, f)), (i, f)
+            err = s.validate()
+            assert ev["valid"] == (err is None), (ev["error"], err)
+            assert ev["error"] == err
+            r = poll(replies.next_sample, timeout=10)
+            assert r.input_sequence == s.sequence
+            assert r.status == (hi.STATUS_FAST_PATH if err is None else hi.STATUS_REJECTED_INPUT)
+    done = echo.wait_event(lambda e: e["event"] == "done", timeout=10)
+    assert done["printed"] == len(samples)
+    assert echo.wait_exit(timeout=10) == 0
+
+
+def test_python_v2_publish_wakes_a_python_v2_subscriber(names):
+    cfg = hi.ServiceConfig(service_name=names["state"] + "_v2", prefix=names["prefix"])
+    with hi.ContactStateV2Subscriber(cfg) as sub, hi.ContactStateV2Publisher(cfg) as pub:
+        s = hi.ContactStateV2.standing_hexapod(4.4)
+        s.set_normal_range(1, (0.0, 0.0))
+        s.set_leg(0, [[0, 0.1, 0], [0.1, 0, 0], [0, 0, 0.1]], [5, 5, 5])
+        s.sequence = 7
+        s.stamp_now()
+        assert not sub.wait_for_signal(0)
+        pub.publish(s)
+        assert sub.wait_for_signal(5.0)
+        got = sub.latest()
+        assert bytes(got) == bytes(s)
+        assert got.contacts[0].jacobian_rows() == [[0, 0.1, 0], [0.1, 0, 0], [0, 0, 0.1]]
+        assert got.validate() is None
+    v1 = hi.ContactState.standing_hexapod(3.0)
+    v1.contacts[2].has_mu, v1.contacts[2].mu = 1, 0.4
+    v2 = hi.ContactStateV2.from_v1(v1)
+    assert v2.version == 2 and v2.contacts[2].mu == 0.4 and v2.contacts[2].has_leg == 0
+    with pytest.raises(ValueError):
+        v2.set_contact(0, (0, 0, 0), jacobian=[[1, 0, 0]] * 3)

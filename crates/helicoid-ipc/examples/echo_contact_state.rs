@@ -4,8 +4,12 @@
 //! cargo run --release -p helicoid-ipc --example echo_contact_state -- \
 //!     [--service NAME (helicoid/contact_state)] [--prefix IOX2_PREFIX] \
 //!     [--count N (0 = unlimited)] [--seconds S (0 = unlimited)] [--latest] \
-//!     [--poll-us US (200)] [--reply-service NAME]
+//!     [--poll-us US (200)] [--reply-service NAME] [--v2]
 //! ```
+//!
+//! With `--v2` it subscribes to `ContactStateV2` (payload version 2) instead, and each contact's
+//! JSON also has `has_normal_range`, `has_leg`, `normal_min`, `normal_max`, `jacobian` (9,
+//! row-major) and `torque_max`; `"valid"`/`"error"` are `ContactStateV2::validate`'s.
 //!
 //! Output, one JSON object per line:
 //! * `{"event":"ready",...}` once the subscriber (and reply publisher) exist;
@@ -30,8 +34,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use helicoid_ipc::{
-    age_ns, monotonic_now_ns, ContactState, ContactStateSubscriber, ForceSetpoints, ForceSetpointsPublisher,
-    ServiceConfig, Status, MAX_CONTACTS,
+    age_ns, monotonic_now_ns, ContactSample, ContactState, ContactStateSubscriber, ContactStateV2,
+    ContactStateV2Subscriber, ForceSetpoints, ForceSetpointsPublisher, IpcError, LatestSubscriber, Payload,
+    ReceiveStats, ServiceConfig, Status, MAX_CONTACTS,
 };
 
 /// Prints every received ContactState as one JSON line.
@@ -58,6 +63,9 @@ struct Cli {
     /// Also publish a trivial ForceSetpoints reply per sample on this service.
     #[arg(long = "reply-service")]
     reply_service: Option<String>,
+    /// Subscribe to ContactStateV2 (payload version 2) instead of ContactState.
+    #[arg(long)]
+    v2: bool,
 }
 
 fn num(out: &mut String, v: f64) {
@@ -133,6 +141,106 @@ fn sample_json(s: &ContactState, skipped: u32) -> String {
     o
 }
 
+/// The version-2 sample as JSON: the v1 fields of each contact plus its v2 fields, and
+/// `ContactStateV2::validate`'s verdict.
+fn sample_json_v2(s: &ContactStateV2, skipped: u32) -> String {
+    let v1 = project(s);
+    let base = sample_json(&v1, skipped);
+    // Rebuild the contacts with the v2 fields (the v1 projection's JSON gives the header).
+    let head_end = base.find(",\"contacts\":[").unwrap_or(base.len());
+    let mut o = String::with_capacity(4096);
+    o.push_str(&base[..head_end]);
+    o.push_str(",\"contacts\":[");
+    for (i, c) in s.active_contacts().iter().enumerate() {
+        if i > 0 {
+            o.push(',');
+        }
+        o.push_str("{\"position\":");
+        vec3(&mut o, &c.position);
+        o.push_str(",\"normal\":");
+        vec3(&mut o, &c.normal);
+        let _ = write!(
+            o,
+            ",\"in_contact\":{},\"has_mu\":{},\"has_normal_range\":{},\"has_leg\":{},\"mu\":",
+            c.in_contact, c.has_mu, c.has_normal_range, c.has_leg
+        );
+        num(&mut o, c.mu);
+        o.push_str(",\"normal_min\":");
+        num(&mut o, c.normal_min);
+        o.push_str(",\"normal_max\":");
+        num(&mut o, c.normal_max);
+        o.push_str(",\"jacobian\":[");
+        for (k, x) in c.jacobian.iter().enumerate() {
+            if k > 0 {
+                o.push(',');
+            }
+            num(&mut o, *x);
+        }
+        o.push_str("],\"torque_max\":");
+        vec3(&mut o, &c.torque_max);
+        o.push('}');
+    }
+    o.push(']');
+    match s.validate() {
+        Ok(()) => o.push_str(",\"valid\":true,\"error\":null"),
+        Err(e) => {
+            o.push_str(",\"valid\":false,\"error\":");
+            json_str(&mut o, &e.to_string());
+        }
+    }
+    let _ = write!(o, ",\"skipped\":{skipped}}}");
+    o
+}
+
+/// The version-1 view of a version-2 sample (ranges and legs dropped; `version` kept).
+fn project(s: &ContactStateV2) -> ContactState {
+    let mut v1 = ContactState {
+        version: s.version,
+        contact_count: s.contact_count,
+        sequence: s.sequence,
+        stamp_ns: s.stamp_ns,
+        wrench_force: s.wrench_force,
+        wrench_torque: s.wrench_torque,
+        ..ContactState::default()
+    };
+    for (d, c) in v1.contacts.iter_mut().zip(s.contacts.iter()) {
+        *d = ContactSample {
+            position: c.position,
+            normal: c.normal,
+            in_contact: c.in_contact,
+            has_mu: c.has_mu,
+            _pad: [0; 6],
+            mu: c.mu,
+        };
+    }
+    v1
+}
+
+/// What the echo needs of a payload.
+trait Echo: Payload {
+    fn json(&self, skipped: u32) -> String;
+    fn reply(&self) -> ForceSetpoints;
+}
+
+impl Echo for ContactState {
+    fn json(&self, skipped: u32) -> String {
+        sample_json(self, skipped)
+    }
+    fn reply(&self) -> ForceSetpoints {
+        reply_for(self, self.validate().is_ok())
+    }
+}
+
+impl Echo for ContactStateV2 {
+    fn json(&self, skipped: u32) -> String {
+        sample_json_v2(self, skipped)
+    }
+    /// The v1 rule on the projection, the status from the v2 validation.
+    fn reply(&self) -> ForceSetpoints {
+        reply_for(&project(self), self.validate().is_ok())
+    }
+}
+
 fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -146,7 +254,7 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 }
 
 /// The fixture's trivial reply (see the module docs).
-fn reply_for(s: &ContactState) -> ForceSetpoints {
+fn reply_for(s: &ContactState, valid: bool) -> ForceSetpoints {
     let mut out = ForceSetpoints {
         contact_count: s.contact_count.min(MAX_CONTACTS as u32),
         input_sequence: s.sequence,
@@ -155,7 +263,7 @@ fn reply_for(s: &ContactState) -> ForceSetpoints {
         solve_time_us: s.sequence as f64 / 4.0,
         ..ForceSetpoints::default()
     };
-    if s.validate().is_err() {
+    if !valid {
         out.set_status(Status::RejectedInput);
         out.stamp_ns = monotonic_now_ns();
         return out;
@@ -199,13 +307,18 @@ fn main() -> ExitCode {
         .handle_signals(true)
         .service_name(&args.service);
     cfg.prefix = args.prefix.clone();
-    let mut sub = match ContactStateSubscriber::new(&cfg) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("echo_contact_state: {e}");
-            return ExitCode::FAILURE;
-        }
+    let code: Result<ExitCode, IpcError> = if args.v2 {
+        ContactStateV2Subscriber::new(&cfg).map(|mut s| echo(&args, &cfg, &mut *s))
+    } else {
+        ContactStateSubscriber::new(&cfg).map(|mut s| echo(&args, &cfg, &mut *s))
     };
+    code.unwrap_or_else(|e| {
+        eprintln!("echo_contact_state: {e}");
+        ExitCode::FAILURE
+    })
+}
+
+fn echo<T: Echo>(args: &Cli, cfg: &ServiceConfig, sub: &mut LatestSubscriber<T>) -> ExitCode {
     let reply = match &args.reply_service {
         None => None,
         Some(name) => {
@@ -255,11 +368,11 @@ fn main() -> ExitCode {
             };
             let skipped = if args.latest { sub.stats().last_skipped } else { 0 };
             if let Some(p) = &reply {
-                if let Err(e) = p.publish(&reply_for(&sample)) {
+                if let Err(e) = p.publish(&sample.reply()) {
                     eprintln!("echo_contact_state: reply: {e}");
                 }
             }
-            if writeln!(out, "{}", sample_json(&sample, skipped))
+            if writeln!(out, "{}", sample.json(skipped))
                 .and_then(|_| out.flush())
                 .is_err()
             {
@@ -280,7 +393,7 @@ fn main() -> ExitCode {
             break;
         }
     }
-    let st = sub.stats();
+    let st: ReceiveStats = sub.stats();
     let _ = writeln!(
         out,
         "{{\"event\":\"done\",\"reason\":\"{reason}\",\"printed\":{printed},\"received\":{},\"skipped\":{},\"sequence_gaps\":{}}}",

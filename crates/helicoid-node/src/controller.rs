@@ -96,7 +96,17 @@ impl Input<'_> {
     /// Contact `i`: position, normal, stance, μ override, and for version 2 the range and
     /// the leg of this tick (`Some(None)`: no leg; `None`: version 1, the configured leg).
     #[allow(clippy::type_complexity)]
-    fn entry(&self, i: usize) -> ([f64; 3], [f64; 3], bool, Option<f64>, Option<(f64, f64)>, Option<Option<Leg>>) {
+    fn entry(
+        &self,
+        i: usize,
+    ) -> (
+        [f64; 3],
+        [f64; 3],
+        bool,
+        Option<f64>,
+        Option<(f64, f64)>,
+        Option<Option<Leg>>,
+    ) {
         match self {
             Input::V1(s) => {
                 let p = &s.contacts[i];
@@ -670,12 +680,20 @@ mod tests {
         let leg = Leg::new(nalgebra::Matrix3::identity() * 0.1, Vector3::repeat(100.0));
         v2.contacts[0].set_leg(Some(&leg));
         c.step_input(Some(Input::V2(&v2)), 10 * MS, 0, &mut out);
-        assert!(matches!(out.status, Status::FastPath | Status::Solved), "{:?}", out.status);
+        assert!(
+            matches!(out.status, Status::FastPath | Status::Solved),
+            "{:?}",
+            out.status
+        );
         assert_eq!(out.input_version, 2);
         assert!(out.forces[4].norm() < 1e-6, "{:?}", out.forces[4]);
         assert!((total_z(&out) - 196.2).abs() < 1e-6);
         let a = c.allocation();
-        assert!((a.joint_torques[0] + out.forces[0] * 0.1).norm() < 1e-9, "{:?}", a.joint_torques[0]);
+        assert!(
+            (a.joint_torques[0] + out.forces[0] * 0.1).norm() < 1e-9,
+            "{:?}",
+            a.joint_torques[0]
+        );
         assert!(a.torque_utilization[0] > 0.0);
         assert_eq!(a.joint_torques[1], Vector3::zeros(), "no leg, no torques");
         // A relaxed range: normal_min 40 N on foot 2 (above its share of about 33 N).
@@ -683,7 +701,11 @@ mod tests {
         relaxed.contacts[2].set_normal_range(Some((40.0, 300.0)));
         c.step_input(Some(Input::V2(&relaxed)), 11 * MS, 0, &mut out);
         assert!(out.normal_force[2] >= 40.0 - 1e-6, "{}", out.normal_force[2]);
-        assert_eq!(c.allocation().joint_torques[0], Vector3::zeros(), "the leg was for one tick");
+        assert_eq!(
+            c.allocation().joint_torques[0],
+            Vector3::zeros(),
+            "the leg was for one tick"
+        );
         // Version 1 again: the configured range [2, 150] N and no leg.
         c.step(Some(&sample(&s, 3, 12 * MS)), 12 * MS, 0, &mut out);
         assert_eq!(out.status, Status::FastPath);

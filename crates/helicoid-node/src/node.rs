@@ -572,7 +572,8 @@ impl RtLoop {
         // the two must not take a sample published meanwhile for one from the future.
         let read = rt::now_ns();
         let r = &mut self.result;
-        self.ctrl.step_input(sample.as_ref().map(Sample::input), read, rt::wall_ns(), r);
+        self.ctrl
+            .step_input(sample.as_ref().map(Sample::input), read, rt::wall_ns(), r);
         r.tick = self.ticks;
         // write
         fill_setpoints(r, &mut self.setpoints);

@@ -610,6 +610,9 @@ fn v2_ranges_reach_the_allocation_and_the_summary_reports_the_version() {
         )));
         s
     };
+    // The loop is running once it answers anything (a sample sent before would be older
+    // than the input timeout when a slow start reaches the first tick).
+    answer_to(&mut out, 0, Duration::from_secs(20)).expect("the node ticks");
     let (mut n1, mut n2) = (0u64, 0u64);
     let mut seq = 0;
     // v1, then v2, then v1 again, then v2: 40 samples each, every one answered.
@@ -623,7 +626,13 @@ fn v2_ranges_reach_the_allocation_and_the_summary_reports_the_version() {
                 p2.publish(&v2(seq)).unwrap();
                 n2 += 1;
             }
-            let a = answer_to(&mut out, seq, Duration::from_secs(2)).expect("answered");
+            let Some(a) = answer_to(&mut out, seq, Duration::from_secs(2)) else {
+                let seen: Vec<_> = collect(&mut out, Duration::from_millis(50))
+                    .iter()
+                    .map(|s| (status(s), s.input_sequence))
+                    .collect();
+                panic!("phase {phase}: sample {seq} not answered; then {seen:?}");
+            };
             assert_eq!(a.input_sequence, seq);
             assert!(
                 matches!(status(&a), "fast_path" | "solved"),
@@ -632,11 +641,19 @@ fn v2_ranges_reach_the_allocation_and_the_summary_reports_the_version() {
             );
             assert!((total_z(&a) - 196.2).abs() < 1e-4, "phase {phase}: {}", total_z(&a));
             if phase % 2 == 1 {
-                assert!(a.normal_force[1].abs() < 1e-6, "phase {phase}: foot 1 carries {} N", a.normal_force[1]);
+                assert!(
+                    a.normal_force[1].abs() < 1e-6,
+                    "phase {phase}: foot 1 carries {} N",
+                    a.normal_force[1]
+                );
                 assert!(a.forces[1].iter().all(|f| f.abs() < 1e-6), "{:?}", a.forces[1]);
             } else {
                 // The configured range [2, 150] N is back.
-                assert!(a.normal_force[1] > 2.0 - 1e-6, "phase {phase}: foot 1 {} N", a.normal_force[1]);
+                assert!(
+                    a.normal_force[1] > 2.0 - 1e-6,
+                    "phase {phase}: foot 1 {} N",
+                    a.normal_force[1]
+                );
             }
             std::thread::sleep(Duration::from_millis(3));
         }

@@ -465,7 +465,11 @@ pub enum DamageV2 {
 /// and the field.
 pub fn v2_rows() -> Vec<(&'static str, DamageV2, &'static str)> {
     vec![
-        ("v2 NaN Jacobian", DamageV2::NanJacobian, "non-finite value in contacts[2].jacobian"),
+        (
+            "v2 NaN Jacobian",
+            DamageV2::NanJacobian,
+            "non-finite value in contacts[2].jacobian",
+        ),
         (
             "v2 Jacobian entry 1000 m",
             DamageV2::HugeJacobian,
@@ -486,7 +490,11 @@ pub fn v2_rows() -> Vec<(&'static str, DamageV2, &'static str)> {
             DamageV2::TorqueMaxZero,
             "contacts[2].torque_max outside (0, 1e6] N·m",
         ),
-        ("v2 has_leg flag 2", DamageV2::LegFlag(2), "contacts[2].has_leg = 2, expected 0 or 1"),
+        (
+            "v2 has_leg flag 2",
+            DamageV2::LegFlag(2),
+            "contacts[2].has_leg = 2, expected 0 or 1",
+        ),
         (
             "v2 has_normal_range flag 9",
             DamageV2::RangeFlag(9),
