@@ -374,7 +374,9 @@ fn write_trace(path: &PathBuf, t: &Trace) -> std::io::Result<()> {
 }
 
 /// The newest sample of a tick, of either payload version (a copy out of shared memory).
+/// On the stack by design: boxing the large variant would allocate in the tick.
 #[derive(Clone, Copy, Debug)]
+#[allow(clippy::large_enum_variant)]
 enum Sample {
     V1(ContactState),
     V2(ContactStateV2),
