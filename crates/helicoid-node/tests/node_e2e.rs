@@ -530,6 +530,9 @@ fn input_mode_answers_each_signalled_sample_and_a_silent_publisher_at_the_deadli
     let node = Node::start_with("trig", 64, DEFAULT, &["--summary", summary_path.to_str().unwrap()]);
     let mut out = output(&node);
     let p = publisher(&node);
+    // The loop is running once it answers anything: a sample sent before a slow start
+    // reaches its first tick would be older than the input timeout, stale, never answered.
+    answer_to(&mut out, 0, Duration::from_secs(20)).expect("the node ticks");
     // Samples 3.7 ms apart (no multiple of the 1 ms period), each signalled: the answer to
     // each comes from a tick its signal woke.
     const N: u64 = 150;
