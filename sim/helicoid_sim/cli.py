@@ -73,6 +73,18 @@ def main(argv=None) -> int:
                         "allocation, 1-500, so that no clock decides an answer (repeatable runs); "
                         "0: the node's time budget. Default: "
                         f"{LOCKSTEP_ITERATION_BUDGET} in lockstep, 0 in real time")
+    p.add_argument("--ramp-s", type=float, default=0.0, metavar="S",
+                   help="load transfer: each foot's normal-force range ramps to 0 over the last S "
+                        "seconds before lift-off and from 0 over the first S after touchdown "
+                        "(payload v2); default 0: off")
+    p.add_argument("--torque-limits", choices=("on", "off"), default="off",
+                   help="on: send each stance leg's Jacobian and its motors' torque limits "
+                        "(payload v2), so the allocation keeps the motors below saturation")
+    p.add_argument("--objective", default=None, metavar="MODE",
+                   help="the node's allocator.objective (min_interaction or max_margin); "
+                        "default: the config's")
+    p.add_argument("--payload-version", type=int, choices=(0, 1, 2), default=0,
+                   help="0 (default): 2 when ramps or torque limits are on, else 1")
     p.add_argument("--check", action="store_true",
                    help="exit 1 when a run with the friction-cone stage fails a criterion")
     a = p.parse_args(argv)
@@ -89,6 +101,10 @@ def main(argv=None) -> int:
     chosen = [scs[n] for n in dict.fromkeys(names)]
     if a.iteration_budget is not None and not 0 <= a.iteration_budget <= 500:
         p.error("--iteration-budget in 0..500")
+    if not (a.ramp_s >= 0 and a.ramp_s < 10):
+        p.error("--ramp-s in [0, 10)")
+    if a.payload_version == 1 and (a.ramp_s > 0 or a.torque_limits == "on"):
+        p.error("--ramp-s and --torque-limits on need payload version 2")
     if not a.realtime_factor > 0:
         p.error("--realtime-factor must be > 0")
     if a.duration is not None:
@@ -105,7 +121,10 @@ def main(argv=None) -> int:
     settings = RunSettings(transport=a.transport, ros2_waiter=a.ros2_waiter, mode=a.mode,
                            domain_id=domain, binary=a.node, config=a.config, out_dir=out,
                            plots=not a.no_plots, iteration_budget=a.iteration_budget,
+                           objective=a.objective,
                            options=SimOptions(mu_override=not a.no_mu_override,
+                                              ramp_s=a.ramp_s, torque_limits=a.torque_limits == "on",
+                                              payload_version=a.payload_version,
                                               contact_damping=a.contact_damping if a.contact_damping > 0 else None,
                                               realtime_factor=a.realtime_factor))
     t0 = time.monotonic()

@@ -14,13 +14,25 @@ ground by 80 % of the swing, then down at 0.06 m/s until it touches (at most
 ``reach_below`` under the nominal ground). Measured on the walking scenarios: landing
 slowly and at rest is what keeps touchdown impacts (and the slip they cause in the other
 feet) small.
+
+Load transfer (``ramp_s`` > 0, :meth:`GaitScheduler.normal_range`): each stance foot gets a
+per-tick normal-force range, sent to the node with the contact (payload v2,
+``has_normal_range``). Over the last ``ramp_s`` before its scheduled lift-off the foot's
+``normal_max`` falls linearly from the configured maximum to 0 and its ``normal_min`` from
+the configured minimum to 0 (so the other feet take the load before the foot leaves);
+over the first ``ramp_s`` after its touchdown ``normal_min`` is 0 and ``normal_max`` rises
+linearly from 0 to the configured maximum. Outside both windows no range is sent (the
+node's configured one applies). Linear, not smooth: a foot whose force is held by the cap
+changes by at most ``normal_max * dt / ramp_s`` a step (150 N, 1 ms, 0.1 s: 1.5 N),
+whatever its load, where a smoothstep's steepest part is 1.5x that; the cap meets a foot's
+share (15 N of a 4.4 kg tripod) in the last / first tenth of the window.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, Optional, Sequence
+from typing import Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -69,7 +81,8 @@ class GaitScheduler:
 
     def __init__(self, gait: str = "stand", period: Optional[float] = None,
                  step_height: float = 0.04, reach_below: float = 0.03,
-                 start_time: float = 0.0, nominal: Optional[Dict[str, np.ndarray]] = None):
+                 start_time: float = 0.0, nominal: Optional[Dict[str, np.ndarray]] = None,
+                 ramp_s: float = 0.0):
         if gait not in GAITS:
             raise ValueError(f"unknown gait {gait!r}; one of {', '.join(GAITS)}")
         self.gait = gait
@@ -86,6 +99,10 @@ class GaitScheduler:
         self._cycle = {l: -1 for l in LEGS}
         self._lift = {l: None for l in LEGS}
         self._lift_time = {l: 0.0 for l in LEGS}
+        if not (ramp_s >= 0.0 and math.isfinite(ramp_s)):
+            raise ValueError(f"ramp_s must be finite and >= 0, got {ramp_s}")
+        self.ramp_s = float(ramp_s)
+        self._touchdown_time = {l: -math.inf for l in LEGS}
 
     def phase(self, leg: str, t: float) -> float:
         k = LEGS.index(leg)
@@ -119,6 +136,7 @@ class GaitScheduler:
             # touchdown: the swing is over, stance until the next swing window
             self._swinging[leg] = False
             self._landed[leg] = True
+            self._touchdown_time[leg] = t
             return LegPlan(True)
         v = np.asarray(v_body, dtype=float)
         T = self.swing_time
@@ -159,3 +177,33 @@ class GaitScheduler:
 
     def swinging(self, leg: str) -> bool:
         return self._swinging[leg]
+
+    def next_lift_off(self, leg: str, t: float) -> float:
+        """The time of ``leg``'s next scheduled lift-off at or after t (the start of its next
+        swing window; inf for the stand gait)."""
+        if self.gait == "stand":
+            return math.inf
+        k = LEGS.index(leg)
+        x = (max(t, self.start_time) - self.start_time) / self.period + self.offsets[k]
+        return self.start_time + (math.ceil(x - 1e-12) - self.offsets[k]) * self.period
+
+    def ramp_factors(self, leg: str, t: float) -> Tuple[float, float]:
+        """(unloading, loading) factors in [0, 1] at t, 1 outside the ramp windows: unloading
+        (time to the next lift-off) / ramp_s, loading (time since the last touchdown) /
+        ramp_s. Call after :meth:`plan` of the same step (touchdowns are seen there)."""
+        if self.ramp_s <= 0.0 or self.gait == "stand":
+            return 1.0, 1.0
+        off = (self.next_lift_off(leg, t) - t) / self.ramp_s
+        on = (t - self._touchdown_time[leg]) / self.ramp_s
+        return min(max(off, 0.0), 1.0), min(max(on, 0.0), 1.0)
+
+    def normal_range(self, leg: str, t: float, normal_min: float,
+                     normal_max: float) -> Optional[Tuple[float, float]]:
+        """The per-tick normal-force range (N) of stance foot ``leg`` at t, from the configured
+        ``normal_min`` / ``normal_max``; None outside the ramp windows (or ramps off)."""
+        off, on = self.ramp_factors(leg, t)
+        if off >= 1.0 and on >= 1.0:
+            return None
+        hi = normal_max * min(off, on)
+        lo = 0.0 if on < 1.0 else normal_min * off
+        return min(lo, hi), hi

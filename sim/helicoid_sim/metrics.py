@@ -23,6 +23,22 @@ Definitions (all over the whole run, from t = 0):
   ``overruns``: the node's own loop overruns (from its final log line; ``node_ticks`` its
   ticks), shown with their share of the node's periods (see ``TIMING_NOTES``);
 * ``fell``: the body touched the ground, tilted past 45 deg or sank below half its height;
+* ``step_max_N``: the largest change of a foot's commanded force (vector norm) between two
+  consecutive steps, any foot, any step (a lift-off without ramps: the foot's whole share
+  at once); ``step_tr_N`` the same within ``TRANSITION_WINDOW_S`` of any foot's touchdown or
+  lift-off (the gait transitions);
+* ``td_err_N`` / ``lo_err_N``: the largest |F_realised - F_commanded| of any stance foot
+  within ``EVENT_WINDOW_S`` (either side) of a touchdown / of a lift-off (a touchdown: a foot
+  becomes a stance contact, scheduled and touching; a lift-off: it stops being one);
+* ``sat_ms``: time with a motor of a stance leg saturated (MuJoCo's actuator force within
+  1e-3 N m of the model's limit), ms; ``sat_any_ms`` with any motor (swing legs' PD too);
+  ``tau_util``: the largest commanded torque utilisation of a stance leg,
+  max_k |(-J^T F + b)_k| / limit_k before the motor's clip (> 1: the command asked for more
+  than the motor has);
+* ``slip_td_mm`` / ``slip_lo_mm`` / ``slip_rest_mm``: the total slip split by when it
+  happened: within ``SLIP_WINDOW_S`` after any touchdown, within ``SLIP_WINDOW_S`` either
+  side of a lift-off (and not after a touchdown), the rest (steady stance: the creep of
+  rolling feet, the allocation);
 * ``fast`` / ``solved`` / ``degraded`` / ``timeout``: steps per node status (``timeout``: the
   node's solver hit its per-tick time budget, 500 us, and the fallback forces were sent: the
   allocator's own deadline misses).
@@ -36,6 +52,66 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 UTIL_CAP = 1000.0  # helicoid-qp UTILIZATION_CAP: reported when a commanded normal force <= 0
+
+#: window either side of a gait event for ``step_tr_N`` (s)
+TRANSITION_WINDOW_S = 0.15
+#: window either side of a touchdown / lift-off for ``td_err_N`` / ``lo_err_N`` (s)
+EVENT_WINDOW_S = 0.03
+#: window for the slip split (s)
+SLIP_WINDOW_S = 0.05
+
+
+def _events(stance: np.ndarray):
+    """Steps at which some foot touches down (becomes a stance contact) and lifts off."""
+    if len(stance) < 2:
+        return np.zeros(0, int), np.zeros(0, int)
+    prev, cur = stance[:-1], stance[1:]
+    td = np.nonzero(np.any(cur & ~prev, axis=1))[0] + 1
+    lo = np.nonzero(np.any(prev & ~cur, axis=1))[0] + 1
+    return td, lo
+
+
+def _near(n: int, idx: np.ndarray, before: int, after: int) -> np.ndarray:
+    """Mask of the n steps within [i - before, i + after] of any i in idx."""
+    mark = np.zeros(n + 1, int)
+    for i in idx:
+        mark[max(i - before, 0)] += 1
+        mark[min(i + after + 1, n)] -= 1
+    return np.cumsum(mark)[:n] > 0
+
+
+def transition_metrics(rec, dt: float) -> Dict[str, float]:
+    """Force steps, errors around touchdowns and lift-offs, motor saturation, slip split."""
+    n = len(rec.t)
+    stance = rec.stance
+    out: Dict[str, float] = {}
+    steps = np.linalg.norm(np.diff(rec.f_cmd, axis=0), axis=2) if n > 1 else np.zeros((0, stance.shape[1]))
+    td, lo = _events(stance)
+    w_tr = int(round(TRANSITION_WINDOW_S / dt))
+    near_tr = _near(n, np.concatenate([td, lo]), w_tr, w_tr)[1:] if n > 1 else np.zeros(0, bool)
+    out["step_max_N"] = float(steps.max()) if steps.size else 0.0
+    out["step_tr_N"] = float(steps[near_tr].max()) if near_tr.any() else 0.0
+    err = np.linalg.norm(rec.f_real - rec.f_cmd, axis=2)
+    err = np.where(rec.real_ok, err, 0.0)
+    w = int(round(EVENT_WINDOW_S / dt))
+    for key, idx in (("td_err_N", td), ("lo_err_N", lo)):
+        mask = _near(n, idx, w, w)
+        out[key] = float(err[mask].max()) if mask.any() else 0.0
+    sat_stance = np.any(rec.saturated & stance, axis=1)
+    out["sat_ms"] = float(sat_stance.sum() * dt * 1e3)
+    out["sat_any_ms"] = float(np.any(rec.saturated, axis=1).sum() * dt * 1e3)
+    tu = rec.tau_util[stance]
+    out["tau_util"] = float(tu.max()) if tu.size else 0.0
+    ws = int(round(SLIP_WINDOW_S / dt))
+    slip_step = (rec.slip_speed * stance).sum(axis=1) * dt * 1e3
+    after_td = _near(n, td, 0, ws)
+    around_lo = _near(n, lo, ws, ws) & ~after_td
+    out["slip_td_mm"] = float(slip_step[after_td].sum())
+    out["slip_lo_mm"] = float(slip_step[around_lo].sum())
+    out["slip_rest_mm"] = float(slip_step[~after_td & ~around_lo].sum())
+    out["touchdowns"] = int(np.sum(stance[1:] & ~stance[:-1])) if n > 1 else 0
+    return out
+
 
 STATUS = {0: "fast", 1: "solved", 2: "degraded", 3: "timeout", 4: "input_timeout",
           5: "no_input", 6: "rejected", 7: "solver_failed"}
@@ -75,6 +151,7 @@ def summarise(rec, dt: float, fell: bool, wall_s: float, node_stats: Optional[Di
         "wall_s": float(wall_s),
     }
     out.update(counts)
+    out.update(transition_metrics(rec, dt))
     return out
 
 
@@ -175,3 +252,26 @@ def comparison_table(cones: Dict[str, Dict], eq: Dict[str, Dict]) -> str:
             row += [_fmt(f, cones[name][k]), _fmt(f, eq[name][k])]
         rows.append(row)
     return _table(header, rows)
+
+
+#: Columns of the load-transfer / torque-limit comparison (issue 14), with the targets.
+TRANSITION_COLUMNS = [
+    ("slip_mm", "slip mm", "{:.2f}"),
+    ("slip_td_mm", "slip after touchdowns mm", "{:.2f}"),
+    ("slip_lo_mm", "slip at lift-offs mm", "{:.2f}"),
+    ("slip_rest_mm", "slip steady mm", "{:.2f}"),
+    ("step_tr_N", "force step at transitions N", "{:.2f}"),
+    ("step_max_N", "force step max N", "{:.2f}"),
+    ("td_err_N", "touchdown err N", "{:.2f}"),
+    ("lo_err_N", "lift-off err N", "{:.2f}"),
+    ("tau_util", "torque util cmd", "{:.2f}"),
+    ("sat_ms", "saturated ms", "{:.0f}"),
+    ("fell", "falls", "{:d}"),
+]
+
+
+def transition_table(rows: Dict[str, Dict[str, float]]) -> str:
+    """One row per (label: metrics), the issue-14 columns."""
+    header = ["run"] + [c[1] for c in TRANSITION_COLUMNS]
+    body = [[name] + [_fmt(f, r.get(k, math.nan)) for k, _, f in TRANSITION_COLUMNS] for name, r in rows.items()]
+    return _table(header, body)

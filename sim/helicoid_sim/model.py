@@ -190,8 +190,12 @@ DEFAULT_CONTACT_STIFFNESS = 1.0 / (0.95 ** 2 * 0.02 ** 2)
 
 def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
          timestep: float = 0.001, cone: str = "elliptic",
-         contact_damping: Optional[float] = None) -> str:
+         contact_damping: Optional[float] = None, payload_kg: float = 0.0) -> str:
     """The MJCF text of the robot on ``terrain``.
+
+    ``payload_kg``: a load fixed in the body (kg, >= 0), added to the body box's mass and
+    inertia (the heavy scenarios: more than the motors can hold with the equilibrating
+    forces).
 
     ``contact_damping``: None keeps MuJoCo's default contact reference (solref 0.02 1);
     a number b (1/s) gives solref = (-k, -b) with k MuJoCo's default stiffness. The friction
@@ -200,9 +204,12 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
     foot creep by a fraction of a mm/s while walking; noslip iterations do not remove that.
     b = 1 / timestep removes most of it (measured: 8x less walking slip)."""
     bx, by, bz = BODY_HALF
-    ixx = BODY_MASS * ((2 * by) ** 2 + (2 * bz) ** 2) / 12
-    iyy = BODY_MASS * ((2 * bx) ** 2 + (2 * bz) ** 2) / 12
-    izz = BODY_MASS * ((2 * bx) ** 2 + (2 * by) ** 2) / 12
+    if not payload_kg >= 0.0:
+        raise ValueError(f"payload_kg must be >= 0, got {payload_kg}")
+    body_mass = BODY_MASS + float(payload_kg)
+    ixx = body_mass * ((2 * by) ** 2 + (2 * bz) ** 2) / 12
+    iyy = body_mass * ((2 * bx) ** 2 + (2 * bz) ** 2) / 12
+    izz = body_mass * ((2 * bx) ** 2 + (2 * by) ** 2) / 12
     sol = "" if contact_damping is None else f' solref="{-DEFAULT_CONTACT_STIFFNESS:.1f} {-float(contact_damping):.1f}"'
     legs = "".join(_leg_xml(n) for n in LEGS)
     acts = "\n".join(
@@ -231,7 +238,7 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
 {boxes}
     <body name="base" pos="0 0 {STAND_HEIGHT}">
       <freejoint name="root"/>
-      <inertial pos="0 0 0" mass="{BODY_MASS}" diaginertia="{ixx:.4e} {iyy:.4e} {izz:.4e}"/>
+      <inertial pos="0 0 0" mass="{body_mass}" diaginertia="{ixx:.4e} {iyy:.4e} {izz:.4e}"/>
       <geom name="body" type="box" size="{bx} {by} {bz}" {_ROBOT_COL} group="1" rgba="0.25 0.5 0.3 1"/>
       {legs}
     </body>
@@ -241,6 +248,22 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
   </actuator>
 </mujoco>
 """
+
+
+def actuator_torque_limits(m) -> np.ndarray:
+    """Per actuator of a compiled model, the largest joint torque it can exert (N m), read
+    from the model: the control range (times the gear) where the control is limited, the
+    force range where the force is limited, the smaller of both; inf when neither is."""
+    lim = np.full(m.nu, np.inf)
+    gear = np.abs(m.actuator_gear[:, 0])
+    for a in range(m.nu):
+        if m.actuator_ctrllimited[a]:
+            lo, hi = m.actuator_ctrlrange[a]
+            lim[a] = min(lim[a], max(abs(lo), abs(hi)) * gear[a])
+        if m.actuator_forcelimited[a]:
+            lo, hi = m.actuator_forcerange[a]
+            lim[a] = min(lim[a], max(abs(lo), abs(hi)) * gear[a])
+    return lim
 
 
 # ----------------------------------------------------------------------------------------

@@ -113,7 +113,7 @@ class NodeProcess:
                 self.proc.wait(5)
         self._log.close()
         log = self._read_log()
-        m = re.search(r"stopped after (\d+) ticks: (\d+) overruns, (\d+) rejected and (\d+) stale samples;"
+        m = re.search(r"stopped after (\d+) ticks(?: \([^)]*\))?: (\d+) overruns, (\d+) rejected and (\d+) stale samples;"
                       r" wake-up p99 ([0-9.]+) .s, compute p99 ([0-9.]+) .s", log)
         if m:
             self.stats = {"ticks": int(m.group(1)), "overruns": int(m.group(2)),

@@ -34,6 +34,32 @@ LOCKSTEP_INPUT_TIMEOUT_MS = 2000.0
 VARIANT_LABEL = {"cones": "friction cones (shipped)", "eq": "equilibrating forces only"}
 
 
+def config_normal_limits(config: str, overrides: Optional[Dict[str, object]] = None):
+    """Per leg (in the config's payload order), the node's configured (normal_min,
+    normal_max) in N: ``legs.defaults``, each ``legs.list`` entry's own values, then
+    ``--set`` style ``overrides`` (``legs.defaults.normal_max``, ``legs.list.2.normal_min``).
+    The gait's load-transfer ramps run from and to these."""
+    import yaml
+
+    with open(config) as f:
+        c = yaml.safe_load(f) or {}
+    legs = c.get("legs", {}) or {}
+    dflt = dict(legs.get("defaults", {}) or {})
+    lst = [dict(x or {}) for x in (legs.get("list", []) or [])]
+    ov = overrides or {}
+    for key in ("normal_min", "normal_max"):
+        if f"legs.defaults.{key}" in ov:
+            dflt[key] = ov[f"legs.defaults.{key}"]
+    lo, hi = [], []
+    for k, leg in enumerate(lst):
+        for key in ("normal_min", "normal_max"):
+            if f"legs.list.{k}.{key}" in ov:
+                leg[key] = ov[f"legs.list.{k}.{key}"]
+        lo.append(float(leg.get("normal_min", dflt.get("normal_min", 0.0))))
+        hi.append(float(leg.get("normal_max", dflt.get("normal_max", 1e8))))
+    return lo, hi
+
+
 @dataclass
 class RunSettings:
     transport: str = "ros2"  # rclpy node (default), "dds" (Cyclone DDS) or "iceoryx2"
@@ -49,6 +75,8 @@ class RunSettings:
     # the node's allocator.iteration_budget; None: LOCKSTEP_ITERATION_BUDGET in lockstep,
     # 0 (the node's time budget) in real time
     iteration_budget: Optional[int] = None
+    # the node's allocator.objective (min_interaction | max_margin); None: the config's
+    objective: Optional[str] = None
 
     def node_values(self) -> Dict[str, object]:
         """The node's ``--set`` overrides (besides the prefix, domain and cone stage): the
@@ -59,6 +87,8 @@ class RunSettings:
         values: Dict[str, object] = {"allocator.iteration_budget": int(budget)}
         if self.mode == "lockstep":
             values["control.input_timeout_ms"] = LOCKSTEP_INPUT_TIMEOUT_MS
+        if self.objective is not None:
+            values["allocator.objective"] = self.objective
         return {**values, **self.node_extra}
     log: Callable[[str], None] = lambda s: print(s, file=sys.stderr, flush=True)
 
@@ -112,8 +142,12 @@ class Session:
                            log_path=log_path, workdir=workdir)
         opts = s.options
         opts.mode = s.mode
+        lo, hi = config_normal_limits(s.config, s.node_values())
+        if len(lo) != len(LEGS):
+            raise RuntimeError(f"{s.config} lists {len(lo)} legs, the simulator has {len(LEGS)}")
+        opts.normal_min, opts.normal_max = lo, hi
         with node:
-            out = ContactStateOut(len(LEGS), prefix=prefix)
+            out = ContactStateOut(len(LEGS), prefix=prefix, version=opts.version())
             fin, own = self._forces_in(prefix)
             try:
                 sim = Simulator(sc, out, fin, opts, seq_start=self.seq)
@@ -129,8 +163,14 @@ class Session:
         m = metrics.summarise(rec, sim.m.opt.timestep, sim.fell, sim.wall_s, stats, s.mode)
         m["refreshes"] = int(getattr(sim, "refreshes", 0))
         res = RunResult(sc.name, variant, m, rec, stats, warm)
+        m["payload_version"] = opts.version()
+        m["ramp_s"] = float(opts.ramp_s)
+        m["torque_limits"] = int(bool(opts.torque_limits))
         s.log(f"  {variant:5s} {sc.name:12s} {m['sim_s']:5.1f} s simulated in {m['wall_s']:5.1f} s"
-              f" (warm-up {warm:.1f} s): slip {m['slip_mm']:.2f} mm, max util {m['util_cmd']:.2f},"
+              f" (warm-up {warm:.1f} s; payload v{opts.version()}, ramps {opts.ramp_s:g} s,"
+              f" torque limits {'on' if opts.torque_limits else 'off'}): slip {m['slip_mm']:.2f} mm,"
+              f" force step {m['step_max_N']:.2f} N, touchdown / lift-off error {m['td_err_N']:.2f} / {m['lo_err_N']:.2f} N,"
+              f" saturated {m['sat_ms']:.0f} ms, max util {m['util_cmd']:.2f},"
               f" F err mean {m['ferr_mean_N']:.3f} N, misses {m['misses']} (late answers re-asked {m['refreshes']}: normal, see the notes),"
               f" falls {m['fell']}, mean answer lag {m['lag_mean']:.2f} steps")
         if s.plots and s.out_dir:

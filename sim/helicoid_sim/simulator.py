@@ -10,7 +10,11 @@ Every physics step (1 ms):
    position and orientation towards the reference (standing pose or walking reference),
    as the force and moment about the body origin the contact forces must exert, body
    frame;
-4. publish ``ContactState`` (sequence k) on iceoryx2;
+4. publish ``ContactState`` (sequence k) on iceoryx2; with load-transfer ramps or torque
+   limits on, ``ContactStateV2`` instead: per stance foot the gait's normal-force range
+   (``ramp_s``) and the leg (its Jacobian J at the contact point, body frame, foot velocity
+   = J qdot, and the motors' torque limits from the model minus the bias torque the
+   simulator adds);
 5. the forces: lockstep waits for the answer to sequence k (or a timeout); real time takes
    the newest answer that has arrived;
 6. stance legs: tau = -J^T F_world + (leg gravity and Coriolis terms), J the foot Jacobian at
@@ -24,7 +28,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Sequence
 
 import mujoco
 import numpy as np
@@ -36,6 +40,8 @@ from .transport import Answer, ContactStateOut, ForcesIn, set_timer_slack
 G = 9.81
 N_LEGS = len(M.LEGS)
 INITIAL_PENETRATION = 0.0009  # m
+#: a motor counts as saturated when |its actuator force| >= its limit - this (N m)
+SATURATION_EPS = 1e-3
 
 
 @dataclass
@@ -85,6 +91,25 @@ class SimOptions:
     # MuJoCo contact damping b, 1/s (see model.mjcf): 1/timestep stops the creep of rolling
     # stance feet; None = MuJoCo's default solref (0.02, 1)
     contact_damping: Optional[float] = 1000.0
+    # load transfer: the gait's per-tick normal-force ramps over this window (s) before
+    # lift-off and after touchdown (gait.GaitScheduler.normal_range); 0: off (no range sent)
+    ramp_s: float = 0.0
+    # the node's configured normal-force range per contact (N; the runner reads it from the
+    # node's config): the ramps run from / to these
+    normal_min: Sequence[float] = (2.0,) * 6
+    normal_max: Sequence[float] = (150.0,) * 6
+    # send each stance leg's Jacobian and joint-torque limits (payload v2 ``has_leg``)
+    torque_limits: bool = False
+    # torque kept free below each motor's limit besides the bias torque, N m: the
+    # allocation's limit is tau_limit - |bias| - headroom
+    torque_headroom: float = 0.02
+    # payload version: 0 = auto (2 when ramps or torque limits are on, else 1), 1 or 2
+    payload_version: int = 0
+
+    def version(self) -> int:
+        if self.payload_version:
+            return self.payload_version
+        return 2 if (self.ramp_s > 0.0 or self.torque_limits) else 1
 
 
 def _quat_to_mat(q) -> np.ndarray:
@@ -147,6 +172,10 @@ class Recorder:
         self.wait_s = np.zeros(n)
         self.missed = np.zeros(n, bool)
         self.overrun = np.zeros(n, bool)
+        self.act_force = np.zeros((n, L, 3))  # MuJoCo's actuator forces, N m
+        self.saturated = np.zeros((n, L), bool)  # a motor of the leg at its limit
+        self.tau_util = np.zeros((n, L))  # stance: max_k |(-J^T F)_k + b_k| / limit_k, commanded
+        self.range_max = np.full((n, L), np.nan)  # normal_max sent (nan: none)
 
     def trim(self) -> "Recorder":
         k = self.k
@@ -168,7 +197,8 @@ class Simulator:
         self.seq = seq_start
         self.m = mujoco.MjModel.from_xml_string(M.mjcf(scenario.terrain, impratio=self.opt.impratio,
                                                         noslip_iterations=self.opt.noslip_iterations,
-                                                        contact_damping=self.opt.contact_damping))
+                                                        contact_damping=self.opt.contact_damping,
+                                                        payload_kg=getattr(scenario, "payload_kg", 0.0)))
         self.d = mujoco.MjData(self.m)
         m = self.m
         self.base = m.body("base").id
@@ -185,12 +215,18 @@ class Simulator:
             self.qadr.append(np.array([m.jnt_qposadr[j.id] for j in js]))
         self.act = [np.array([m.actuator(f"{l}_{j}").id for j in ("yaw", "pitch", "knee")]) for l in M.LEGS]
         self.mass = float(np.sum(m.body_mass))
-        self.nominal = {l: M.nominal_foot_centre(l) for l in M.LEGS}
+        lim = M.actuator_torque_limits(m)
+        self.torque_limit = np.array([lim[a] for a in self.act])  # (legs, 3) N m, from the model
+        scale = float(getattr(scenario, "stance_scale", 1.0))
+        self.feet = {l: (M.NOMINAL_FEET[l][0] * scale, M.NOMINAL_FEET[l][1] * scale) for l in M.LEGS}
+        self.nominal = {l: np.array([x, y, -M.STAND_HEIGHT + M.FOOT_RADIUS]) for l, (x, y) in self.feet.items()}
+        self._J = np.zeros((N_LEGS, 3, 3))  # stance legs: J at the contact point, body frame
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
         self._place()
         self.gait = GaitScheduler(scenario.gait, scenario.period, scenario.step_height,
-                                  start_time=scenario.gait_start, nominal=self.nominal)
+                                  start_time=scenario.gait_start, nominal=self.nominal,
+                                  ramp_s=self.opt.ramp_s)
         self.last = Answer.zeros(N_LEGS)
 
     # ---------------------------------------------------------------- set-up
@@ -212,7 +248,7 @@ class Simulator:
         geomgroup = np.array([1, 0, 0, 0, 0, 0], np.uint8)
         gid = np.zeros(1, np.int32)
         for i, l in enumerate(M.LEGS):
-            x, y = M.NOMINAL_FEET[l]
+            x, y = self.feet[l]
             start = p0 + R0 @ np.array([x, y, 0.0])
             dist = mujoco.mj_ray(m, d, start, -n, geomgroup, 1, -1, gid)
             depth = dist if dist >= 0 else M.STAND_HEIGHT
@@ -290,6 +326,9 @@ class Simulator:
         nrm = np.zeros((N_LEGS, 3))
         stance = np.zeros(N_LEGS, bool)
         mu = [None] * N_LEGS
+        ranges = [None] * N_LEGS
+        legs = [None] * N_LEGS
+        opt = self.opt
         for i, l in enumerate(M.LEGS):
             centre = R.T @ (d.xpos[self.foot_body[i]] - p)
             touching = per[i] is not None
@@ -299,14 +338,27 @@ class Simulator:
                 stance[i] = True
                 pos[i] = R.T @ (per[i][0] - p)
                 nrm[i] = R.T @ per[i][1]
-                if self.opt.mu_override:
+                if opt.mu_override:
                     mu[i] = per[i][2]
+                # J at the contact point, leg columns, body frame: foot velocity = J qdot
+                mujoco.mj_jac(self.m, d, self._jacp, None, per[i][0], int(self.foot_body[i]))
+                self._J[i] = R.T @ self._jacp[:, self.dofs[i]]
+                if opt.ramp_s > 0.0:
+                    ranges[i] = self.gait.normal_range(l, t, opt.normal_min[i], opt.normal_max[i])
+                if opt.torque_limits:
+                    # the simulator adds the bias torque b to -J^T F: the forces get what is left
+                    head = self.torque_limit[i] - np.abs(d.qfrc_bias[self.dofs[i]]) - opt.torque_headroom
+                    legs[i] = (self._J[i], np.maximum(head, 0.05 * self.torque_limit[i]))
             else:
                 pos[i] = centre - np.array([0, 0, M.FOOT_RADIUS])
                 nrm[i] = (0.0, 0.0, 1.0)
         Q, T = self._wrench(t, p, R)
-        self.out.publish(self.seq, Q, T, pos, nrm, stance, mu)
+        if opt.version() >= 2:
+            self.out.publish(self.seq, Q, T, pos, nrm, stance, mu, normal_ranges=ranges, legs=legs)
+        else:
+            self.out.publish(self.seq, Q, T, pos, nrm, stance, mu)
         self._plans, self._stance, self._Q = plans, stance, Q
+        self._ranges = ranges
         self._mu = [per[i][2] if per[i] is not None else 0.0 for i in range(N_LEGS)]
         return stance
 
@@ -352,6 +404,7 @@ class Simulator:
         m, d, opt = self.m, self.d, self.opt
         p, R, per, lists, _ = self._sense
         f_cmd = np.zeros((N_LEGS, 3))
+        self._tau_util = np.zeros(N_LEGS)
         for i in range(N_LEGS):
             dofs = self.dofs[i]
             bias = d.qfrc_bias[dofs]
@@ -359,9 +412,9 @@ class Simulator:
             if self._stance[i]:
                 F_b = ans.forces[i] if ans.in_contact[i] else np.zeros(3)
                 f_cmd[i] = F_b
-                mujoco.mj_jac(m, d, self._jacp, None, per[i][0], int(self.foot_body[i]))
-                J = self._jacp[:, dofs]
-                tau = -J.T @ (R @ F_b) + bias
+                # -J_world^T R F_b = -J_body^T F_b (J_body = R^T J_world, computed at publishing)
+                tau = -self._J[i].T @ F_b + bias
+                self._tau_util[i] = float(np.max(np.abs(tau) / self.torque_limit[i]))
             else:
                 q = d.qpos[self.qadr[i]]
                 qd = d.qvel[dofs]
@@ -380,7 +433,7 @@ class Simulator:
                     qd_d = np.zeros(3)
                 qd_d = np.clip(qd_d, -20, 20)
                 tau = opt.swing_kp * (q_d - q) + opt.swing_kd * (qd_d - qd) + bias
-            d.ctrl[self.act[i]] = np.clip(tau, -M.TORQUE_LIMIT, M.TORQUE_LIMIT)
+            d.ctrl[self.act[i]] = np.clip(tau, -self.torque_limit[i], self.torque_limit[i])
         return f_cmd
 
     def run(self, progress=None) -> Recorder:
@@ -468,6 +521,14 @@ class Simulator:
                     # below 0.2 N the ratio means little (a foot about to lift)
                     rec.util_real[j, i] = math.sqrt(ft @ ft) / (per[i][2] * fn) if fn > 0.2 else 0.0
             rec.mu[j] = self._mu
+            for i in range(N_LEGS):
+                af = d.actuator_force[self.act[i]]
+                rec.act_force[j, i] = af
+                rec.saturated[j, i] = bool(np.any(np.abs(af) >= self.torque_limit[i] - SATURATION_EPS))
+                r_i = self._ranges[i]
+                if r_i is not None:
+                    rec.range_max[j, i] = r_i[1]
+            rec.tau_util[j] = self._tau_util
             rec.slip_speed[j] = slip
             rec.residual_f[j] = ans.residual_force
             rec.residual_t[j] = ans.residual_torque

@@ -95,20 +95,43 @@ def contact_order(msg, names: Sequence[str]) -> list:
 
 
 class ContactStateOut:
-    """Publishes contact state + desired wrench (body frame) on iceoryx2."""
+    """Publishes contact state + desired wrench (body frame) on iceoryx2: ``ContactState``
+    (payload v1, ``helicoid/contact_state``) or, with ``version=2``, ``ContactStateV2`` on
+    ``helicoid/contact_state_v2`` (per contact also an optional per-tick normal-force range
+    and an optional leg: Jacobian and joint-torque limits). The definitions are
+    ``helicoid_ipc``'s."""
 
     def __init__(self, n_contacts: int, prefix: Optional[str] = None,
-                 service: str = DEFAULT_CONTACT_STATE_SERVICE):
-        from helicoid_ipc import ContactStatePublisher
-
+                 service: Optional[str] = None, version: int = 1):
+        if version not in (1, 2):
+            raise ValueError(f"payload version must be 1 or 2, got {version}")
         self.n = n_contacts
-        self._pub = ContactStatePublisher(ServiceConfig(service_name=service, prefix=prefix))
-        self._msg = ContactState.new()
+        self.version = version
+        if version == 1:
+            from helicoid_ipc import ContactStatePublisher
+
+            self._pub = ContactStatePublisher(ServiceConfig(
+                service_name=service or DEFAULT_CONTACT_STATE_SERVICE, prefix=prefix))
+            self._msg = ContactState.new()
+        else:
+            from helicoid_ipc import ContactStateV2, ContactStateV2Publisher
+            from helicoid_ipc.contact_state import DEFAULT_CONTACT_STATE_V2_SERVICE
+
+            self._pub = ContactStateV2Publisher(ServiceConfig(
+                service_name=service or DEFAULT_CONTACT_STATE_V2_SERVICE, prefix=prefix))
+            self._msg = ContactStateV2.new()
         self._msg.contact_count = n_contacts
 
     def publish(self, seq: int, force: Sequence[float], torque: Sequence[float],
                 positions: np.ndarray, normals: np.ndarray, in_contact: Sequence[bool],
-                mu: Optional[Sequence[Optional[float]]] = None) -> None:
+                mu: Optional[Sequence[Optional[float]]] = None,
+                normal_ranges: Optional[Sequence[Optional[Sequence[float]]]] = None,
+                legs: Optional[Sequence[Optional[tuple]]] = None) -> None:
+        """``normal_ranges[i]``: (min, max) N for this tick or None; ``legs[i]``: (J 3x3 body
+        frame, foot velocity = J qdot; torque_max (3,) N m) or None. Both need version 2."""
+        if self.version == 1 and (any(x is not None for x in (normal_ranges or ()))
+                                  or any(x is not None for x in (legs or ()))):
+            raise ValueError("normal ranges and legs need payload version 2")
         m = self._msg
         m.sequence = seq
         m.wrench_force[:] = [float(x) for x in force]
@@ -121,6 +144,18 @@ class ContactStateOut:
             mi = None if mu is None else mu[i]
             c.has_mu = 0 if mi is None else 1
             c.mu = 0.0 if mi is None else float(mi)
+            if self.version == 2:
+                r = None if normal_ranges is None else normal_ranges[i]
+                c.has_normal_range = 0 if r is None else 1
+                c.normal_min, c.normal_max = (0.0, 0.0) if r is None else (float(r[0]), float(r[1]))
+                leg = None if legs is None else legs[i]
+                c.has_leg = 0 if leg is None else 1
+                if leg is None:
+                    c.jacobian[:] = [0.0] * 9
+                    c.torque_max[:] = [0.0] * 3
+                else:
+                    c.jacobian[:] = np.asarray(leg[0], dtype=float).reshape(9).tolist()  # row-major
+                    c.torque_max[:] = np.asarray(leg[1], dtype=float).reshape(3).tolist()
         m.stamp_ns = time.monotonic_ns()
         self._pub.publish(m)
 
