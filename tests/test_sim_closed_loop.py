@@ -24,7 +24,17 @@ Stated thresholds (``sim/helicoid_sim/checks.py``, friction-cone stage on):
 * the detector itself: the same slope with the equilibrating forces alone
   (``allocator.friction_cones: false``) must slip more than 1 mm; otherwise the slip check
   above would prove nothing;
-* over Cyclone DDS and with the executor waiter: the standing-on-the-slope criteria, 1 s.
+* over Cyclone DDS and with the executor waiter: the standing-on-the-slope criteria, 1 s;
+* load transfer (issue 14): tripod walking on flat ground, 2 s, with the gait's normal-force
+  ramps (``ramp_s`` 0.1 s, payload v2): the largest per-foot commanded force step within
+  0.15 s of a touchdown or lift-off <= 2 N and the realised-minus-commanded force error
+  around touchdowns <= 3 N; the same run without ramps must step by more than 2 N (the
+  whole share at once), or the check proves nothing;
+* joint-torque limits (issue 14): standing with a 20 kg payload on a 1.2x wide stance
+  (``heavy_wide``), 1.5 s: with the legs' Jacobians and motor limits sent (payload v2) no
+  motor of a stance leg saturates and the robot stands; without them the allocation asks
+  for more than the motors have (commanded torque utilisation > 1) and they saturate for
+  more than 100 ms.
 
 Every run also asserts that its answers came through the transport it names (the reader's
 message count grew, the answers' sequence numbers reached the run's last step).
@@ -58,6 +68,7 @@ from helicoid_sim.model import LEGS
 from helicoid_sim.node import DEFAULT_BINARY
 from helicoid_sim.runner import RunSettings, Session
 from helicoid_sim.scenarios import all_scenarios, shortened
+from helicoid_sim.simulator import SimOptions
 from helicoid_sim.transport import DdsForcesIn, ForcesIn, IoxForcesIn, RclpyForcesIn
 
 # DDS domains of our own, 150-160 (used nowhere else in tests/): one for the rclpy node (one
@@ -84,19 +95,22 @@ def session(tmp_path_factory):
     s.close()
 
 
-def _run(session, name, duration, variant="cones"):
+def _run(session, name, duration, variant="cones", **options):
+    """One run; ``options``: SimOptions fields for it (ramp_s, torque_limits)."""
     sc = shortened(all_scenarios()[name], duration)
     fin = session.forces_in
     before = getattr(fin, "received", 0)
-    r = session.run(sc, variant)
+    r = session.run(sc, variant, options=SimOptions(**options))
     fin = session.forces_in
     m = r.metrics
-    print(f"{variant} {name} over {fin.name}: " + ", ".join(f"{k} {m[k]:.4g}" for k in (
+    print(f"{variant} {name} {options} over {fin.name}: " + ", ".join(f"{k} {m[k]:.4g}" for k in (
         "slip_mm", "slip_foot_mm", "ferr_mean_N", "ferr_p99_N", "ferr_max_N", "util_cmd",
+        "step_tr_N", "td_err_N", "lo_err_N", "tau_util", "sat_ms",
         "pos_err_mm", "ori_err_deg", "misses", "fell", "wall_s", "wait_ms")))
     # the answers came through this reader, at least one per physics step
     assert fin.name == session.s.transport
-    assert m["sim_s"] == pytest.approx(duration)
+    if not m["fell"]:  # a fall ends the run
+        assert m["sim_s"] == pytest.approx(duration)
     assert fin.received - before >= len(r.recorder.t), f"fewer answers over {fin.name} than steps"
     return m
 
@@ -208,3 +222,36 @@ def test_iceoryx2_reader_sleeps_until_the_nodes_signal(tmp_path, monkeypatch):
     # the wait, ended (nearly) every wait
     assert calls["waits"] > 0, (calls, steps)
     assert calls["woken"] >= 0.9 * calls["waits"], (calls, steps)
+
+
+RAMP_S = 0.1  # s, the simulator's load-transfer window in the tests below
+FORCE_STEP_N = 2.0  # issue 14's target: largest per-foot force step at a gait transition
+TOUCHDOWN_ERR_N = 3.0  # issue 14's target: realised-vs-commanded error at touchdown
+
+
+def test_load_transfer_ramps_bound_the_force_step(session):
+    """Tripod walking, 2 s (gait from 0.5 s: four lift-offs and touchdowns of each tripod's
+    feet), with and without the gait's normal-force ramps."""
+    on = _run(session, "walk_flat", 2.0, ramp_s=RAMP_S)
+    off = _run(session, "walk_flat", 2.0, ramp_s=0.0)
+    assert on["payload_version"] == 2 and off["payload_version"] == 1
+    assert on["touchdowns"] >= 6 and off["touchdowns"] >= 6, "no gait transitions to measure"
+    assert off["step_tr_N"] > FORCE_STEP_N, "without ramps a foot's share should jump at once"
+    assert on["step_tr_N"] <= FORCE_STEP_N, on["step_tr_N"]
+    assert on["td_err_N"] <= TOUCHDOWN_ERR_N, on["td_err_N"]
+    for m in (on, off):
+        assert m["fell"] == 0 and m["misses"] == 0
+    assert checks.failures("walk_flat", on) == []
+
+
+def test_torque_limits_keep_the_motors_unsaturated(session):
+    """A 20 kg payload on a wide stance: the equilibrating (and cone-only) forces need more
+    than the 5 N m motors have; with the legs sent, the allocation stays inside them."""
+    on = _run(session, "heavy_wide", 1.5, torque_limits=True)
+    off = _run(session, "heavy_wide", 1.5, torque_limits=False)
+    assert on["payload_version"] == 2 and off["payload_version"] == 1
+    assert off["tau_util"] > 1.0, "the scenario no longer asks for more torque than the motors have"
+    assert off["sat_ms"] > 100.0 or off["fell"], off["sat_ms"]
+    assert on["sat_ms"] == 0.0, on["sat_ms"]
+    assert on["tau_util"] <= 1.0, on["tau_util"]
+    assert on["fell"] == 0 and on["misses"] == 0

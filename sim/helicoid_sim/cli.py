@@ -26,7 +26,7 @@ from . import checks
 from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeError
 from .runner import LOCKSTEP_ITERATION_BUDGET, RunSettings, run_suite, write_outputs
 from .scenarios import DEFAULT_SET, all_scenarios, shortened
-from .simulator import SimOptions
+from .simulator import DEFAULT_NORMAL_DAMPING, SimOptions
 from .transport import TRANSPORTS
 
 
@@ -68,6 +68,15 @@ def main(argv=None) -> int:
                    help="MuJoCo contact damping b in 1/s (solref -k -b, k MuJoCo's default "
                         "stiffness); default 1000 = 1/timestep; 0: MuJoCo's default solref "
                         "0.02 1 (b = 105/s, rolling stance feet creep)")
+    p.add_argument("--normal-damping", type=float, default=DEFAULT_NORMAL_DAMPING, metavar="B",
+                   help="the feet's contact damping on the normal row in 1/s (the friction rows keep "
+                        "--contact-damping); default %(default)g: a landing foot's impact spreads "
+                        "over a few steps; 0: the same as --contact-damping (the stiff landing: "
+                        "13 N touchdown impacts)")
+    p.add_argument("--no-land-at-rest", action="store_true",
+                   help="landing feet follow the gait's body-frame target (which assumes the "
+                        "reference twist) instead of a world-fixed point with the body's actual "
+                        "twist fed forward (they then touch down moving at ~20-30 mm/s)")
     p.add_argument("--iteration-budget", type=int, default=None, metavar="N",
                    help="the node's allocator.iteration_budget: interior-point iterations per "
                         "allocation, 1-500, so that no clock decides an answer (repeatable runs); "
@@ -124,6 +133,8 @@ def main(argv=None) -> int:
                            objective=a.objective,
                            options=SimOptions(mu_override=not a.no_mu_override,
                                               ramp_s=a.ramp_s, torque_limits=a.torque_limits == "on",
+                                              normal_damping=(a.normal_damping if a.normal_damping > 0 and a.contact_damping > 0 else None),
+                                              land_at_rest=not a.no_land_at_rest,
                                               payload_version=a.payload_version,
                                               contact_damping=a.contact_damping if a.contact_damping > 0 else None,
                                               realtime_factor=a.realtime_factor))

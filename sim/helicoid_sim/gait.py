@@ -64,6 +64,7 @@ class LegPlan:
     stance: bool  # scheduled to carry load (it carries load only when it also touches)
     target: Optional[np.ndarray] = None  # swing: foot sphere centre, body frame
     target_vel: Optional[np.ndarray] = None
+    landing: bool = False  # past H_END of the swing: the foot should move with the ground
 
 
 def _hermite(p0, v0, p1, v1, s, T):
@@ -173,7 +174,7 @@ class GaitScheduler:
             zv = -TOUCHDOWN_SPEED
             if z < zg - self.reach_below:
                 z, zv = zg - self.reach_below, 0.0
-        return LegPlan(False, np.array([p[0], p[1], z]), np.array([pv[0], pv[1], zv]))
+        return LegPlan(False, np.array([p[0], p[1], z]), np.array([pv[0], pv[1], zv]), tau >= H_END)
 
     def swinging(self, leg: str) -> bool:
         return self._swinging[leg]

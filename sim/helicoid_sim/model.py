@@ -156,7 +156,7 @@ def _capsule_inertial(mass: float, length: float, axis: str = "x") -> str:
     return f'<inertial pos="{pos}" mass="{mass}" diaginertia="{diag[0]:.4e} {diag[1]:.4e} {diag[2]:.4e}"/>'
 
 
-def _leg_xml(name: str) -> str:
+def _leg_xml(name: str, foot_col: str = _ROBOT_COL) -> str:
     hx, hy, hz = HIPS[name]
     yaw = MOUNT_YAW_DEG[name]
     j = f'armature="{ARMATURE}" damping="{DAMPING}" limited="true"'
@@ -176,7 +176,7 @@ def _leg_xml(name: str) -> str:
           <geom type="capsule" fromto="0 0 0 {L_TIBIA} 0 0" size="{LINK_RADIUS * 0.8}" {_ROBOT_COL} group="1" rgba="0.8 0.5 0.2 1"/>
           <body name="{name}_foot" pos="{L_TIBIA} 0 0">
             <inertial pos="0 0 0" mass="{M_FOOT}" diaginertia="{foot_i:.3e} {foot_i:.3e} {foot_i:.3e}"/>
-            <geom name="{name}_foot" type="sphere" size="{FOOT_RADIUS}" friction="1.0 0.005 0.0001" condim="3" {_ROBOT_COL} group="1" rgba="0.1 0.1 0.1 1"/>
+            <geom name="{name}_foot" type="sphere" size="{FOOT_RADIUS}" friction="1.0 0.005 0.0001" condim="3" {foot_col} group="1" rgba="0.1 0.1 0.1 1"/>
           </body>
         </body>
       </body>
@@ -190,7 +190,8 @@ DEFAULT_CONTACT_STIFFNESS = 1.0 / (0.95 ** 2 * 0.02 ** 2)
 
 def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
          timestep: float = 0.001, cone: str = "elliptic",
-         contact_damping: Optional[float] = None, payload_kg: float = 0.0) -> str:
+         contact_damping: Optional[float] = None, payload_kg: float = 0.0,
+         normal_damping: Optional[float] = None) -> str:
     """The MJCF text of the robot on ``terrain``.
 
     ``payload_kg``: a load fixed in the body (kg, >= 0), added to the body box's mass and
@@ -202,7 +203,14 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
     rows of a contact share it: MuJoCo drives a contact's tangential velocity to zero only
     at the rate b (the default b = 2 / (dmax timeconst) = 105 /s), which lets a rolling stance
     foot creep by a fraction of a mm/s while walking; noslip iterations do not remove that.
-    b = 1 / timestep removes most of it (measured: 8x less walking slip)."""
+    b = 1 / timestep removes most of it (measured: 8x less walking slip).
+
+    ``normal_damping``: None: the normal row shares ``contact_damping``. A number b_n (1/s):
+    the feet's contacts with the terrain become explicit pairs whose normal row has
+    solref (-k, -b_n) and whose friction rows keep (-k, -contact_damping)
+    (``solreffriction``): b = 1000 /s on the normal row stops a landing foot within one step
+    (a 0.06 m/s touchdown: a 13 N impact nobody commanded), a softer normal row spreads it
+    while the friction rows still stop the rolling creep."""
     bx, by, bz = BODY_HALF
     if not payload_kg >= 0.0:
         raise ValueError(f"payload_kg must be >= 0, got {payload_kg}")
@@ -211,7 +219,21 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
     iyy = body_mass * ((2 * bx) ** 2 + (2 * bz) ** 2) / 12
     izz = body_mass * ((2 * bx) ** 2 + (2 * by) ** 2) / 12
     sol = "" if contact_damping is None else f' solref="{-DEFAULT_CONTACT_STIFFNESS:.1f} {-float(contact_damping):.1f}"'
-    legs = "".join(_leg_xml(n) for n in LEGS)
+    pairs = ""
+    if normal_damping is not None:
+        if contact_damping is None:
+            raise ValueError("normal_damping needs contact_damping (the friction rows' damping)")
+        foot_col = 'contype="0" conaffinity="0"'  # the feet touch the terrain through the pairs only
+        ground = [("ground", terrain.mu)] + [(b.name or f"box{k}", b.mu) for k, b in enumerate(terrain.boxes)]
+        pairs = "\n".join(
+            f'    <pair geom1="{n}_foot" geom2="{g}" condim="3" friction="{mu} {mu} 0.005 0.0001 0.0001" '
+            f'solref="{-DEFAULT_CONTACT_STIFFNESS:.1f} {-float(normal_damping):.1f}" '
+            f'solreffriction="{-DEFAULT_CONTACT_STIFFNESS:.1f} {-float(contact_damping):.1f}"/>'
+            for n in LEGS for g, mu in ground)
+        pairs = f"  <contact>\n{pairs}\n  </contact>\n"
+    else:
+        foot_col = _ROBOT_COL
+    legs = "".join(_leg_xml(n, foot_col) for n in LEGS)
     acts = "\n".join(
         f'    <motor name="{n}_{jn}" joint="{n}_{jn}" gear="1" ctrllimited="true" ctrlrange="{-TORQUE_LIMIT} {TORQUE_LIMIT}"/>'
         for n in LEGS for jn in ("yaw", "pitch", "knee")
@@ -243,7 +265,7 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
       {legs}
     </body>
   </worldbody>
-  <actuator>
+{pairs}  <actuator>
 {acts}
   </actuator>
 </mujoco>
@@ -252,18 +274,19 @@ def mjcf(terrain: Terrain, impratio: float = 10.0, noslip_iterations: int = 10,
 
 def actuator_torque_limits(m) -> np.ndarray:
     """Per actuator of a compiled model, the largest joint torque it can exert (N m), read
-    from the model: the control range (times the gear) where the control is limited, the
-    force range where the force is limited, the smaller of both; inf when neither is."""
+    from the model: MuJoCo's actuator force is limited by the control range times the gain
+    (a motor's force is gain * ctrl) where the control is limited and by the force range
+    where the force is limited; the joint gets gear times that. inf when neither is."""
     lim = np.full(m.nu, np.inf)
     gear = np.abs(m.actuator_gear[:, 0])
     for a in range(m.nu):
         if m.actuator_ctrllimited[a]:
             lo, hi = m.actuator_ctrlrange[a]
-            lim[a] = min(lim[a], max(abs(lo), abs(hi)) * gear[a])
+            lim[a] = min(lim[a], max(abs(lo), abs(hi)) * abs(m.actuator_gainprm[a, 0]))
         if m.actuator_forcelimited[a]:
             lo, hi = m.actuator_forcerange[a]
-            lim[a] = min(lim[a], max(abs(lo), abs(hi)) * gear[a])
-    return lim
+            lim[a] = min(lim[a], max(abs(lo), abs(hi)))
+    return lim * gear
 
 
 # ----------------------------------------------------------------------------------------

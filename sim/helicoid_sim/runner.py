@@ -132,7 +132,9 @@ class Session:
             return self._shared, False
         return make_forces_in(self.s.transport, LEGS, prefix, self.s.domain_id), True
 
-    def run(self, sc: Scenario, variant: str = "cones") -> RunResult:
+    def run(self, sc: Scenario, variant: str = "cones", options: Optional[SimOptions] = None) -> RunResult:
+        """One run; ``options``: the simulator's options for this run instead of the
+        settings' (ramps, torque limits, ...)."""
         s = self.s
         prefix = unique_prefix(f"{sc.name}_{variant}")
         workdir = s.out_dir or None
@@ -140,7 +142,7 @@ class Session:
         node = NodeProcess(s.binary, s.config, domain_id=s.domain_id, prefix=prefix,
                            friction_cones=VARIANTS[variant], extra=s.node_values(),
                            log_path=log_path, workdir=workdir)
-        opts = s.options
+        opts = options if options is not None else s.options
         opts.mode = s.mode
         lo, hi = config_normal_limits(s.config, s.node_values())
         if len(lo) != len(LEGS):

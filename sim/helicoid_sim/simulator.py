@@ -40,6 +40,8 @@ from .transport import Answer, ContactStateOut, ForcesIn, set_timer_slack
 G = 9.81
 N_LEGS = len(M.LEGS)
 INITIAL_PENETRATION = 0.0009  # m
+#: the normal row's contact damping, 1/s (SimOptions.normal_damping)
+DEFAULT_NORMAL_DAMPING = 105.0
 #: a motor counts as saturated when |its actuator force| >= its limit - this (N m)
 SATURATION_EPS = 1e-3
 
@@ -91,6 +93,10 @@ class SimOptions:
     # MuJoCo contact damping b, 1/s (see model.mjcf): 1/timestep stops the creep of rolling
     # stance feet; None = MuJoCo's default solref (0.02, 1)
     contact_damping: Optional[float] = 1000.0
+    # the normal row's own damping b_n, 1/s (model.mjcf): 105 /s (MuJoCo's default
+    # 2 / (dmax timeconst)) lets a landing foot's impact spread over a few steps while the
+    # friction rows keep contact_damping; None = contact_damping on every row
+    normal_damping: Optional[float] = DEFAULT_NORMAL_DAMPING
     # load transfer: the gait's per-tick normal-force ramps over this window (s) before
     # lift-off and after touchdown (gait.GaitScheduler.normal_range); 0: off (no range sent)
     ramp_s: float = 0.0
@@ -103,6 +109,10 @@ class SimOptions:
     # torque kept free below each motor's limit besides the bias torque, N m: the
     # allocation's limit is tau_limit - |bias| - headroom
     torque_headroom: float = 0.02
+    # landing feet (the last quarter of a swing) held at a world-fixed point horizontally,
+    # with the body's actual twist fed forward: they touch down at rest relative to the
+    # ground; False: the gait's body-frame target, which assumes the reference twist
+    land_at_rest: bool = True
     # payload version: 0 = auto (2 when ramps or torque limits are on, else 1), 1 or 2
     payload_version: int = 0
 
@@ -198,6 +208,7 @@ class Simulator:
         self.m = mujoco.MjModel.from_xml_string(M.mjcf(scenario.terrain, impratio=self.opt.impratio,
                                                         noslip_iterations=self.opt.noslip_iterations,
                                                         contact_damping=self.opt.contact_damping,
+                                                        normal_damping=self.opt.normal_damping,
                                                         payload_kg=getattr(scenario, "payload_kg", 0.0)))
         self.d = mujoco.MjData(self.m)
         m = self.m
@@ -216,11 +227,14 @@ class Simulator:
         self.act = [np.array([m.actuator(f"{l}_{j}").id for j in ("yaw", "pitch", "knee")]) for l in M.LEGS]
         self.mass = float(np.sum(m.body_mass))
         lim = M.actuator_torque_limits(m)
+        if not (np.all(m.actuator_gear[:, 0] == 1.0) and np.all(m.actuator_gainprm[:, 0] == 1.0)):
+            raise ValueError("the simulator writes joint torques as controls: gear and gain must be 1")
         self.torque_limit = np.array([lim[a] for a in self.act])  # (legs, 3) N m, from the model
         scale = float(getattr(scenario, "stance_scale", 1.0))
         self.feet = {l: (M.NOMINAL_FEET[l][0] * scale, M.NOMINAL_FEET[l][1] * scale) for l in M.LEGS}
         self.nominal = {l: np.array([x, y, -M.STAND_HEIGHT + M.FOOT_RADIUS]) for l, (x, y) in self.feet.items()}
         self._J = np.zeros((N_LEGS, 3, 3))  # stance legs: J at the contact point, body frame
+        self._land_world: List[Optional[np.ndarray]] = [None] * N_LEGS  # landing target, world
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
         self._place()
@@ -410,6 +424,7 @@ class Simulator:
             bias = d.qfrc_bias[dofs]
             plan = self._plans[i]
             if self._stance[i]:
+                self._land_world[i] = None
                 F_b = ans.forces[i] if ans.in_contact[i] else np.zeros(3)
                 f_cmd[i] = F_b
                 # -J_world^T R F_b = -J_body^T F_b (J_body = R^T J_world, computed at publishing)
@@ -424,6 +439,19 @@ class Simulator:
                     target, tv = centre + np.array([0, 0, -0.002]), np.zeros(3)
                 else:
                     target, tv = plan.target, plan.target_vel
+                    if plan.landing and opt.land_at_rest:
+                        # horizontally a world-fixed point (where the gait's target was when
+                        # the landing began), its velocity in the body frame from the body's
+                        # actual twist; vertically the gait's descent
+                        if self._land_world[i] is None:
+                            self._land_world[i] = p + R @ target
+                        tb = R.T @ (self._land_world[i] - p)
+                        w_b = d.qvel[3:6]  # free joint: angular velocity in the body frame
+                        ground_v = -(R.T @ d.qvel[0:3] + _cross(w_b, tb))
+                        target = np.array([tb[0], tb[1], target[2]])
+                        tv = np.array([ground_v[0], ground_v[1], tv[2]])
+                    else:
+                        self._land_world[i] = None
                 q_d = M.leg_ik(M.LEGS[i], target)
                 mujoco.mj_jacBody(m, d, self._jacp, None, int(self.foot_body[i]))
                 Jb = R.T @ self._jacp[:, dofs]
