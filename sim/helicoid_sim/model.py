@@ -12,6 +12,10 @@ Robot (``ROBOT``; every figure is also in sim/README.md):
   capsule inertias; joints with armature 5e-4 kg m^2 (a small geared servo's reflected rotor)
   and damping 0.01 N m s/rad;
 * torque actuators, +-5 N m per joint;
+* collision: the tibia's capsule ends one foot radius before the foot centre (the sphere
+  covers the end), so a heavily loaded foot sunk a few mm into the soft contact does not
+  let its tibia touch the ground (4 mm of clearance otherwise: a tripod under a push sank
+  that far);
 * total 4.38 kg. Standing height 0.12 m (body origin above the ground), feet at
   (+-0.22, +-0.16), (0, +-0.20) in the body frame.
 
@@ -173,7 +177,7 @@ def _leg_xml(name: str, foot_col: str = _ROBOT_COL) -> str:
         <body name="{name}_tibia" pos="{L_FEMUR} 0 0">
           <joint name="{name}_knee" type="hinge" axis="0 1 0" range="-10 170" {j}/>
           {_capsule_inertial(M_TIBIA, L_TIBIA)}
-          <geom type="capsule" fromto="0 0 0 {L_TIBIA} 0 0" size="{LINK_RADIUS * 0.8}" {_ROBOT_COL} group="1" rgba="0.8 0.5 0.2 1"/>
+          <geom type="capsule" fromto="0 0 0 {L_TIBIA - FOOT_RADIUS} 0 0" size="{LINK_RADIUS * 0.8}" {_ROBOT_COL} group="1" rgba="0.8 0.5 0.2 1"/>
           <body name="{name}_foot" pos="{L_TIBIA} 0 0">
             <inertial pos="0 0 0" mass="{M_FOOT}" diaginertia="{foot_i:.3e} {foot_i:.3e} {foot_i:.3e}"/>
             <geom name="{name}_foot" type="sphere" size="{FOOT_RADIUS}" friction="1.0 0.005 0.0001" condim="3" {foot_col} group="1" rgba="0.1 0.1 0.1 1"/>

@@ -266,7 +266,9 @@ class Simulator:
             start = p0 + R0 @ np.array([x, y, 0.0])
             dist = mujoco.mj_ray(m, d, start, -n, geomgroup, 1, -1, gid)
             depth = dist if dist >= 0 else M.STAND_HEIGHT
-            centre_world = start - n * (depth - M.FOOT_RADIUS + INITIAL_PENETRATION)
+            # the static penetration grows with the load (heavy scenarios)
+            pen = INITIAL_PENETRATION * self.mass / M.TOTAL_MASS
+            centre_world = start - n * (depth - M.FOOT_RADIUS + pen)
             centre_body = R0.T @ (centre_world - p0)
             d.qpos[self.qadr[i]] = M.leg_ik(l, centre_body)
         d.qvel[:] = 0
