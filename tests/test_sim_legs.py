@@ -24,6 +24,15 @@ def test_ramps_unload_before_lift_off_and_load_after_touchdown():
     assert g.next_lift_off("lf", 0.2) == pytest.approx(0.5)
     assert g.next_lift_off("lm", 0.2) == pytest.approx(0.9)
     assert g.next_lift_off("lf", 0.6) == pytest.approx(1.3)
+    # ripple: rm (offset 1/6) is inside its swing window when the gait starts, lifts at once;
+    # lm (offset 2/3) first at start + (1 - 2/3) period
+    r = GaitScheduler("ripple", 1.2, start_time=0.5, ramp_s=0.1)
+    assert r.next_lift_off("rm", 0.2) == pytest.approx(0.5)
+    assert r.next_lift_off("lm", 0.2) == pytest.approx(0.5 + 0.4)
+    assert r.next_lift_off("rm", 0.6) == pytest.approx(0.5 + 1.2 * (1 - 1 / 6))
+    # lf (offset 1/3 = 1 - duty) sits on the window's end at the start: no zero-length swing
+    assert r.next_lift_off("lf", 0.2) == pytest.approx(0.5 + 1.2 * (1 - 1 / 3))
+    assert r.plan("lf", 0.5, np.zeros(3), True, np.zeros(3)).stance
     assert g.normal_range("lf", 0.35, 2.0, 150.0) is None  # outside the window
     lo, hi = g.normal_range("lf", 0.45, 2.0, 150.0)  # half way: linear
     assert (lo, hi) == (pytest.approx(1.0), pytest.approx(75.0))

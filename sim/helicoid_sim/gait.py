@@ -54,6 +54,8 @@ Z_UP_END, Z_DOWN_START, Z_DOWN_END = 0.3, 0.45, 0.8
 APPROACH = 0.003  # m above the nominal ground at Z_DOWN_END ...
 TOUCHDOWN_SPEED = 0.06  # m/s ... then down at this speed until contact
 
+SWING_EDGE = 1e-9  # phase tolerance at the end of the swing window
+
 DEFAULT_PERIOD = {"stand": 1.0, "tripod": 0.8, "ripple": 1.2, "wave": 2.4}
 
 
@@ -122,7 +124,7 @@ class GaitScheduler:
             return LegPlan(True)
         ph = self.phase(leg, t)
         cyc = self._cycle_index(leg, t)
-        in_swing_window = ph < 1.0 - self.duty
+        in_swing_window = self._in_swing_window(ph)
         if in_swing_window and cyc != self._cycle[leg]:
             # a new swing starts
             self._cycle[leg] = cyc
@@ -176,6 +178,11 @@ class GaitScheduler:
                 z, zv = zg - self.reach_below, 0.0
         return LegPlan(False, np.array([p[0], p[1], z]), np.array([pv[0], pv[1], zv]), tau >= H_END)
 
+    def _in_swing_window(self, ph: float) -> bool:
+        """Phase ph inside the swing window; a leg whose phase sits exactly on the window's
+        end (ripple's lf, wave's rf at the gait's start) is not (it would swing for no time)."""
+        return ph < 1.0 - self.duty - SWING_EDGE
+
     def swinging(self, leg: str) -> bool:
         return self._swinging[leg]
 
@@ -185,6 +192,8 @@ class GaitScheduler:
         if self.gait == "stand":
             return math.inf
         k = LEGS.index(leg)
+        if t <= self.start_time and self._in_swing_window(self.offsets[k] % 1.0):
+            return self.start_time  # in its swing window when the gait starts: lifts at once
         x = (max(t, self.start_time) - self.start_time) / self.period + self.offsets[k]
         return self.start_time + (math.ceil(x - 1e-12) - self.offsets[k]) * self.period
 

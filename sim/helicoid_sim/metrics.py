@@ -10,7 +10,8 @@ Definitions (all over the whole run, from t = 0):
   does not count), summed over the feet; ``slip_foot_mm`` the largest single foot's share;
 * ``util_cmd``: largest friction utilisation the node reported for a stance foot (of the
   usable cone mu * s, s = friction_safety; > 1: outside it; "pull" in the tables: the node's
-  cap of 1000, a commanded normal force <= 0, i.e. the ground asked to pull on the foot);
+  cap of 1000, a commanded normal force <= 0, i.e. the ground asked to pull on the foot;
+  feet sent normal_max 0 by the load-transfer ramp are left out);
 * ``util_real``: largest |F_t| / (mu F_n) of MuJoCo's realised contact forces with the true
   mu (1 = sliding; feet below 0.2 N normal force are left out);
 * ``ferr_mean_N`` / ``ferr_max_N`` / ``ferr_p99_N``: |F_realised - F_commanded| per stance
@@ -123,7 +124,10 @@ def summarise(rec, dt: float, fell: bool, wall_s: float, node_stats: Optional[Di
     slip_per_foot = (rec.slip_speed * stance).sum(axis=0) * dt * 1e3
     ok = rec.real_ok
     err = np.linalg.norm(rec.f_real - rec.f_cmd, axis=2)[ok]
-    util_cmd = rec.util_cmd[stance]
+    # a foot the gait's ramp has just set to normal_max 0 is commanded 0 N: the node reports
+    # its utilisation as the cap (1000), which says nothing about friction; left out
+    zeroed = np.nan_to_num(getattr(rec, "range_max", np.full(stance.shape, np.nan)), nan=1.0) <= 0.0
+    util_cmd = rec.util_cmd[stance & ~zeroed]
     res_f = np.linalg.norm(rec.residual_f, axis=1)
     res_t = np.linalg.norm(rec.residual_t, axis=1)
     counts = {name: int(np.sum(rec.status == code)) for code, name in STATUS.items()}
