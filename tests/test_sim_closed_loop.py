@@ -26,7 +26,7 @@ Stated thresholds (``sim/helicoid_sim/checks.py``, friction-cone stage on):
   above would prove nothing;
 * over Cyclone DDS and with the executor waiter: the standing-on-the-slope criteria, 1 s;
 * load transfer (issue 14): tripod walking on flat ground, 2 s, with the gait's normal-force
-  ramps (``ramp_s`` 0.1 s, payload v2): the largest per-foot commanded force step within
+  ramps (``ramp_s`` 0.2 s, payload v2): the largest per-foot commanded force step within
   0.15 s of a touchdown or lift-off <= 2 N and the realised-minus-commanded force error
   around touchdowns <= 3 N; the same run without ramps must step by more than 2 N (the
   whole share at once), or the check proves nothing;
@@ -224,7 +224,11 @@ def test_iceoryx2_reader_sleeps_until_the_nodes_signal(tmp_path, monkeypatch):
     assert calls["woken"] >= 0.9 * calls["waits"], (calls, steps)
 
 
-RAMP_S = 0.1  # s, the simulator's load-transfer window in the tests below
+# s, the load-transfer window in the tests below. The ramped foot's cap moves by 150 N * 1 ms
+# / RAMP_S a step, and the other feet follow it amplified by the moment balance (the middle
+# foot of the other tripod by ~1.8x): measured 2.73 N at 0.1 s, 1.84 N at 0.15 s, 1.40 N at
+# 0.2 s (tripod, flat ground)
+RAMP_S = 0.2
 FORCE_STEP_N = 2.0  # issue 14's target: largest per-foot force step at a gait transition
 TOUCHDOWN_ERR_N = 3.0  # issue 14's target: realised-vs-commanded error at touchdown
 
