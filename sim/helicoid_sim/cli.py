@@ -85,7 +85,8 @@ def main(argv=None) -> int:
     p.add_argument("--ramp-s", type=float, default=0.0, metavar="S",
                    help="load transfer: each foot's normal-force range ramps to 0 over the last S "
                         "seconds before lift-off and from 0 over the first S after touchdown "
-                        "(payload v2); default 0: off")
+                        "(payload v2); default 0: off. 0.2 keeps every foot's step under 1.5 N in "
+                        "the tripod (0.1: 2.7 N, the other feet follow a ramped one amplified)")
     p.add_argument("--torque-limits", choices=("on", "off"), default="off",
                    help="on: send each stance leg's Jacobian and its motors' torque limits "
                         "(payload v2), so the allocation keeps the motors below saturation")

@@ -326,8 +326,10 @@ class Simulator:
             self._publish_state(warm=True)
             if self.fin.wait_for(self.seq, 0.05) is not None:
                 return time.monotonic() - t0
+        v = self.opt.version()
+        hint = " (payload v2 on helicoid/contact_state_v2: a node that reads v1 only never answers)" if v == 2 else ""
         raise RuntimeError(f"no answer from the node over {self.fin.name} within "
-                           f"{self.opt.warmup_timeout_s:g} s")
+                           f"{self.opt.warmup_timeout_s:g} s{hint}")
 
     def _publish_state(self, warm: bool = False):
         d = self.d
