@@ -65,16 +65,12 @@ impl<S: Service> Domain<S> {
             .publish_subscribe::<Payload>()
             .subscriber_max_buffer_size(64)
             .history_size(0)
-            // No overwriting: a publisher waits for room in a full subscriber queue, so no
-            // sample is lost however the receiving thread is scheduled.
-            .enable_safe_overflow(false)
             .open_or_create()
             .unwrap();
         let subscriber = service.subscriber_builder().buffer_size(64).create().unwrap();
         let publisher = service
             .publisher_builder()
             .max_loaned_samples(max_loans)
-            .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
             .create()
             .unwrap();
         (publisher, subscriber)
@@ -140,20 +136,40 @@ fn held_sample_is_not_aliased_ipc() {
 
 /// Two threads publish through one `Publisher<ipc_threadsafe>` (it is `Sync`), holding their
 /// samples for a moment, while the main thread receives; samples are sent on one thread and
-/// their shared state is reused by loans on the other.
+/// their shared state is reused by loans on the other. The publishers keep fewer samples in
+/// flight than the subscriber's queue holds (32 of 64), so none is overwritten however the
+/// threads are scheduled, and every sample must arrive, intact and in order. (They wait
+/// outside iceoryx2, and stop if the receiver does: a publisher blocked in a full queue would
+/// hang the test when the receiver fails.)
 #[test]
 fn shared_publisher_across_threads() {
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
     type S = iceoryx2::service::ipc_threadsafe::Service;
     let domain = Domain::<S>::new("mt");
     let (publisher, subscriber) = domain.service(4);
     const PER_THREAD: u64 = 4_000;
+    const IN_FLIGHT: u64 = 32;
+    let (sent, taken, stop) = (AtomicU64::new(0), AtomicU64::new(0), AtomicBool::new(false));
+    /// Tells the publishers to stop when the receiving loop ends, by success or panic.
+    struct StopOnDrop<'a>(&'a AtomicBool);
+    impl Drop for StopOnDrop<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
     let mut last = [None::<u64>; 2];
     let mut received = 0u64;
     std::thread::scope(|scope| {
         for t in 0..2u64 {
-            let publisher = &publisher;
+            let (publisher, sent, taken, stop) = (&publisher, &sent, &taken, &stop);
             scope.spawn(move || {
                 for i in 0..PER_THREAD {
+                    while sent.load(Ordering::Acquire) - taken.load(Ordering::Acquire) >= IN_FLIGHT {
+                        if stop.load(Ordering::Relaxed) {
+                            return;
+                        }
+                        std::thread::yield_now();
+                    }
                     let sample = loop {
                         match publisher.loan_uninit() {
                             Ok(s) => break s,
@@ -165,20 +181,22 @@ fn shared_publisher_across_threads() {
                     if i % 7 == 0 {
                         std::thread::yield_now();
                     }
+                    sent.fetch_add(1, Ordering::AcqRel);
                     sample.send().unwrap();
                 }
             });
         }
+        let _stop = StopOnDrop(&stop);
         let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
         while std::time::Instant::now() < deadline {
             for v in drain(&subscriber) {
                 let (t, i) = ((v >> 32) as usize, v & 0xffff_ffff);
-                // Per thread, every sample arrives, in send order (the queue does not
-                // overwrite: a full one holds the publisher back).
+                // Per thread, every sample arrives, in send order.
                 let expected = last[t].map_or(0, |l| l + 1);
                 assert_eq!(i, expected, "thread {t}: sample {i} after {:?}", last[t]);
                 last[t] = Some(i);
                 received += 1;
+                taken.fetch_add(1, Ordering::AcqRel);
             }
             if last == [Some(PER_THREAD - 1); 2] {
                 break;
