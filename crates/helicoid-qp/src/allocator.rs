@@ -976,7 +976,9 @@ impl<const N: usize> Allocator<N> {
     /// `x[3n]` = m after the 3n scaled force variables, and S (N) the scale of its forces
     /// (`x[3i..3i + 3]` = (t1·F_i, t2·F_i, n·F_i) / S). Rows: 6 equality rows (w / S),
     /// 2 limit rows per contact, m ≥ 0, 1 − m ≥ 0, then 3 cone rows per contact
-    /// (μ s (n·F / S − m N_i / S), t1·F / S, t2·F / S). See [`crate::margin`].
+    /// (μ s (n·F / S − m N_i / S), t1·F / S, t2·F / S), then 6 torque rows per contact
+    /// as in [`Allocator::last_dual`] (b = τ_max,k / S; inactive without a leg or in
+    /// swing). See [`crate::margin`].
     pub fn last_margin_solve(&self) -> (&[f64], &[f64], &[f64], f64) {
         let s = &self.margin.solver.solution;
         (&s.x, &s.z, &s.s, self.margin.scale())

@@ -1,6 +1,6 @@
 //! The friction-margin program (`allocator.objective: max_margin`): among the forces that
-//! meet the wrench within every cone and normal-force limit, those whose tightest foot is
-//! furthest from slipping.
+//! meet the wrench within every cone, normal-force limit and joint-torque limit, those
+//! whose tightest foot is furthest from slipping.
 //!
 //! # Formulation
 //!
@@ -11,7 +11,8 @@
 //! and solves the convex (second-order cone) program
 //!
 //! maximise α m − ½ ‖F − F_eq‖² / S²  subject to  G F = w,
-//! ‖F_t,i‖ + m μ_i s N_i ≤ μ_i s F_n,i,  f_min,i ≤ F_n,i ≤ f_max,i,  0 ≤ m ≤ 1,
+//! ‖F_t,i‖ + m μ_i s N_i ≤ μ_i s F_n,i,  f_min,i ≤ F_n,i ≤ f_max,i,
+//! |(J_iᵀ F_i)_k| ≤ τ_max,i,k (k = 0..2, each stance contact with a leg),  0 ≤ m ≤ 1,
 //!
 //! with one variable more than the minimum-interaction program (m). What m means: every
 //! stance foot keeps a tangential-force reserve of at least m μ_i s N_i newtons, the
@@ -19,8 +20,10 @@
 //! its cone even if its normal load dropped by m N_i. Where F_n,i = N_i this is
 //! u_i ≤ 1 − m, and in general u_i ≤ 1 − m N_i / F_n,i. The program is the cone program
 //! of the minimum-interaction stage with each cone's apex lifted by m N_i along its
-//! normal. m = 0 is that program's feasible set, so the margin program is feasible exactly
-//! when the minimum-interaction one is; an infeasible demand goes to the degraded stage.
+//! normal. m = 0 is that program's feasible set (torque limits included), so the margin
+//! program is feasible exactly when the minimum-interaction one is; an infeasible demand
+//! goes to the degraded stage. The joint-torque limits are hard constraints of the program,
+//! as in the primary one: a foot its motors cannot load to m N_i caps m.
 //!
 //! - N_i ([`reference_loads`]): the equilibrating field's normal force n_i·F_eq,i, raised
 //!   to the foot's `normal_min` and to [`LOAD_FLOOR`] of the mean field normal load (so
@@ -44,14 +47,26 @@
 //! (it is the minimum-norm answer), so in `max_margin` mode every allocation with the
 //! cones on and a full-rank stance is a Clarabel solve of this program ([`crate::Stage::Margin`]).
 //!
-//! # Layout (for rows appended later, e.g. joint-torque limits)
+//! # Layout
 //!
-//! Variables: y_i = (t1·F_i, t2·F_i, n·F_i) / S per contact (3n), then m. Rows: the 6
-//! equality rows (zero cone), 2 limit rows per contact and the 2 rows of 0 ≤ m ≤ 1
-//! (one nonnegative cone of 2n + 2), then 3 cone rows per contact (second-order cones).
-//! Further rows go after the cone rows as cones of their own, each contact's three columns
-//! gaining their entries after the entries listed in `pattern` (see the crate's design
-//! notes).
+//! Variables: y_i = (t1·F_i, t2·F_i, n·F_i) / S per contact (3n), then m. Rows (A y + s = b):
+//!
+//! | rows | cone | A | b |
+//! |------|------|---|---|
+//! | 0..6 | zero | G R_i (t, r_i × t), t = t1, t2, n | w / S |
+//! | 6 + 2i, 7 + 2i | nonnegative (2n + 2) | −y_n, +y_n | −f_min / S, f_max / S |
+//! | 6 + 2n, 7 + 2n | (same cone) | −m, +m | 0, 1 |
+//! | 8 + 2n + 3i .. +3 | second-order (3) | −(μ s (y_n − m N_i / S), y_t1, y_t2) | 0 |
+//! | 8 + 5n + 6i .. +6 | nonnegative (6n) | for joint k: ±(J_i e_k)ᵀ R_i y_i (rows 2k, 2k + 1) | τ_max,k / S |
+//!
+//! The torque rows are [`cone::torque_rows`]'s (coefficients in the contact frame, so
+//! unchanged by the scaling) with b divided by S, since y = Rᵀ F / S; a contact without a
+//! leg or in swing has inactive rows (zero coefficients, b = 1), as in the primary program.
+//! A swing contact keeps all its entries with zero values and constant interior slacks, so
+//! the sparsity (41 entries of A per contact, then the m column's 2 + n) does not depend on
+//! stance, normals or legs and every tick only overwrites data. Each contact's columns
+//! place their entries as the primary program's do (the torque entries last), so the
+//! allocator's `write_torque_entries` writes them.
 //!
 //! ```
 //! use helicoid::{Contact, ContactSet, EquilibratingOperator, Wrench};
@@ -72,7 +87,7 @@
 //! # Ok::<(), helicoid::InputError>(())
 //! ```
 
-use crate::allocator::SetupError;
+use crate::allocator::{write_torque_entries, SetupError};
 use crate::cone;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DataUpdateError, DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
@@ -125,9 +140,13 @@ pub fn friction_margin<const N: usize>(contacts: &ContactSet<N>, loads: &[f64; N
 }
 
 /// Entries of A per contact, as in the minimum-interaction program: y_t1 and y_t2 have
-/// the 6 equality rows and their cone row (7 each), y_n the 6 equality rows, its 2 limit
-/// rows and the cone's first row (9).
-const PER_CONTACT: usize = 23;
+/// the 6 equality rows, their cone row and the 6 torque rows (13 each), y_n the 6
+/// equality rows, its 2 limit rows, the cone's first row and the 6 torque rows (15). The
+/// torque entries sit where [`write_torque_entries`] writes them.
+const PER_CONTACT: usize = 41;
+
+/// Entries of one tangential column of a contact (see [`PER_CONTACT`]).
+const TANGENT_COLUMN: usize = 13;
 
 /// Row of contact i's lower limit (its upper limit is the next).
 const fn limit_row(i: usize) -> usize {
@@ -144,24 +163,33 @@ const fn cone_row(n: usize, i: usize) -> usize {
     8 + 2 * n + 3 * i
 }
 
-/// Rows of A.
-const fn rows(n: usize) -> usize {
-    8 + 5 * n
+/// First of the [`cone::TORQUE_ROWS`] torque rows of contact `i`: after the cone rows.
+const fn torque_row(n: usize, i: usize) -> usize {
+    8 + 5 * n + cone::TORQUE_ROWS * i
 }
 
-/// The column-compressed pattern of A for `n` contacts, independent of stance and
-/// normals: per contact y_t1, y_t2, y_n ([`PER_CONTACT`] entries), then the m column
-/// (its two bound rows, then every contact's first cone row).
+/// Rows of A.
+const fn rows(n: usize) -> usize {
+    8 + 5 * n + cone::TORQUE_ROWS * n
+}
+
+/// The column-compressed pattern of A for `n` contacts, independent of stance, normals
+/// and legs: per contact y_t1, y_t2 (equality rows, cone row 1 or 2, torque rows) and
+/// y_n (equality rows, limit rows, cone row 0, torque rows), [`PER_CONTACT`] entries;
+/// then the m column (its two bound rows, then every contact's first cone row).
 fn pattern(n: usize) -> (Vec<usize>, Vec<usize>) {
     let mut colptr = vec![0];
     let mut rowval = Vec::new();
     for i in 0..n {
         let base = cone_row(n, i);
+        let torque = torque_row(n, i)..torque_row(n, i) + cone::TORQUE_ROWS;
         for k in 1..3 {
             rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, base + k]);
+            rowval.extend(torque.clone());
             colptr.push(rowval.len());
         }
         rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, limit_row(i), limit_row(i) + 1, base]);
+        rowval.extend(torque);
         colptr.push(rowval.len());
     }
     rowval.extend_from_slice(&[margin_row(n), margin_row(n) + 1]);
@@ -176,10 +204,12 @@ fn cones(n: usize) -> Vec<SupportedConeT<f64>> {
         SupportedConeT::NonnegativeConeT(2 * n + 2),
     ];
     c.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
+    c.push(SupportedConeT::NonnegativeConeT(cone::TORQUE_ROWS * n));
     c
 }
 
-/// b entries of a swing contact: limit and cone slacks held at a constant interior point.
+/// b entries of a swing contact: limit, cone and torque slacks held at a constant
+/// interior point (its rows of A are zero).
 fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
     b[limit_row(i)] = 1.0;
     b[limit_row(i) + 1] = 1.0;
@@ -187,6 +217,8 @@ fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
     b[base] = 1.0;
     b[base + 1] = 0.0;
     b[base + 2] = 0.0;
+    let t = torque_row(n, i);
+    b[t..t + cone::TORQUE_ROWS].iter_mut().for_each(|v| *v = 1.0);
 }
 
 /// The persistent margin program: built once, its q, A and b overwritten every tick.
@@ -266,21 +298,32 @@ impl MarginProgram {
             for (j, t) in [t1, t2, normal].iter().enumerate() {
                 // ½‖y − Rᵀ F_eq / S‖²: the frame R = (t1, t2, n) is orthonormal.
                 qi[j] = -t.dot(&f_eq[i]) / scale;
-                let e = &mut col[7 * j..7 * j + 6];
+                let e = &mut col[TANGENT_COLUMN * j..TANGENT_COLUMN * j + 6];
                 e[..3].copy_from_slice(t.as_slice());
                 e[3..].copy_from_slice(r.cross(t).as_slice());
             }
             // Cone: s = (μ s (y_n − m N_i / S), y_t1, y_t2) ∈ SOC.
+            let nc = 2 * TANGENT_COLUMN;
             col[6] = -1.0;
-            col[13] = -1.0;
-            col[20] = -1.0;
-            col[21] = 1.0;
-            col[22] = -mu;
-            a[m_col + 2 + i] = mu * loads[i] / scale;
+            col[TANGENT_COLUMN + 6] = -1.0;
+            col[nc + 6] = -1.0;
+            col[nc + 7] = 1.0;
+            col[nc + 8] = -mu;
             b[limit_row(i)] = -c.normal_min / scale;
             b[limit_row(i) + 1] = c.normal_max / scale;
             let base = cone_row(n, i);
             b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
+            // Joint torques: |(J e_k)ᵀ R (S y)| ≤ τ_max,k, i.e. the rows of
+            // `cone::torque_rows` with b = τ_max,k / S (inactive rows without a leg).
+            let (mut ta, mut tb) = ([[0.0; 3]; cone::TORQUE_ROWS], [0.0; cone::TORQUE_ROWS]);
+            cone::torque_rows(c.leg.as_ref(), &cone::frame(&normal), &mut ta, &mut tb);
+            write_torque_entries(col, &ta);
+            let t = torque_row(n, i);
+            let tb_scale = if c.leg.is_some() { scale } else { 1.0 };
+            for (dst, src) in b[t..t + cone::TORQUE_ROWS].iter_mut().zip(&tb) {
+                *dst = src / tb_scale;
+            }
+            a[m_col + 2 + i] = mu * loads[i] / scale;
         }
         q[3 * n] = -alpha;
     }
@@ -336,6 +379,55 @@ mod tests {
                 assert!(rowval[colptr[c]..colptr[c + 1]].windows(2).all(|w| w[0] < w[1]));
             }
         }
+    }
+
+    /// The torque entries of every contact's columns sit where `write_torque_entries`
+    /// writes them (the primary program's offsets), on that contact's torque rows, and
+    /// `load` writes the torque rows with b = τ_max / S (b = 1 without a leg).
+    #[test]
+    fn torque_rows_are_placed_and_scaled() {
+        let n = 3;
+        let (colptr, rowval) = pattern(n);
+        for i in 0..n {
+            let rows_of = |j: usize| &rowval[colptr[3 * i + j]..colptr[3 * i + j + 1]];
+            for j in 0..3 {
+                let col = rows_of(j);
+                let t = &col[col.len() - cone::TORQUE_ROWS..];
+                let want: Vec<usize> = (torque_row(n, i)..torque_row(n, i) + cone::TORQUE_ROWS).collect();
+                assert_eq!(t, &want[..]);
+                // The entries before them: the offsets write_torque_entries assumes.
+                let offset = colptr[3 * i + j] - PER_CONTACT * i + col.len() - cone::TORQUE_ROWS;
+                assert_eq!(offset, [7, TANGENT_COLUMN + 7, 2 * TANGENT_COLUMN + 9][j]);
+            }
+        }
+        let mut set: ContactSet<4> = ContactSet::new();
+        for x in [0.2, -0.1, 0.0] {
+            set.push(Contact::at("f", Vector3::new(x, 0.1 - x, -0.1)).unwrap())
+                .unwrap();
+        }
+        let j = nalgebra::Matrix3::new(0.0, -0.12, 0.05, 0.18, 0.0, 0.0, 0.0, 0.15, 0.1);
+        set.set_leg(1, Some(helicoid::Leg::new(j, Vector3::new(4.0, 5.0, 3.0))))
+            .unwrap();
+        let w = Wrench::new(Vector3::new(0.0, 0.0, 90.0), Vector3::zeros());
+        let mut f_eq = [Vector3::zeros(); 4];
+        helicoid::EquilibratingOperator::new(&set).field(&w, &mut f_eq).unwrap();
+        let settings = crate::allocator::clarabel_settings(&crate::SolverConfig::default());
+        let mut prog = MarginProgram::build(n, settings).unwrap();
+        prog.load(&set, &w, &f_eq, 1.0);
+        let s = prog.scale();
+        assert!(s > 1.0);
+        let t = torque_row(n, 1);
+        for k in 0..3 {
+            let tau = [4.0, 5.0, 3.0][k];
+            assert!((prog.b[t + 2 * k] - tau / s).abs() < 1e-15);
+            assert!((prog.b[t + 2 * k + 1] - tau / s).abs() < 1e-15);
+        }
+        assert!(prog.b[torque_row(n, 0)..torque_row(n, 0) + 6].iter().all(|&b| b == 1.0));
+        prog.solve().unwrap();
+        let mut out = [Vector3::zeros(); 4];
+        prog.read(&set, &mut out);
+        let leg = set.get(1).unwrap().leg.unwrap();
+        assert!(leg.torque_utilization(&out[1]) <= 1.0 + 1e-6);
     }
 
     #[test]

@@ -154,6 +154,20 @@ fn no_path_allocates_after_warm_up() {
     }
     let made = ALLOCS.load(Ordering::Relaxed) - before;
     assert_eq!(made, 0, "1000 margin allocations made {made} allocations");
+    // The margin program with the torque rows active (the left middle leg at its
+    // limit), legs on and off between ticks: no allocation either.
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for k in 0..200 {
+        let set = if k % 4 == 3 { &stand } else { &legged };
+        let r = alloc.allocate(set, &heavy(k), &mut out).unwrap();
+        assert_eq!((r.status, r.stage), (Status::Solved, Stage::Margin), "{r:?}");
+        if k % 4 != 3 {
+            assert!(out.torque_utilization[1] > 1.0 - 1e-6, "{:?}", out.torque_utilization);
+            assert!(out.torque_utilization[1] < 1.0 + 1e-6, "{:?}", out.torque_utilization);
+        }
+    }
+    let made = ALLOCS.load(Ordering::Relaxed) - before;
+    assert_eq!(made, 0, "200 torque-limited margin allocations made {made} allocations");
 
     // Timeout ticks (a budget of two iterations) on drifting stressed cases: the
     // fallbacks, warm and cold, add nothing to what the one primary solve makes.

@@ -60,7 +60,8 @@ fn basis(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
 /// The margin constraints in body-frame variables (F_i of the stance contacts, then m when
 /// `m` is None) from the problem statement: G F = w, limits, and per contact
 /// ‖F_t‖ ≤ μ s (n·F) − m μ s N_i (with m fixed at `m` when given, or the cone scaled by
-/// `util`: ‖F_t‖ ≤ util μ s n·F). Returns (A, b, cones, variable count).
+/// `util`: ‖F_t‖ ≤ util μ s n·F), then for each stance contact with a leg the joint
+/// torques ±(Jᵀ F)_k ≤ τ_max,k. Returns (A, b, cones, variable count).
 fn constraints(
     set: &ContactSet<CAP>,
     w: &Wrench,
@@ -79,7 +80,9 @@ fn constraints(
         v.push(x);
     };
     let extra = if free_m { 2 } else { 0 };
-    let rows = 6 + 2 * n + extra + 3 * n;
+    let legs: Vec<usize> = (0..n).filter(|&k| cs[k].1.leg.is_some()).collect();
+    let cone_rows = 6 + 2 * n + extra + 3 * n;
+    let rows = cone_rows + 6 * legs.len();
     let mut b = vec![0.0; rows];
     b[..3].copy_from_slice(w.force.as_slice());
     b[3..6].copy_from_slice(w.torque.as_slice());
@@ -107,6 +110,19 @@ fn constraints(
             None => push(base, 3 * n, mus * loads[*i]),
         }
     }
+    for (l, &k) in legs.iter().enumerate() {
+        let leg = cs[k].1.leg.unwrap();
+        for joint in 0..3 {
+            let row = cone_rows + 6 * l + 2 * joint;
+            // (Jᵀ F)_joint = Σ_j J[j][joint] F_j.
+            for j in 0..3 {
+                push(row, 3 * k + j, leg.jacobian[(j, joint)]);
+                push(row + 1, 3 * k + j, -leg.jacobian[(j, joint)]);
+            }
+            b[row] = leg.torque_max[joint];
+            b[row + 1] = leg.torque_max[joint];
+        }
+    }
     if free_m {
         push(6 + 2 * n, 3 * n, -1.0);
         push(7 + 2 * n, 3 * n, 1.0);
@@ -118,6 +134,9 @@ fn constraints(
         SupportedConeT::NonnegativeConeT(2 * n + extra),
     ];
     cones.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
+    if !legs.is_empty() {
+        cones.push(SupportedConeT::NonnegativeConeT(6 * legs.len()));
+    }
     (a, b, cones, nx)
 }
 
@@ -456,5 +475,120 @@ proptest! {
         let mb = margin::friction_margin(&case.set, &loads, &b.forces);
         prop_assert!(mb >= ma.max(0.0) - 1e-5, "margin {} below min_interaction's {}", mb, ma);
         prop_assert!(max_m.last_margin() >= -1e-6 && max_m.last_margin() <= 1.0 + 1e-6);
+    }
+}
+
+/// Largest joint torque over the stance contacts with a leg, relative to each limit
+/// (≤ 0 when every joint holds).
+fn worst_torque(set: &ContactSet<CAP>, f: &Forces<CAP>) -> f64 {
+    set.iter()
+        .zip(f)
+        .filter(|(c, _)| c.in_contact)
+        .filter_map(|(c, f)| {
+            let leg = c.leg.as_ref()?;
+            Some(
+                (leg.jacobian.tr_mul(f).abs() - leg.torque_max)
+                    .component_div(&leg.torque_max)
+                    .max(),
+            )
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The tripod across the slope with legs whose limits lie 15 % below the joint torques
+/// of the margin answer without limits (at least 0.5 N·m): those limits bind.
+fn slope_with_binding_legs() -> (ContactSet<CAP>, Wrench) {
+    let (set, w) = sideways_slope(18.0, 0.45, TRIPOD);
+    let free_legs = with_legs(&set, 0.6, &[Vector3::repeat(1e3); 6]);
+    let mut alloc: Allocator<CAP> = Allocator::new(&config(Objective::MaxMargin, 1.0)).unwrap();
+    let mut out = Allocation::default();
+    alloc.allocate(&free_legs, &w, &mut out).unwrap();
+    let tau: Vec<Vector3<f64>> = (0..6)
+        .map(|i| {
+            let t = free_legs
+                .get(i)
+                .unwrap()
+                .leg
+                .unwrap()
+                .jacobian
+                .tr_mul(&out.forces[i])
+                .abs();
+            t.map(|x| (0.85 * x).max(0.5))
+        })
+        .collect();
+    (with_legs(&set, 0.6, &tau), w)
+}
+
+/// Joint-torque limits in the margin program: on the heavy body (one leg's motors too
+/// weak for its share) and on the slope (limits below what the unlimited margin answer
+/// needs), max_margin answers from the margin program with the limits met, binding, the
+/// wrench, cones and normal limits met, a margin no smaller than the minimum-interaction
+/// answer's under the same limits, the largest margin there is (bisection with the torque
+/// rows) and the forces of a fresh solve of the program written from its statement.
+#[test]
+fn torque_limits_bind_in_the_margin_program() {
+    for (name, (set, w)) in [("heavy body", heavy_body()), ("slope", slope_with_binding_legs())] {
+        let f_eq = field(&set, &w);
+        let loads = margin::reference_loads(&set, &f_eq);
+        let mut min_int: Allocator<CAP> = Allocator::new(&config(Objective::MinInteraction, 1.0)).unwrap();
+        let mut max_m: Allocator<CAP> = Allocator::new(&config(Objective::MaxMargin, 1.0)).unwrap();
+        let (mut a, mut b) = (Allocation::default(), Allocation::default());
+        let ra = min_int.allocate(&set, &w, &mut a).unwrap();
+        let rb = max_m.allocate(&set, &w, &mut b).unwrap();
+        assert_eq!(ra.status, Status::Solved, "{name}: {ra:?}");
+        assert_eq!((rb.status, rb.stage), (Status::Solved, Stage::Margin), "{name}: {rb:?}");
+        assert_meets_everything(&set, &w, &a, "min_interaction");
+        assert_meets_everything(&set, &w, &b, "max_margin");
+        let wt = worst_torque(&set, &b.forces);
+        assert!(wt <= 1e-6, "{name}: a joint exceeds its limit by {wt} of it");
+        assert!(rb.max_torque_violation <= 1e-6 * 30.0, "{name}: {rb:?}");
+        assert!(wt > -1e-6, "{name}: a torque limit binds ({wt})");
+        assert!(
+            b.torque_limited.iter().any(|&t| t),
+            "{name}: {:?}",
+            b.torque_utilization
+        );
+        // Without the limits the margin answer would exceed them.
+        let mut free = set;
+        for i in 0..6 {
+            free.set_leg(i, None).unwrap();
+        }
+        let mut c = Allocation::default();
+        let rc = max_m.allocate(&free, &w, &mut c).unwrap();
+        assert_eq!(rc.stage, Stage::Margin);
+        let needed = worst_torque(&set, &c.forces);
+        assert!(
+            needed > 0.1,
+            "{name}: the unlimited answer needs {needed} more than the limits"
+        );
+        let (ma, mb) = (
+            margin::friction_margin(&set, &loads, &a.forces),
+            margin::friction_margin(&set, &loads, &b.forces),
+        );
+        let mc = margin::friction_margin(&set, &loads, &c.forces);
+        println!(
+            "{name}: margin min_interaction {ma:.4}, max_margin {mb:.4} (without torque limits {mc:.4}); \
+             torque utilisation {:.4?}",
+            &b.torque_utilization[..6]
+        );
+        assert!(mb >= ma.max(0.0) - 1e-5, "{name}: margin {mb} vs {ma}");
+        // The program from its statement with the torque rows, by a fresh solver.
+        max_m.allocate(&set, &w, &mut b).unwrap();
+        assert!(
+            (max_m.last_margin() - mb).abs() < 1e-5,
+            "{name}: {} vs {mb}",
+            max_m.last_margin()
+        );
+        let rule = loads_by_rule(&set, &f_eq);
+        let best = largest_margin(&set, &w, &rule);
+        assert!((mb - best).abs() < 2e-5, "{name}: margin {mb}, largest feasible {best}");
+        let (f, m) = fresh_margin(&set, &w, 1.0);
+        let d = (0..6).map(|i| (f[i] - b.forces[i]).amax()).fold(0.0, f64::max);
+        assert!(d < 1e-3, "{name}: forces differ by {d} N");
+        assert!(
+            (m - max_m.last_margin()).abs() < 1e-5,
+            "{name}: m {m} vs {}",
+            max_m.last_margin()
+        );
     }
 }

@@ -101,20 +101,6 @@ fn agrees_with_reference(
     Ok(d)
 }
 
-/// The hexapod standing upright with a 400 N body (a heavy payload), every leg's hip
-/// 0.6 of the way in from its foot (long lever arms: 0.09-0.12 m horizontally), the
-/// joints limited to 30 N·m except the left middle leg's, at 5 N·m.
-fn heavy_body() -> (ContactSet<CAP>, Wrench) {
-    let base = hexapod_with_mu([0.6; 6], 2.0);
-    let mut tau = vec![Vector3::repeat(30.0); 6];
-    tau[1] = Vector3::repeat(5.0);
-    let mut set = with_legs(&base, 0.6, &tau);
-    for i in 0..6 {
-        set.set_normal_range(i, 2.0, 300.0).unwrap();
-    }
-    (set, Wrench::new(Vector3::new(0.0, 0.0, 400.0), Vector3::zeros()))
-}
-
 /// The same contacts without legs.
 fn without_legs(set: &ContactSet<CAP>) -> ContactSet<CAP> {
     let mut s = *set;
@@ -296,11 +282,17 @@ proptest! {
     /// demand is met and, when Clarabel solved it, is optimal (KKT from its
     /// multipliers) and agrees with the independent reference; every exact answer
     /// agrees with that reference too (the relaxation's optimum is feasible); and an
-    /// allocator used for the whole sequence answers as a freshly built one does.
+    /// allocator used for the whole sequence answers as a freshly built one does. About
+    /// a third of the cases run in `max_margin` mode: the same limits hold, a feasible
+    /// demand is met by the margin program, and its margin is no smaller than the
+    /// minimum-interaction answer's.
     #[test]
-    fn torque_limits_hold_in_every_stage(cases in prop::collection::vec(torque_case(), 3), lateral in prop::collection::vec(-40.0..40.0f64, 3), exact in any::<bool>()) {
+    fn torque_limits_hold_in_every_stage(cases in prop::collection::vec(torque_case(), 3), lateral in prop::collection::vec(-40.0..40.0f64, 3), exact in any::<bool>(), max_margin in prop::bool::weighted(0.3)) {
         let mut cfg = tight_clarabel();
         cfg.exact.enabled = exact;
+        if max_margin {
+            cfg.objective = helicoid_qp::Objective::MaxMargin;
+        }
         let mut persistent: Allocator<CAP> = Allocator::new(&cfg).unwrap();
         for ((case, squeeze), lat) in cases.iter().zip(&lateral) {
             for w in [case.w, Wrench::new(case.w.force + Vector3::new(*lat, 0.0, 0.0), case.w.torque)] {
@@ -328,7 +320,26 @@ proptest! {
                     if r.stage == Stage::Primary {
                         check_kkt(&persistent, &case.set, &w, &out, 1e-5);
                     }
-                    agrees_with_reference(&case.set, &w, &out, &r)?;
+                    if max_margin {
+                        // The margin program's answer: no smaller a margin than the
+                        // minimum-interaction answer's under the same limits.
+                        prop_assert_eq!(r.stage, Stage::Margin);
+                        let mut min_cfg = cfg;
+                        min_cfg.objective = helicoid_qp::Objective::MinInteraction;
+                        let mut min_int: Allocator<CAP> = Allocator::new(&min_cfg).unwrap();
+                        let mut reference = Allocation::default();
+                        let rm = min_int.allocate(&case.set, &w, &mut reference).unwrap();
+                        if matches!(rm.status, Status::FastPath | Status::Solved) {
+                            let mut f_eq = [Vector3::zeros(); CAP];
+                            EquilibratingOperator::new(&case.set).field(&w, &mut f_eq).unwrap();
+                            let loads = helicoid_qp::margin::reference_loads(&case.set, &f_eq);
+                            let ma = helicoid_qp::margin::friction_margin(&case.set, &loads, &reference.forces);
+                            let mb = helicoid_qp::margin::friction_margin(&case.set, &loads, &out.forces);
+                            prop_assert!(mb >= ma.max(0.0) - 1e-5, "margin {} below min_interaction's {}", mb, ma);
+                        }
+                    } else {
+                        agrees_with_reference(&case.set, &w, &out, &r)?;
+                    }
                 }
             }
         }

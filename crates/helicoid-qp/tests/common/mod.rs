@@ -408,3 +408,17 @@ pub fn check_kkt(
         }
     }
 }
+
+/// The hexapod standing upright with a 400 N body (a heavy payload), every leg's hip
+/// 0.6 of the way in from its foot (long lever arms: 0.09-0.12 m horizontally), the
+/// joints limited to 30 N·m except the left middle leg's, at 5 N·m.
+pub fn heavy_body() -> (ContactSet<CAP>, Wrench) {
+    let base = hexapod_with_mu([0.6; 6], 2.0);
+    let mut tau = vec![Vector3::repeat(30.0); 6];
+    tau[1] = Vector3::repeat(5.0);
+    let mut set = with_legs(&base, 0.6, &tau);
+    for i in 0..6 {
+        set.set_normal_range(i, 2.0, 300.0).unwrap();
+    }
+    (set, Wrench::new(Vector3::new(0.0, 0.0, 400.0), Vector3::zeros()))
+}
