@@ -382,21 +382,11 @@ fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
 /// The lower normal-force limit the degraded stage keeps at contact `c`: `normal_min`,
 /// unless the torque limits exclude even the force `normal_min` n along the normal
 /// (f_min |(Jᵀ n)_k| > τ_max,k for some joint); then the largest normal force they
-/// allow along n, min_k τ_max,k / |(Jᵀ n)_k|, so that the degraded program stays
-/// feasible (the force f n is in every cone and limit): the torque limits take
-/// precedence over `normal_min`, as in [`cone::clip`].
+/// allow along n, min_k τ_max,k / |(Jᵀ n)_k| ([`cone::torque_normal_cap`]), so that the
+/// degraded program stays feasible (the force f n is in every cone and limit): the
+/// torque limits take precedence over `normal_min`, as in [`cone::clip`].
 pub(crate) fn degraded_normal_min(c: &helicoid::Contact) -> f64 {
-    match &c.leg {
-        Some(leg) => {
-            let s = leg.jacobian.tr_mul(&c.normal).abs();
-            let cap = (0..3)
-                .filter(|&k| s[k] > 0.0)
-                .map(|k| leg.torque_max[k] / s[k])
-                .fold(f64::INFINITY, f64::min);
-            c.normal_min.min(cap)
-        }
-        None => c.normal_min,
-    }
+    c.normal_min.min(cone::torque_normal_cap(c))
 }
 
 /// Largest joint-torque violation of `f` at `c` as a multiple of its clip scale

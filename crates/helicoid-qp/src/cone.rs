@@ -101,6 +101,22 @@ pub fn clip(c: &Contact, f: &Vector3<f64>) -> Vector3<f64> {
     torque_scaled(c, &(c.normal * fn_ + ft))
 }
 
+/// The largest normal force f (N) such that the force f n along the contact's normal
+/// meets every joint-torque limit: min_k τ_max,k / |(Jᵀ n)_k| over the joints that n
+/// loads; +∞ without a leg or when n loads no joint.
+pub fn torque_normal_cap(c: &Contact) -> f64 {
+    match &c.leg {
+        Some(leg) => {
+            let s = leg.jacobian.tr_mul(&c.normal).abs();
+            (0..3)
+                .filter(|&k| s[k] > 0.0)
+                .map(|k| leg.torque_max[k] / s[k])
+                .fold(f64::INFINITY, f64::min)
+        }
+        None => f64::INFINITY,
+    }
+}
+
 /// `f` scaled down by its torque utilisation max_k |(Jᵀ F)_k| / τ_max,k when that
 /// exceeds 1, so that the most loaded joint sits at its limit; `f` itself when every
 /// joint holds or the contact has no leg. Keeps the direction of `f`.

@@ -23,13 +23,16 @@
 //! normal. m = 0 is that program's feasible set (torque limits included), so the margin
 //! program is feasible exactly when the minimum-interaction one is; an infeasible demand
 //! goes to the degraded stage. The joint-torque limits are hard constraints of the program,
-//! as in the primary one: a foot its motors cannot load to m N_i caps m.
+//! as in the primary one.
 //!
 //! - N_i ([`reference_loads`]): the equilibrating field's normal force n_i·F_eq,i, raised
 //!   to the foot's `normal_min` and to [`LOAD_FLOOR`] of the mean field normal load (so
 //!   that a foot the field unloads is still held to a margin), then capped at its
 //!   `normal_max` (a foot ramped towards lift-off, `normal_max` → 0, asks for no margin it
-//!   cannot have and does not cap everyone's m at 0).
+//!   cannot have and does not cap everyone's m at 0) and, with a leg, at the largest
+//!   normal force its joint-torque limits allow along its normal,
+//!   min_k τ_max,k / |(Jᵀ n)_k| ([`cone::torque_normal_cap`]): likewise a foot its motors
+//!   cannot load to its share of the field does not cap everyone's m.
 //! - S = max(‖N‖, 1 N): the norm of the reference loads makes the objective dimensionless;
 //!   the program's force variables are F / S (Clarabel then sees data of order one).
 //! - α (`allocator.margin_weight`, [1e-3, 1e3], default 1): the blend. The margin is
@@ -100,7 +103,9 @@ pub const LOAD_FLOOR: f64 = 0.1;
 
 /// The reference normal loads N_i of the stance contacts (0 for swing contacts and
 /// beyond the set), N: n_i·F_eq,i raised to `normal_min` and to [`LOAD_FLOOR`] times the
-/// mean of the field's positive normal loads, then capped at `normal_max`.
+/// mean of the field's positive normal loads, then capped at `normal_max` and, for a
+/// contact with a leg, at the largest normal force its joints allow along its normal
+/// ([`cone::torque_normal_cap`]).
 pub fn reference_loads<const N: usize>(contacts: &ContactSet<N>, f_eq: &Forces<N>) -> [f64; N] {
     let mut loads = [0.0; N];
     let (mut sum, mut count) = (0.0, 0usize);
@@ -117,7 +122,14 @@ pub fn reference_loads<const N: usize>(contacts: &ContactSet<N>, f_eq: &Forces<N
     };
     for (i, (c, f)) in contacts.iter().zip(f_eq).enumerate() {
         if c.in_contact {
-            loads[i] = c.normal.dot(f).max(c.normal_min).max(floor).min(c.normal_max).max(0.0);
+            loads[i] = c
+                .normal
+                .dot(f)
+                .max(c.normal_min)
+                .max(floor)
+                .min(c.normal_max)
+                .min(cone::torque_normal_cap(c))
+                .max(0.0);
         }
     }
     loads
@@ -451,6 +463,12 @@ mod tests {
         assert!((loads[1] - 2.0075).abs() < 1e-12);
         assert!((loads[2] - 2.0075).abs() < 1e-12);
         assert_eq!(loads[3], 0.5, "capped at normal_max");
+        // A leg whose third joint holds 5 N·m on a 0.2 m lever: at most 25 N along n.
+        let mut legged = set;
+        let leg = helicoid::Leg::new(nalgebra::Matrix3::identity() * 0.2, Vector3::repeat(5.0));
+        legged.set_leg(0, Some(leg)).unwrap();
+        assert!((reference_loads(&legged, &f)[0] - 25.0).abs() < 1e-12);
+        assert_eq!(reference_loads(&legged, &f)[1..], loads[1..]);
         set.set_stance(2, false).unwrap();
         assert_eq!(reference_loads(&set, &f)[2], 0.0);
         // The margin of these forces: contact 1 leaves its cone (5 > 0.6 · 0.9 · 0.3).

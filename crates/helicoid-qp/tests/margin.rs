@@ -45,7 +45,13 @@ fn loads_by_rule(set: &ContactSet<CAP>, f_eq: &Forces<CAP>) -> Vec<f64> {
                 return 0.0;
             }
             let x = c.normal.dot(&f_eq[i]).max(c.normal_min).max(0.1 * mean);
-            x.min(c.normal_max).max(0.0)
+            // A leg: at most the normal force its joints allow along n, f |(Jᵀn)_k| ≤ τ_k.
+            let cap = c.leg.map_or(f64::INFINITY, |leg| {
+                (0..3)
+                    .map(|k| leg.torque_max[k] / leg.jacobian.column(k).dot(&c.normal).abs())
+                    .fold(f64::INFINITY, f64::min)
+            });
+            x.min(c.normal_max).min(cap).max(0.0)
         })
         .collect()
 }
@@ -530,6 +536,10 @@ fn torque_limits_bind_in_the_margin_program() {
     for (name, (set, w)) in [("heavy body", heavy_body()), ("slope", slope_with_binding_legs())] {
         let f_eq = field(&set, &w);
         let loads = margin::reference_loads(&set, &f_eq);
+        let rule = loads_by_rule(&set, &f_eq);
+        for (i, (l, r)) in loads.iter().zip(&rule).enumerate() {
+            assert!((l - r).abs() < 1e-12, "{name}: reference load {i}: {l} vs {r}");
+        }
         let mut min_int: Allocator<CAP> = Allocator::new(&config(Objective::MinInteraction, 1.0)).unwrap();
         let mut max_m: Allocator<CAP> = Allocator::new(&config(Objective::MaxMargin, 1.0)).unwrap();
         let (mut a, mut b) = (Allocation::default(), Allocation::default());
@@ -579,7 +589,6 @@ fn torque_limits_bind_in_the_margin_program() {
             "{name}: {} vs {mb}",
             max_m.last_margin()
         );
-        let rule = loads_by_rule(&set, &f_eq);
         let best = largest_margin(&set, &w, &rule);
         assert!((mb - best).abs() < 2e-5, "{name}: margin {mb}, largest feasible {best}");
         let (f, m) = fresh_margin(&set, &w, 1.0);
