@@ -228,7 +228,8 @@ def test_node_killed_and_restarted(tmp_path):
         t_kill = time.monotonic()
         node1.kill()
         dead = sorted(n for n in iox_nodes(prefix) if n[2] == pid1)
-        assert dead == [("dead", "helicoid-contact-state-sub", pid1), ("dead", "helicoid-foot-forces-pub", pid1)], iox_nodes(prefix)
+        # Its three iceoryx2 nodes: the input subscribers of both payload versions and the output.
+        assert dead == [("dead", "helicoid-contact-state-sub", pid1), ("dead", "helicoid-contact-state-v2-sub", pid1), ("dead", "helicoid-foot-forces-pub", pid1)], iox_nodes(prefix)
         stale = len(iox_files(prefix))
         time.sleep(1.0)
         assert not [l for l in mirror.lines() if l.get("stamp", 0) > t_kill + 0.01], "output after the kill"
@@ -240,6 +241,7 @@ def test_node_killed_and_restarted(tmp_path):
         nodes = iox_nodes(prefix)
         assert not [n for n in nodes if n[2] == pid1], nodes  # the killed node's, removed
         assert ("alive", "helicoid-contact-state-sub", node2.proc.pid) in nodes, nodes
+        assert ("alive", "helicoid-contact-state-v2-sub", node2.proc.pid) in nodes, nodes
         assert ("alive", "helicoid-foot-forces-pub", node2.proc.pid) in nodes, nodes
         assert ("alive", "helicoid-py-contact-state-pub", pub.proc.pid) in nodes, nodes
 
