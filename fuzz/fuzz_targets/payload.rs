@@ -103,7 +103,12 @@ fuzz_target!(|data: &[u8]| {
                     let fn_ = n.dot(&f);
                     let ft = (f - n * fn_).norm();
                     assert!(ft - out.usable_mu[i] * fn_ <= tol, "cone {i}: {:?}", out);
-                    let (lo, hi) = ranges[i];
+                    let (mut lo, hi) = ranges[i];
+                    // A degraded answer may give up a normal_min the leg's motors cannot
+                    // hold (torque limits win, see helicoid_qp::cone::torque_normal_cap).
+                    if out.status == Degraded && out.has_leg[i] {
+                        lo = 0.0;
+                    }
                     assert!((lo - tol..=hi + tol).contains(&fn_), "limits {i}: {:?}", out);
                 } else {
                     assert_eq!(out.forces[i], nalgebra::Vector3::zeros());

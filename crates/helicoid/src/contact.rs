@@ -51,6 +51,9 @@ pub const NAME_CAPACITY: usize = 23;
 pub const JACOBIAN_LIMIT: f64 = 100.0;
 /// Largest accepted joint-torque limit, N·m.
 pub const JOINT_TORQUE_LIMIT: f64 = 1.0e6;
+/// Smallest accepted joint-torque limit, N·m. Below it a limit is corrupt (a subnormal one
+/// made the torque utilisation |τ|/τ_max infinite: found by fuzzing).
+pub const JOINT_TORQUE_MIN: f64 = 1.0e-6;
 
 /// The quantity an [`InputError`] is about. `Display` gives the configuration key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -319,7 +322,7 @@ pub struct Leg {
     /// J, body frame: foot velocity = J q̇ (rows x, y, z; one column per joint), m; each
     /// |entry| ≤ [`JACOBIAN_LIMIT`]. A singular J (a straight leg) is valid.
     pub jacobian: Matrix3<f64>,
-    /// Torque limit of each joint τ_max,k, N·m, in (0, [`JOINT_TORQUE_LIMIT`]].
+    /// Torque limit of each joint τ_max,k, N·m, in [[`JOINT_TORQUE_MIN`], [`JOINT_TORQUE_LIMIT`]].
     pub torque_max: Vector3<f64>,
 }
 
@@ -363,7 +366,7 @@ impl Leg {
             });
         }
         for &t in self.torque_max.iter() {
-            check_positive(site, Quantity::JointTorqueMax, t, 0.0, JOINT_TORQUE_LIMIT)?;
+            check_positive(site, Quantity::JointTorqueMax, t, JOINT_TORQUE_MIN, JOINT_TORQUE_LIMIT)?;
         }
         Ok(())
     }
@@ -839,7 +842,7 @@ mod tests {
             ),
             (
                 |l| l.torque_max.x = 1e9,
-                "contact 3: torque_max = 1000000000.0 is outside [0.0, 1000000.0]",
+                "contact 3: torque_max = 1000000000.0 is outside [1e-6, 1000000.0]",
             ),
         ];
         for (damage, message) in cases {

@@ -48,7 +48,8 @@ pub mod status;
 
 pub use contact::{
     Contact, ContactSet, Forces, InputError, Leg, Name, Quantity, Site, Wrench, DEFAULT_CAPACITY, FORCE_LIMIT,
-    FRICTION_SAFETY_MIN, JACOBIAN_LIMIT, JOINT_TORQUE_LIMIT, MU_LIMIT, MU_MIN, POSITION_LIMIT, TORQUE_LIMIT,
+    FRICTION_SAFETY_MIN, JACOBIAN_LIMIT, JOINT_TORQUE_LIMIT, JOINT_TORQUE_MIN, MU_LIMIT, MU_MIN, POSITION_LIMIT,
+    TORQUE_LIMIT,
 };
 pub use field::{
     equilibrating_field, EquilibratingField, EquilibratingOperator, Screw, Solvability, Unreachable, CONDITION_LIMIT,
