@@ -7,7 +7,7 @@
 mod common;
 
 use common::*;
-use helicoid::{ContactSet, EquilibratingOperator, Wrench};
+use helicoid::{ContactSet, Wrench};
 use helicoid_qp::exact::{EQUILIBRIUM_TOL, KKT_TOL};
 use helicoid_qp::{cone, Allocation, Allocator, Report, Stage, Status};
 
@@ -16,17 +16,6 @@ use nalgebra::Vector3;
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::TestRunner;
-
-/// ½ Σ ‖F_i − F_eq,i‖² over the stance contacts.
-fn objective(set: &ContactSet<CAP>, w: &Wrench, f: &helicoid::Forces<CAP>) -> f64 {
-    let mut f_eq = [Vector3::zeros(); CAP];
-    EquilibratingOperator::new(set).field(w, &mut f_eq).unwrap();
-    set.iter()
-        .zip(f.iter().zip(&f_eq))
-        .filter(|(c, _)| c.in_contact)
-        .map(|(_, (a, b))| 0.5 * (a - b).norm_squared())
-        .sum()
-}
 
 /// Checks an exact-path answer against a fresh Clarabel solve of the problem
 /// written from its statement (`common::fresh_solve`, tolerances 1e-10): the exact

@@ -484,23 +484,6 @@ proptest! {
     }
 }
 
-/// Largest joint torque over the stance contacts with a leg, relative to each limit
-/// (≤ 0 when every joint holds).
-fn worst_torque(set: &ContactSet<CAP>, f: &Forces<CAP>) -> f64 {
-    set.iter()
-        .zip(f)
-        .filter(|(c, _)| c.in_contact)
-        .filter_map(|(c, f)| {
-            let leg = c.leg.as_ref()?;
-            Some(
-                (leg.jacobian.tr_mul(f).abs() - leg.torque_max)
-                    .component_div(&leg.torque_max)
-                    .max(),
-            )
-        })
-        .fold(f64::NEG_INFINITY, f64::max)
-}
-
 /// The tripod across the slope with legs whose limits lie 15 % below the joint torques
 /// of the margin answer without limits (at least 0.5 N·m): those limits bind.
 fn slope_with_binding_legs() -> (ContactSet<CAP>, Wrench) {

@@ -10,37 +10,10 @@ mod common;
 
 use clarabel::solver::{DefaultSettingsBuilder, SolverStatus};
 use common::*;
-use helicoid::{ContactSet, EquilibratingOperator, Forces, Wrench};
+use helicoid::{ContactSet, EquilibratingOperator, Wrench};
 use helicoid_qp::{cone, Allocation, Allocator, AllocatorConfig, Report, Stage, Status};
 use nalgebra::Vector3;
 use proptest::prelude::*;
-
-/// ½ Σ ‖F_i − F_eq,i‖² over the stance contacts.
-fn objective(set: &ContactSet<CAP>, w: &Wrench, f: &Forces<CAP>) -> f64 {
-    let mut f_eq = [Vector3::zeros(); CAP];
-    EquilibratingOperator::new(set).field(w, &mut f_eq).unwrap();
-    set.iter()
-        .zip(f.iter().zip(&f_eq))
-        .filter(|(c, _)| c.in_contact)
-        .map(|(_, (a, b))| 0.5 * (a - b).norm_squared())
-        .sum()
-}
-
-/// Largest torque violation over the stance contacts, relative to each limit.
-fn worst_torque(set: &ContactSet<CAP>, f: &Forces<CAP>) -> f64 {
-    set.iter()
-        .zip(f)
-        .filter(|(c, _)| c.in_contact)
-        .filter_map(|(c, f)| {
-            let leg = c.leg.as_ref()?;
-            Some(
-                (leg.jacobian.tr_mul(f).abs() - leg.torque_max)
-                    .component_div(&leg.torque_max)
-                    .max(),
-            )
-        })
-        .fold(f64::NEG_INFINITY, f64::max)
-}
 
 /// Checks a solved answer against the independent reference with the torque rows:
 /// no worse an objective (beyond Clarabel's own tolerance), every constraint, the

@@ -422,3 +422,31 @@ pub fn heavy_body() -> (ContactSet<CAP>, Wrench) {
     }
     (set, Wrench::new(Vector3::new(0.0, 0.0, 400.0), Vector3::zeros()))
 }
+
+/// ½ Σ ‖F_i − F_eq,i‖² over the stance contacts.
+pub fn objective(set: &ContactSet<CAP>, w: &Wrench, f: &Forces<CAP>) -> f64 {
+    let mut f_eq = [Vector3::zeros(); CAP];
+    EquilibratingOperator::new(set).field(w, &mut f_eq).unwrap();
+    set.iter()
+        .zip(f.iter().zip(&f_eq))
+        .filter(|(c, _)| c.in_contact)
+        .map(|(_, (a, b))| 0.5 * (a - b).norm_squared())
+        .sum()
+}
+
+/// Largest joint-torque violation over the stance contacts with a leg, relative to each
+/// limit (≤ 0 when every joint holds).
+pub fn worst_torque(set: &ContactSet<CAP>, f: &Forces<CAP>) -> f64 {
+    set.iter()
+        .zip(f)
+        .filter(|(c, _)| c.in_contact)
+        .filter_map(|(c, f)| {
+            let leg = c.leg.as_ref()?;
+            Some(
+                (leg.jacobian.tr_mul(f).abs() - leg.torque_max)
+                    .component_div(&leg.torque_max)
+                    .max(),
+            )
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
