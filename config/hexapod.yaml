@@ -68,10 +68,13 @@ ipc:
   foot_forces_service: helicoid/foot_forces       # output mirror (ForceSetpoints)
 
 ros:                         # restart; every field is also a ROS 2 parameter (live ones writable)
-  node_name: helicoid
-  namespace: /
+  node_name: helicoid         # --ros-args -r __node:=NAME beats it
+  namespace: /                # --ros-args -r __ns:=/NS beats it
   frame_id: base_link
-  foot_forces_topic: /foot_forces
+  foot_forces_topic: foot_forces   # relative: moves with the namespace (/hex1/foot_forces)
+  # markers_topic: ~/markers       # private: /<namespace>/<node_name>/markers
+  # diagnostics_topic: /diagnostics
+  # remappings: ["foot_forces:=/hex1/forces"]   # rcl remap rules; -r rules come first
   foot_forces_qos: {reliability: reliable, depth: 1}   # matches default-QoS and sensor-data subscribers
   parameters: read_write     # ROS 2 parameter services: read_write, read_only (sets refused) or off
 

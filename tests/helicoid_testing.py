@@ -112,11 +112,12 @@ class Node:
     """`helicoid run --config tmp_path/node{tag}.yaml` (a copy of config/hexapod.yaml, which
     tests may edit: `config_text` is its first content) with its own iceoryx2 prefix (given,
     or one of its own) and the {dotted key: value} of `extra` as `--set` overrides, and
-    ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log.
+    ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log. `ros_args`: arguments after
+    `--ros-args` (`-r __ns:=/hex1`, `-p name:=value`, ...).
     localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface. `env`:
     further environment variables, a value of None removes the variable (applied last)."""
 
-    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None):
+    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None, ros_args=()):
         extra_env = env
         self.prefix = prefix or f"hlcpy{name}{os.getpid()}_"
         self.domain = domain
@@ -139,7 +140,8 @@ class Node:
         self.log = open(self.log_path, "w")
         self.started, self.started_wall = time.monotonic(), time.time()
         self.proc = subprocess.Popen(
-            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra)],
+            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra),
+             *(["--ros-args", *map(str, ros_args)] if ros_args else [])],
             env=env,
             stdout=subprocess.DEVNULL,
             stderr=self.log,

@@ -23,6 +23,8 @@ pub mod params;
 pub mod reload;
 pub mod result;
 pub mod ros;
+pub mod ros_args;
+pub mod ros_names;
 pub mod rt;
 pub mod scenario;
 pub mod solve;

@@ -49,6 +49,9 @@ pub struct RunOptions {
     /// The `--set` overrides the configuration was loaded with: applied again to every new
     /// content of `config_path` (see [`crate::reload`]).
     pub overrides: Vec<Override>,
+    /// The ROS arguments the configuration was loaded with, applied again after the
+    /// overrides to every new content of `config_path`.
+    pub ros_args: crate::ros_args::RosArgs,
     /// Stop after this many seconds (tests, benchmarks); none = until a signal.
     pub duration_s: Option<f64>,
     /// Write every tick's wake-up lateness, compute time and input age (ns) as CSV
@@ -134,7 +137,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let reloader = match &opts.config_path {
         Some(p) => Some(
             reload::spawn(
-                Watcher::new(p.clone(), opts.overrides.clone()),
+                Watcher::new(p.clone(), opts.overrides.clone(), opts.ros_args.clone()),
                 Arc::clone(&live),
                 Arc::clone(&reload_stop),
             )

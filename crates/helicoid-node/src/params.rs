@@ -196,6 +196,8 @@ pub const SCHEMA: &[Spec] = &[
     spec("ros.node_name", STRING, RESTART, NONE, "", "node name"),
     spec("ros.parameters", STRING, RESTART, NONE, "", "parameter services: read_write, read_only or off"),
     spec("ros.publish_rate_hz", DOUBLE, RESTART, f(0.0, 1000.0), "Hz", "highest rate of /foot_forces (above 0); unset: every answer of the loop").optional(),
+    spec("ros.remappings", STRINGS, RESTART, NONE, "", "remap rules of the node's topic and service names, from:=to (after the command line's -r rules)"),
+    spec("ros.rosout", BOOL, RESTART, NONE, "", "publish the log lines on /rosout (--disable-rosout-logs: false)"),
     spec(USE_SIM_TIME, BOOL, RESTART, NONE, "", "helicoid stamps its output with the system clock; simulated time is not supported"),
 ];
 
@@ -256,6 +258,9 @@ pub enum ParamError {
     /// A restart-only field.
     #[error("{0} is read-only: it needs a restart (change it in the YAML file)")]
     ReadOnly(String),
+    /// A field only the YAML file can set (`legs.list`: the legs themselves).
+    #[error("{0} can only be changed in the YAML file")]
+    FileOnly(String),
     /// The value's type is not the parameter's.
     #[error("{name} is {expected}, not {got}")]
     WrongType {
@@ -463,6 +468,16 @@ fn slot<'a>(tree: &'a mut Value, name: &str) -> Option<&'a mut Value> {
 /// them into `cfg`'s YAML tree and returns the configuration it gives, validated as a YAML
 /// reload is. All or nothing: a request with one bad member changes nothing.
 pub fn apply(cfg: &NodeConfig, sets: &[Parameter]) -> Result<NodeConfig, ParamError> {
+    apply_as(cfg, sets, false)
+}
+
+/// [`apply`] before the node starts (`--ros-args -p`, `--params-file`): restart-only fields
+/// may be set too. `legs.list` may not: the legs are defined in the YAML file.
+pub fn apply_start(cfg: &NodeConfig, sets: &[Parameter]) -> Result<NodeConfig, ParamError> {
+    apply_as(cfg, sets, true)
+}
+
+fn apply_as(cfg: &NodeConfig, sets: &[Parameter], start: bool) -> Result<NodeConfig, ParamError> {
     let mut t = tree(cfg);
     for (k, p) in sets.iter().enumerate() {
         let name = p.name.as_str();
@@ -470,7 +485,10 @@ pub fn apply(cfg: &NodeConfig, sets: &[Parameter]) -> Result<NodeConfig, ParamEr
             return Err(ParamError::Duplicate(name.into()));
         }
         let spec = Spec::find(cfg, name).ok_or_else(|| ParamError::Unknown(name.into()))?;
-        if !spec.live {
+        if name == "legs.list" && start {
+            return Err(ParamError::FileOnly(name.into()));
+        }
+        if !spec.live && !start {
             return Err(ParamError::ReadOnly(name.into()));
         }
         let t_got = p.value.to_parameter_type();
@@ -494,7 +512,7 @@ pub fn apply(cfg: &NodeConfig, sets: &[Parameter]) -> Result<NodeConfig, ParamEr
     };
     let new: NodeConfig = serde_norway::from_value(t).map_err(|e| invalid(ConfigError::Yaml(e)))?;
     new.validate().map_err(invalid)?;
-    if let Some(field) = new.restart_fields_differ(cfg) {
+    if let Some(field) = new.restart_fields_differ(cfg).filter(|_| !start) {
         // Unreachable through the schema (only live fields are written); kept as the guard
         // the YAML reload has.
         return Err(ParamError::ReadOnly(field.into()));

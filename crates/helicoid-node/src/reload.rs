@@ -9,9 +9,12 @@
 //! overridden key in the file changes nothing, and no reload drops an override (nor sees a
 //! restart field "change" back to the file's value). A ROS 2 parameter set of an overridden
 //! live key applies like any other set (last valid change wins, see [`crate::live`]); the
-//! next file edit keeps it, since the file's overridden value does not change.
+//! next file edit keeps it, since the file's overridden value does not change. The ROS
+//! arguments (`--ros-args -r`, `-p`, `--params-file`) are applied after `--set` in the same
+//! way ([`crate::ros_args`]).
 
 use crate::config::{NodeConfig, Override};
+use crate::ros_args::RosArgs;
 use crate::live::LiveConfig;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -46,17 +49,19 @@ pub enum Outcome {
 pub struct Watcher {
     path: PathBuf,
     overrides: Vec<Override>,
+    ros: RosArgs,
     last_text: Option<String>,
 }
 
 impl Watcher {
-    /// A watcher of `path`, whose content under `overrides` is in effect now; `overrides`
-    /// are applied to every new content.
-    pub fn new(path: PathBuf, overrides: Vec<Override>) -> Watcher {
+    /// A watcher of `path`, whose content under `overrides` and the ROS arguments `ros` is
+    /// in effect now; both are applied to every new content ([`crate::ros_args::configure`]).
+    pub fn new(path: PathBuf, overrides: Vec<Override>, ros: RosArgs) -> Watcher {
         let last_text = std::fs::read_to_string(&path).ok();
         Watcher {
             path,
             overrides,
+            ros,
             last_text,
         }
     }
@@ -84,10 +89,10 @@ impl Watcher {
         if self.last_text.as_deref() == Some(text.as_str()) {
             return Outcome::Unchanged;
         }
-        let cfg = NodeConfig::from_yaml_with(&text, &self.overrides);
+        let cfg = crate::ros_args::configure(&text, &self.overrides, &self.ros);
         self.last_text = Some(text);
         match cfg {
-            Ok(c) => Outcome::Read(Box::new(c)),
+            Ok((c, _)) => Outcome::Read(Box::new(c)),
             Err(e) => Outcome::Rejected(format!(
                 "config {} refused: {}; keeping the running configuration",
                 self.path.display(),
@@ -143,7 +148,7 @@ mod tests {
         let (live_in, mut live_out) = triple_buffer::triple_buffer(&running.live().unwrap());
         let counters = Arc::new(ReloadCounters::default());
         let mut live = LiveConfig::new(running, live_in, Arc::clone(&counters));
-        let mut w = Watcher::new(path.clone(), vec![]);
+        let mut w = Watcher::new(path.clone(), vec![], RosArgs::default());
         assert_eq!(w.poll(), Outcome::Unchanged);
 
         // Same size, written at once: seen (the content is compared, not the metadata).
@@ -199,7 +204,7 @@ mod tests {
         let (dir, path) = scratch("same-size");
         let version = |mu: &str| DEFAULT_CONFIG.replace("mu: 0.6 ", &format!("mu: {mu} "));
         std::fs::write(&path, version("0.6")).unwrap();
-        let mut w = Watcher::new(path.clone(), vec![]);
+        let mut w = Watcher::new(path.clone(), vec![], RosArgs::default());
         // Two writes back to back (well within a millisecond and the file system's time
         // stamp resolution), each of the same size, each followed by one look.
         for mu in ["0.3", "0.4", "0.3"] {
@@ -225,7 +230,7 @@ mod tests {
         assert_eq!((running.legs.defaults.mu, running.control.rate_hz), (0.2, 250.0));
         let (live_in, mut live_out) = triple_buffer::triple_buffer(&running.live().unwrap());
         let mut live = LiveConfig::new(running, live_in, Arc::new(ReloadCounters::default()));
-        let mut w = Watcher::new(path.clone(), overrides);
+        let mut w = Watcher::new(path.clone(), overrides, RosArgs::default());
 
         // The file changes an overridden key and another one: only the other one changes;
         // the restart fields the overrides set (rate, prefix) do not "change" back.

@@ -441,3 +441,30 @@ fn v2_rows_have_their_outcome_in_the_node_controller() {
         seq += 2;
     }
 }
+
+/// The ROS-argument rows of the matrix (`tests/bad_ros_args.json`) through
+/// `helicoid_node::ros_args`, the path `helicoid run|check-config ... --ros-args` takes
+/// (`tests/test_ros_args.py` runs the same rows through the binary): each is refused with
+/// its reason, whether when the arguments are read or when they are applied.
+#[test]
+fn every_ros_argument_row_is_refused() {
+    let table: serde_json::Value =
+        serde_json::from_str(include_str!("../../../tests/bad_ros_args.json")).expect("the table");
+    let rows = table["rows"].as_array().expect("rows");
+    assert!(rows.len() >= 15);
+    for row in rows {
+        let name = row["name"].as_str().unwrap();
+        let needle = row["refused"].as_str().unwrap();
+        let argv = ["helicoid", "run", "--ros-args"]
+            .into_iter()
+            .map(String::from)
+            .chain(row["args"].as_array().unwrap().iter().map(|a| a.as_str().unwrap().to_string()));
+        let outcome = helicoid_node::ros_args::split(argv)
+            .map_err(|e| e.to_string())
+            .and_then(|(_, ros)| {
+                helicoid_node::ros_args::configure(DEFAULT_CONFIG, &[], &ros).map_err(|e| e.to_string())
+            });
+        let reason = outcome.expect_err(name);
+        assert!(reason.contains(needle), "{name}: {reason:?} lacks {needle:?}");
+    }
+}

@@ -6,6 +6,8 @@ use ros2_client::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::ros_names::{expand_name, remap_name, NameKind, Remap, RemapRule};
+
 /// Largest DDS domain id usable with the standard RTPS port mapping on Linux (as in ROS 2).
 pub const MAX_DOMAIN_ID: u16 = 232;
 
@@ -117,12 +119,24 @@ pub struct RosConfig {
     /// Keep DDS traffic on the loopback interface (127.0.0.1). Default false; also on when
     /// the environment has `ROS_LOCALHOST_ONLY=1` or `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`.
     pub localhost_only: bool,
-    /// Topic of the per-tick `helicoid_msgs/msg/FootForces`, absolute. Default `/foot_forces`.
+    /// Topic of the per-tick `helicoid_msgs/msg/FootForces`. Default `foot_forces`: relative,
+    /// so the node's namespace moves it (`/hex1/foot_forces`). A name is absolute (`/x`),
+    /// relative to the namespace (`x`) or private to the node (`~/x`: `/<ns>/<node>/x`), as
+    /// every ROS 2 name; [`remappings`](Self::remappings) apply to it.
     pub foot_forces_topic: String,
-    /// Topic of `diagnostic_msgs/msg/DiagnosticArray`, absolute. Default `/diagnostics`.
+    /// Topic of `diagnostic_msgs/msg/DiagnosticArray`. Default `/diagnostics` (absolute, as
+    /// ROS's diagnostics convention has it).
     pub diagnostics_topic: String,
-    /// Topic of `visualization_msgs/msg/MarkerArray`, absolute. Default `/helicoid/markers`.
+    /// Topic of `visualization_msgs/msg/MarkerArray`. Default `~/markers` (`/helicoid/markers`
+    /// for the node `/helicoid`).
     pub markers_topic: String,
+    /// Remap rules for the node's topic and service names, `from:=to` as `--ros-args -r`
+    /// writes them (`foot_forces:=/hex1/forces`, `rostopic://...`, `rosservice://...`), first
+    /// match wins. `-r` rules on the command line come before these. Default none.
+    pub remappings: Vec<String>,
+    /// Publish the node's log lines on `/rosout` (`--ros-args --disable-rosout-logs` turns it
+    /// off). Default true.
+    pub rosout: bool,
     /// QoS of `foot_forces_topic`. Default reliable, keep last 1, volatile: every
     /// subscriber matches, the default-QoS ones and the sensor-data (best-effort) ones.
     pub foot_forces_qos: QosConfig,
@@ -156,9 +170,11 @@ impl Default for RosConfig {
             domain_id: None,
             frame_id: "base_link".into(),
             localhost_only: false,
-            foot_forces_topic: "/foot_forces".into(),
+            foot_forces_topic: "foot_forces".into(),
             diagnostics_topic: "/diagnostics".into(),
-            markers_topic: "/helicoid/markers".into(),
+            markers_topic: "~/markers".into(),
+            remappings: Vec::new(),
+            rosout: true,
             foot_forces_qos: QosConfig::default(),
             publish_rate_hz: None,
             diagnostics_rate_hz: 1.0,
@@ -233,29 +249,40 @@ impl RosConfig {
                 ),
             ));
         }
+        self.remap_rules()?;
+        let mut topics = Vec::with_capacity(3);
         for (key, topic) in [
             ("foot_forces_topic", &self.foot_forces_topic),
             ("diagnostics_topic", &self.diagnostics_topic),
             ("markers_topic", &self.markers_topic),
         ] {
-            if let Err(reason) = check_absolute_name(topic) {
+            if let Some(c) = topic.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '~'))) {
                 return Err(RosConfigError::new(
                     key,
-                    format!("{topic:?} is not a valid absolute topic name: {reason}"),
+                    format!("{topic:?} is not a valid topic name: character {c:?} is not allowed"),
                 ));
             }
+            if topic.is_empty() || (topic.contains('~') && !(topic == "~" || topic.starts_with("~/"))) {
+                return Err(RosConfigError::new(
+                    key,
+                    format!("{topic:?} is not a valid topic name: '~' only starts a private name (~/x)"),
+                ));
+            }
+            let resolved = self.resolve_topic(topic).map_err(|reason| {
+                RosConfigError::new(key, format!("{topic:?} is not a valid topic name: {reason}"))
+            })?;
+            topics.push(resolved);
         }
-        let topics = [&self.foot_forces_topic, &self.diagnostics_topic, &self.markers_topic];
         if topics[0] == topics[1] || topics[0] == topics[2] {
             return Err(RosConfigError::new(
                 "foot_forces_topic",
-                format!("{:?} is used by another output", self.foot_forces_topic),
+                format!("{:?} ({}) is used by another output", self.foot_forces_topic, topics[0]),
             ));
         }
         if topics[1] == topics[2] {
             return Err(RosConfigError::new(
                 "markers_topic",
-                format!("{:?} is used by another output", self.markers_topic),
+                format!("{:?} ({}) is used by another output", self.markers_topic, topics[2]),
             ));
         }
         if !(1..=1000).contains(&self.foot_forces_qos.depth) {
@@ -278,6 +305,46 @@ impl RosConfig {
         check_range("marker_cone_height_m", self.marker_cone_height_m, 10.0, "m")?;
         check_range("marker_axis_length_m", self.marker_axis_length_m, 100.0, "m")?;
         Ok(())
+    }
+
+    /// The node's fully qualified name: `/<namespace>/<node_name>`.
+    pub fn fully_qualified_name(&self) -> String {
+        format!("{}/{}", self.namespace.trim_end_matches('/'), self.node_name)
+    }
+
+    /// The parsed [`remappings`](Self::remappings); a rule that does not parse, or that
+    /// renames the node (use `node_name` and `namespace`), is refused.
+    pub fn remap_rules(&self) -> Result<Vec<RemapRule>, RosConfigError> {
+        self.remappings
+            .iter()
+            .map(|r| match RemapRule::parse(r) {
+                Ok(rule @ RemapRule { remap: Remap::Name { .. }, .. }) => Ok(rule),
+                Ok(_) => Err(RosConfigError::new(
+                    "remappings",
+                    format!("{r:?}: set the node's name and namespace with ros.node_name and ros.namespace"),
+                )),
+                Err(e) => Err(RosConfigError::new("remappings", e.to_string())),
+            })
+            .collect()
+    }
+
+    /// The absolute name a topic name of the node resolves to: expanded against the node's
+    /// namespace and name, then remapped (as rcl resolves a publisher's topic).
+    pub fn resolve_topic(&self, name: &str) -> Result<String, String> {
+        self.resolve(name, NameKind::Topic)
+    }
+
+    /// [`resolve_topic`](Self::resolve_topic) for a service name (`~/get_parameters`).
+    pub fn resolve_service(&self, name: &str) -> Result<String, String> {
+        self.resolve(name, NameKind::Service)
+    }
+
+    fn resolve(&self, name: &str, kind: NameKind) -> Result<String, String> {
+        let rules = self.remap_rules().map_err(|e| e.to_string())?;
+        let expanded = expand_name(name, &self.node_name, &self.namespace);
+        let resolved = remap_name(&expanded, kind, &rules, &self.node_name, &self.namespace);
+        check_absolute_name(&resolved)?;
+        Ok(resolved)
     }
 
     /// The DDS domain: `domain_id`, else `ROS_DOMAIN_ID`, else 0 (also 0 when the variable

@@ -105,7 +105,8 @@ impl RosLogger {
 
 /// The publisher thread's `/rosout` writer: turns records into `rcl_interfaces/msg/Log`.
 pub(super) struct Rosout {
-    pub(super) publisher: Publisher<Log>,
+    /// None with `ros.rosout: false` (`--disable-rosout-logs`): no `/rosout` publisher.
+    pub(super) publisher: Option<Publisher<Log>>,
     /// rcl's logger name: the fully qualified node name, '.'-separated, no leading dot.
     pub(super) logger_name: String,
 }
@@ -122,6 +123,9 @@ impl Rosout {
         file: &str,
         line: u32,
     ) {
+        let Some(publisher) = &self.publisher else {
+            return;
+        };
         let record = Log {
             stamp: ros2_client::builtin_interfaces::Time::now(),
             level: ros2_client::ros2::LogLevel::from(level) as u8,
@@ -131,7 +135,7 @@ impl Rosout {
             function: String::new(),
             line,
         };
-        match self.publisher.publish(record) {
+        match publisher.publish(record) {
             Ok(()) => {
                 counters.logs.fetch_add(1, Ordering::Relaxed);
             }

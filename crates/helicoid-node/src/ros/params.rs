@@ -25,10 +25,14 @@ use ros2_client::{
         GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
         ListParametersResult, SetParametersAtomicallyResponse, SetParametersRequest, SetParametersResponse,
     },
-    Gid, Name, Node, QosProfile, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
+    Gid, Node, QosProfile, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
 };
 
-use super::{config::ParameterAccess, setup::create_err, RosError};
+use super::{
+    config::{ParameterAccess, RosConfig},
+    setup::{create_err, service_name},
+    RosError,
+};
 use crate::config::NodeConfig;
 use crate::live::LiveConfig;
 use crate::params::{self, ParamError, Range, Spec};
@@ -125,7 +129,7 @@ pub struct ParamServer {
 
 fn service<Req, Resp>(
     node: &mut Node,
-    fq_name: &str,
+    cfg: &RosConfig,
     what: &'static str,
     ty: &str,
 ) -> Result<Service<Req, Resp>, RosError>
@@ -133,7 +137,7 @@ where
     Req: ros2_client::Message + Clone + 'static,
     Resp: ros2_client::Message + 'static,
 {
-    let name = Name::new(fq_name, what).map_err(|e| create_err(format!("service name {fq_name}/{what}"), e))?;
+    let (name, full) = service_name(cfg, what)?;
     let server = node
         .create_server(
             ServiceMapping::Enhanced,
@@ -142,12 +146,12 @@ where
             request_qos(),
             reply_qos(),
         )
-        .map_err(|e| create_err(format!("service {fq_name}/{what}"), e))?;
+        .map_err(|e| create_err(format!("service {full}"), e))?;
     Ok(Service {
         server,
         what,
-        // The DDS topic of the replies (`name` is absolute): rr/<node>/<service>Reply.
-        reply_topic: format!("rr{fq_name}/{what}Reply"),
+        // The DDS topic of the replies (`full` is absolute): rr/<node>/<service>Reply.
+        reply_topic: format!("rr{full}Reply"),
         waiting: VecDeque::new(),
     })
 }
@@ -219,23 +223,24 @@ where
 pub type ServeErrors = Vec<(&'static str, String)>;
 
 impl ParamServer {
-    /// Creates the six services on `node` (fully qualified name `fq_name`). `access` is
+    /// Creates the six services on `node`, named `~/list_parameters`, ... resolved by `cfg`
+    /// (the node's namespace, name and remap rules). `access` is
     /// [`ParameterAccess::ReadWrite`] or [`ParameterAccess::ReadOnly`].
     pub fn new(
         node: &mut Node,
         participant: DomainParticipant,
-        fq_name: &str,
+        cfg: &RosConfig,
         live: Arc<Mutex<LiveConfig>>,
         access: ParameterAccess,
     ) -> Result<ParamServer, RosError> {
         Ok(ParamServer {
             writable: access == ParameterAccess::ReadWrite,
-            list: service(node, fq_name, "list_parameters", "ListParameters")?,
-            get: service(node, fq_name, "get_parameters", "GetParameters")?,
-            get_types: service(node, fq_name, "get_parameter_types", "GetParameterTypes")?,
-            set: service(node, fq_name, "set_parameters", "SetParameters")?,
-            set_atomically: service(node, fq_name, "set_parameters_atomically", "SetParametersAtomically")?,
-            describe: service(node, fq_name, "describe_parameters", "DescribeParameters")?,
+            list: service(node, cfg, "list_parameters", "ListParameters")?,
+            get: service(node, cfg, "get_parameters", "GetParameters")?,
+            get_types: service(node, cfg, "get_parameter_types", "GetParameterTypes")?,
+            set: service(node, cfg, "set_parameters", "SetParameters")?,
+            set_atomically: service(node, cfg, "set_parameters_atomically", "SetParametersAtomically")?,
+            describe: service(node, cfg, "describe_parameters", "DescribeParameters")?,
             participant,
             live,
         })

@@ -30,6 +30,16 @@ pub(super) fn create_err(what: impl Into<String>, e: impl Into<Box<dyn std::erro
     }
 }
 
+/// The absolute name of the node's service `~/<what>` (its namespace, name and remap rules
+/// applied), parsed and as text.
+pub(super) fn service_name(cfg: &RosConfig, what: &str) -> Result<(Name, String), RosError> {
+    let full = cfg
+        .resolve_service(&format!("~/{what}"))
+        .map_err(|reason| create_err(format!("service name ~/{what}"), reason))?;
+    let name = Name::parse(&full).map_err(|e| create_err(format!("service name {full}"), e))?;
+    Ok((name, full))
+}
+
 /// Everything the thread owns once started.
 pub(super) struct Setup {
     pub(super) node: Node,
@@ -132,8 +142,12 @@ pub(super) fn setup(
         .new_node(node_name, options)
         .map_err(|e| create_err(format!("node {fq_name}"), e))?;
 
-    let topic_name =
-        |key: &str, t: &str| check_absolute_name(t).map_err(|reason| create_err(format!("topic {key} {t}"), reason));
+    // Expanded against the node and remapped (`RosConfig::resolve_topic`), as rcl does.
+    let topic_name = |key: &str, t: &str| {
+        cfg.resolve_topic(t)
+            .and_then(|full| check_absolute_name(&full))
+            .map_err(|reason| create_err(format!("topic {key} {t}"), reason))
+    };
     let ff_name = topic_name("foot_forces_topic", &cfg.foot_forces_topic)?;
     let diag_name = topic_name("diagnostics_topic", &cfg.diagnostics_topic)?;
     let markers_name = topic_name("markers_topic", &cfg.markers_topic)?;
@@ -159,19 +173,23 @@ pub(super) fn setup(
         side_qos(1),
         &cfg.markers_topic,
     )?;
-    let rosout_name = Name::new("/", "rosout").map_err(|e| create_err("topic /rosout", e))?;
-    let rosout = publisher(
-        &mut node,
-        &rosout_name,
-        MessageTypeName::new("rcl_interfaces", "Log"),
-        rosout_qos(),
-        "/rosout",
-    )?;
+    let rosout = if cfg.rosout {
+        let rosout_name = Name::new("/", "rosout").map_err(|e| create_err("topic /rosout", e))?;
+        Some(publisher(
+            &mut node,
+            &rosout_name,
+            MessageTypeName::new("rcl_interfaces", "Log"),
+            rosout_qos(),
+            "/rosout",
+        )?)
+    } else {
+        None
+    };
     let params = match live.as_ref().filter(|_| serve_params) {
         Some(l) => Some(ParamServer::new(
             &mut node,
             context.domain_participant(),
-            &fq_name,
+            cfg,
             Arc::clone(l),
             cfg.parameters,
         )?),

@@ -30,9 +30,26 @@ fn defaults_are_valid_and_documented_values() {
     assert_eq!(c.domain_id, None);
     assert_eq!(c.frame_id, "base_link");
     assert!(!c.localhost_only);
-    assert_eq!(c.foot_forces_topic, "/foot_forces");
+    assert_eq!(c.foot_forces_topic, "foot_forces");
     assert_eq!(c.diagnostics_topic, "/diagnostics");
-    assert_eq!(c.markers_topic, "/helicoid/markers");
+    assert_eq!(c.markers_topic, "~/markers");
+    assert!(c.remappings.is_empty() && c.rosout);
+    // Relative and private names resolve against the node, absolute ones stay.
+    assert_eq!(c.resolve_topic(&c.foot_forces_topic).unwrap(), "/foot_forces");
+    assert_eq!(c.resolve_topic(&c.markers_topic).unwrap(), "/helicoid/markers");
+    assert_eq!(c.resolve_service("~/get_parameters").unwrap(), "/helicoid/get_parameters");
+    let moved = RosConfig {
+        namespace: "/hex1".into(),
+        node_name: "legs".into(),
+        remappings: vec!["foot_forces:=forces".into(), "rosservice://~/get_parameters:=/p".into()],
+        ..c.clone()
+    };
+    moved.validate_with_env(&no_env).unwrap();
+    assert_eq!(moved.resolve_topic(&moved.foot_forces_topic).unwrap(), "/hex1/forces");
+    assert_eq!(moved.resolve_topic(&moved.markers_topic).unwrap(), "/hex1/legs/markers");
+    assert_eq!(moved.resolve_topic(&moved.diagnostics_topic).unwrap(), "/diagnostics");
+    assert_eq!(moved.resolve_service("~/get_parameters").unwrap(), "/p");
+    assert_eq!(moved.resolve_topic("~/get_parameters").unwrap(), "/hex1/legs/get_parameters");
     assert_eq!(c.foot_forces_qos.reliability, Reliability::Reliable);
     assert_eq!(c.foot_forces_qos.depth, 1);
     assert_eq!(c.diagnostics_rate_hz, 1.0);
@@ -136,7 +153,7 @@ fn validation_names_the_yaml_key() {
         ),
         (
             RosConfig {
-                foot_forces_topic: "foot_forces".into(),
+                foot_forces_topic: "foot~forces".into(),
                 ..d.clone()
             },
             "foot_forces_topic",
@@ -171,7 +188,7 @@ fn validation_names_the_yaml_key() {
         ),
         (
             RosConfig {
-                foot_forces_topic: "~/x".into(),
+                foot_forces_topic: "~x".into(),
                 ..d.clone()
             },
             "foot_forces_topic",
@@ -227,6 +244,27 @@ fn validation_names_the_yaml_key() {
                 ..d.clone()
             },
             "publish_rate_hz",
+        ),
+        (
+            RosConfig {
+                remappings: vec!["__ns:=/x".into()],
+                ..d.clone()
+            },
+            "remappings",
+        ),
+        (
+            RosConfig {
+                remappings: vec!["a/*:=b".into()],
+                ..d.clone()
+            },
+            "remappings",
+        ),
+        (
+            RosConfig {
+                remappings: vec!["foot_forces:=/diagnostics".into()],
+                ..d.clone()
+            },
+            "foot_forces_topic",
         ),
         (
             RosConfig {
