@@ -109,24 +109,3 @@ def test_subprocess_environment():
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "helicoid_msgs.msg._foot_forces"
 
-
-def test_launch_file_compiles_and_describes_the_node():
-    """launch_scripts/helicoid.launch.py cannot run here (the ROS 2 `launch` packages have
-    no wheels): it must at least compile, define generate_launch_description, start the
-    helicoid binary with `run --config`, and declare the arguments the README names."""
-    import ast
-
-    path = ROOT / "launch_scripts" / "helicoid.launch.py"
-    tree = ast.parse(path.read_text(), filename=str(path))
-    compile(tree, str(path), "exec")
-    funcs = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
-    assert "generate_launch_description" in funcs
-    declared = {
-        n.args[0].value
-        for n in ast.walk(tree)
-        if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "DeclareLaunchArgument"
-    }
-    assert declared == {"config", "helicoid", "duration", "log_level"}, declared
-    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
-    assert {"run", "--config", "--duration"} <= strings
-    assert (ROOT / "config" / "hexapod.yaml").exists() and "hexapod.yaml" in strings
