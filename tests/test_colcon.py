@@ -18,7 +18,8 @@ share files in the install.
   `check-config` accepts the installed hexapod.yaml); helicoid_msgs imports from the
   workspace's install, not from the venv, and its type support serialises a message.
 * A second `colcon build` runs cargo again (an always-run target: cargo decides what is up
-  to date).
+  to date), and the package's cargo build resolves the features of the test command's
+  workspace build (so it reuses its artifacts: `cargo tree`).
 * The launch files compile and have the launch_ros structure docs/ros.md describes (AST
   checks: the `launch` packages have no wheels, so they are not run here).
 
@@ -243,6 +244,31 @@ def test_every_colcon_build_runs_cargo(built):
     assert re.search(r"Finished\b.*\brelease\b", text), text[-3000:]
     assert filecmp.cmp(ws / "install" / "helicoid" / "lib" / "helicoid" / "helicoid",
                        ROOT / "target" / "release" / "helicoid", shallow=False)
+
+
+def _cargo_units(*args):
+    """{"name vX (path)|features"} of `cargo tree` for the host target: one entry per
+    package instance that cargo compiles (host build dependencies apart)."""
+    host = next(line.split(":", 1)[1].strip() for line in subprocess.run(
+        ["rustc", "-vV"], capture_output=True, text=True, check=True).stdout.splitlines() if line.startswith("host:"))
+    r = subprocess.run(["cargo", "tree", "--locked", "--target", host, "--prefix", "none", "-f", "{p}|{f}", *args],
+                       cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return {line.removesuffix(" (*)") for line in r.stdout.splitlines() if "|" in line}
+
+
+def test_the_package_build_resolves_the_test_commands_features():
+    """`cargo build -p helicoid-node --bin helicoid` (the package's build) compiles only units
+    that the test command's workspace build with dev-dependencies (`cargo test --workspace`,
+    `cargo build --workspace --examples`) has compiled already: every package instance with
+    the same features. Otherwise the colcon build after the test command compiles RustDDS,
+    ros2-client and the node again (crates/helicoid-node/Cargo.toml names the features)."""
+    node = _cargo_units("-p", "helicoid-node", "-e", "normal,build")
+    workspace = _cargo_units("--workspace", "-e", "normal,build,dev")
+    assert any(u.startswith("rustdds ") for u in node) and any(u.startswith("helicoid-node ") for u in node)
+    assert not sorted(node - workspace), (
+        "cargo build -p helicoid-node resolves these differently from the workspace build with "
+        f"dev-dependencies (add the features to crates/helicoid-node/Cargo.toml): {sorted(node - workspace)}")
 
 
 # --- the launch files (not run: no `launch` wheels) ---------------------------------------
