@@ -51,6 +51,8 @@ CARGO_EXTENSIONS = os.pathsep.join([
     "colcon_core.package_discovery.cargo_workspace",
 ])
 BUILD_TIMEOUT = 1800  # s: generous, a fresh machine without target/ builds the node from scratch
+# the cargo target dir the package builds in by default (ros/helicoid/CMakeLists.txt)
+RELEASE_BIN = Path(os.environ.get("CARGO_TARGET_DIR") or ROOT / "target").absolute() / "release" / "helicoid"
 
 
 def _venv():
@@ -83,9 +85,15 @@ def colcon(ws, *args, env=None, timeout=120):
                           capture_output=True, text=True, timeout=timeout)
 
 
-def log_tail(ws, package, lines=60):
-    log = ws / "log" / "latest_build" / package / "stdout_stderr.log"
-    return "\n".join(log.read_text(errors="replace").splitlines()[-lines:]) if log.exists() else f"(no {log})"
+def build(ws, *args):
+    """colcon build with the packages' output on colcon's stdout and stderr (console_direct: the
+    per-package log files need colcon-output, which is not installed)."""
+    r = colcon(ws, "build", *args, "--event-handlers", "console_direct+", "--cmake-args", "-DBUILD_TESTING=OFF",
+               f"-DPython3_EXECUTABLE={_venv() / 'bin' / 'python'}", timeout=BUILD_TIMEOUT)
+    if r.returncode != 0:
+        tail = "\n".join((r.stdout + r.stderr).splitlines()[-80:])
+        pytest.fail(f"colcon build {' '.join(args)} failed ({r.returncode}):\n{tail}", pytrace=False)
+    return r.stdout + r.stderr  # the packages' stderr (cargo's progress) is colcon's
 
 
 def in_workspace(ws, argv, timeout=60):
@@ -108,15 +116,11 @@ def ws_src(tmp_path_factory):
 def built(ws_src):
     ws = ws_src
     t0 = time.monotonic()
-    r = colcon(ws, "build", "--cmake-args", "-DBUILD_TESTING=OFF", f"-DPython3_EXECUTABLE={_venv() / 'bin' / 'python'}",
-               timeout=BUILD_TIMEOUT)
-    took = time.monotonic() - t0
-    if r.returncode != 0:
-        tails = "\n".join(f"--- {p}:\n{log_tail(ws, p)}" for p in PACKAGES)
-        pytest.fail(f"colcon build failed ({r.returncode}):\n{r.stdout}\n{r.stderr}\n{tails}", pytrace=False)
-    print(f"colcon build of {PACKAGES}: {took:.1f} s")
+    out = build(ws)
+    print(f"colcon build of {PACKAGES}: {time.monotonic() - t0:.1f} s")
     for p in PACKAGES:
-        assert re.search(rf"^Finished <<< {p} ", r.stdout, re.M), r.stdout
+        assert re.search(rf"^Finished <<< {p} ", out, re.M), out[-3000:]
+    (ws / "first_build.txt").write_text(out)
     return ws
 
 
@@ -157,7 +161,7 @@ def test_ament_index_finds_the_node_and_its_files(built):
         # ros2pkg's get_executable_paths: the executable files under <prefix>/lib/<package>
         exes = sorted(os.path.relpath(os.path.join(d, f), lib) for d, _, fs in os.walk(lib) for f in fs
                       if os.access(os.path.join(d, f), os.X_OK))
-        _, marker = get_resource("packages", "helicoid")
+        _, marker = get_resource("packages", "helicoid")  # the prefix that has the marker
         print(json.dumps({"prefix": prefix, "share": get_package_share_directory("helicoid"),
                           "marker": marker, "exes": exes,
                           "msgs_share": get_package_share_directory("helicoid_msgs"),
@@ -169,7 +173,8 @@ def test_ament_index_finds_the_node_and_its_files(built):
     install = ws / "install"
     assert Path(found["prefix"]) == install / "helicoid"
     assert Path(found["share"]) == install / "helicoid" / "share" / "helicoid"
-    assert Path(found["marker"]) == install / "helicoid" / "share" / "ament_index" / "resource_index" / "packages" / "helicoid"
+    assert Path(found["marker"]) == install / "helicoid"
+    assert (install / "helicoid" / "share" / "ament_index" / "resource_index" / "packages" / "helicoid").is_file()
     assert found["exes"] == ["helicoid"]
     assert Path(found["msgs_share"]) == install / "helicoid_msgs" / "share" / "helicoid_msgs"
     # the workspace overlays the venv (the "underlay")
@@ -193,11 +198,11 @@ def test_ament_index_finds_the_node_and_its_files(built):
     assert version == cargo_version, "ros/helicoid/package.xml <version> must be the cargo workspace's"
     r = in_workspace(ws, [exe, "--version"])
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == f"helicoid {version}", r.stdout
+    assert r.stdout.split() == ["helicoid-node", version], r.stdout
     r = in_workspace(ws, [exe, "check-config", share / "config" / "hexapod.yaml"])
     assert r.returncode == 0, r.stdout + r.stderr
     # ...and is the release binary that cargo built in the repository's target dir
-    assert filecmp.cmp(exe, ROOT / "target" / "release" / "helicoid", shallow=False)
+    assert filecmp.cmp(exe, RELEASE_BIN, shallow=False)
     # a broken configuration is refused through the installed executable too
     r = in_workspace(ws, [exe, "check-config", share / "launch" / "helicoid.launch.py"])
     assert r.returncode != 0
@@ -231,19 +236,16 @@ def test_every_colcon_build_runs_cargo(built):
     """The cargo build is an always-run target: a rebuild asks cargo again (which finds the
     binary up to date) and installs the same binary."""
     ws = built
-    log = ws / "log" / "latest_build" / "helicoid" / "stdout_stderr.log"
-    assert re.search(r"Finished\b.*\brelease\b", log.read_text()), log.read_text()[-3000:]
-    before = log.resolve()
-    r = colcon(ws, "build", "--packages-select", "helicoid", "--cmake-args", "-DBUILD_TESTING=OFF",
-               timeout=BUILD_TIMEOUT)
-    assert r.returncode == 0, r.stdout + r.stderr + log_tail(ws, "helicoid")
-    log = ws / "log" / "latest_build" / "helicoid" / "stdout_stderr.log"
-    assert log.resolve() != before
-    text = log.read_text()
-    assert "cargo build --release -p helicoid-node --bin helicoid" in text, text[-3000:]
-    assert re.search(r"Finished\b.*\brelease\b", text), text[-3000:]
+    cargo_done = re.compile(r"^\s*Finished `release` profile", re.M)
+    first = (ws / "first_build.txt").read_text()
+    assert len(cargo_done.findall(first)) == 1, first[-3000:]
+    t0 = time.monotonic()
+    again = build(ws, "--paths", "src/helicoid/ros/helicoid")  # only helicoid
+    print(f"second colcon build of helicoid: {time.monotonic() - t0:.1f} s")
+    assert "cargo build --release -p helicoid-node --bin helicoid" in again, again[-3000:]
+    assert len(cargo_done.findall(again)) == 1, again[-3000:]
     assert filecmp.cmp(ws / "install" / "helicoid" / "lib" / "helicoid" / "helicoid",
-                       ROOT / "target" / "release" / "helicoid", shallow=False)
+                       RELEASE_BIN, shallow=False)
 
 
 def _cargo_units(*args):
