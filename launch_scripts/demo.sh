@@ -14,7 +14,9 @@
 #
 # Lockstep: the simulator is a ROS 2 node (rclpy, Fast DDS, node helicoid_sim) subscribed
 # to /foot_forces with the default QoS, and advances when the node's answer to its current
-# state arrives; loopback-only DDS on ROS_DOMAIN_ID (default 0). HELICOID_SIM_TRANSPORT=dds
+# state arrives; it publishes its simulated time on /clock and the node runs with
+# use_sim_time (its stamps are the simulator's time, and its input timeout, hold and ramp
+# run on it: a slow step is no timeout); loopback-only DDS on ROS_DOMAIN_ID (default 0). HELICOID_SIM_TRANSPORT=dds
 # reads /foot_forces with Cyclone DDS instead (no ROS), =iceoryx2 the node's iceoryx2
 # mirror. Prints the summary tables; plots and logs go to out/demo/ (or $1). Stops
 # everything it started; exits non-zero when a run fails its checks (a fall, a missed

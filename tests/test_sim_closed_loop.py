@@ -37,7 +37,11 @@ Stated thresholds (``sim/helicoid_sim/checks.py``, friction-cone stage on):
   more than 100 ms.
 
 Every run also asserts that its answers came through the transport it names (the reader's
-message count grew, the answers' sequence numbers reached the run's last step).
+message count grew, the answers' sequence numbers reached the run's last step). Every run is
+on simulated time: the simulator publishes ``/clock`` and the node runs with ``use_sim_time``
+(the shipped 50 ms input timeout, no workaround): over DDS every answer's stamp is a
+``/clock`` time of the run, never later than the state it answers, and at least one equals
+it.
 
 Needs the packages of sim/requirements.txt (mujoco, cyclonedds) and ROS 2 (rclpy,
 helicoid_msgs) in the test venv: ``launch_scripts/setup_venv.sh sim/requirements.txt``,
@@ -112,7 +116,22 @@ def _run(session, name, duration, variant="cones", **options):
     if not m["fell"]:  # a fall ends the run
         assert m["sim_s"] == pytest.approx(duration)
     assert fin.received - before >= len(r.recorder.t), f"fewer answers over {fin.name} than steps"
+    assert "control.input_timeout_ms" not in session.s.node_values() and session.s.use_sim_time
+    check_sim_time(r.recorder, fin.name)
     return m
+
+
+def check_sim_time(rec, transport):
+    """The answers' stamps are the simulator's /clock (ros2, dds: FootForces.header.stamp;
+    the iceoryx2 mirror carries CLOCK_MONOTONIC stamps, as every iceoryx2 payload)."""
+    if transport == "iceoryx2":
+        return
+    stamps, clocks = rec.stamp_ns, rec.clock_ns
+    assert set(stamps.tolist()) <= set(clocks.tolist()), "an answer stamped with no /clock time"
+    assert (stamps <= clocks).all(), "an answer stamped after the state it answers"
+    exact = int((stamps == clocks).sum())
+    assert exact > 0, "no answer stamped with its own state's time"
+    print(f"  stamps: {exact} of {len(stamps)} answers stamped with their own state's /clock time")
 
 
 def test_slope_standing_does_not_slip(session):
@@ -205,8 +224,9 @@ def test_iceoryx2_reader_sleeps_until_the_nodes_signal(tmp_path, monkeypatch):
     monkeypatch.setattr(LatestSubscriber, "wait_for_signal", counting)
     monkeypatch.setattr(ForcesIn, "_wait", polled)
     assert IoxForcesIn._wait is not ForcesIn._wait
+    # (the domain of this process's rclpy context: the simulator's /clock goes through it)
     s = Session(RunSettings(transport="iceoryx2", mode="lockstep", out_dir=str(tmp_path),
-                            plots=False))
+                            plots=False, domain_id=ROS_DOMAIN))
     try:
         r = s.run(shortened(all_scenarios()["slope"], 1.0))
     finally:

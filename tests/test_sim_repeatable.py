@@ -19,12 +19,14 @@ What else could make two runs differ, and why it does not:
   sequence advances, and with an iteration budget the allocator returns its previous
   answer for a repeated input, so its warm starts (exact path, warm fallback) follow the
   sequence of distinct states only;
-* input timeouts: the simulator is slow to read an answer on a loaded machine (measured:
-  the second run once took a message of the node's 50 ms input-timeout hold, status
-  ``input_timeout``, as the answer to its state: same forces, another status; past the
-  100 ms hold the ramped forces would differ too). In lockstep the simulator gives the node
-  ``control.input_timeout_ms`` 2000 (``LOCKSTEP_INPUT_TIMEOUT_MS``), above its own 0.5 s
-  lockstep timeout: a hold can then only follow a miss, which this test refuses;
+* input timeouts: the simulator is slow to read an answer on a loaded machine (measured,
+  before simulated time: the second run once took a message of the node's 50 ms
+  input-timeout hold, status ``input_timeout``, as the answer to its state: same forces,
+  another status; past the 100 ms hold the ramped forces would differ too). The simulator
+  publishes ``/clock`` and runs the node with ``use_sim_time``: its input timeout, hold and
+  ramp run on simulated time, which stands still while the simulator computes, so a slow
+  step is no timeout however loaded the machine (lockstep runs used to raise
+  ``control.input_timeout_ms`` to 2000 ms for that);
 * an answer that never comes (0.5 s): counted as a miss, which this test refuses.
 
 Needs the venv of ``launch_scripts/setup_venv.sh sim/requirements.txt`` (mujoco, rclpy).
@@ -48,7 +50,7 @@ except ImportError as e:
 
 from helicoid_ipc import STATUS_FAST_PATH, STATUS_SOLVED, STATUS_TIMEOUT
 from helicoid_sim.node import DEFAULT_BINARY
-from helicoid_sim.runner import LOCKSTEP_INPUT_TIMEOUT_MS, LOCKSTEP_ITERATION_BUDGET, RunSettings, Session
+from helicoid_sim.runner import LOCKSTEP_ITERATION_BUDGET, RunSettings, Session
 from helicoid_sim.scenarios import all_scenarios, shortened
 
 # A DDS domain of our own (162-170: test_soak.py has 161, test_sim_closed_loop.py 150-160).
@@ -61,9 +63,11 @@ def test_two_lockstep_runs_give_bit_identical_forces(tmp_path):
         pytest.fail(f"{DEFAULT_BINARY} missing: cargo build --release -p helicoid-node", pytrace=False)
     default = RunSettings(mode="lockstep")
     assert default.node_values()["allocator.iteration_budget"] == LOCKSTEP_ITERATION_BUDGET > 0
-    assert default.node_values()["control.input_timeout_ms"] == LOCKSTEP_INPUT_TIMEOUT_MS > 500
+    # simulated time in both modes, and the shipped 50 ms input timeout
+    assert default.node_values()["ros.use_sim_time"] is True
+    assert "control.input_timeout_ms" not in default.node_values()
     realtime = RunSettings(mode="realtime").node_values()
-    assert realtime["allocator.iteration_budget"] == 0 and "control.input_timeout_ms" not in realtime
+    assert realtime["allocator.iteration_budget"] == 0 and realtime["ros.use_sim_time"] is True
     settings = RunSettings(mode="lockstep", domain_id=DOMAIN, out_dir=str(tmp_path), plots=False,
                            iteration_budget=8, node_extra={"allocator.exact.enabled": False})
     sc = shortened(all_scenarios()["patch"], 2.0)
@@ -82,6 +86,11 @@ def test_two_lockstep_runs_give_bit_identical_forces(tmp_path):
     a, b = first.recorder, second.recorder
     for r in (first, second):
         assert r.metrics["misses"] == 0 and not r.metrics["fell"], r.metrics
+        # answered on simulated time: every answer stamped with a /clock time of the run,
+        # never later than the state it answers
+        rec = r.recorder
+        assert set(rec.stamp_ns.tolist()) <= set(rec.clock_ns.tolist()), "a stamp that is no /clock time"
+        assert (rec.stamp_ns <= rec.clock_ns).all()
     assert len(a.t) == len(b.t) == 2000
     statuses = {int(s): int((a.status == s).sum()) for s in np.unique(a.status)}
     print(f"statuses {statuses}; late answers re-asked {first.metrics['refreshes']} / "

@@ -26,7 +26,7 @@ from cyclonedds.idl import IdlStruct
 __all__ = [
     'Time', 'Duration', 'Header', 'ColorRGBA', 'Point', 'Vector3', 'Quaternion', 'Pose',
     'Wrench', 'ContactForce', 'FootForces', 'KeyValue', 'DiagnosticStatus', 'DiagnosticArray',
-    'CompressedImage', 'UVCoordinate', 'MeshFile', 'Marker', 'MarkerArray', 'Log',
+    'CompressedImage', 'UVCoordinate', 'MeshFile', 'Marker', 'MarkerArray', 'Log', 'Clock',
     'MESSAGE_TYPES', 'STATUS_NAMES', 'LOOPBACK_XML', 'loopback_config_file', 'participant',
     'dds_topic_name', 'to_dict', 'from_dict',
 ]
@@ -251,6 +251,13 @@ class Log(IdlStruct, typename='rcl_interfaces::msg::dds_::Log_'):
     file: str
     function: str
     line: types.uint32
+
+
+# rosgraph_msgs: simulated time, the ROS topic /clock (the reference simulator publishes it)
+@dataclass
+@annotate.final
+class Clock(IdlStruct, typename='rosgraph_msgs::msg::dds_::Clock_'):
+    clock: Time
 
 
 #: Short names of the message types, for command lines.

@@ -95,6 +95,10 @@ def main(argv=None) -> int:
                         "default: the config's")
     p.add_argument("--payload-version", type=int, choices=(0, 1, 2), default=0,
                    help="0 (default): 2 when ramps or torque limits are on, else 1")
+    p.add_argument("--clock", choices=("sim", "system"), default="sim",
+                   help="sim (default): publish /clock and run the node with use_sim_time (its "
+                        "timeouts and stamps in simulated time); system: no /clock, the node on "
+                        "its system clocks")
     p.add_argument("--check", action="store_true",
                    help="exit 1 when a run with the friction-cone stage fails a criterion")
     a = p.parse_args(argv)
@@ -131,7 +135,7 @@ def main(argv=None) -> int:
     settings = RunSettings(transport=a.transport, ros2_waiter=a.ros2_waiter, mode=a.mode,
                            domain_id=domain, binary=a.node, config=a.config, out_dir=out,
                            plots=not a.no_plots, iteration_budget=a.iteration_budget,
-                           objective=a.objective,
+                           objective=a.objective, use_sim_time=a.clock == "sim",
                            options=SimOptions(mu_override=not a.no_mu_override,
                                               ramp_s=a.ramp_s, torque_limits=a.torque_limits == "on",
                                               normal_damping=(a.normal_damping if a.normal_damping > 0 and a.contact_damping > 0 else None),

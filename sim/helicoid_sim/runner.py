@@ -15,7 +15,7 @@ from . import metrics
 from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeProcess, unique_prefix
 from .scenarios import Scenario
 from .simulator import SimOptions, Simulator
-from .transport import ContactStateOut, ForcesIn, make_forces_in
+from .transport import ClockOut, ContactStateOut, ForcesIn, make_clock_out, make_forces_in
 from .model import LEGS
 
 VARIANTS = {"cones": True, "eq": False}
@@ -25,12 +25,6 @@ VARIANTS = {"cones": True, "eq": False}
 #: run gives bit-identical forces run after run, however loaded the machine. 40 iterations
 #: is about the shipped 500 us time budget on the development machine (10-14 us each).
 LOCKSTEP_ITERATION_BUDGET = 40
-#: The node's ``control.input_timeout_ms`` in lockstep runs: simulated time stands still
-#: while the simulator computes, so the node's wall-clock input timeout (50 ms shipped) must
-#: not fire between two steps of a loaded machine: held or ramped forces sent as the answer
-#: to a state would make a run depend on the machine's speed. Above the simulator's 0.5 s
-#: lockstep timeout, so a hold can only follow a miss, which fails the run anyway.
-LOCKSTEP_INPUT_TIMEOUT_MS = 2000.0
 VARIANT_LABEL = {"cones": "friction cones (shipped)", "eq": "equilibrating forces only"}
 
 
@@ -77,16 +71,22 @@ class RunSettings:
     iteration_budget: Optional[int] = None
     # the node's allocator.objective (min_interaction | max_margin); None: the config's
     objective: Optional[str] = None
+    # the simulator publishes /clock and the node runs with use_sim_time (its input timeout,
+    # hold and ramp on the simulated time, its stamps the simulator's): in both modes. In
+    # lockstep simulated time stands still while the simulator computes, so a slow step of
+    # a loaded machine never times the node's input out (before simulated time, lockstep runs
+    # raised control.input_timeout_ms to 2000 ms for that).
+    use_sim_time: bool = True
 
     def node_values(self) -> Dict[str, object]:
         """The node's ``--set`` overrides (besides the prefix, domain and cone stage): the
-        iteration budget, in lockstep the input timeout, then ``node_extra``."""
+        iteration budget, ``ros.use_sim_time``, then ``node_extra``."""
         budget = self.iteration_budget
         if budget is None:
             budget = LOCKSTEP_ITERATION_BUDGET if self.mode == "lockstep" else 0
         values: Dict[str, object] = {"allocator.iteration_budget": int(budget)}
-        if self.mode == "lockstep":
-            values["control.input_timeout_ms"] = LOCKSTEP_INPUT_TIMEOUT_MS
+        if self.use_sim_time:
+            values["ros.use_sim_time"] = True
         if self.objective is not None:
             values["allocator.objective"] = self.objective
         return {**values, **self.node_extra}
@@ -116,6 +116,7 @@ class Session:
         self.s = settings
         self.seq = 0
         self._shared: Optional[ForcesIn] = forces_in
+        self._clock: Optional[ClockOut] = None
         if settings.out_dir:
             os.makedirs(settings.out_dir, exist_ok=True)
 
@@ -131,6 +132,13 @@ class Session:
                                               ros2_waiter=self.s.ros2_waiter)
             return self._shared, False
         return make_forces_in(self.s.transport, LEGS, prefix, self.s.domain_id), True
+
+    @property
+    def clock(self) -> Optional[ClockOut]:
+        """The /clock publisher (made with the first run when ``use_sim_time``)."""
+        if self._clock is None and self.s.use_sim_time:
+            self._clock = make_clock_out(self.s.transport, self.s.domain_id)
+        return self._clock
 
     def run(self, sc: Scenario, variant: str = "cones", options: Optional[SimOptions] = None) -> RunResult:
         """One run; ``options``: the simulator's options for this run instead of the
@@ -152,7 +160,7 @@ class Session:
             out = ContactStateOut(len(LEGS), prefix=prefix, version=opts.version())
             fin, own = self._forces_in(prefix)
             try:
-                sim = Simulator(sc, out, fin, opts, seq_start=self.seq)
+                sim = Simulator(sc, out, fin, opts, seq_start=self.seq, clock=self.clock)
                 warm = sim.warmup()
                 t0 = time.monotonic()
                 rec = sim.run()
@@ -187,6 +195,9 @@ class Session:
         if self._shared is not None:
             self._shared.close()
             self._shared = None
+        if self._clock is not None:
+            self._clock.close()
+            self._clock = None
 
 
 TRANSPORT_LABEL = {

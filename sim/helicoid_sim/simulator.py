@@ -20,7 +20,10 @@ Every physics step (1 ms):
 6. stance legs: tau = -J^T F_world + (leg gravity and Coriolis terms), J the foot Jacobian at
    the MuJoCo contact point; swing legs: joint PD along the swing trajectory (+ the same
    bias terms); no joint PD on stance legs;
-7. ``mj_step2``; MuJoCo's contact forces of that step are compared with the commanded ones.
+7. ``mj_step2``; MuJoCo's contact forces of that step are compared with the commanded ones;
+8. with a ``ClockOut``: the new simulated time on ROS 2 ``/clock`` (also once before the
+   first step, and with every warm-up state), for a node with ``use_sim_time``: its input
+   timeout, hold and ramp then run on the simulated time, and its stamps are it.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import numpy as np
 
 from . import model as M
 from .gait import GaitScheduler
-from .transport import Answer, ContactStateOut, ForcesIn, set_timer_slack
+from .transport import Answer, ClockOut, ContactStateOut, ForcesIn, clock_ns, set_timer_slack
 
 G = 9.81
 N_LEGS = len(M.LEGS)
@@ -186,6 +189,8 @@ class Recorder:
         self.saturated = np.zeros((n, L), bool)  # a motor of the leg at its limit
         self.tau_util = np.zeros((n, L))  # stance: max_k |(-J^T F)_k + b_k| / limit_k, commanded
         self.range_max = np.full((n, L), np.nan)  # normal_max sent (nan: none)
+        self.clock_ns = np.zeros(n, np.int64)  # the simulated time of the state, ns (/clock)
+        self.stamp_ns = np.full(n, -1, np.int64)  # the applied answer's ROS stamp (-1: none)
 
     def trim(self) -> "Recorder":
         k = self.k
@@ -199,11 +204,13 @@ class Simulator:
     """One scenario on one node connection."""
 
     def __init__(self, scenario, out: ContactStateOut, forces_in: ForcesIn,
-                 options: Optional[SimOptions] = None, seq_start: int = 0):
+                 options: Optional[SimOptions] = None, seq_start: int = 0,
+                 clock: Optional[ClockOut] = None):
         self.sc = scenario
         self.opt = options or SimOptions()
         self.out = out
         self.fin = forces_in
+        self.clock = clock
         self.seq = seq_start
         self.m = mujoco.MjModel.from_xml_string(M.mjcf(scenario.terrain, impratio=self.opt.impratio,
                                                         noslip_iterations=self.opt.noslip_iterations,
@@ -323,6 +330,7 @@ class Simulator:
         mujoco.mj_step1(self.m, self.d)
         while time.monotonic() - t0 < self.opt.warmup_timeout_s:
             self.seq += 1
+            self._tick_clock()
             self._publish_state(warm=True)
             if self.fin.wait_for(self.seq, 0.05) is not None:
                 return time.monotonic() - t0
@@ -330,6 +338,11 @@ class Simulator:
         hint = " (payload v2 on helicoid/contact_state_v2: a node that reads v1 only never answers)" if v == 2 else ""
         raise RuntimeError(f"no answer from the node over {self.fin.name} within "
                            f"{self.opt.warmup_timeout_s:g} s{hint}")
+
+    def _tick_clock(self) -> None:
+        """The simulated time on /clock (with a ClockOut)."""
+        if self.clock is not None:
+            self.clock.publish(self.d.time)
 
     def _publish_state(self, warm: bool = False):
         d = self.d
@@ -505,6 +518,7 @@ class Simulator:
                     # number and stamp, so the node never sees it as stale
                     self.seq += 1
                     self.refreshes += 1
+                    self._tick_clock()  # the same time (best effort: in case it was lost)
                     self.out.republish(self.seq)
                     a = self.fin.wait_for(first, opt.lockstep_refresh_s)
                 if a is None:
@@ -530,6 +544,8 @@ class Simulator:
                     vt = v - (v @ n) * n
                     slip[i] = math.sqrt(vt @ vt)
             mujoco.mj_step2(m, d)
+            # the new simulated time at once: the node has it before the next state comes
+            self._tick_clock()
             F_real_w = self._foot_force(lists)
             # record
             j = rec.k
@@ -566,6 +582,8 @@ class Simulator:
             rec.residual_t[j] = ans.residual_torque
             rec.wrench_f[j] = self._Q
             rec.status[j] = ans.status
+            rec.clock_ns[j] = clock_ns(t)
+            rec.stamp_ns[j] = ans.stamp_ns
             rec.lag[j] = max(self.seq - ans.seq, 0)
             rec.wait_s[j] = wait
             rec.missed[j] = missed

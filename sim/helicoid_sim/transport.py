@@ -14,6 +14,10 @@
     (ForceSetpoints, same numbers, lower latency); waits on the signal the node gives on
     the event service of the same name with every answer.
 
+* ``ClockOut``: the simulated time on ROS 2 ``/clock`` (rosgraph_msgs/Clock), for a node
+  with ``use_sim_time``: ``RclpyClockOut`` (an rclpy node ``helicoid_sim_clock``; with
+  the "ros2" and "iceoryx2" transports) or ``DdsClockOut`` (Cyclone DDS, with "dds").
+
 Every ``ForcesIn`` offers ``latest()`` (non-blocking: the newest answer since the last
 call, or None) and ``wait_for(seq, timeout_s)`` (the newest answer to an input sequence
 >= seq, or None after the timeout).
@@ -59,6 +63,9 @@ class Answer:
     solve_time_us: float = 0.0
     iterations: int = 0
     recv_ns: int = field(default_factory=time.monotonic_ns)
+    #: the ROS header stamp, ns (FootForces over ros2 / dds: ROS time, the simulator's
+    #: /clock under use_sim_time); -1 when the transport has none (iceoryx2)
+    stamp_ns: int = -1
 
     @staticmethod
     def zeros(n: int) -> "Answer":
@@ -80,7 +87,8 @@ def answer_from_foot_forces(msg, order: Sequence[int]) -> Answer:
         in_contact=np.array([bool(c.in_contact) for c in cs]),
         residual_force=np.array([r.force.x, r.force.y, r.force.z]),
         residual_torque=np.array([r.torque.x, r.torque.y, r.torque.z]),
-        solve_time_us=float(msg.solve_time_us), iterations=int(msg.iterations))
+        solve_time_us=float(msg.solve_time_us), iterations=int(msg.iterations),
+        stamp_ns=int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec))
 
 
 def contact_order(msg, names: Sequence[str]) -> list:
@@ -524,6 +532,103 @@ class RclpyForcesIn(ForcesIn):
             if not self._released:
                 self._released = True
                 _RclpyProcess.release()
+
+
+def clock_ns(t_s: float) -> int:
+    """A simulated time in seconds (MuJoCo's ``data.time``) as whole nanoseconds."""
+    return int(round(t_s * 1e9))
+
+
+class ClockOut:
+    """Publishes the simulated time on ROS 2 ``/clock`` (``rosgraph_msgs/msg/Clock``) for a
+    node with ``use_sim_time``, with the QoS of rclcpp's ``ClockQoS`` (keep last 1, best
+    effort, volatile), which rclcpp's and rclpy's time sources subscribe with. ``publish``
+    returns the time published, ns."""
+
+    name = "?"
+    published = 0
+
+    def publish(self, t_s: float) -> int:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+class RclpyClockOut(ClockOut):
+    """``/clock`` from an rclpy node ``helicoid_sim_clock`` (the process's rclpy context,
+    shared with ``RclpyForcesIn``: same domain and discovery range)."""
+
+    name = "ros2"
+
+    def __init__(self, domain_id: int, loopback: bool = True, node_name: str = "helicoid_sim_clock"):
+        _RclpyProcess.acquire(domain_id, loopback)
+        self._released = False
+        self._node = None
+        try:
+            import rclpy
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from rosgraph_msgs.msg import Clock
+
+            self._node = rclpy.create_node(node_name)
+            qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+            self._pub = self._node.create_publisher(Clock, "/clock", qos)
+            self._msg = Clock()
+        except BaseException:
+            self.close()
+            raise
+
+    def publish(self, t_s: float) -> int:
+        ns = clock_ns(t_s)
+        self._msg.clock.sec, self._msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        self._pub.publish(self._msg)
+        self.published += 1
+        return ns
+
+    def close(self) -> None:
+        try:
+            if self._node is not None:
+                self._node.destroy_node()
+        finally:
+            self._node = None
+            if not self._released:
+                self._released = True
+                _RclpyProcess.release()
+
+
+class DdsClockOut(ClockOut):
+    """``/clock`` over Cyclone DDS (``rt/clock``, loopback only unless ``loopback=False``),
+    best effort, keep last 1."""
+
+    name = "dds"
+
+    def __init__(self, domain_id: int, loopback: bool = True):
+        from cyclonedds.core import Policy, Qos
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.topic import Topic
+        from helicoid_dds import Clock, Time, dds_topic_name, participant
+
+        self._Clock, self._Time = Clock, Time
+        self._dp = participant(domain_id, loopback=loopback)
+        self._topic = Topic(self._dp, dds_topic_name("/clock"), Clock)
+        qos = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1), Policy.Durability.Volatile)
+        self._writer = DataWriter(self._dp, self._topic, qos=qos)
+
+    def publish(self, t_s: float) -> int:
+        ns = clock_ns(t_s)
+        sec, nsec = divmod(ns, 1_000_000_000)
+        self._writer.write(self._Clock(clock=self._Time(sec=sec, nanosec=nsec)))
+        self.published += 1
+        return ns
+
+
+def make_clock_out(kind: str, domain_id: int, loopback: bool = True) -> ClockOut:
+    """The ``/clock`` publisher that goes with the transport ``kind``: Cyclone DDS for
+    "dds", rclpy otherwise (the project's ROS stack; "iceoryx2" answers need no DDS reader,
+    but simulated time is ROS's)."""
+    if kind == "dds":
+        return DdsClockOut(domain_id, loopback)
+    return RclpyClockOut(domain_id, loopback)
 
 
 TRANSPORTS = ("ros2", "dds", "iceoryx2")

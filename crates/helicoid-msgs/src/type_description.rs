@@ -698,6 +698,10 @@ impl TypeDescription {
             ],
         ),
         ty(
+            "rosgraph_msgs/msg/Clock",
+            &[f("clock", nested("builtin_interfaces/msg/Time"))],
+        ),
+        ty(
             "sensor_msgs/msg/CompressedImage",
             &[
                 f("header", nested("std_msgs/msg/Header")),
@@ -952,5 +956,6 @@ mod tests {
         check::<MarkerArray>();
         check::<ContactForce>();
         check::<FootForces>();
+        check::<crate::rosgraph_msgs::Clock>();
     }
 }

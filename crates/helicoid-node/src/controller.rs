@@ -14,6 +14,14 @@
 //!   stamp): `input_timeout`, the last forces held for `hold_ms` then ramped linearly
 //!   to zero over `ramp_ms`.
 //!
+//! Two clocks: the samples' stamps are judged on CLOCK_MONOTONIC (`now_ns`, the clock of
+//! the iceoryx2 payloads), while the input timeout, the hold and the ramp run on the
+//! *control clock* ([`Controller::step_at`]'s `control_ns`): CLOCK_MONOTONIC too, or the
+//! ROS time of `/clock` under `use_sim_time`, so that a paused or slow simulation pauses or
+//! slows them. The control clock jumping backwards (a simulator reset) restarts the input
+//! timeout and a running hold; a ramp that has begun goes on (no force rises again without a
+//! new sample), and the next sample may restart the sequence, as after a timeout.
+//!
 //! ```
 //! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, controller::Controller, result::{Status, TickResult}};
 //! use helicoid_ipc::ContactState;
@@ -180,8 +188,15 @@ pub struct Controller {
     out: Allocation<MAX_CONTACTS>,
     /// The last answer computed from a valid sample.
     last_good: Option<TickResult>,
-    /// Local time the last valid sample was taken, ns.
-    last_rx_ns: u64,
+    /// Control time since the last valid sample was taken, ns.
+    since_rx_ns: u64,
+    /// The control time of the previous step, ns.
+    prev_control_ns: Option<u64>,
+    /// [`Controller::clock_jumped_back`] was called: the next step restarts the timing.
+    jump_pending: bool,
+    /// The control clock jumped back since the last valid sample: a sequence that does not
+    /// advance is a restarted publisher (as after a timeout).
+    clock_reset: bool,
     last_sequence: Option<u64>,
     /// The newest sample was rejected: `rejected_input` until a valid one arrives.
     newest_rejected: bool,
@@ -203,7 +218,10 @@ impl Controller {
             set: ContactSet::new(),
             out: Allocation::default(),
             last_good: None,
-            last_rx_ns: 0,
+            since_rx_ns: 0,
+            prev_control_ns: None,
+            jump_pending: false,
+            clock_reset: false,
             last_sequence: None,
             newest_rejected: false,
             answered: false,
@@ -260,21 +278,43 @@ impl Controller {
     }
 
     /// One tick: `sample` is the newest input since the previous tick (if any), of either
-    /// payload version, `now_ns` CLOCK_MONOTONIC and `wall_ns` CLOCK_REALTIME. Fills `out`
-    /// completely; every value in it is finite. Both versions share one sequence and
-    /// freshness state (a publisher may switch versions). Real-time safe.
+    /// payload version, `now_ns` CLOCK_MONOTONIC and `wall_ns` CLOCK_REALTIME:
+    /// [`step_at`](Self::step_at) with the monotonic clock as the control clock. Real-time
+    /// safe.
     pub fn step_input(&mut self, sample: Option<Input<'_>>, now_ns: u64, wall_ns: i64, out: &mut TickResult) {
+        self.step_at(sample, now_ns, now_ns, wall_ns, out);
+    }
+
+    /// One tick on a control clock: `sample` is the newest input since the previous tick
+    /// (if any), of either payload version; `now_ns` is CLOCK_MONOTONIC (the samples'
+    /// stamps are judged on it, and it becomes `mono_ns`); `control_ns` is the control clock
+    /// that measures the input timeout, the hold and the ramp (CLOCK_MONOTONIC, or ROS time
+    /// under `use_sim_time`; it going backwards is a clock reset, see the module docs);
+    /// `stamp_ns` is the ROS header stamp (`wall_ns`: CLOCK_REALTIME or ROS time). Fills
+    /// `out` completely; every value in it is finite. Both versions share one sequence and
+    /// freshness state (a publisher may switch versions). Reads no clock. Real-time safe.
+    pub fn step_at(
+        &mut self,
+        sample: Option<Input<'_>>,
+        now_ns: u64,
+        control_ns: u64,
+        stamp_ns: i64,
+        out: &mut TickResult,
+    ) {
+        let wall_ns = stamp_ns;
         let ctl = self.live.control;
         let timeout_ns = (ctl.input_timeout_ms * 1e6) as u64;
-        let timed_out = self.last_good.is_some() && now_ns.saturating_sub(self.last_rx_ns) > timeout_ns;
+        self.advance_control(control_ns, timeout_ns, (ctl.hold_ms * 1e6) as u64);
+        let timed_out = self.last_good.is_some() && self.since_rx_ns > timeout_ns;
         let mut rejected = false;
         self.answered = false;
         if let Some(s) = sample {
-            match self.admit(s, now_ns, timeout_ns, timed_out) {
+            match self.admit(s, now_ns, timeout_ns, timed_out || self.clock_reset) {
                 Admission::Use => match self.compute(s, now_ns, wall_ns, out) {
                     Ok(()) => {
                         self.last_good = Some(*out);
-                        self.last_rx_ns = now_ns;
+                        self.since_rx_ns = 0;
+                        self.clock_reset = false;
                         self.last_sequence = Some(s.sequence());
                         self.newest_rejected = false;
                         self.answered = true;
@@ -310,7 +350,7 @@ impl Controller {
         };
         *out = good;
         self.stamp(out, now_ns, wall_ns);
-        let age = now_ns.saturating_sub(self.last_rx_ns);
+        let age = self.since_rx_ns;
         if age <= timeout_ns {
             if rejected {
                 out.status = Status::RejectedInput;
@@ -343,6 +383,33 @@ impl Controller {
         out.iterations = 0;
         out.exact = false;
         out.solve_time_us = 0.0;
+    }
+
+    /// The control clock jumped backwards (a simulator reset), as the caller learnt from
+    /// the clock's source: the next step restarts the timing as described in the module
+    /// docs (a step whose `control_ns` is below the previous one does so by itself).
+    /// Real-time safe.
+    pub fn clock_jumped_back(&mut self) {
+        self.jump_pending = true;
+    }
+
+    /// Advances the time since the last valid sample to `control_ns`; after a backwards jump
+    /// restarts the input timeout (and a running hold: the timeout stays declared). A ramp
+    /// that has begun goes on from where it was.
+    fn advance_control(&mut self, control_ns: u64, timeout_ns: u64, hold_ns: u64) {
+        let back = self.prev_control_ns.is_some_and(|p| control_ns < p);
+        if let Some(p) = self.prev_control_ns {
+            self.since_rx_ns = self.since_rx_ns.saturating_add(control_ns.saturating_sub(p));
+        }
+        self.prev_control_ns = Some(control_ns);
+        if back || std::mem::take(&mut self.jump_pending) {
+            self.clock_reset = true;
+            if self.since_rx_ns <= timeout_ns {
+                self.since_rx_ns = 0;
+            } else if self.since_rx_ns <= timeout_ns.saturating_add(hold_ns) {
+                self.since_rx_ns = timeout_ns + 1;
+            }
+        }
     }
 
     fn fault(&mut self, f: SampleFault) {
@@ -730,6 +797,111 @@ mod tests {
             Status::Degraded,
             "60 N sideways on μ s = 0.18 cannot be met"
         );
+    }
+
+    /// A control clock (simulated time) that stops while the monotonic clock runs on: no
+    /// timeout however long the pause; once it runs again the timeout counts in it.
+    #[test]
+    fn a_paused_control_clock_pauses_the_timeout() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        let sim = 5_000 * MS;
+        c.step_at(Some(Input::V1(&sample(&s, 1, 10 * MS))), 10 * MS, sim, 7, &mut out);
+        assert_eq!(out.status, Status::FastPath);
+        assert_eq!(
+            (out.mono_ns, out.wall_ns),
+            (10 * MS, 7),
+            "mono and the ROS stamp as given"
+        );
+        // Ten seconds of wall time, no simulated time: still the answer, no timeout.
+        for k in 1..=10 {
+            c.step_at(None, (10 + k * 1000) * MS, sim, 7, &mut out);
+            assert_eq!(out.status, Status::FastPath, "{k}");
+        }
+        // Simulated time runs on: 50 ms of it is within the timeout, 60 ms is beyond.
+        c.step_at(None, 11_000 * MS, sim + 50 * MS, 7, &mut out);
+        assert_eq!(out.status, Status::FastPath);
+        c.step_at(None, 11_001 * MS, sim + 60 * MS, 7, &mut out);
+        assert_eq!(out.status, Status::InputTimeout);
+        // A fresh sample (its stamp judged on the monotonic clock) ends it.
+        c.step_at(
+            Some(Input::V1(&sample(&s, 2, 11_002 * MS))),
+            11_002 * MS,
+            sim + 61 * MS,
+            7,
+            &mut out,
+        );
+        assert_eq!(out.status, Status::FastPath);
+    }
+
+    /// A simulator at 0.1x real time: samples every 10 ms of wall time (1 ms of simulated
+    /// time), never a timeout; the hold and the ramp, when it stops, last their configured
+    /// simulated time (10x as long in wall time).
+    #[test]
+    fn a_slow_control_clock_slows_the_timeout_hold_and_ramp() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        for k in 1..=100u64 {
+            let mono = 10 * MS * k;
+            c.step_at(Some(Input::V1(&sample(&s, k, mono))), mono, MS * k, 0, &mut out);
+            assert_eq!(out.status, Status::FastPath, "{k}");
+        }
+        let full = total_z(&out);
+        // It stops. 50 ms of simulated time (500 ms of wall time) later: within the timeout.
+        let (mono0, sim0) = (1_000 * MS, 100 * MS);
+        c.step_at(None, mono0 + 500 * MS, sim0 + 50 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath);
+        // Holding: 50 + 99 ms.
+        c.step_at(None, mono0 + 1_490 * MS, sim0 + 149 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::InputTimeout);
+        assert!((total_z(&out) - full).abs() < 1e-9);
+        // Half-way down the 400 ms ramp: 50 + 100 + 200 ms of simulated time.
+        c.step_at(None, mono0 + 3_500 * MS, sim0 + 350 * MS, 0, &mut out);
+        assert!((total_z(&out) - full / 2.0).abs() < 1e-6, "{}", total_z(&out));
+    }
+
+    /// The control clock jumping backwards: within the timeout, the timeout restarts; in the
+    /// hold, the hold restarts (still `input_timeout`); in the ramp, the ramp goes on. The
+    /// jump also lets the next sample restart the sequence. `clock_jumped_back` does the
+    /// same when the time is not lower than the previous step's.
+    #[test]
+    fn a_backwards_jump_restarts_the_timeout_and_the_hold() {
+        let (mut c, s) = setup();
+        let mut out = TickResult::default();
+        let t0 = 100_000 * MS;
+        c.step_at(Some(Input::V1(&sample(&s, 9, 10 * MS))), 10 * MS, t0, 0, &mut out);
+        let full = total_z(&out);
+        // 40 ms in, the clock jumps back to 0 (a reset): a whole timeout again from there.
+        c.step_at(None, 11 * MS, t0 + 40 * MS, 0, &mut out);
+        c.step_at(None, 12 * MS, 0, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath);
+        c.step_at(None, 13 * MS, 45 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath, "the timeout restarted at the jump");
+        // The reset simulator's publisher starts its sequence again: taken at once.
+        c.step_at(Some(Input::V1(&sample(&s, 1, 14 * MS))), 14 * MS, 46 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath);
+        assert_eq!((out.input_sequence, c.counters().restarts), (1, 1));
+        // Timed out and holding (60 + 80 ms), then a jump: the hold restarts.
+        c.step_at(None, 15 * MS, 186 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::InputTimeout);
+        c.step_at(None, 16 * MS, 10 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::InputTimeout, "a reset does not end the timeout");
+        c.step_at(None, 17 * MS, 105 * MS, 0, &mut out);
+        assert!((total_z(&out) - full).abs() < 1e-9, "holding 95 ms after the jump");
+        // Half-way down the ramp (another 100 + 200 ms), then a jump: the ramp goes on.
+        c.step_at(None, 18 * MS, 310 * MS, 0, &mut out);
+        assert!((total_z(&out) - full / 2.0).abs() < 1e-6, "{}", total_z(&out));
+        c.step_at(None, 19 * MS, 5 * MS, 0, &mut out);
+        assert!((total_z(&out) - full / 2.0).abs() < 1e-6, "no force rises again");
+        c.step_at(None, 20 * MS, 105 * MS, 0, &mut out);
+        assert!((total_z(&out) - full / 4.0).abs() < 1e-6, "{}", total_z(&out));
+        // A reset learnt from the clock's source with the time not lower (it caught up).
+        c.step_at(Some(Input::V1(&sample(&s, 2, 21 * MS))), 21 * MS, 106 * MS, 0, &mut out);
+        c.step_at(None, 22 * MS, 146 * MS, 0, &mut out);
+        c.clock_jumped_back();
+        c.step_at(None, 23 * MS, 156 * MS, 0, &mut out);
+        c.step_at(None, 24 * MS, 200 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath, "44 ms since the restart at 156 ms");
     }
 
     /// `allocator.objective` switches live: the same sample, needing friction on μ 0.3,

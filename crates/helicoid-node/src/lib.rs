@@ -25,6 +25,7 @@ pub mod result;
 pub mod ros;
 pub mod rt;
 pub mod scenario;
+pub mod sim_time;
 pub mod solve;
 pub mod stats;
 pub mod wake;

@@ -23,6 +23,7 @@ use crate::live::LiveConfig;
 use crate::reload::{self, ReloadCounters, Watcher};
 use crate::result::{StatsSnapshot, Status, TickResult};
 use crate::rt;
+use crate::sim_time::{RosTime, SimClock};
 use crate::stats::Histogram;
 use crate::wake::Wake;
 use helicoid_ipc::{
@@ -164,7 +165,8 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         live_out,
         Arc::clone(&counters),
         Some(ros.waker()),
-    );
+    )
+    .with_ros_time(ros.ros_time());
     let handle = std::thread::Builder::new()
         .name("helicoid-rt".into())
         .spawn(move || run_loop(controller, io, loop_cfg, &rt_stop))
@@ -314,6 +316,7 @@ pub struct LoopIo {
     live_out: triple_buffer::Output<Live>,
     counters: Arc<ReloadCounters>,
     ros_wake: Option<Wake>,
+    ros_time: Option<Arc<RosTime>>,
 }
 
 impl LoopIo {
@@ -339,7 +342,15 @@ impl LoopIo {
             live_out,
             counters,
             ros_wake,
+            ros_time: None,
         }
+    }
+
+    /// Simulated time: the loop's control clock and stamps become the ROS time of `/clock`
+    /// that `ros_time` carries (see [`RtLoop::tick`]). Not real-time safe (moves only).
+    pub fn with_ros_time(mut self, ros_time: Option<Arc<RosTime>>) -> LoopIo {
+        self.ros_time = ros_time;
+        self
     }
 }
 
@@ -402,6 +413,8 @@ pub struct RtLoop {
     ctrl: Controller,
     io: LoopIo,
     p: LoopParams,
+    /// Simulated time (`use_sim_time`); `None`: the system clocks.
+    sim: Option<SimClock>,
     trace: Option<Trace>,
     wake: Histogram,
     compute: Histogram,
@@ -426,13 +439,19 @@ impl RtLoop {
             // Input mode ticks faster than the rate when samples come faster: room for 4×.
             .map(|d| Vec::with_capacity((d / p.period_ns) as usize * 4 + 16));
         let start = rt::now_ns();
+        let sim = io
+            .ros_time
+            .as_ref()
+            .map(|src| SimClock::new(Arc::clone(src), p.period_ns));
         RtLoop {
             snap: StatsSnapshot {
                 rate_hz: p.rate_hz,
                 realtime,
                 trigger: p.trigger,
+                use_sim_time: sim.is_some(),
                 ..StatsSnapshot::default()
             },
+            sim,
             spin_ns: (p.realtime.spin_us * 1e3) as u64,
             deadline: start + p.period_ns,
             start,
@@ -543,15 +562,51 @@ impl RtLoop {
         }
     }
 
+    /// Simulated time: whether a deadline that passed without a sample should not make a
+    /// tick, because ROS time has not advanced a period since the last tick (or there is no
+    /// `/clock` yet), and the loop is not stopping. Then the next wall-clock deadline is set
+    /// one period on (missed periods skipped, not counted as overruns) and counted as an
+    /// idle look. Real-time safe.
+    fn idle_in_sim_time(&mut self, stop: &AtomicBool) -> bool {
+        let Some(clock) = &self.sim else { return false };
+        let now = rt::now_ns();
+        if clock.deadline_due(&clock.read())
+            || stop.load(Ordering::Relaxed)
+            || self.p.duration_ns.is_some_and(|d| now - self.start >= d)
+        {
+            return false;
+        }
+        self.snap.clock_idle_looks += 1;
+        self.deadline = match self.p.trigger {
+            Trigger::Timer => self.deadline + self.p.period_ns,
+            Trigger::Input => now + self.p.period_ns,
+        };
+        if now > self.deadline {
+            self.deadline += ((now - self.deadline) / self.p.period_ns + 1) * self.p.period_ns;
+        }
+        true
+    }
+
     /// One tick: wait for its trigger (the deadline, or in input mode a sample's signal),
     /// then read → update → write, record the statistics, and set the next deadline. Returns
     /// `false` after the last tick (`stop` set, or the duration over), whose result is
     /// published like every other. Real-time safe: after the controller's warm-up it
     /// allocates nothing (`tests/alloc_tick.rs`; docs/reliability.md).
+    ///
+    /// Under simulated time ([`LoopIo::with_ros_time`]) the controller's control clock and
+    /// the result's stamp are the ROS time of `/clock` (the samples' stamps are still judged
+    /// on CLOCK_MONOTONIC), and a deadline without a sample makes a tick only once ROS time
+    /// advanced a period (or jumped back): a paused simulation pauses the deadline ticks.
+    /// Before the first `/clock` no sample is used (status `no_input`).
     pub fn tick(&mut self, stop: &AtomicBool) -> bool {
-        let (sample, input_woke) = match self.p.trigger {
-            Trigger::Timer => (self.wait_deadline(), false),
-            Trigger::Input => self.wait_input(),
+        let (sample, input_woke) = loop {
+            let w = match self.p.trigger {
+                Trigger::Timer => (self.wait_deadline(), false),
+                Trigger::Input => self.wait_input(),
+            };
+            if w.0.is_some() || !self.idle_in_sim_time(stop) {
+                break w;
+            }
         };
         let woke = rt::now_ns();
         let late = if input_woke {
@@ -574,8 +629,22 @@ impl RtLoop {
         // the two must not take a sample published meanwhile for one from the future.
         let read = rt::now_ns();
         let r = &mut self.result;
-        self.ctrl
-            .step_input(sample.as_ref().map(Sample::input), read, rt::wall_ns(), r);
+        let input = sample.as_ref().map(Sample::input);
+        match &mut self.sim {
+            None => self.ctrl.step_input(input, read, rt::wall_ns(), r),
+            Some(clock) => {
+                let now = clock.read();
+                if clock.ticked(&now, input_woke) {
+                    self.ctrl.clock_jumped_back();
+                }
+                self.snap.clock_jumps = now.jumps;
+                match now.ns {
+                    Some(ns) => self.ctrl.step_at(input, read, crate::sim_time::control_ns(ns), ns, r),
+                    // No /clock yet: nothing to measure the sample's timing in.
+                    None => self.ctrl.step_at(None, read, 0, 0, r),
+                }
+            }
+        }
         r.tick = self.ticks;
         // write
         fill_setpoints(r, &mut self.setpoints);

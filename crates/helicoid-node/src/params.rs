@@ -132,8 +132,12 @@ const fn i(a: i64, b: i64) -> Range {
     Range::Integer(a, b)
 }
 
-/// The name of the parameter every ROS 2 node has; helicoid's is read-only `false`.
+/// The name of the parameter every ROS 2 node has; helicoid's is the field
+/// `ros.use_sim_time` (read-only: it needs a restart), which has no parameter of its own.
 pub const USE_SIM_TIME: &str = "use_sim_time";
+
+/// The YAML field the parameter [`USE_SIM_TIME`] is.
+const USE_SIM_TIME_FIELD: &str = "ros.use_sim_time";
 
 /// Every parameter, in name order (per-leg ones once, as `legs.*.<field>`).
 pub const SCHEMA: &[Spec] = &[
@@ -196,7 +200,7 @@ pub const SCHEMA: &[Spec] = &[
     spec("ros.node_name", STRING, RESTART, NONE, "", "node name"),
     spec("ros.parameters", STRING, RESTART, NONE, "", "parameter services: read_write, read_only or off"),
     spec("ros.publish_rate_hz", DOUBLE, RESTART, f(0.0, 1000.0), "Hz", "highest rate of /foot_forces (above 0); unset: every answer of the loop").optional(),
-    spec(USE_SIM_TIME, BOOL, RESTART, NONE, "", "helicoid stamps its output with the system clock; simulated time is not supported"),
+    spec(USE_SIM_TIME, BOOL, RESTART, NONE, "", "follow /clock (simulated time): stamps and every configured duration (input timeout, hold, ramp, deadline ticks) in ROS time; false: the system clock (the YAML field ros.use_sim_time)"),
 ];
 
 impl Spec {
@@ -376,6 +380,8 @@ fn flatten_into(prefix: &str, v: &Value, out: &mut Vec<(String, ParameterValue)>
                 };
                 if name == "legs.list" {
                     flatten_legs(v, out);
+                } else if name == USE_SIM_TIME_FIELD {
+                    out.push((USE_SIM_TIME.into(), to_parameter(v)));
                 } else {
                     flatten_into(&name, v, out);
                 }
@@ -403,11 +409,11 @@ fn flatten_legs(list: &Value, out: &mut Vec<(String, ParameterValue)>) {
     out.push(("legs.list".into(), ParameterValue::StringArray(names)));
 }
 
-/// Every parameter of `cfg` with its value, sorted by name (`use_sim_time` included).
+/// Every parameter of `cfg` with its value, sorted by name (`use_sim_time` included: the
+/// field `ros.use_sim_time`).
 pub fn flatten(cfg: &NodeConfig) -> Vec<(String, ParameterValue)> {
     let mut out = Vec::with_capacity(64);
     flatten_into("", &tree(cfg), &mut out);
-    out.push((USE_SIM_TIME.into(), ParameterValue::Boolean(false)));
     out.sort_by(|a, b| a.0.cmp(&b.0));
     out
 }
@@ -453,6 +459,7 @@ fn slot<'a>(tree: &'a mut Value, name: &str) -> Option<&'a mut Value> {
         return m.get_mut(field);
     }
     let mut v = tree;
+    let name = if name == USE_SIM_TIME { USE_SIM_TIME_FIELD } else { name };
     for part in name.split('.') {
         v = v.get_mut(part)?;
     }
@@ -557,6 +564,22 @@ mod tests {
             get(&c, "ros.foot_forces_qos.reliability"),
             Some(ParameterValue::String("reliable".into()))
         );
+    }
+
+    /// `use_sim_time` is the field `ros.use_sim_time` (which has no parameter of its own):
+    /// its value, and the field a set of it writes.
+    #[test]
+    fn use_sim_time_is_the_ros_field() {
+        let mut c = cfg();
+        assert_eq!(get(&c, USE_SIM_TIME), Some(ParameterValue::Boolean(false)));
+        c.ros.use_sim_time = true;
+        assert_eq!(get(&c, USE_SIM_TIME), Some(ParameterValue::Boolean(true)));
+        assert_eq!(get(&c, USE_SIM_TIME_FIELD), None);
+        let mut t = tree(&cfg());
+        *slot(&mut t, USE_SIM_TIME).unwrap() = to_value(&ParameterValue::Boolean(true));
+        let back: NodeConfig = serde_norway::from_value(t).unwrap();
+        assert!(back.ros.use_sim_time);
+        assert_eq!(Spec::find(&c, USE_SIM_TIME).map(|s| s.live), Some(false));
     }
 
     /// The schema's live flags are the reload's: a live parameter set to another valid

@@ -31,8 +31,9 @@ pub use helicoid::Status;
 pub struct TickResult {
     /// Tick counter since start.
     pub tick: u64,
-    /// CLOCK_REALTIME when the forces were computed, ns since the Unix epoch
-    /// (the ROS header stamp).
+    /// The ROS header stamp, ns: CLOCK_REALTIME when the forces were computed (since the
+    /// Unix epoch), or under `use_sim_time` the ROS time of `/clock` then (0 before the
+    /// first, as rclcpp's).
     pub wall_ns: i64,
     /// CLOCK_MONOTONIC at the same moment, ns.
     pub mono_ns: u64,
@@ -213,4 +214,11 @@ pub struct StatsSnapshot {
     /// Payload version of the newest sample the loop took: 1, 2, or 0 before any
     /// (`/diagnostics` "input version": 1, 2 or "none").
     pub input_version: u8,
+    /// Simulated time in force (`ros.use_sim_time`): the control clock is `/clock`.
+    pub use_sim_time: bool,
+    /// Backwards jumps of `/clock` (simulator resets) so far.
+    pub clock_jumps: u64,
+    /// Simulated time: wall-clock deadlines the loop looked at without ticking, because no
+    /// sample came and ROS time had not advanced a period (paused, slow, or no `/clock`).
+    pub clock_idle_looks: u64,
 }

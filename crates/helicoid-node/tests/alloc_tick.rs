@@ -10,7 +10,9 @@
 //! answered by the exact path), once with the exact path off (answered by Clarabel), once with
 //! a two-iteration budget (every solve answered by a fallback), once in timer mode, and once
 //! with every other sample sent as payload version 2 (its own service; contact 0 with a
-//! per-tick normal range and a leg), so the tick reads and waits on both inputs.
+//! per-tick normal range and a leg), so the tick reads and waits on both inputs, and once
+//! on simulated time (`use_sim_time`: the control clock and the stamps from `/clock`'s
+//! shared slot, 2 ms of ROS time per tick, one backwards jump in the counted ticks).
 
 use helicoid_ipc::{
     ContactState, ContactStatePublisher, ContactStateSubscriber, ContactStateV2, ContactStateV2Publisher,
@@ -21,6 +23,7 @@ use helicoid_node::controller::Controller;
 use helicoid_node::node::{LoopIo, LoopParams, RtLoop};
 use helicoid_node::reload::ReloadCounters;
 use helicoid_node::result::{StatsSnapshot, Status, TickResult};
+use helicoid_node::sim_time::RosTime;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -95,8 +98,9 @@ struct Counted {
 
 /// Builds the loop of `cfg` on its own prefix and runs `warm` uncounted then `counted`
 /// counted ticks of it, publishing each tick's input from this thread first.
-/// With `v2`, the odd ticks' samples go out as payload version 2.
-fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool) -> Counted {
+/// With `v2`, the odd ticks' samples go out as payload version 2; with `sim`, the loop runs
+/// on simulated time that this thread advances by 2 ms before each tick (and sets back once).
+fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool, sim: bool) -> Counted {
     let prefix = format!("hlcalloc{tag}{}_", std::process::id());
     let in_cfg = ServiceConfig::contact_state().prefix(prefix.clone());
     let in_v2_cfg = ServiceConfig::contact_state_v2().prefix(prefix.clone());
@@ -117,6 +121,16 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool) -> Counte
         Arc::new(ReloadCounters::default()),
         Some(helicoid_node::wake::Wake::new().unwrap()),
     );
+    let ros_time = sim.then(|| Arc::new(RosTime::new()));
+    let io = io.with_ros_time(ros_time.clone());
+    let jump_at = warm + counted / 2;
+    let ros_ns = |k: u64| {
+        if k < jump_at {
+            2_000_000 * (k as i64 + 1)
+        } else {
+            2_000_000 * (k - jump_at) as i64
+        }
+    };
     let mut l = RtLoop::new(ctrl, io, LoopParams::new(cfg, None, false), [false; 4]);
     let stop = AtomicBool::new(false);
     let base = ContactState::standing_hexapod(20.0);
@@ -141,6 +155,9 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool) -> Counte
                 publisher.publish(&s).unwrap();
             }
         }
+        if let Some(t) = &ros_time {
+            t.set(ros_ns(k));
+        }
         let counting = k >= warm;
         let before = ALLOCS.load(Ordering::Relaxed);
         COUNTING.with(|on| on.set(counting));
@@ -150,6 +167,9 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool) -> Counte
             continue;
         }
         let r = l.last_result();
+        if sim {
+            assert_eq!(r.wall_ns, ros_ns(k), "tick {k}: stamped in ROS time");
+        }
         if v2 && k % 10 < 7 {
             // A fresh, valid sample: answered from the version it came in.
             let want = if k % 2 == 1 { 2 } else { 1 };
@@ -179,6 +199,10 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool) -> Counte
             stats.input_ticks
         );
     }
+    if sim {
+        assert!(stats.use_sim_time);
+        assert_eq!(stats.clock_jumps, 1, "{stats:?}");
+    }
     if v2 {
         let n = stats.samples_by_version;
         assert!(n[0] > 0 && n[1] > 0 && n[0].abs_diff(n[1]) <= n[0] / 4 + 2, "{n:?}");
@@ -194,17 +218,18 @@ fn run(cfg: &NodeConfig, tag: &str, warm: u64, counted: u64, v2: bool) -> Counte
 fn the_tick_allocates_only_what_is_documented() {
     let mut cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
     assert_eq!(cfg.control.trigger, Trigger::Input, "the default is tested");
-    let shipped = run(&cfg, "in", 100, 10_000, false);
-    let both_versions = run(&cfg, "v2", 100, 2_000, true);
+    let shipped = run(&cfg, "in", 100, 10_000, false, false);
+    let both_versions = run(&cfg, "v2", 100, 2_000, true, false);
+    let sim_time = run(&cfg, "st", 100, 2_000, false, true);
     cfg.allocator.exact.enabled = false;
-    let clarabel_only = run(&cfg, "cl", 100, 10_000, false);
+    let clarabel_only = run(&cfg, "cl", 100, 10_000, false, false);
     // Two interior-point iterations: every solve runs out of budget and a fallback answers.
     let mut starved = cfg.clone();
     starved.allocator.iteration_budget = 2;
-    let fallback = run(&starved, "fb", 100, 2_000, false);
+    let fallback = run(&starved, "fb", 100, 2_000, false, false);
     cfg.control.trigger = Trigger::Timer;
     cfg.control.rate_hz = 5_000.0;
-    let timer = run(&cfg, "tm", 100, 2_000, false);
+    let timer = run(&cfg, "tm", 100, 2_000, false, false);
 
     assert!(
         shipped.fast > 3_000 && clarabel_only.fast > 3_000,
@@ -225,12 +250,17 @@ fn the_tick_allocates_only_what_is_documented() {
         shipped.deadline_ticks, 1_000,
         "ticks woken by their deadline, not a sample"
     );
+    assert!(
+        sim_time.fast > 600 && sim_time.exact > 300 && sim_time.deadline_ticks == 200,
+        "simulated time: the same ticks ({sim_time:?})"
+    );
     for (name, c) in [
         ("shipped", &shipped),
         ("Clarabel only", &clarabel_only),
         ("fallbacks", &fallback),
         ("timer", &timer),
         ("both payload versions", &both_versions),
+        ("simulated time", &sim_time),
     ] {
         assert_eq!(
             c.allocs, 0,

@@ -146,6 +146,11 @@ pub struct RosConfig {
     /// ROS 2 parameters: `read_write` (default), `read_only` (every set refused) or `off`
     /// (no parameter services).
     pub parameters: ParameterAccess,
+    /// Simulated time (the ROS parameter `use_sim_time`, restart-only). Default false: the
+    /// system clock. True: the node follows `/clock` (`rosgraph_msgs/msg/Clock`) as rclcpp's
+    /// time source does: it stamps its outputs with that ROS time and measures the input
+    /// timeout, the hold, the ramp and its deadline ticks in it (docs/ros.md, "Simulated time").
+    pub use_sim_time: bool,
 }
 
 impl Default for RosConfig {
@@ -167,6 +172,7 @@ impl Default for RosConfig {
             marker_cone_height_m: 0.1,
             marker_axis_length_m: 1.0,
             parameters: ParameterAccess::ReadWrite,
+            use_sim_time: false,
         }
     }
 }

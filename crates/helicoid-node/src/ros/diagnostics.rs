@@ -9,6 +9,7 @@ use helicoid_msgs::{
     std_msgs::Header,
 };
 
+use super::clock::{ClockStatus, CLOCK_TOPIC};
 use super::report::PublisherCounts;
 use crate::result::{StatsSnapshot, Status, TickResult};
 
@@ -73,8 +74,8 @@ impl DiagnosticsBuilder {
         }
     }
 
-    /// The array for `now`: `stats` is the loop's newest snapshot, `latest` its newest
-    /// answer, `own` the publisher's counters.
+    /// The array for `now` on the system clock: [`build_at`](Self::build_at) without
+    /// simulated time.
     pub fn build(
         &mut self,
         now: Instant,
@@ -82,6 +83,23 @@ impl DiagnosticsBuilder {
         stats: &StatsSnapshot,
         latest: &TickResult,
         own: &PublisherCounts,
+    ) -> DiagnosticArray {
+        self.build_at(now, stamp, stats, latest, own, &ClockStatus::default())
+    }
+
+    /// The array for `now`: `stats` is the loop's newest snapshot, `latest` its newest
+    /// answer, `own` the publisher's counters, `clock` the state of `/clock` (simulated
+    /// time: which clock is in force, how old the last `/clock` is; waiting for the first
+    /// one is a WARN, and a loop that does not tick while ROS time stands still is paused,
+    /// not stalled).
+    pub fn build_at(
+        &mut self,
+        now: Instant,
+        stamp: Time,
+        stats: &StatsSnapshot,
+        latest: &TickResult,
+        own: &PublisherCounts,
+        clock: &ClockStatus,
     ) -> DiagnosticArray {
         let ticks = stats.ticks.max(latest.tick);
         if ticks > self.last_ticks || self.last_progress.is_none() {
@@ -97,12 +115,25 @@ impl DiagnosticsBuilder {
         // The loop.
         let mut reasons: Vec<String> = Vec::new();
         let mut level = DiagnosticStatus::OK;
-        if ticks == 0 {
+        let waiting_for_clock = clock.sim_time && clock.received == 0;
+        let paused_for = clock
+            .unchanged_s
+            .filter(|u| clock.sim_time && *u >= self.stall_after.as_secs_f64());
+        if waiting_for_clock {
+            level = DiagnosticStatus::WARN;
+            reasons.push(format!("waiting for {CLOCK_TOPIC} (use_sim_time)"));
+        } else if ticks == 0 {
             level = DiagnosticStatus::ERROR;
             reasons.push("no ticks yet".into());
         } else if stalled_for >= self.stall_after {
-            level = DiagnosticStatus::ERROR;
-            reasons.push(format!("no tick for {:.1} s", stalled_for.as_secs_f64()));
+            match paused_for {
+                // A paused simulation: no input and no deadline ticks, by design.
+                Some(u) => reasons.push(format!("simulation paused: ROS time unchanged for {u:.1} s")),
+                None => {
+                    level = DiagnosticStatus::ERROR;
+                    reasons.push(format!("no tick for {:.1} s", stalled_for.as_secs_f64()));
+                }
+            }
         }
         let new_overruns = stats.overruns.saturating_sub(prev.overruns);
         if new_overruns > 0 {
@@ -143,6 +174,19 @@ impl DiagnosticsBuilder {
             for (label, v) in ["p50", "p99", "p99.9", "max"].iter().zip(q.iter()) {
                 values.push(kv(&format!("{name} {label} (µs)"), fmt_f(*v)));
             }
+        }
+        if clock.sim_time {
+            values.push(kv("clock", format!("ROS time ({CLOCK_TOPIC}, use_sim_time)")));
+            values.push(kv(
+                "ROS time (s)",
+                clock.ros_ns.map_or("-".into(), |ns| format!("{:.6}", ns as f64 * 1e-9)),
+            ));
+            values.push(kv("last /clock age (s)", clock.age_s.map_or("-".into(), fmt_f)));
+            values.push(kv("/clock received", clock.received));
+            values.push(kv("/clock jumps back", clock.jumps));
+            values.push(kv("idle looks (ROS time not advanced)", stats.clock_idle_looks));
+        } else {
+            values.push(kv("clock", "system (CLOCK_REALTIME stamps, CLOCK_MONOTONIC durations)"));
         }
         values.push(kv("rate (Hz)", fmt_f(stats.rate_hz)));
         values.push(kv("trigger", stats.trigger.as_str()));

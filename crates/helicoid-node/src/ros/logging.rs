@@ -8,6 +8,7 @@ use std::sync::{mpsc, Arc};
 
 use ros2_client::{Log, Publisher};
 
+use super::clock::Stamper;
 use super::report::{Counters, ErrorReport, PublisherCounts};
 
 /// Log records waiting for `/rosout` beyond this many are dropped (and counted).
@@ -108,10 +109,12 @@ pub(super) struct Rosout {
     pub(super) publisher: Publisher<Log>,
     /// rcl's logger name: the fully qualified node name, '.'-separated, no leading dot.
     pub(super) logger_name: String,
+    /// The records' stamp: ROS time under simulated time.
+    pub(super) stamper: Stamper,
 }
 
 impl Rosout {
-    /// Publishes one record stamped now. Not real-time: allocates the message; never
+    /// Publishes one record stamped now (ROS time under simulated time). Not real-time: allocates the message; never
     /// blocks (`WhenFull::Fail`): a failure is counted and reported by `errors`.
     pub(super) fn publish(
         &self,
@@ -123,7 +126,7 @@ impl Rosout {
         line: u32,
     ) {
         let record = Log {
-            stamp: ros2_client::builtin_interfaces::Time::now(),
+            stamp: self.stamper.now().into(),
             level: ros2_client::ros2::LogLevel::from(level) as u8,
             name: self.logger_name.clone(),
             msg: msg.to_string(),

@@ -45,6 +45,7 @@
 //! # Ok::<(), helicoid_node::ros::RosError>(())
 //! ```
 
+pub mod clock;
 mod config;
 mod convert;
 pub mod diagnostics;

@@ -16,11 +16,13 @@ use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
 };
 
+use super::clock::{ClockInput, Stamper};
 use super::config::{check_absolute_name, ParameterAccess, RosConfig};
 use super::logging::Rosout;
 use super::params::ParamServer;
 use super::RosError;
 use crate::live::LiveConfig;
+use crate::sim_time::RosTime;
 
 /// A [`RosError::Create`] of `what`, keeping the reason as its source.
 pub(super) fn create_err(what: impl Into<String>, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> RosError {
@@ -44,6 +46,10 @@ pub(super) struct Setup {
     pub(super) params: Option<ParamServer>,
     pub(super) live: Option<Arc<Mutex<LiveConfig>>>,
     pub(super) fq_name: String,
+    /// The `/clock` subscription (simulated time only).
+    pub(super) clock: Option<ClockInput>,
+    /// The stamp of what this thread builds: ROS time under simulated time.
+    pub(super) stamper: Stamper,
 }
 
 /// QoS of `/rosout`: rcl's (`rcl_qos_profile_rosout_default`): reliable, transient local,
@@ -82,13 +88,15 @@ fn publisher<M: serde::Serialize>(
 }
 
 /// Creates the DDS participant (every endpoint announcing its type hash), the node, its
-/// publishers and, unless off, the parameter server. Not real-time: runs once on the
-/// `helicoid-ros` thread before it reports ready.
+/// publishers, unless off the parameter server, and with `ros_time` (simulated time) the
+/// `/clock` subscription that feeds it. Not real-time: runs once on the `helicoid-ros`
+/// thread before it reports ready.
 pub(super) fn setup(
     cfg: &RosConfig,
     domain_id: u16,
     localhost: bool,
     live: Option<Arc<Mutex<LiveConfig>>>,
+    ros_time: Option<Arc<RosTime>>,
 ) -> Result<Setup, RosError> {
     let mut builder = DomainParticipantBuilder::new(domain_id);
     if localhost {
@@ -167,6 +175,10 @@ pub(super) fn setup(
         rosout_qos(),
         "/rosout",
     )?;
+    let (clock, stamper) = match ros_time {
+        Some(t) => (Some(ClockInput::new(&mut node, Arc::clone(&t))?), Stamper::Sim(t)),
+        None => (None, Stamper::System),
+    };
     let params = match live.as_ref().filter(|_| serve_params) {
         Some(l) => Some(ParamServer::new(
             &mut node,
@@ -186,9 +198,12 @@ pub(super) fn setup(
         rosout: Rosout {
             publisher: rosout,
             logger_name,
+            stamper: stamper.clone(),
         },
         params,
         live,
         fq_name,
+        clock,
+        stamper,
     })
 }

@@ -10,7 +10,8 @@ use helicoid_msgs::FootForces;
 use ros2_client::Publisher;
 use triple_buffer::Output;
 
-use super::convert::{time_from_ns, wall_now};
+use super::clock::CLOCK_TOPIC;
+use super::convert::time_from_ns;
 use super::diagnostics::DiagnosticsBuilder;
 use super::foot_forces::FootForcesFill;
 use super::logging::{LogLevel, LogRecord, RosLogger};
@@ -21,6 +22,7 @@ use super::setup::{setup, Setup};
 use super::{RosConfig, RosError, THREAD_NAME};
 use crate::live::{LiveConfig, Notice};
 use crate::result::{StatsSnapshot, TickResult, MAX_CONTACTS};
+use crate::sim_time::RosTime;
 use crate::wake::Wake;
 
 /// The longest the publisher thread sleeps between passes when the loop does not wake it
@@ -38,6 +40,7 @@ pub struct RosOutput {
     logger: RosLogger,
     wake: Wake,
     domain_id: u16,
+    ros_time: Option<Arc<RosTime>>,
 }
 
 impl RosOutput {
@@ -73,11 +76,13 @@ impl RosOutput {
         let (logger, log_queue) = RosLogger::new(Arc::clone(&counters));
         let wake = Wake::new().map_err(RosError::Wake)?;
         let thread_wake = wake.clone();
+        let ros_time = cfg.use_sim_time.then(|| Arc::new(RosTime::new()));
+        let thread_time = ros_time.clone();
         let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RosError>>();
         let thread = std::thread::Builder::new()
             .name(THREAD_NAME.into())
             .spawn(move || {
-                let s = match setup(&cfg, domain_id, localhost, live) {
+                let s = match setup(&cfg, domain_id, localhost, live, thread_time) {
                     Ok(s) => s,
                     Err(e) => {
                         // `spawn` returns it.
@@ -120,12 +125,28 @@ impl RosOutput {
             foot_forces_topic = %topic,
             "ROS 2 output started"
         );
+        if ros_time.is_some() {
+            let line = format!(
+                "use_sim_time: waiting for {CLOCK_TOPIC}; until the first one the node uses no input \
+                 (status no_input)"
+            );
+            tracing::info!("{line}");
+            logger.log(super::LogLevel::Info, line);
+        }
         Ok(RosOutput {
             thread,
             logger,
             wake,
             domain_id,
+            ros_time,
         })
+    }
+
+    /// Simulated time (`ros.use_sim_time`): the ROS time of `/clock` this thread receives,
+    /// for the real-time loop ([`crate::node::LoopIo::with_ros_time`]); `None`: the system
+    /// clocks.
+    pub fn ros_time(&self) -> Option<Arc<RosTime>> {
+        self.ros_time.clone()
     }
 
     /// Queues a `/rosout` record (see [`RosLogger::log`]). Not for the real-time thread.
@@ -254,6 +275,7 @@ impl PublisherThread {
         loop {
             let stopping = stop.load(Ordering::Acquire);
             let now = Instant::now();
+            self.poll_clock(now);
             self.s.rosout.drain(&self.log_queue, &mut self.errors, &self.counters);
             if self.results.update() {
                 self.pending = true;
@@ -272,6 +294,18 @@ impl PublisherThread {
             }
             self.wake.wait(POLL_PERIOD);
         }
+    }
+
+    /// Simulated time: takes the `/clock` messages that arrived (the loop reads the newest
+    /// through [`RosTime`]) and logs the first one and each backwards jump (tracing and
+    /// `/rosout`). Not real-time; never blocks.
+    fn poll_clock(&mut self, now: Instant) {
+        let Some(clock) = self.s.clock.as_mut() else { return };
+        let (rosout, errors, counters) = (&self.s.rosout, &mut self.errors, &self.counters);
+        clock.poll(now, |level, line| {
+            super::trace_log!(level, line);
+            rosout.publish(errors, counters, level, &line, file!(), line!());
+        });
     }
 
     /// Answers pending parameter requests and publishes the configuration's notices:
@@ -342,9 +376,15 @@ impl PublisherThread {
     /// real-time: allocates the array (about once a second); never blocks.
     fn publish_diagnostics(&mut self, now: Instant) {
         let own = self.counters.snapshot();
-        let arr = self
-            .diagnostics
-            .build(now, wall_now(), self.stats.read(), self.results.output_buffer(), &own);
+        let clock = self.s.clock.as_ref().map(|c| c.status(now)).unwrap_or_default();
+        let arr = self.diagnostics.build_at(
+            now,
+            self.s.stamper.now(),
+            self.stats.read(),
+            self.results.output_buffer(),
+            &own,
+            &clock,
+        );
         match self.s.diagnostics.publish(arr) {
             Ok(()) => {
                 self.counters.diagnostics.fetch_add(1, Ordering::Relaxed);
@@ -384,8 +424,11 @@ impl PublisherThread {
             params,
             live,
             fq_name: _,
+            clock,
+            stamper: _,
         } = s;
         drop(params);
+        drop(clock);
         drop(foot_forces);
         drop(diagnostics);
         drop(markers);
