@@ -74,6 +74,8 @@ ros:                         # restart; every field is also a ROS 2 parameter (l
   foot_forces_topic: /foot_forces
   foot_forces_qos: {reliability: reliable, depth: 1}   # matches default-QoS and sensor-data subscribers
   parameters: read_write     # ROS 2 parameter services: read_write, read_only (sets refused) or off
+  use_sim_time: false        # true: follow /clock (the parameter use_sim_time): stamps, input timeout,
+                             # hold, ramp and deadline ticks in simulated time (docs/ros.md)
 
 realtime:
   lock_memory: false         # mlockall; warns when refused

@@ -402,7 +402,9 @@ impl Controller {
             self.since_rx_ns = self.since_rx_ns.saturating_add(control_ns.saturating_sub(p));
         }
         self.prev_control_ns = Some(control_ns);
-        if back || std::mem::take(&mut self.jump_pending) {
+        // (both read: a jump seen both ways restarts once, here)
+        let told = std::mem::take(&mut self.jump_pending);
+        if back || told {
             self.clock_reset = true;
             if self.since_rx_ns <= timeout_ns {
                 self.since_rx_ns = 0;
@@ -895,13 +897,34 @@ mod tests {
         assert!((total_z(&out) - full / 2.0).abs() < 1e-6, "no force rises again");
         c.step_at(None, 20 * MS, 105 * MS, 0, &mut out);
         assert!((total_z(&out) - full / 4.0).abs() < 1e-6, "{}", total_z(&out));
-        // A reset learnt from the clock's source with the time not lower (it caught up).
-        c.step_at(Some(Input::V1(&sample(&s, 2, 21 * MS))), 21 * MS, 106 * MS, 0, &mut out);
-        c.step_at(None, 22 * MS, 146 * MS, 0, &mut out);
+        // A jump seen both ways (told, and the time lower) restarts once: 60 ms later the
+        // input has timed out.
+        c.step_at(
+            Some(Input::V1(&sample(&s, 3, 21 * MS))),
+            21 * MS,
+            5_000 * MS,
+            0,
+            &mut out,
+        );
         c.clock_jumped_back();
-        c.step_at(None, 23 * MS, 156 * MS, 0, &mut out);
-        c.step_at(None, 24 * MS, 200 * MS, 0, &mut out);
-        assert_eq!(out.status, Status::FastPath, "44 ms since the restart at 156 ms");
+        c.step_at(None, 21 * MS, 1_000 * MS, 0, &mut out);
+        c.step_at(None, 21 * MS, 1_040 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath);
+        c.step_at(None, 21 * MS, 1_060 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::InputTimeout, "restarted at the jump, not after");
+        // A reset learnt from the clock's source with the time not lower (it caught up).
+        c.step_at(
+            Some(Input::V1(&sample(&s, 4, 21 * MS))),
+            21 * MS,
+            1_106 * MS,
+            0,
+            &mut out,
+        );
+        c.step_at(None, 22 * MS, 1_146 * MS, 0, &mut out);
+        c.clock_jumped_back();
+        c.step_at(None, 23 * MS, 1_156 * MS, 0, &mut out);
+        c.step_at(None, 24 * MS, 1_200 * MS, 0, &mut out);
+        assert_eq!(out.status, Status::FastPath, "44 ms since the restart at 1156 ms");
     }
 
     /// `allocator.objective` switches live: the same sample, needing friction on μ 0.3,

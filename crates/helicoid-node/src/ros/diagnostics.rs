@@ -256,3 +256,94 @@ impl DiagnosticsBuilder {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn loop_value<'a>(a: &'a DiagnosticArray, key: &str) -> &'a str {
+        let kv = a.status[0].values.iter().find(|kv| kv.key == key);
+        &kv.unwrap_or_else(|| panic!("no key {key}")).value
+    }
+
+    /// Simulated time: waiting for the first `/clock` is a WARN (not the "no ticks" ERROR), a
+    /// loop that stops ticking while ROS time stands still is paused (OK), and one that stops
+    /// while ROS time runs on is stalled (ERROR); the clock's keys are there.
+    #[test]
+    fn simulated_time_waiting_paused_and_stalled() {
+        let t0 = Instant::now();
+        let s = |n: u64| Duration::from_secs(n);
+        let own = PublisherCounts::default();
+        let mut b = DiagnosticsBuilder::new("/helicoid", s(1));
+        let mut clock = ClockStatus {
+            sim_time: true,
+            ..ClockStatus::default()
+        };
+        let a = b.build_at(
+            t0,
+            Time::ZERO,
+            &StatsSnapshot::default(),
+            &TickResult::default(),
+            &own,
+            &clock,
+        );
+        assert_eq!(a.status[0].level, DiagnosticStatus::WARN, "{}", a.status[0].message);
+        assert!(
+            a.status[0].message.contains("waiting for /clock"),
+            "{}",
+            a.status[0].message
+        );
+        assert_eq!(loop_value(&a, "clock"), "ROS time (/clock, use_sim_time)");
+        assert_eq!(loop_value(&a, "ROS time (s)"), "-");
+        assert_eq!(loop_value(&a, "last /clock age (s)"), "-");
+        // Ticking on the clock, then no tick for 3 s with ROS time unchanged for 3 s: paused.
+        let stats = StatsSnapshot {
+            ticks: 100,
+            status_counts: [100, 0, 0, 0, 0, 0, 0, 0],
+            ..StatsSnapshot::default()
+        };
+        let latest = TickResult {
+            tick: 99,
+            status: Status::FastPath,
+            ..TickResult::default()
+        };
+        clock = ClockStatus {
+            sim_time: true,
+            ros_ns: Some(12_500_000_000),
+            age_s: Some(0.0),
+            received: 100,
+            jumps: 1,
+            unchanged_s: Some(0.0),
+        };
+        let a = b.build_at(t0 + s(1), Time::ZERO, &stats, &latest, &own, &clock);
+        assert_eq!(a.status[0].level, DiagnosticStatus::OK, "{}", a.status[0].message);
+        assert_eq!(loop_value(&a, "ROS time (s)"), "12.500000");
+        assert_eq!(loop_value(&a, "/clock jumps back"), "1");
+        let paused = ClockStatus {
+            age_s: Some(3.0),
+            unchanged_s: Some(3.0),
+            ..clock
+        };
+        let a = b.build_at(t0 + s(4), Time::ZERO, &stats, &latest, &own, &paused);
+        assert_eq!(a.status[0].level, DiagnosticStatus::OK, "{}", a.status[0].message);
+        assert!(
+            a.status[0].message.contains("simulation paused"),
+            "{}",
+            a.status[0].message
+        );
+        assert_eq!(loop_value(&a, "last /clock age (s)"), "3.000");
+        // ROS time ran on (changed 0.1 s ago) without a tick for 5 s: a stall.
+        let running = ClockStatus {
+            age_s: Some(0.1),
+            unchanged_s: Some(0.1),
+            ..clock
+        };
+        let a = b.build_at(t0 + s(6), Time::ZERO, &stats, &latest, &own, &running);
+        assert_eq!(a.status[0].level, DiagnosticStatus::ERROR, "{}", a.status[0].message);
+        assert!(a.status[0].message.contains("no tick for"), "{}", a.status[0].message);
+        // Without simulated time the clock key says so, and the clock keys are absent.
+        let a = DiagnosticsBuilder::new("/helicoid", s(1)).build(t0, Time::ZERO, &stats, &latest, &own);
+        assert!(loop_value(&a, "clock").starts_with("system"));
+        assert!(a.status[0].values.iter().all(|kv| kv.key != "ROS time (s)"));
+    }
+}
