@@ -557,12 +557,18 @@ class ClockOut:
 
 class RclpyClockOut(ClockOut):
     """``/clock`` from an rclpy node ``helicoid_sim_clock`` (the process's rclpy context,
-    shared with ``RclpyForcesIn``: same domain and discovery range)."""
+    shared with ``RclpyForcesIn``: same domain and discovery range; a second one alive at
+    the same time in the process is ``helicoid_sim_clock_2``, ...: ROS node names are unique)."""
 
     name = "ros2"
+    _alive = 0
 
-    def __init__(self, domain_id: int, loopback: bool = True, node_name: str = "helicoid_sim_clock"):
+    def __init__(self, domain_id: int, loopback: bool = True, node_name: Optional[str] = None):
+        if node_name is None:
+            n = RclpyClockOut._alive + 1
+            node_name = "helicoid_sim_clock" if n == 1 else f"helicoid_sim_clock_{n}"
         _RclpyProcess.acquire(domain_id, loopback)
+        RclpyClockOut._alive += 1
         self._released = False
         self._node = None
         try:
@@ -593,6 +599,7 @@ class RclpyClockOut(ClockOut):
             self._node = None
             if not self._released:
                 self._released = True
+                RclpyClockOut._alive -= 1
                 _RclpyProcess.release()
 
 

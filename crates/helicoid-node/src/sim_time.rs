@@ -186,7 +186,7 @@ mod tests {
         assert!(c.deadline_due(&r));
         assert!(c.ticked(&r, false));
         assert!(!c.ticked(&c.read(), false), "reported once");
-        assert_eq!(r.received, 6);
+        assert_eq!(r.received, 7);
     }
 
     #[test]

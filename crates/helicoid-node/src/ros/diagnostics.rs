@@ -319,12 +319,13 @@ mod tests {
         assert_eq!(a.status[0].level, DiagnosticStatus::OK, "{}", a.status[0].message);
         assert_eq!(loop_value(&a, "ROS time (s)"), "12.500000");
         assert_eq!(loop_value(&a, "/clock jumps back"), "1");
-        let paused = ClockStatus {
-            age_s: Some(3.0),
-            unchanged_s: Some(3.0),
+        // The newest /clock `age` s old, ROS time unchanged since.
+        let aged = |age: f64| ClockStatus {
+            age_s: Some(age),
+            unchanged_s: Some(age),
             ..clock
         };
-        let a = b.build_at(t0 + s(4), Time::ZERO, &stats, &latest, &own, &paused);
+        let a = b.build_at(t0 + s(4), Time::ZERO, &stats, &latest, &own, &aged(3.0));
         assert_eq!(a.status[0].level, DiagnosticStatus::OK, "{}", a.status[0].message);
         assert!(
             a.status[0].message.contains("simulation paused"),
@@ -333,12 +334,7 @@ mod tests {
         );
         assert_eq!(loop_value(&a, "last /clock age (s)"), "3.000");
         // ROS time ran on (changed 0.1 s ago) without a tick for 5 s: a stall.
-        let running = ClockStatus {
-            age_s: Some(0.1),
-            unchanged_s: Some(0.1),
-            ..clock
-        };
-        let a = b.build_at(t0 + s(6), Time::ZERO, &stats, &latest, &own, &running);
+        let a = b.build_at(t0 + s(6), Time::ZERO, &stats, &latest, &own, &aged(0.1));
         assert_eq!(a.status[0].level, DiagnosticStatus::ERROR, "{}", a.status[0].message);
         assert!(a.status[0].message.contains("no tick for"), "{}", a.status[0].message);
         // Without simulated time the clock key says so, and the clock keys are absent.
