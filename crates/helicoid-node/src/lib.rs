@@ -27,6 +27,7 @@ pub mod ros_args;
 pub mod ros_names;
 pub mod rt;
 pub mod scenario;
+pub mod sim_time;
 pub mod solve;
 pub mod stats;
 pub mod wake;

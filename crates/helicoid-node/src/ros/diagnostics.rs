@@ -9,6 +9,7 @@ use helicoid_msgs::{
     std_msgs::Header,
 };
 
+use super::clock::{ClockStatus, CLOCK_TOPIC};
 use super::report::PublisherCounts;
 use crate::result::{StatsSnapshot, Status, TickResult};
 
@@ -73,8 +74,8 @@ impl DiagnosticsBuilder {
         }
     }
 
-    /// The array for `now`: `stats` is the loop's newest snapshot, `latest` its newest
-    /// answer, `own` the publisher's counters.
+    /// The array for `now` on the system clock: [`build_at`](Self::build_at) without
+    /// simulated time.
     pub fn build(
         &mut self,
         now: Instant,
@@ -82,6 +83,23 @@ impl DiagnosticsBuilder {
         stats: &StatsSnapshot,
         latest: &TickResult,
         own: &PublisherCounts,
+    ) -> DiagnosticArray {
+        self.build_at(now, stamp, stats, latest, own, &ClockStatus::default())
+    }
+
+    /// The array for `now`: `stats` is the loop's newest snapshot, `latest` its newest
+    /// answer, `own` the publisher's counters, `clock` the state of `/clock` (simulated
+    /// time: which clock is in force, how old the last `/clock` is; waiting for the first
+    /// one is a WARN, and a loop that does not tick while ROS time stands still is paused,
+    /// not stalled).
+    pub fn build_at(
+        &mut self,
+        now: Instant,
+        stamp: Time,
+        stats: &StatsSnapshot,
+        latest: &TickResult,
+        own: &PublisherCounts,
+        clock: &ClockStatus,
     ) -> DiagnosticArray {
         let ticks = stats.ticks.max(latest.tick);
         if ticks > self.last_ticks || self.last_progress.is_none() {
@@ -97,12 +115,25 @@ impl DiagnosticsBuilder {
         // The loop.
         let mut reasons: Vec<String> = Vec::new();
         let mut level = DiagnosticStatus::OK;
-        if ticks == 0 {
+        let waiting_for_clock = clock.sim_time && clock.received == 0;
+        let paused_for = clock
+            .unchanged_s
+            .filter(|u| clock.sim_time && *u >= self.stall_after.as_secs_f64());
+        if waiting_for_clock {
+            level = DiagnosticStatus::WARN;
+            reasons.push(format!("waiting for {CLOCK_TOPIC} (use_sim_time)"));
+        } else if ticks == 0 {
             level = DiagnosticStatus::ERROR;
             reasons.push("no ticks yet".into());
         } else if stalled_for >= self.stall_after {
-            level = DiagnosticStatus::ERROR;
-            reasons.push(format!("no tick for {:.1} s", stalled_for.as_secs_f64()));
+            match paused_for {
+                // A paused simulation: no input and no deadline ticks, by design.
+                Some(u) => reasons.push(format!("simulation paused: ROS time unchanged for {u:.1} s")),
+                None => {
+                    level = DiagnosticStatus::ERROR;
+                    reasons.push(format!("no tick for {:.1} s", stalled_for.as_secs_f64()));
+                }
+            }
         }
         let new_overruns = stats.overruns.saturating_sub(prev.overruns);
         if new_overruns > 0 {
@@ -143,6 +174,19 @@ impl DiagnosticsBuilder {
             for (label, v) in ["p50", "p99", "p99.9", "max"].iter().zip(q.iter()) {
                 values.push(kv(&format!("{name} {label} (µs)"), fmt_f(*v)));
             }
+        }
+        if clock.sim_time {
+            values.push(kv("clock", format!("ROS time ({CLOCK_TOPIC}, use_sim_time)")));
+            values.push(kv(
+                "ROS time (s)",
+                clock.ros_ns.map_or("-".into(), |ns| format!("{:.6}", ns as f64 * 1e-9)),
+            ));
+            values.push(kv("last /clock age (s)", clock.age_s.map_or("-".into(), fmt_f)));
+            values.push(kv("/clock received", clock.received));
+            values.push(kv("/clock jumps back", clock.jumps));
+            values.push(kv("idle looks (ROS time not advanced)", stats.clock_idle_looks));
+        } else {
+            values.push(kv("clock", "system (CLOCK_REALTIME stamps, CLOCK_MONOTONIC durations)"));
         }
         values.push(kv("rate (Hz)", fmt_f(stats.rate_hz)));
         values.push(kv("trigger", stats.trigger.as_str()));
@@ -210,5 +254,92 @@ impl DiagnosticsBuilder {
             header: Header::new(stamp, ""),
             status: vec![loop_status, alloc_status],
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn loop_value<'a>(a: &'a DiagnosticArray, key: &str) -> &'a str {
+        let kv = a.status[0].values.iter().find(|kv| kv.key == key);
+        &kv.unwrap_or_else(|| panic!("no key {key}")).value
+    }
+
+    /// Simulated time: waiting for the first `/clock` is a WARN (not the "no ticks" ERROR), a
+    /// loop that stops ticking while ROS time stands still is paused (OK), and one that stops
+    /// while ROS time runs on is stalled (ERROR); the clock's keys are there.
+    #[test]
+    fn simulated_time_waiting_paused_and_stalled() {
+        let t0 = Instant::now();
+        let s = |n: u64| Duration::from_secs(n);
+        let own = PublisherCounts::default();
+        let mut b = DiagnosticsBuilder::new("/helicoid", s(1));
+        let mut clock = ClockStatus {
+            sim_time: true,
+            ..ClockStatus::default()
+        };
+        let a = b.build_at(
+            t0,
+            Time::ZERO,
+            &StatsSnapshot::default(),
+            &TickResult::default(),
+            &own,
+            &clock,
+        );
+        assert_eq!(a.status[0].level, DiagnosticStatus::WARN, "{}", a.status[0].message);
+        assert!(
+            a.status[0].message.contains("waiting for /clock"),
+            "{}",
+            a.status[0].message
+        );
+        assert_eq!(loop_value(&a, "clock"), "ROS time (/clock, use_sim_time)");
+        assert_eq!(loop_value(&a, "ROS time (s)"), "-");
+        assert_eq!(loop_value(&a, "last /clock age (s)"), "-");
+        // Ticking on the clock, then no tick for 3 s with ROS time unchanged for 3 s: paused.
+        let stats = StatsSnapshot {
+            ticks: 100,
+            status_counts: [100, 0, 0, 0, 0, 0, 0, 0],
+            ..StatsSnapshot::default()
+        };
+        let latest = TickResult {
+            tick: 99,
+            status: Status::FastPath,
+            ..TickResult::default()
+        };
+        clock = ClockStatus {
+            sim_time: true,
+            ros_ns: Some(12_500_000_000),
+            age_s: Some(0.0),
+            received: 100,
+            jumps: 1,
+            unchanged_s: Some(0.0),
+        };
+        let a = b.build_at(t0 + s(1), Time::ZERO, &stats, &latest, &own, &clock);
+        assert_eq!(a.status[0].level, DiagnosticStatus::OK, "{}", a.status[0].message);
+        assert_eq!(loop_value(&a, "ROS time (s)"), "12.500000");
+        assert_eq!(loop_value(&a, "/clock jumps back"), "1");
+        // The newest /clock `age` s old, ROS time unchanged since.
+        let aged = |age: f64| ClockStatus {
+            age_s: Some(age),
+            unchanged_s: Some(age),
+            ..clock
+        };
+        let a = b.build_at(t0 + s(4), Time::ZERO, &stats, &latest, &own, &aged(3.0));
+        assert_eq!(a.status[0].level, DiagnosticStatus::OK, "{}", a.status[0].message);
+        assert!(
+            a.status[0].message.contains("simulation paused"),
+            "{}",
+            a.status[0].message
+        );
+        assert_eq!(loop_value(&a, "last /clock age (s)"), "3.000");
+        // ROS time ran on (changed 0.1 s ago) without a tick for 5 s: a stall.
+        let a = b.build_at(t0 + s(6), Time::ZERO, &stats, &latest, &own, &aged(0.1));
+        assert_eq!(a.status[0].level, DiagnosticStatus::ERROR, "{}", a.status[0].message);
+        assert!(a.status[0].message.contains("no tick for"), "{}", a.status[0].message);
+        // Without simulated time the clock key says so, and the clock keys are absent.
+        let a = DiagnosticsBuilder::new("/helicoid", s(1)).build(t0, Time::ZERO, &stats, &latest, &own);
+        assert!(loop_value(&a, "clock").starts_with("system"));
+        assert!(a.status[0].values.iter().all(|kv| kv.key != "ROS time (s)"));
     }
 }
