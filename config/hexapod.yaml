@@ -74,6 +74,7 @@ ros:                         # restart; every field is also a ROS 2 parameter (l
   foot_forces_topic: /foot_forces
   foot_forces_qos: {reliability: reliable, depth: 1}   # matches default-QoS and sensor-data subscribers
   parameters: read_write     # ROS 2 parameter services: read_write, read_only (sets refused) or off
+  start_type_description_service: true  # serve ~/get_type_description (REP 2011), as rclpy/rclcpp do
 
 realtime:
   lock_memory: false         # mlockall; warns when refused

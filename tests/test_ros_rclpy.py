@@ -480,12 +480,13 @@ PUBLISHED = {
     "/parameter_events": "rcl_interfaces/msg/ParameterEvent",
 }
 SERVICES = {
-    "list_parameters": "ListParameters",
-    "get_parameters": "GetParameters",
-    "get_parameter_types": "GetParameterTypes",
-    "set_parameters": "SetParameters",
-    "set_parameters_atomically": "SetParametersAtomically",
-    "describe_parameters": "DescribeParameters",
+    "list_parameters": "rcl_interfaces/srv/ListParameters",
+    "get_parameters": "rcl_interfaces/srv/GetParameters",
+    "get_parameter_types": "rcl_interfaces/srv/GetParameterTypes",
+    "set_parameters": "rcl_interfaces/srv/SetParameters",
+    "set_parameters_atomically": "rcl_interfaces/srv/SetParametersAtomically",
+    "describe_parameters": "rcl_interfaces/srv/DescribeParameters",
+    "get_type_description": "type_description_interfaces/srv/GetTypeDescription",
 }
 
 
@@ -550,7 +551,7 @@ def test_graph_qos_and_type_hashes(tmp_path, helicoid_hashes):
         assert topics.get(t) == [typ], (t, topics.get(t))
         assert pubs_by_node.get(t) == [typ], (t, pubs_by_node)
     assert set(pubs_by_node) == set(PUBLISHED), pubs_by_node
-    assert services_by_node == {f"/helicoid/{s}": [f"rcl_interfaces/srv/{t}"] for s, t in SERVICES.items()}, services_by_node
+    assert services_by_node == {f"/helicoid/{s}": [t] for s, t in SERVICES.items()}, services_by_node
     assert {e[1] for e in ep if e[0] == "writer"} == expected_writers, ep
     assert {e[1] for e in ep if e[0] == "reader"} == expected_readers, ep
 
@@ -968,7 +969,7 @@ def test_parameters_through_rclpy(tmp_path):
 
 def test_parameters_read_only_and_off(tmp_path):
     """`ros.parameters: read_only` serves the services and refuses every set; `off` serves
-    none."""
+    none of them."""
     from rclpy.parameter_client import AsyncParameterClient
 
     domain = 177
@@ -1004,7 +1005,8 @@ def test_parameters_read_only_and_off(tmp_path):
     assert desc.read_only
     assert int(loop(d1, "reloads rejected")) - int(loop(d0, "reloads rejected")) == 3
     assert int(loop(d1, "reloads applied")) == int(loop(d0, "reloads applied")) == 0
-    assert services_off == [], services_off
+    # No parameter service; ~/get_type_description stays (as on an rclpy node without them).
+    assert services_off == [("/helicoid_off/get_type_description", ["type_description_interfaces/srv/GetTypeDescription"])], services_off
     assert "/foot_forces" in topics_off, topics_off
     assert not found_off
     report("5 read_only/off", read_only_reason=res[0].reason, off_services=services_off, off_topics=sorted(topics_off))

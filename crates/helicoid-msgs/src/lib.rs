@@ -18,7 +18,8 @@
 //! [`geometry_msgs::Quaternion`], which defaults to the identity (`w = 1`) as in ROS.
 //!
 //! [`type_description`] gives each type's REP 2011 description and RIHS01 hash, the hash
-//! every ROS 2 endpoint announces for its type.
+//! every ROS 2 endpoint announces for its type; [`type_description_interfaces`] the messages
+//! of the `~/get_type_description` service that serves them.
 //!
 //! [`cdr`] serialises exactly as a `ros2_client::Publisher<T>` does on the wire (RustDDS's
 //! `CDRSerializerAdapter`, little endian) and adds the 4-byte encapsulation header
@@ -65,6 +66,7 @@ pub mod helicoid_msgs;
 pub mod sensor_msgs;
 pub mod std_msgs;
 pub mod type_description;
+pub mod type_description_interfaces;
 pub mod visualization_msgs;
 
 pub use crate::helicoid_msgs::{ContactForce, FootForces};

@@ -206,6 +206,243 @@ impl TypeDescription {
     }
 }
 
+/// The source of a type as rosidl's type support hands it to rcl's type cache
+/// (`type_description_interfaces/msg/TypeSource`): the interface file (`msg`, `srv`), its
+/// text without its last newline (one: a file ending in a blank line keeps one); a service's `_Request`, `_Response` and `_Event` types
+/// are `implicit`, with no text.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TypeSource {
+    /// `package/msg/Name` or `package/srv/Name`.
+    pub type_name: &'static str,
+    /// `msg`, `srv` or `implicit`.
+    pub encoding: &'static str,
+    /// The file's text (empty when implicit).
+    pub raw_file_contents: &'static str,
+}
+
+/// Default values of fields as rosidl's type description carries them (`default_value`,
+/// Python's text of the value: `0.0`, `True`), for every described field with one;
+/// `(type, field, value)`. Not part of the hash.
+const DEFAULT_VALUES: &[(&str, &str, &str)] = &[
+    ("geometry_msgs/msg/Quaternion", "x", "0.0"),
+    ("geometry_msgs/msg/Quaternion", "y", "0.0"),
+    ("geometry_msgs/msg/Quaternion", "z", "0.0"),
+    ("geometry_msgs/msg/Quaternion", "w", "1.0"),
+    ("rcl_interfaces/msg/ParameterDescriptor", "read_only", "False"),
+    ("rcl_interfaces/msg/ParameterDescriptor", "dynamic_typing", "False"),
+    ("type_description_interfaces/msg/FieldType", "type_id", "0"),
+    (
+        "type_description_interfaces/srv/GetTypeDescription_Request",
+        "include_type_sources",
+        "True",
+    ),
+];
+
+/// The interface files of every described type that has one (`.msg`, `.srv`), verbatim from
+/// the ROS 2 Jazzy packages (`ros_sources/`) and from `ros/helicoid_msgs`, sorted by name.
+const SOURCES: &[(&str, &str)] = &[
+    (
+        "builtin_interfaces/msg/Duration",
+        include_str!("../ros_sources/builtin_interfaces/msg/Duration.msg"),
+    ),
+    (
+        "builtin_interfaces/msg/Time",
+        include_str!("../ros_sources/builtin_interfaces/msg/Time.msg"),
+    ),
+    (
+        "diagnostic_msgs/msg/DiagnosticArray",
+        include_str!("../ros_sources/diagnostic_msgs/msg/DiagnosticArray.msg"),
+    ),
+    (
+        "diagnostic_msgs/msg/DiagnosticStatus",
+        include_str!("../ros_sources/diagnostic_msgs/msg/DiagnosticStatus.msg"),
+    ),
+    (
+        "diagnostic_msgs/msg/KeyValue",
+        include_str!("../ros_sources/diagnostic_msgs/msg/KeyValue.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Point",
+        include_str!("../ros_sources/geometry_msgs/msg/Point.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Pose",
+        include_str!("../ros_sources/geometry_msgs/msg/Pose.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Quaternion",
+        include_str!("../ros_sources/geometry_msgs/msg/Quaternion.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Vector3",
+        include_str!("../ros_sources/geometry_msgs/msg/Vector3.msg"),
+    ),
+    (
+        "geometry_msgs/msg/Wrench",
+        include_str!("../ros_sources/geometry_msgs/msg/Wrench.msg"),
+    ),
+    (
+        "helicoid_msgs/msg/ContactForce",
+        include_str!("../../../ros/helicoid_msgs/msg/ContactForce.msg"),
+    ),
+    (
+        "helicoid_msgs/msg/FootForces",
+        include_str!("../../../ros/helicoid_msgs/msg/FootForces.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/FloatingPointRange",
+        include_str!("../ros_sources/rcl_interfaces/msg/FloatingPointRange.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/IntegerRange",
+        include_str!("../ros_sources/rcl_interfaces/msg/IntegerRange.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/ListParametersResult",
+        include_str!("../ros_sources/rcl_interfaces/msg/ListParametersResult.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/Log",
+        include_str!("../ros_sources/rcl_interfaces/msg/Log.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/Parameter",
+        include_str!("../ros_sources/rcl_interfaces/msg/Parameter.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/ParameterDescriptor",
+        include_str!("../ros_sources/rcl_interfaces/msg/ParameterDescriptor.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/ParameterEvent",
+        include_str!("../ros_sources/rcl_interfaces/msg/ParameterEvent.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/ParameterValue",
+        include_str!("../ros_sources/rcl_interfaces/msg/ParameterValue.msg"),
+    ),
+    (
+        "rcl_interfaces/msg/SetParametersResult",
+        include_str!("../ros_sources/rcl_interfaces/msg/SetParametersResult.msg"),
+    ),
+    (
+        "rcl_interfaces/srv/DescribeParameters",
+        include_str!("../ros_sources/rcl_interfaces/srv/DescribeParameters.srv"),
+    ),
+    (
+        "rcl_interfaces/srv/GetParameterTypes",
+        include_str!("../ros_sources/rcl_interfaces/srv/GetParameterTypes.srv"),
+    ),
+    (
+        "rcl_interfaces/srv/GetParameters",
+        include_str!("../ros_sources/rcl_interfaces/srv/GetParameters.srv"),
+    ),
+    (
+        "rcl_interfaces/srv/ListParameters",
+        include_str!("../ros_sources/rcl_interfaces/srv/ListParameters.srv"),
+    ),
+    (
+        "rcl_interfaces/srv/SetParameters",
+        include_str!("../ros_sources/rcl_interfaces/srv/SetParameters.srv"),
+    ),
+    (
+        "rcl_interfaces/srv/SetParametersAtomically",
+        include_str!("../ros_sources/rcl_interfaces/srv/SetParametersAtomically.srv"),
+    ),
+    (
+        "sensor_msgs/msg/CompressedImage",
+        include_str!("../ros_sources/sensor_msgs/msg/CompressedImage.msg"),
+    ),
+    (
+        "service_msgs/msg/ServiceEventInfo",
+        include_str!("../ros_sources/service_msgs/msg/ServiceEventInfo.msg"),
+    ),
+    (
+        "std_msgs/msg/ColorRGBA",
+        include_str!("../ros_sources/std_msgs/msg/ColorRGBA.msg"),
+    ),
+    (
+        "std_msgs/msg/Header",
+        include_str!("../ros_sources/std_msgs/msg/Header.msg"),
+    ),
+    (
+        "type_description_interfaces/msg/Field",
+        include_str!("../ros_sources/type_description_interfaces/msg/Field.msg"),
+    ),
+    (
+        "type_description_interfaces/msg/FieldType",
+        include_str!("../ros_sources/type_description_interfaces/msg/FieldType.msg"),
+    ),
+    (
+        "type_description_interfaces/msg/IndividualTypeDescription",
+        include_str!("../ros_sources/type_description_interfaces/msg/IndividualTypeDescription.msg"),
+    ),
+    (
+        "type_description_interfaces/msg/KeyValue",
+        include_str!("../ros_sources/type_description_interfaces/msg/KeyValue.msg"),
+    ),
+    (
+        "type_description_interfaces/msg/TypeDescription",
+        include_str!("../ros_sources/type_description_interfaces/msg/TypeDescription.msg"),
+    ),
+    (
+        "type_description_interfaces/msg/TypeSource",
+        include_str!("../ros_sources/type_description_interfaces/msg/TypeSource.msg"),
+    ),
+    (
+        "type_description_interfaces/srv/GetTypeDescription",
+        include_str!("../ros_sources/type_description_interfaces/srv/GetTypeDescription.srv"),
+    ),
+    (
+        "visualization_msgs/msg/Marker",
+        include_str!("../ros_sources/visualization_msgs/msg/Marker.msg"),
+    ),
+    (
+        "visualization_msgs/msg/MarkerArray",
+        include_str!("../ros_sources/visualization_msgs/msg/MarkerArray.msg"),
+    ),
+    (
+        "visualization_msgs/msg/MeshFile",
+        include_str!("../ros_sources/visualization_msgs/msg/MeshFile.msg"),
+    ),
+    (
+        "visualization_msgs/msg/UVCoordinate",
+        include_str!("../ros_sources/visualization_msgs/msg/UVCoordinate.msg"),
+    ),
+];
+
+impl TypeDescription {
+    /// The default value of field `field` as the type description carries it: empty when
+    /// the field has none.
+    pub fn default_value(&self, field: &str) -> &'static str {
+        DEFAULT_VALUES
+            .iter()
+            .find(|(t, f, _)| *t == self.type_name && *f == field)
+            .map_or("", |(_, _, v)| v)
+    }
+
+    /// The type's source (`None` for a type whose interface file is not carried here).
+    pub fn source(&self) -> Option<TypeSource> {
+        let implicit = self.type_name.contains("/srv/")
+            && ["_Request", "_Response", "_Event"]
+                .iter()
+                .any(|s| self.type_name.ends_with(s));
+        if implicit {
+            return Some(TypeSource {
+                type_name: self.type_name,
+                encoding: "implicit",
+                raw_file_contents: "",
+            });
+        }
+        let (_, text) = SOURCES.iter().find(|(t, _)| *t == self.type_name)?;
+        Some(TypeSource {
+            type_name: self.type_name,
+            encoding: if self.type_name.contains("/srv/") { "srv" } else { "msg" },
+            raw_file_contents: text.strip_suffix('\n').unwrap_or(text),
+        })
+    }
+}
+
 /// The hash of the type `type_name` (`package/msg/Name` or `package/srv/Name`).
 pub fn type_hash(type_name: &str) -> Result<TypeHash, UnknownType> {
     TypeDescription::find(type_name)
@@ -731,6 +968,113 @@ impl TypeDescription {
             ],
         ),
         ty(
+            "type_description_interfaces/msg/Field",
+            &[
+                f("name", scalar(STRING)),
+                f("type", nested("type_description_interfaces/msg/FieldType")),
+                f("default_value", scalar(STRING)),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/msg/FieldType",
+            &[
+                f("type_id", scalar(UINT8)),
+                f("capacity", scalar(UINT64)),
+                f("string_capacity", scalar(UINT64)),
+                f("nested_type_name", bounded_string(255)),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/msg/IndividualTypeDescription",
+            &[
+                f("type_name", bounded_string(255)),
+                f("fields", nested_sequence("type_description_interfaces/msg/Field")),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/msg/KeyValue",
+            &[f("key", scalar(STRING)), f("value", scalar(STRING))],
+        ),
+        ty(
+            "type_description_interfaces/msg/TypeDescription",
+            &[
+                f(
+                    "type_description",
+                    nested("type_description_interfaces/msg/IndividualTypeDescription"),
+                ),
+                f(
+                    "referenced_type_descriptions",
+                    nested_sequence("type_description_interfaces/msg/IndividualTypeDescription"),
+                ),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/msg/TypeSource",
+            &[
+                f("type_name", scalar(STRING)),
+                f("encoding", scalar(STRING)),
+                f("raw_file_contents", scalar(STRING)),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/srv/GetTypeDescription",
+            &[
+                f(
+                    "request_message",
+                    nested("type_description_interfaces/srv/GetTypeDescription_Request"),
+                ),
+                f(
+                    "response_message",
+                    nested("type_description_interfaces/srv/GetTypeDescription_Response"),
+                ),
+                f(
+                    "event_message",
+                    nested("type_description_interfaces/srv/GetTypeDescription_Event"),
+                ),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/srv/GetTypeDescription_Event",
+            &[
+                f("info", nested("service_msgs/msg/ServiceEventInfo")),
+                f(
+                    "request",
+                    nested_bounded("type_description_interfaces/srv/GetTypeDescription_Request", 1),
+                ),
+                f(
+                    "response",
+                    nested_bounded("type_description_interfaces/srv/GetTypeDescription_Response", 1),
+                ),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/srv/GetTypeDescription_Request",
+            &[
+                f("type_name", scalar(STRING)),
+                f("type_hash", scalar(STRING)),
+                f("include_type_sources", scalar(BOOLEAN)),
+            ],
+        ),
+        ty(
+            "type_description_interfaces/srv/GetTypeDescription_Response",
+            &[
+                f("successful", scalar(BOOLEAN)),
+                f("failure_reason", scalar(STRING)),
+                f(
+                    "type_description",
+                    nested("type_description_interfaces/msg/TypeDescription"),
+                ),
+                f(
+                    "type_sources",
+                    nested_sequence("type_description_interfaces/msg/TypeSource"),
+                ),
+                f(
+                    "extra_information",
+                    nested_sequence("type_description_interfaces/msg/KeyValue"),
+                ),
+            ],
+        ),
+        ty(
             "visualization_msgs/msg/Marker",
             &[
                 f("header", nested("std_msgs/msg/Header")),
@@ -797,6 +1141,20 @@ mod tests {
             assert!(refs.iter().all(|r| r.type_name != t.type_name));
             assert!(t.hash().is_ok());
         }
+    }
+
+    #[test]
+    fn default_values_name_described_fields() {
+        for (t, field, _) in DEFAULT_VALUES {
+            let desc = TypeDescription::find(t).unwrap_or_else(|| panic!("{t}"));
+            assert!(desc.fields.iter().any(|f| f.name == *field), "{t}.{field}");
+        }
+        assert_eq!(
+            TypeDescription::find("std_msgs/msg/Header")
+                .unwrap()
+                .default_value("frame_id"),
+            ""
+        );
     }
 
     #[test]

@@ -196,6 +196,7 @@ pub const SCHEMA: &[Spec] = &[
     spec("ros.node_name", STRING, RESTART, NONE, "", "node name"),
     spec("ros.parameters", STRING, RESTART, NONE, "", "parameter services: read_write, read_only or off"),
     spec("ros.publish_rate_hz", DOUBLE, RESTART, f(0.0, 1000.0), "Hz", "highest rate of /foot_forces (above 0); unset: every answer of the loop").optional(),
+    spec("ros.start_type_description_service", BOOL, RESTART, NONE, "", "serve ~/get_type_description (REP 2011): the description of every type the node's endpoints carry, as rclpy's and rclcpp's start_type_description_service"),
     spec(USE_SIM_TIME, BOOL, RESTART, NONE, "", "helicoid stamps its output with the system clock; simulated time is not supported"),
 ];
 

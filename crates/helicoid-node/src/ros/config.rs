@@ -146,6 +146,9 @@ pub struct RosConfig {
     /// ROS 2 parameters: `read_write` (default), `read_only` (every set refused) or `off`
     /// (no parameter services).
     pub parameters: ParameterAccess,
+    /// Serve `~/get_type_description` (REP 2011), as rclpy and rclcpp do unless their
+    /// read-only parameter `start_type_description_service` is false. Default true.
+    pub start_type_description_service: bool,
 }
 
 impl Default for RosConfig {
@@ -167,6 +170,7 @@ impl Default for RosConfig {
             marker_cone_height_m: 0.1,
             marker_axis_length_m: 1.0,
             parameters: ParameterAccess::ReadWrite,
+            start_type_description_service: true,
         }
     }
 }

@@ -12,7 +12,9 @@
 //!   (for other non-real-time threads: start-up information, removed iceoryx2 peers) and
 //!   from [`LiveConfig`](crate::live::LiveConfig) (configuration changes);
 //! * the ROS 2 parameter services and `/parameter_events` ([`params`]): the running
-//!   configuration as parameters, live fields writable ([`RosConfig::parameters`]).
+//!   configuration as parameters, live fields writable ([`RosConfig::parameters`]);
+//! * `~/get_type_description` ([`type_description`], REP 2011): the description of every
+//!   type the node's endpoints carry ([`RosConfig::start_type_description_service`]).
 //!
 //! Every endpoint announces its type's REP 2011 hash in its USER_DATA, as ROS 2 Jazzy's
 //! rmw implementations do (`helicoid_msgs::type_description`; RustDDS is patched for it,
@@ -26,7 +28,8 @@
 //! (`/rosout` and its queue), [`schedule`] (what is published when: a table driving the
 //! thread's one loop), `thread` (spawn handshake, loop, shutdown), `report` (counters,
 //! rate-limited failure reports), one builder per message ([`foot_forces`],
-//! [`diagnostics`], [`markers`]) and [`params`] (the parameter services).
+//! [`diagnostics`], [`markers`]), `service` (the services' QoS and replies), [`params`]
+//! (the parameter services) and [`type_description`] (`~/get_type_description`).
 //!
 //! ```no_run
 //! use std::sync::{atomic::AtomicBool, Arc};
@@ -54,8 +57,10 @@ pub mod markers;
 pub mod params;
 mod report;
 pub mod schedule;
+mod service;
 mod setup;
 mod thread;
+pub mod type_description;
 
 pub use config::{
     check_absolute_name, ParameterAccess, QosConfig, Reliability, RosConfig, RosConfigError, MAX_DOMAIN_ID,

@@ -19,6 +19,7 @@ use ros2_client::{
 use super::config::{check_absolute_name, ParameterAccess, RosConfig};
 use super::logging::Rosout;
 use super::params::ParamServer;
+use super::type_description::{TypeCache, TypeDescriptionServer};
 use super::RosError;
 use crate::live::LiveConfig;
 
@@ -42,6 +43,8 @@ pub(super) struct Setup {
     pub(super) markers: Publisher<MarkerArray>,
     pub(super) rosout: Rosout,
     pub(super) params: Option<ParamServer>,
+    /// `~/get_type_description`, unless off.
+    pub(super) type_description: Option<TypeDescriptionServer>,
     pub(super) live: Option<Arc<Mutex<LiveConfig>>>,
     pub(super) fq_name: String,
 }
@@ -65,15 +68,17 @@ pub(super) fn side_qos(depth: usize) -> QosProfile {
         .reliability_reliable(WhenFull::Fail)
 }
 
-/// The topic `name` of `type_name` and a publisher on it, both with `qos`; `shown` names
-/// the topic in errors. Not real-time: set-up only.
+/// The topic `name` of `type_name` and a publisher on it, both with `qos`, the type
+/// registered in `types`; `shown` names the topic in errors. Not real-time: set-up only.
 fn publisher<M: serde::Serialize>(
     node: &mut Node,
+    types: &mut TypeCache,
     name: &Name,
     type_name: MessageTypeName,
     qos: QosProfile,
     shown: &str,
 ) -> Result<Publisher<M>, RosError> {
+    types.register(&format!("{}/msg/{}", type_name.package_name(), type_name.type_name()))?;
     let topic = node
         .create_topic(name, type_name, &qos)
         .map_err(|e| create_err(format!("topic {shown}"), e))?;
@@ -82,7 +87,7 @@ fn publisher<M: serde::Serialize>(
 }
 
 /// Creates the DDS participant (every endpoint announcing its type hash), the node, its
-/// publishers and, unless off, the parameter server. Not real-time: runs once on the
+/// publishers and, unless off, the parameter server and `~/get_type_description`. Not real-time: runs once on the
 /// `helicoid-ros` thread before it reports ready.
 pub(super) fn setup(
     cfg: &RosConfig,
@@ -132,6 +137,10 @@ pub(super) fn setup(
         .new_node(node_name, options)
         .map_err(|e| create_err(format!("node {fq_name}"), e))?;
 
+    // The types of the node's endpoints, as rcl's node type cache registers them. The
+    // node's own `/parameter_events` writer (ros2-client's) carries ParameterEvent.
+    let mut types = TypeCache::default();
+    types.register("rcl_interfaces/msg/ParameterEvent")?;
     let topic_name =
         |key: &str, t: &str| check_absolute_name(t).map_err(|reason| create_err(format!("topic {key} {t}"), reason));
     let ff_name = topic_name("foot_forces_topic", &cfg.foot_forces_topic)?;
@@ -140,6 +149,7 @@ pub(super) fn setup(
 
     let foot_forces = publisher(
         &mut node,
+        &mut types,
         &ff_name,
         FootForces::type_name(),
         cfg.foot_forces_qos.profile(),
@@ -147,6 +157,7 @@ pub(super) fn setup(
     )?;
     let diagnostics = publisher(
         &mut node,
+        &mut types,
         &diag_name,
         DiagnosticArray::type_name(),
         side_qos(1),
@@ -154,6 +165,7 @@ pub(super) fn setup(
     )?;
     let markers = publisher(
         &mut node,
+        &mut types,
         &markers_name,
         MarkerArray::type_name(),
         side_qos(1),
@@ -162,6 +174,7 @@ pub(super) fn setup(
     let rosout_name = Name::new("/", "rosout").map_err(|e| create_err("topic /rosout", e))?;
     let rosout = publisher(
         &mut node,
+        &mut types,
         &rosout_name,
         MessageTypeName::new("rcl_interfaces", "Log"),
         rosout_qos(),
@@ -170,12 +183,24 @@ pub(super) fn setup(
     let params = match live.as_ref().filter(|_| serve_params) {
         Some(l) => Some(ParamServer::new(
             &mut node,
+            &mut types,
             context.domain_participant(),
             &fq_name,
             Arc::clone(l),
             cfg.parameters,
         )?),
         None => None,
+    };
+    // Last, so that every endpoint's type is in the cache it answers from.
+    let type_description = if cfg.start_type_description_service {
+        Some(TypeDescriptionServer::new(
+            &mut node,
+            context.domain_participant(),
+            &fq_name,
+            types,
+        )?)
+    } else {
+        None
     };
     Ok(Setup {
         node,
@@ -188,6 +213,7 @@ pub(super) fn setup(
             logger_name,
         },
         params,
+        type_description,
         live,
         fq_name,
     })

@@ -283,6 +283,11 @@ impl PublisherThread {
                 self.errors.record(&self.counters, what, e);
             }
         }
+        if let Some(server) = &mut self.s.type_description {
+            for (what, e) in server.poll() {
+                self.errors.record(&self.counters, what, e);
+            }
+        }
         let notices = self
             .s
             .live
@@ -382,10 +387,12 @@ impl PublisherThread {
             markers,
             rosout,
             params,
+            type_description,
             live,
             fq_name: _,
         } = s;
         drop(params);
+        drop(type_description);
         drop(foot_forces);
         drop(diagnostics);
         drop(markers);
