@@ -205,7 +205,7 @@ mod tests {
     #[test]
     fn every_struct_has_the_fields_of_its_description() {
         let p = "type_description_interfaces/msg/";
-        let mut check = |got: Vec<String>, t: &str| {
+        let check = |got: Vec<String>, t: &str| {
             let (mut got, mut want) = (got, described(t));
             got.sort_unstable();
             want.sort_unstable();
@@ -235,12 +235,14 @@ mod tests {
         assert!(GetTypeDescriptionRequest::default().include_type_sources);
     }
 
-    /// The field names of an interface file's text (constants and comments skipped).
+    /// The field names of an interface file's text (comments and constants, `T NAME=V`,
+    /// skipped; a bound `<=N` in the type is not a constant).
     fn field_names(text: &str) -> Vec<String> {
         text.lines()
             .map(|l| l.split('#').next().unwrap_or("").trim())
-            .filter(|l| !l.is_empty() && !l.contains('='))
-            .map(|l| l.split_whitespace().nth(1).expect("type and name").to_string())
+            .filter_map(|l| l.split_once(char::is_whitespace))
+            .filter(|(_, rest)| !rest.contains('='))
+            .map(|(_, rest)| rest.split_whitespace().next().expect("a name").to_string())
             .collect()
     }
 
