@@ -108,10 +108,16 @@ def test_get_type_description_answers_as_rclpy(tmp_path):
             for who, c in clients.items():
                 assert c.wait_for_service(timeout_sec=30), f"/{who}/get_type_description not found"
 
-            # What helicoid's endpoints carry, from the graph.
-            peer.wait_until(lambda: len(n.get_service_names_and_types_by_node("helicoid", "/")) >= len(SERVICE_TYPES), 20, "helicoid's services")
-            graph_topics = {t for _, ts in n.get_publisher_names_and_types_by_node("helicoid", "/") for t in ts}
-            graph_services = {t for _, ts in n.get_service_names_and_types_by_node("helicoid", "/") for t in ts}
+            # What helicoid's endpoints carry, from the graph (once the node and all its
+            # endpoints are known: a name not yet discovered raises).
+            peer.wait_until(lambda: "/helicoid" in peer.node_names(), 20, "the node /helicoid")
+
+            def graph():
+                topics = {t for _, ts in n.get_publisher_names_and_types_by_node("helicoid", "/") for t in ts}
+                services = {t for _, ts in n.get_service_names_and_types_by_node("helicoid", "/") for t in ts}
+                return (topics, services) if len(topics) >= len(TOPIC_TYPES) and len(services) >= len(SERVICE_TYPES) else None
+
+            graph_topics, graph_services = peer.wait_until(graph, 20, "helicoid's publishers and services")
 
             def rclpy_topic_hash(typ):
                 infos = [i for i in n.get_publishers_info_by_topic(reference_topics[typ]) if i.node_name == "td_reference"]
@@ -207,6 +213,7 @@ def test_start_type_description_service_false_serves_none(tmp_path):
         with rt.Peer(DOMAIN + 1, "td_off_peer") as peer:
             c = AsyncParameterClient(peer.node, "helicoid")
             assert c.wait_for_services(timeout_sec=30)
+            peer.wait_until(lambda: "/helicoid" in peer.node_names(), 20, "the node /helicoid")
             value = peer.wait(c.get_parameters(["ros.start_type_description_service"])).values[0]
             desc = peer.wait(c.describe_parameters(["ros.start_type_description_service"])).descriptors[0]
             # A service that is not there cannot be awaited: give discovery a moment after
