@@ -3,7 +3,8 @@
 
 Imported by the tests (the pytest process runs the venv's python, so rclpy is importable):
 `Peer`, an rclpy node of its own context on a given domain, spun by a background thread;
-`peer_cmd`, this file run as a script in a helper mode; `read_record`, a `record` helper's
+`peer_cmd`, this file run as a script in a helper mode; `localhost_discovery`, an autouse
+fixture keeping discovery on the host; `read_record`, a `record` helper's
 messages; `SpdpListener`, the SPDP announcements participants send to a same-host
 unicast discovery port; `rosidl_hash`, the REP-2011 hash rosidl generated for a type.
 
@@ -59,11 +60,26 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
 import helicoid_ros
 
 # ----------------------------------------------------------------------------------------------
 # Helpers for the tests
 # ----------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module", autouse=True)
+def localhost_discovery():
+    """ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for this process's rclpy (read at each
+    rclpy.init) and the nodes it starts (Node copies os.environ, and sets
+    ROS_LOCALHOST_ONLY=1). Import it into a test module to apply it there."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    mp.delenv("ROS_LOCALHOST_ONLY", raising=False)
+    helicoid_ros.check()
+    yield
+    mp.undo()
 
 
 def ros_env(domain, localhost=True, extra=None):

@@ -47,8 +47,8 @@ from bisect import bisect_right
 
 import pytest
 
-import helicoid_ros
 import rclpy_testing as rt
+from rclpy_testing import localhost_discovery  # noqa: F401 (autouse fixture)
 from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     FEET,
     ROOT,
@@ -83,19 +83,6 @@ MAX_OVERRUN_FRACTION, BARE_FACTOR = 0.02, 1.5  # as test_faults.py
 
 def report(test, **figures):
     print(f"\n[{test}] " + json.dumps(figures, default=str))
-
-
-@pytest.fixture(scope="module", autouse=True)
-def localhost_discovery():
-    """ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for this process's rclpy (read at each
-    rclpy.init) and the nodes it starts (Node copies os.environ, and sets
-    ROS_LOCALHOST_ONLY=1)."""
-    mp = pytest.MonkeyPatch()
-    mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    mp.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    helicoid_ros.check()
-    yield
-    mp.undo()
 
 
 @pytest.fixture(scope="module")

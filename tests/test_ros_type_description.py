@@ -23,9 +23,9 @@ import time
 
 import pytest
 
-import helicoid_ros
 import rclpy_testing as rt
 from helicoid_testing import Node, built, remove_prefix_files  # noqa: F401 (built: autouse fixture)
+from rclpy_testing import localhost_discovery  # noqa: F401 (autouse fixture)
 
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
@@ -49,17 +49,6 @@ SERVICE_TYPES = {
     "rcl_interfaces/srv/DescribeParameters",
     "type_description_interfaces/srv/GetTypeDescription",
 }
-
-
-@pytest.fixture(scope="module", autouse=True)
-def localhost_discovery():
-    """ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for this process's rclpy and the node."""
-    mp = pytest.MonkeyPatch()
-    mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    mp.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    helicoid_ros.check()
-    yield
-    mp.undo()
 
 
 def as_py(m):
