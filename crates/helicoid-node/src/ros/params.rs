@@ -5,7 +5,7 @@
 //! serves them: `set_parameters` applies each parameter on its own and answers one result
 //! each, `set_parameters_atomically` all or none. Requests are polled every
 //! [`PARAM_POLL`] and answered at once; the `helicoid-rt` loop never waits on them. The
-//! services themselves (QoS, replies waiting for their reader) are [`super::service`]'s.
+//! services themselves (QoS, replies waiting for their reader) are the `ros::service` module's.
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
