@@ -111,6 +111,11 @@ pub(super) fn service_name(fq_name: &str, what: &str) -> Result<Name, RosError> 
     Name::new(fq_name, what).map_err(|e| create_err(format!("service name {fq_name}/{what}"), e))
 }
 
+/// The DDS topic of the replies of service `name` (absolute): `rr/<node>/<service>Reply`.
+fn reply_topic(name: &Name) -> String {
+    format!("rr{name}Reply")
+}
+
 /// The node's service `<fq_name>/<what>` of type `package/srv/ty`, mapped as Fast DDS maps
 /// services (`ServiceMapping::Enhanced`), with the services' QoS; its type is registered in
 /// `types` (as `rcl_service_init` registers it). Not real-time: set-up.
@@ -140,8 +145,7 @@ where
     Ok(Service {
         server,
         what,
-        // The DDS topic of the replies (`name` is absolute): rr/<node>/<service>Reply.
-        reply_topic: format!("rr{name}Reply"),
+        reply_topic: reply_topic(&name),
         waiting: VecDeque::new(),
     })
 }
@@ -211,3 +215,17 @@ where
 
 /// Failures of the services while running, for the thread's error report.
 pub type ServeErrors = Vec<(&'static str, String)>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_reply_topics_follow_the_nodes_name() {
+        let name = service_name("/hex1/legs", "get_type_description").unwrap();
+        assert_eq!(name.to_string(), "/hex1/legs/get_type_description");
+        assert_eq!(reply_topic(&name), "rr/hex1/legs/get_type_descriptionReply");
+        let root = service_name("/helicoid", "get_parameters").unwrap();
+        assert_eq!(reply_topic(&root), "rr/helicoid/get_parametersReply");
+    }
+}
