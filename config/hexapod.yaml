@@ -79,6 +79,7 @@ ros:                         # restart; every field is also a ROS 2 parameter (l
   parameters: read_write     # ROS 2 parameter services: read_write, read_only (sets refused) or off
   use_sim_time: false        # true: follow /clock (the parameter use_sim_time): stamps, input timeout,
                              # hold, ramp and deadline ticks in simulated time (docs/ros.md)
+  start_type_description_service: true  # serve ~/get_type_description (REP 2011); the parameter of this name
 
 realtime:
   lock_memory: false         # mlockall; warns when refused

@@ -136,8 +136,19 @@ const fn i(a: i64, b: i64) -> Range {
 /// `ros.use_sim_time` (read-only: it needs a restart), which has no parameter of its own.
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
+/// The parameter rclpy and rclcpp nodes have (read-only) to switch `~/get_type_description`
+/// off; helicoid's is the field `ros.start_type_description_service`.
+pub const START_TYPE_DESCRIPTION_SERVICE: &str = "start_type_description_service";
+
 /// The YAML field the parameter [`USE_SIM_TIME`] is.
 const USE_SIM_TIME_FIELD: &str = "ros.use_sim_time";
+
+/// The parameters every ROS 2 node has under their ROS names, and the YAML field each one
+/// is (the field has no parameter of its own name).
+const STANDARD: &[(&str, &str)] = &[
+    (USE_SIM_TIME, USE_SIM_TIME_FIELD),
+    (START_TYPE_DESCRIPTION_SERVICE, "ros.start_type_description_service"),
+];
 
 /// Every parameter, in name order (per-leg ones once, as `legs.*.<field>`).
 pub const SCHEMA: &[Spec] = &[
@@ -202,6 +213,7 @@ pub const SCHEMA: &[Spec] = &[
     spec("ros.publish_rate_hz", DOUBLE, RESTART, f(0.0, 1000.0), "Hz", "highest rate of /foot_forces (above 0); unset: every answer of the loop").optional(),
     spec("ros.remappings", STRINGS, RESTART, NONE, "", "remap rules of the node's topic and service names, from:=to (after the command line's -r rules)"),
     spec("ros.rosout", BOOL, RESTART, NONE, "", "publish the log lines on /rosout (--disable-rosout-logs: false)"),
+    spec(START_TYPE_DESCRIPTION_SERVICE, BOOL, RESTART, NONE, "", "serve ~/get_type_description (REP 2011): the description of every type the node's endpoints carry, as rclpy's and rclcpp's parameter of this name (the YAML field ros.start_type_description_service)"),
     spec(USE_SIM_TIME, BOOL, RESTART, NONE, "", "follow /clock (simulated time): stamps and every configured duration (input timeout, hold, ramp, deadline ticks) in ROS time; false: the system clock (the YAML field ros.use_sim_time)"),
 ];
 
@@ -385,8 +397,8 @@ fn flatten_into(prefix: &str, v: &Value, out: &mut Vec<(String, ParameterValue)>
                 };
                 if name == "legs.list" {
                     flatten_legs(v, out);
-                } else if name == USE_SIM_TIME_FIELD {
-                    out.push((USE_SIM_TIME.into(), to_parameter(v)));
+                } else if let Some((param, _)) = STANDARD.iter().find(|(_, f)| *f == name) {
+                    out.push(((*param).into(), to_parameter(v)));
                 } else {
                     flatten_into(&name, v, out);
                 }
@@ -464,7 +476,7 @@ fn slot<'a>(tree: &'a mut Value, name: &str) -> Option<&'a mut Value> {
         return m.get_mut(field);
     }
     let mut v = tree;
-    let name = if name == USE_SIM_TIME { USE_SIM_TIME_FIELD } else { name };
+    let name = STANDARD.iter().find(|(p, _)| *p == name).map_or(name, |(_, f)| *f);
     for part in name.split('.') {
         v = v.get_mut(part)?;
     }

@@ -165,6 +165,10 @@ pub struct RosConfig {
     /// time source does: it stamps its outputs with that ROS time and measures the input
     /// timeout, the hold, the ramp and its deadline ticks in it (docs/ros.md, "Simulated time").
     pub use_sim_time: bool,
+    /// Serve `~/get_type_description` (REP 2011), as rclpy and rclcpp do unless their
+    /// read-only parameter `start_type_description_service` is false (helicoid's parameter of
+    /// that name is this field). Default true.
+    pub start_type_description_service: bool,
 }
 
 impl Default for RosConfig {
@@ -189,6 +193,7 @@ impl Default for RosConfig {
             marker_axis_length_m: 1.0,
             parameters: ParameterAccess::ReadWrite,
             use_sim_time: false,
+            start_type_description_service: true,
         }
     }
 }

@@ -20,6 +20,7 @@ use super::clock::{ClockInput, Stamper};
 use super::config::{check_absolute_name, ParameterAccess, RosConfig};
 use super::logging::Rosout;
 use super::params::ParamServer;
+use super::type_description::{TypeCache, TypeDescriptionServer};
 use super::RosError;
 use crate::live::LiveConfig;
 use crate::sim_time::RosTime;
@@ -30,16 +31,6 @@ pub(super) fn create_err(what: impl Into<String>, e: impl Into<Box<dyn std::erro
         what: what.into(),
         source: e.into(),
     }
-}
-
-/// The absolute name of the node's service `~/<what>` (its namespace, name and remap rules
-/// applied), parsed and as text.
-pub(super) fn service_name(cfg: &RosConfig, what: &str) -> Result<(Name, String), RosError> {
-    let full = cfg
-        .resolve_service(&format!("~/{what}"))
-        .map_err(|reason| create_err(format!("service name ~/{what}"), reason))?;
-    let name = Name::parse(&full).map_err(|e| create_err(format!("service name {full}"), e))?;
-    Ok((name, full))
 }
 
 /// Everything the thread owns once started.
@@ -54,6 +45,8 @@ pub(super) struct Setup {
     pub(super) markers: Publisher<MarkerArray>,
     pub(super) rosout: Rosout,
     pub(super) params: Option<ParamServer>,
+    /// `~/get_type_description`, unless off.
+    pub(super) type_description: Option<TypeDescriptionServer>,
     pub(super) live: Option<Arc<Mutex<LiveConfig>>>,
     pub(super) fq_name: String,
     /// The `/clock` subscription (simulated time only).
@@ -81,15 +74,17 @@ pub(super) fn side_qos(depth: usize) -> QosProfile {
         .reliability_reliable(WhenFull::Fail)
 }
 
-/// The topic `name` of `type_name` and a publisher on it, both with `qos`; `shown` names
-/// the topic in errors. Not real-time: set-up only.
+/// The topic `name` of `type_name` and a publisher on it, both with `qos`, the type
+/// registered in `types`; `shown` names the topic in errors. Not real-time: set-up only.
 fn publisher<M: serde::Serialize>(
     node: &mut Node,
+    types: &mut TypeCache,
     name: &Name,
     type_name: MessageTypeName,
     qos: QosProfile,
     shown: &str,
 ) -> Result<Publisher<M>, RosError> {
+    types.register(&format!("{}/msg/{}", type_name.package_name(), type_name.type_name()))?;
     let topic = node
         .create_topic(name, type_name, &qos)
         .map_err(|e| create_err(format!("topic {shown}"), e))?;
@@ -98,9 +93,10 @@ fn publisher<M: serde::Serialize>(
 }
 
 /// Creates the DDS participant (every endpoint announcing its type hash), the node, its
-/// publishers, unless off the parameter server, and with `ros_time` (simulated time) the
-/// `/clock` subscription that feeds it. Not real-time: runs once on the `helicoid-ros`
-/// thread before it reports ready.
+/// Creates the DDS participant (every endpoint announcing its type hash), the node, its
+/// publishers, unless off the parameter server and `~/get_type_description`, and with
+/// `ros_time` (simulated time) the `/clock` subscription that feeds it. Not real-time: runs
+/// once on the `helicoid-ros` thread before it reports ready.
 pub(super) fn setup(
     cfg: &RosConfig,
     domain_id: u16,
@@ -150,6 +146,10 @@ pub(super) fn setup(
         .new_node(node_name, options)
         .map_err(|e| create_err(format!("node {fq_name}"), e))?;
 
+    // The types of the node's endpoints, as rcl's node type cache registers them. The
+    // node's own `/parameter_events` writer (ros2-client's) carries ParameterEvent.
+    let mut types = TypeCache::default();
+    types.register("rcl_interfaces/msg/ParameterEvent")?;
     // Expanded against the node and remapped (`RosConfig::resolve_topic`), as rcl does.
     let topic_name = |key: &str, t: &str| {
         cfg.resolve_topic(t)
@@ -162,6 +162,7 @@ pub(super) fn setup(
 
     let foot_forces = publisher(
         &mut node,
+        &mut types,
         &ff_name,
         FootForces::type_name(),
         cfg.foot_forces_qos.profile(),
@@ -169,6 +170,7 @@ pub(super) fn setup(
     )?;
     let diagnostics = publisher(
         &mut node,
+        &mut types,
         &diag_name,
         DiagnosticArray::type_name(),
         side_qos(1),
@@ -176,6 +178,7 @@ pub(super) fn setup(
     )?;
     let markers = publisher(
         &mut node,
+        &mut types,
         &markers_name,
         MarkerArray::type_name(),
         side_qos(1),
@@ -185,6 +188,7 @@ pub(super) fn setup(
         let rosout_name = Name::new("/", "rosout").map_err(|e| create_err("topic /rosout", e))?;
         Some(publisher(
             &mut node,
+            &mut types,
             &rosout_name,
             MessageTypeName::new("rcl_interfaces", "Log"),
             rosout_qos(),
@@ -196,6 +200,8 @@ pub(super) fn setup(
     let (clock, stamper) = match ros_time {
         Some(t) => {
             let name = topic_name("clock", super::clock::CLOCK_TOPIC)?;
+            // A subscription's type is in the node's type cache too (rcl registers it).
+            types.register("rosgraph_msgs/msg/Clock")?;
             (Some(ClockInput::new(&mut node, &name, Arc::clone(&t))?), Stamper::Sim(t))
         }
         None => (None, Stamper::System),
@@ -203,12 +209,24 @@ pub(super) fn setup(
     let params = match live.as_ref().filter(|_| serve_params) {
         Some(l) => Some(ParamServer::new(
             &mut node,
+            &mut types,
             context.domain_participant(),
             cfg,
             Arc::clone(l),
             cfg.parameters,
         )?),
         None => None,
+    };
+    // Last, so that every endpoint's type is in the cache it answers from.
+    let type_description = if cfg.start_type_description_service {
+        Some(TypeDescriptionServer::new(
+            &mut node,
+            context.domain_participant(),
+            cfg,
+            types,
+        )?)
+    } else {
+        None
     };
     Ok(Setup {
         node,
@@ -222,6 +240,7 @@ pub(super) fn setup(
             stamper: stamper.clone(),
         },
         params,
+        type_description,
         live,
         fq_name,
         clock,

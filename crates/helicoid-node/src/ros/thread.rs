@@ -317,6 +317,11 @@ impl PublisherThread {
                 self.errors.record(&self.counters, what, e);
             }
         }
+        if let Some(server) = &mut self.s.type_description {
+            for (what, e) in server.poll() {
+                self.errors.record(&self.counters, what, e);
+            }
+        }
         let notices = self
             .s
             .live
@@ -422,6 +427,7 @@ impl PublisherThread {
             markers,
             rosout,
             params,
+            type_description,
             live,
             fq_name: _,
             clock,
@@ -429,6 +435,7 @@ impl PublisherThread {
         } = s;
         drop(params);
         drop(clock);
+        drop(type_description);
         drop(foot_forces);
         drop(diagnostics);
         drop(markers);
