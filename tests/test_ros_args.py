@@ -109,6 +109,32 @@ def test_namespace_name_parameters_and_params_file(tmp_path):
         remove_prefix_files(node.prefix)
 
 
+def test_standard_parameters_from_the_command_line(tmp_path):
+    """`-p use_sim_time:=true -p start_type_description_service:=false`, the parameters every
+    ROS 2 node has (launch files set them): the node follows /clock and serves no
+    ~/get_type_description, and reports both values."""
+    from rclpy.parameter_client import AsyncParameterClient
+
+    domain = 225
+    node = Node(tmp_path, "stdparams", domain, ros_args=["-p", "use_sim_time:=true", "-p", "start_type_description_service:=false"])
+    try:
+        with rt.Peer(domain, "stdparams_peer") as peer:
+            peer.wait_until(lambda: "/helicoid" in peer.node_names(), 30, "/helicoid in the graph")
+            c = AsyncParameterClient(peer.node, "/helicoid")
+            assert c.wait_for_services(timeout_sec=30), "parameter services"
+            got = peer.wait(c.get_parameters(["use_sim_time", "start_type_description_service"]), 10, "get_parameters").values
+            assert (got[0].bool_value, got[1].bool_value) == (True, False)
+            subs = lambda: sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in peer.node.get_subscriptions_info_by_topic("/clock"))  # noqa: E731
+            peer.wait_until(lambda: subs() == ["/helicoid"], 30, "the node's /clock subscription")
+            services = {n for n, _ in peer.node.get_service_names_and_types_by_node("helicoid", "/")}
+            assert "/helicoid/get_parameters" in services and "/helicoid/get_type_description" not in services, services
+        code, log = node.stop()
+        assert code == 0, log[-2000:]
+    finally:
+        node.stop()
+        remove_prefix_files(node.prefix)
+
+
 def test_two_namespaces_on_one_domain(tmp_path):
     domain = 224
     nodes = [Node(tmp_path, f"ns{i}", domain, extra=EXTRA, tag=str(i), ros_args=["-r", f"__ns:=/hex{i}"]) for i in (1, 2)]
