@@ -74,6 +74,7 @@ ros:                         # restart; every field is also a ROS 2 parameter (l
   foot_forces_topic: /foot_forces
   foot_forces_qos: {reliability: reliable, depth: 1}   # matches default-QoS and sensor-data subscribers
   parameters: read_write     # ROS 2 parameter services: read_write, read_only (sets refused) or off
+  lifecycle: false           # true: a managed node (starts unconfigured; ~/change_state configure, activate, ...)
 
 realtime:
   lock_memory: false         # mlockall; warns when refused

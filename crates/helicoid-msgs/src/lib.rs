@@ -6,7 +6,8 @@
 //!   after the ROS 2 **Jazzy** definitions (identical to Humble for every type here, except
 //!   that Jazzy adds the constant `Marker::ARROW_STRIP`):
 //!   [`builtin_interfaces`], [`std_msgs`], [`geometry_msgs`], [`diagnostic_msgs`],
-//!   [`sensor_msgs`] (only `CompressedImage`, needed by `Marker`) and [`visualization_msgs`].
+//!   [`sensor_msgs`] (only `CompressedImage`, needed by `Marker`), [`visualization_msgs`] and
+//!   [`lifecycle_msgs`] (the managed-node interface).
 //!
 //! Every struct lists its fields in `.msg` order: CDR has no field names or tags, so the
 //! field order *is* the wire format. Each message type implements [`ros2_client::Message`]
@@ -62,6 +63,7 @@ pub mod cdr;
 pub mod diagnostic_msgs;
 pub mod geometry_msgs;
 pub mod helicoid_msgs;
+pub mod lifecycle_msgs;
 pub mod sensor_msgs;
 pub mod std_msgs;
 pub mod type_description;

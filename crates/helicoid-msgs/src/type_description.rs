@@ -8,7 +8,9 @@
 //!
 //! [`TypeDescription::ALL`] describes every type helicoid's node puts on an endpoint, and
 //! every type those refer to, after the ROS 2 **Jazzy** definitions: `helicoid_msgs` (from
-//! `ros/helicoid_msgs/msg`), the standard messages of this crate, `rcl_interfaces` (`/rosout`,
+//! `ros/helicoid_msgs/msg`), the standard messages of this crate, `lifecycle_msgs` (the
+//! managed-node topic and services with their request, response and event types),
+//! `rcl_interfaces` (`/rosout`,
 //! `/parameter_events`, the six parameter services with their request, response and event
 //! types), `rmw_dds_common` (`ros_discovery_info`) and `service_msgs`. The tests compare
 //! each hash with the one rosidl generates from the same definitions.
@@ -393,6 +395,149 @@ impl TypeDescription {
                 f("screw_pitch", scalar(DOUBLE)),
                 f("screw_magnitude", scalar(DOUBLE)),
                 f("screw_translation", scalar(BOOLEAN)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/msg/State",
+            &[
+                f("id", scalar(UINT8)),
+                f("label", scalar(STRING)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/msg/Transition",
+            &[
+                f("id", scalar(UINT8)),
+                f("label", scalar(STRING)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/msg/TransitionDescription",
+            &[
+                f("transition", nested("lifecycle_msgs/msg/Transition")),
+                f("start_state", nested("lifecycle_msgs/msg/State")),
+                f("goal_state", nested("lifecycle_msgs/msg/State")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/msg/TransitionEvent",
+            &[
+                f("timestamp", scalar(UINT64)),
+                f("transition", nested("lifecycle_msgs/msg/Transition")),
+                f("start_state", nested("lifecycle_msgs/msg/State")),
+                f("goal_state", nested("lifecycle_msgs/msg/State")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/ChangeState",
+            &[
+                f("request_message", nested("lifecycle_msgs/srv/ChangeState_Request")),
+                f("response_message", nested("lifecycle_msgs/srv/ChangeState_Response")),
+                f("event_message", nested("lifecycle_msgs/srv/ChangeState_Event")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/ChangeState_Event",
+            &[
+                f("info", nested("service_msgs/msg/ServiceEventInfo")),
+                f("request", nested_bounded("lifecycle_msgs/srv/ChangeState_Request", 1)),
+                f("response", nested_bounded("lifecycle_msgs/srv/ChangeState_Response", 1)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/ChangeState_Request",
+            &[
+                f("transition", nested("lifecycle_msgs/msg/Transition")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/ChangeState_Response",
+            &[
+                f("success", scalar(BOOLEAN)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableStates",
+            &[
+                f("request_message", nested("lifecycle_msgs/srv/GetAvailableStates_Request")),
+                f("response_message", nested("lifecycle_msgs/srv/GetAvailableStates_Response")),
+                f("event_message", nested("lifecycle_msgs/srv/GetAvailableStates_Event")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableStates_Event",
+            &[
+                f("info", nested("service_msgs/msg/ServiceEventInfo")),
+                f("request", nested_bounded("lifecycle_msgs/srv/GetAvailableStates_Request", 1)),
+                f("response", nested_bounded("lifecycle_msgs/srv/GetAvailableStates_Response", 1)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableStates_Request",
+            &[
+                f("structure_needs_at_least_one_member", scalar(UINT8)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableStates_Response",
+            &[
+                f("available_states", nested_sequence("lifecycle_msgs/msg/State")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableTransitions",
+            &[
+                f("request_message", nested("lifecycle_msgs/srv/GetAvailableTransitions_Request")),
+                f("response_message", nested("lifecycle_msgs/srv/GetAvailableTransitions_Response")),
+                f("event_message", nested("lifecycle_msgs/srv/GetAvailableTransitions_Event")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableTransitions_Event",
+            &[
+                f("info", nested("service_msgs/msg/ServiceEventInfo")),
+                f("request", nested_bounded("lifecycle_msgs/srv/GetAvailableTransitions_Request", 1)),
+                f("response", nested_bounded("lifecycle_msgs/srv/GetAvailableTransitions_Response", 1)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableTransitions_Request",
+            &[
+                f("structure_needs_at_least_one_member", scalar(UINT8)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetAvailableTransitions_Response",
+            &[
+                f("available_transitions", nested_sequence("lifecycle_msgs/msg/TransitionDescription")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetState",
+            &[
+                f("request_message", nested("lifecycle_msgs/srv/GetState_Request")),
+                f("response_message", nested("lifecycle_msgs/srv/GetState_Response")),
+                f("event_message", nested("lifecycle_msgs/srv/GetState_Event")),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetState_Event",
+            &[
+                f("info", nested("service_msgs/msg/ServiceEventInfo")),
+                f("request", nested_bounded("lifecycle_msgs/srv/GetState_Request", 1)),
+                f("response", nested_bounded("lifecycle_msgs/srv/GetState_Response", 1)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetState_Request",
+            &[
+                f("structure_needs_at_least_one_member", scalar(UINT8)),
+            ],
+        ),
+        ty(
+            "lifecycle_msgs/srv/GetState_Response",
+            &[
+                f("current_state", nested("lifecycle_msgs/msg/State")),
             ],
         ),
         ty(
@@ -952,5 +1097,45 @@ mod tests {
         check::<MarkerArray>();
         check::<ContactForce>();
         check::<FootForces>();
+    }
+
+    /// The lifecycle types' hashes, as rosidl generated them for Jazzy's lifecycle_msgs 2.0.3
+    /// (its installed `msg/*.json`, `srv/*.json`); the test of `tests/test_msgs_cdr.py`
+    /// compares every described type with rosidl's.
+    #[test]
+    fn lifecycle_hashes_are_rosidls() {
+        use crate::lifecycle_msgs::{State, Transition, TransitionDescription, TransitionEvent};
+        check::<State>();
+        check::<Transition>();
+        check::<TransitionDescription>();
+        check::<TransitionEvent>();
+        for (t, h) in [
+            (
+                "lifecycle_msgs/msg/TransitionEvent",
+                "RIHS01_d5f8873a2f0146498f812d7885c7327ce27e463d36811d8792f35ee38c0d6c38",
+            ),
+            (
+                "lifecycle_msgs/msg/State",
+                "RIHS01_dd2d02b82f3ebc858e53c431b1e6e91f3ffc71436fc81d0715214ac6ee2107a0",
+            ),
+            (
+                "lifecycle_msgs/srv/ChangeState_Request",
+                "RIHS01_d74c6f524e14cade7b67e7297190360ed749264af300524fc1456f27cc2a553a",
+            ),
+            (
+                "lifecycle_msgs/srv/ChangeState_Response",
+                "RIHS01_e1ddfed0271fefe63767aa71561926e4d9eac0f1ddf9e71a8873eb46b36deac2",
+            ),
+            (
+                "lifecycle_msgs/srv/GetState",
+                "RIHS01_800a0a5aae599782b02932de0caf563f6dc4e7e94b794eadde075ba2cbef9795",
+            ),
+            (
+                "lifecycle_msgs/srv/GetState_Request",
+                "RIHS01_77a9c844e7975f15bc2221e8bbebafc4d118afb78c7f7071eef91f83f940f2f6",
+            ),
+        ] {
+            assert_eq!(type_hash(t).unwrap().to_string(), h, "{t}");
+        }
     }
 }

@@ -17,6 +17,7 @@
 pub mod config;
 pub mod controller;
 pub mod error;
+pub mod lifecycle;
 pub mod live;
 pub mod node;
 pub mod params;

@@ -114,7 +114,8 @@ fn run(cli: Cli) -> Result<()> {
             let summary = helicoid_node::node::run(cfg, opts, Arc::clone(&stop))?;
             let s = summary.stats;
             if let Some(path) = &summary_path {
-                let report = FinalReport::new(&s, stop.load(Ordering::Relaxed), started.elapsed().as_secs_f64());
+                let mut report = FinalReport::new(&s, stop.load(Ordering::Relaxed), started.elapsed().as_secs_f64());
+                report.lifecycle = summary.lifecycle.as_ref().map(LifecycleSummary::new);
                 write_summary(path, &report).map_err(|e| anyhow::anyhow!("--summary {}: {e}", path.display()))?;
             }
             tracing::info!(
@@ -168,6 +169,33 @@ struct FinalReport<'a> {
     /// Wall time of the run including setup and shutdown, s (an upper bound of the
     /// loop's own time).
     run_s: f64,
+    /// A managed node's lifecycle (`ros.lifecycle: true`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    lifecycle: Option<LifecycleSummary>,
+}
+
+/// The `lifecycle` object of the summary.
+#[derive(serde::Serialize)]
+struct LifecycleSummary {
+    /// The final state's label.
+    state: &'static str,
+    /// Transitions taken, in all.
+    transitions_total: u64,
+    /// Each transition taken, `label (start -> goal)`: how often.
+    transitions: BTreeMap<String, u64>,
+    /// `change_state` requests refused.
+    refused: u64,
+}
+
+impl LifecycleSummary {
+    fn new(r: &helicoid_node::lifecycle::Report) -> Self {
+        LifecycleSummary {
+            state: r.state.label(),
+            transitions_total: r.total(),
+            transitions: r.counts().into_iter().collect(),
+            refused: r.refused,
+        }
+    }
 }
 
 impl<'a> FinalReport<'a> {
@@ -180,6 +208,7 @@ impl<'a> FinalReport<'a> {
                 .collect(),
             stopped_by: if signalled { "signal" } else { "duration" },
             run_s,
+            lifecycle: None,
         }
     }
 }

@@ -15,6 +15,12 @@
 //! ROS 2 publisher and parameter server, [`crate::ros`]), `helicoid-reload` (hot reload;
 //! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
+//!
+//! With `ros.lifecycle: true` the node is a managed one ([`managed`]): the ROS thread starts
+//! first, and the loop with its controller and ports is built, started, gated and released
+//! as its lifecycle transitions ask.
+
+mod managed;
 
 use crate::config::{Live, NodeConfig, Override, Trigger};
 use crate::controller::{Controller, Input};
@@ -37,8 +43,10 @@ use std::time::Duration;
 /// What a run did, returned when the loop stops.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RunSummary {
-    /// The final statistics.
+    /// The final statistics (of a managed node: of its last loop).
     pub stats: StatsSnapshot,
+    /// A managed node's final state and transition counts (`ros.lifecycle`).
+    pub lifecycle: Option<crate::lifecycle::Report>,
 }
 
 /// Options of one run besides the configuration.
@@ -89,23 +97,12 @@ pub fn fill_setpoints(r: &TickResult, out: &mut ForceSetpoints) {
 /// duration ends: the loop finishes its tick, the final status is published, and
 /// the threads are joined. Not real-time safe itself; it starts the loop thread.
 pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, NodeError> {
+    if cfg.ros.lifecycle {
+        return managed::run(cfg, opts, stop);
+    }
     cfg.validate()?;
     let controller = Controller::new(&cfg)?;
-    let sub = ContactStateSubscriber::new(&service(
-        &cfg,
-        &cfg.ipc.contact_state_service,
-        ServiceConfig::contact_state(),
-    ))?;
-    let sub_v2 = ContactStateV2Subscriber::new(&service(
-        &cfg,
-        &cfg.ipc.contact_state_v2_service,
-        ServiceConfig::contact_state_v2(),
-    ))?;
-    let publ = ForceSetpointsPublisher::new(&service(
-        &cfg,
-        &cfg.ipc.foot_forces_service,
-        ServiceConfig::foot_forces(),
-    ))?;
+    let (sub, sub_v2, publ) = open_ports(&cfg)?;
 
     let (results_in, results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
     let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
@@ -131,27 +128,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         Arc::clone(&ros_stop),
     )?;
 
-    let reloader = match &opts.config_path {
-        Some(p) => Some(
-            reload::spawn(
-                Watcher::new(p.clone(), opts.overrides.clone()),
-                Arc::clone(&live),
-                Arc::clone(&reload_stop),
-            )
-            .map_err(|source| NodeError::Spawn {
-                thread: "helicoid-reload",
-                source,
-            })?,
-        ),
-        None => None,
-    };
-
-    let sweeper = spawn_sweeper(cfg.ipc.prefix.clone(), ros.logger(), Arc::clone(&sweep_stop)).map_err(|source| {
-        NodeError::Spawn {
-            thread: "helicoid-sweep",
-            source,
-        }
-    })?;
+    let helpers = Helpers::spawn(&cfg, &opts, &live, ros.logger(), &reload_stop, &sweep_stop)?;
 
     let loop_cfg = LoopParams::new(&cfg, opts.duration_s, opts.trace_path.is_some());
     let rt_stop = Arc::clone(&stop);
@@ -174,12 +151,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         })?;
     let (stats, trace) = handle.join().map_err(|_| NodeError::Panicked("helicoid-rt"))?;
 
-    reload_stop.store(true, Ordering::Relaxed);
-    sweep_stop.store(true, Ordering::Relaxed);
-    if let Some(r) = reloader {
-        let _ = r.join();
-    }
-    let _ = sweeper.join();
+    helpers.join();
     // The loop's final result is already in the slot; Release pairs with the ROS
     // thread's Acquire so that it sees it.
     ros_stop.store(true, Ordering::Release);
@@ -190,7 +162,86 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
             source,
         })?;
     }
-    Ok(RunSummary { stats })
+    Ok(RunSummary { stats, lifecycle: None })
+}
+
+/// The loop's iceoryx2 ports: the two input subscribers and the output publisher. Not
+/// real-time: creates iceoryx2 nodes and services.
+fn open_ports(
+    cfg: &NodeConfig,
+) -> Result<(ContactStateSubscriber, ContactStateV2Subscriber, ForceSetpointsPublisher), NodeError> {
+    let sub = ContactStateSubscriber::new(&service(
+        cfg,
+        &cfg.ipc.contact_state_service,
+        ServiceConfig::contact_state(),
+    ))?;
+    let sub_v2 = ContactStateV2Subscriber::new(&service(
+        cfg,
+        &cfg.ipc.contact_state_v2_service,
+        ServiceConfig::contact_state_v2(),
+    ))?;
+    let publ = ForceSetpointsPublisher::new(&service(
+        cfg,
+        &cfg.ipc.foot_forces_service,
+        ServiceConfig::foot_forces(),
+    ))?;
+    Ok((sub, sub_v2, publ))
+}
+
+/// The helper threads: `helicoid-reload` (when the configuration came from a file) and
+/// `helicoid-sweep`, with their stop flags.
+struct Helpers {
+    reloader: Option<std::thread::JoinHandle<()>>,
+    sweeper: std::thread::JoinHandle<()>,
+    stops: [Arc<AtomicBool>; 2],
+}
+
+impl Helpers {
+    /// Starts both. Not real-time.
+    fn spawn(
+        cfg: &NodeConfig,
+        opts: &RunOptions,
+        live: &Arc<Mutex<LiveConfig>>,
+        rosout: crate::ros::RosLogger,
+        reload_stop: &Arc<AtomicBool>,
+        sweep_stop: &Arc<AtomicBool>,
+    ) -> Result<Helpers, NodeError> {
+        let reloader = match &opts.config_path {
+            Some(p) => Some(
+                reload::spawn(
+                    Watcher::new(p.clone(), opts.overrides.clone()),
+                    Arc::clone(live),
+                    Arc::clone(reload_stop),
+                )
+                .map_err(|source| NodeError::Spawn {
+                    thread: "helicoid-reload",
+                    source,
+                })?,
+            ),
+            None => None,
+        };
+        let sweeper =
+            spawn_sweeper(cfg.ipc.prefix.clone(), rosout, Arc::clone(sweep_stop)).map_err(|source| NodeError::Spawn {
+                thread: "helicoid-sweep",
+                source,
+            })?;
+        Ok(Helpers {
+            reloader,
+            sweeper,
+            stops: [Arc::clone(reload_stop), Arc::clone(sweep_stop)],
+        })
+    }
+
+    /// Stops both and waits for them.
+    fn join(self) {
+        for f in &self.stops {
+            f.store(true, Ordering::Relaxed);
+        }
+        if let Some(r) = self.reloader {
+            let _ = r.join();
+        }
+        let _ = self.sweeper.join();
+    }
 }
 
 /// How often `helicoid-sweep` looks for dead iceoryx2 peers.
@@ -314,6 +365,8 @@ pub struct LoopIo {
     live_out: triple_buffer::Output<Live>,
     counters: Arc<ReloadCounters>,
     ros_wake: Option<Wake>,
+    /// A managed node's output gate ([`LoopIo::with_gate`]); none: always on.
+    gate: Option<Arc<AtomicBool>>,
 }
 
 impl LoopIo {
@@ -339,7 +392,17 @@ impl LoopIo {
             live_out,
             counters,
             ros_wake,
+            gate: None,
         }
+    }
+
+    /// Gates the outputs with `gate`: while it is false the loop still reads, computes and
+    /// counts every tick but hands out nothing (no iceoryx2 output, no result for the ROS
+    /// thread). A managed node's `activate` sets it, `deactivate` clears it. Not real-time
+    /// safe (a move); the loop only loads the flag.
+    pub fn with_gate(mut self, gate: Arc<AtomicBool>) -> LoopIo {
+        self.gate = Some(gate);
+        self
     }
 }
 
@@ -577,14 +640,16 @@ impl RtLoop {
         self.ctrl
             .step_input(sample.as_ref().map(Sample::input), read, rt::wall_ns(), r);
         r.tick = self.ticks;
-        // write
-        fill_setpoints(r, &mut self.setpoints);
-        if self.io.publ.publish(&self.setpoints).is_err() {
-            self.ipc_errors += 1;
-        }
-        self.io.results_in.write(*r);
-        if let Some(w) = &self.io.ros_wake {
-            w.notify();
+        // write (a managed node: only while active)
+        if self.io.gate.as_ref().is_none_or(|g| g.load(Ordering::Acquire)) {
+            fill_setpoints(r, &mut self.setpoints);
+            if self.io.publ.publish(&self.setpoints).is_err() {
+                self.ipc_errors += 1;
+            }
+            self.io.results_in.write(*r);
+            if let Some(w) = &self.io.ros_wake {
+                w.notify();
+            }
         }
         let done = rt::now_ns();
 
@@ -670,6 +735,12 @@ impl RtLoop {
     /// Ends the loop: its final statistics and trace.
     pub fn finish(self) -> (StatsSnapshot, Option<Trace>) {
         (self.snap, self.trace)
+    }
+
+    /// Ends the loop and gives back its I/O (a managed node's `cleanup` reuses the slots);
+    /// the controller is dropped. Not real-time safe.
+    fn release(self) -> (StatsSnapshot, LoopIo) {
+        (self.snap, self.io)
     }
 }
 

@@ -186,6 +186,7 @@ pub const SCHEMA: &[Spec] = &[
     spec("ros.foot_forces_qos.reliability", STRING, RESTART, NONE, "", "reliability of /foot_forces: reliable or best_effort"),
     spec("ros.foot_forces_topic", STRING, RESTART, NONE, "", "topic of helicoid_msgs/msg/FootForces"),
     spec("ros.frame_id", STRING, RESTART, NONE, "", "TF frame of every published vector: the body frame of the input"),
+    spec("ros.lifecycle", BOOL, RESTART, NONE, "", "a managed (lifecycle) node: starts unconfigured, answers only when active"),
     spec("ros.localhost_only", BOOL, RESTART, NONE, "", "keep DDS on the loopback interface"),
     spec("ros.marker_axis_length_m", DOUBLE, RESTART, f(0.0, 100.0), "m", "length of the drawn screw axis (above 0)"),
     spec("ros.marker_cone_height_m", DOUBLE, RESTART, f(0.0, 10.0), "m", "smallest height of a drawn friction cone (above 0)"),

@@ -146,6 +146,11 @@ pub struct RosConfig {
     /// ROS 2 parameters: `read_write` (default), `read_only` (every set refused) or `off`
     /// (no parameter services).
     pub parameters: ParameterAccess,
+    /// A managed (lifecycle) node: start `unconfigured` and follow `~/change_state`
+    /// (`configure`, `activate`, `deactivate`, `cleanup`, `shutdown`), answering only while
+    /// `active` ([`super::lifecycle`]). Default false: active from the start, no lifecycle
+    /// services.
+    pub lifecycle: bool,
 }
 
 impl Default for RosConfig {
@@ -167,6 +172,7 @@ impl Default for RosConfig {
             marker_cone_height_m: 0.1,
             marker_axis_length_m: 1.0,
             parameters: ParameterAccess::ReadWrite,
+            lifecycle: false,
         }
     }
 }

@@ -12,7 +12,9 @@
 //!   (for other non-real-time threads: start-up information, removed iceoryx2 peers) and
 //!   from [`LiveConfig`](crate::live::LiveConfig) (configuration changes);
 //! * the ROS 2 parameter services and `/parameter_events` ([`params`]): the running
-//!   configuration as parameters, live fields writable ([`RosConfig::parameters`]).
+//!   configuration as parameters, live fields writable ([`RosConfig::parameters`]);
+//! * with [`RosConfig::lifecycle`], the lifecycle services and `~/transition_event`
+//!   ([`lifecycle`]): a managed node.
 //!
 //! Every endpoint announces its type's REP 2011 hash in its USER_DATA, as ROS 2 Jazzy's
 //! rmw implementations do (`helicoid_msgs::type_description`; RustDDS is patched for it,
@@ -49,11 +51,13 @@ mod config;
 mod convert;
 pub mod diagnostics;
 pub mod foot_forces;
+pub mod lifecycle;
 mod logging;
 pub mod markers;
 pub mod params;
 mod report;
 pub mod schedule;
+mod service;
 mod setup;
 mod thread;
 
@@ -63,6 +67,7 @@ pub use config::{
 };
 pub use convert::{time_from_ns, wall_now};
 pub(crate) use logging::trace_log;
+pub use lifecycle::{LifecycleLink, LifecycleRequest};
 pub use logging::{LogLevel, RosLogger, LOG_QUEUE};
 pub use report::PublisherCounts;
 pub use thread::{RosOutput, FLUSH_DELAY, POLL_PERIOD};

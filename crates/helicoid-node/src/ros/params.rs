@@ -4,111 +4,32 @@
 //! running configuration ([`crate::params`] names it, [`LiveConfig`] changes it), as rclcpp
 //! serves them: `set_parameters` applies each parameter on its own and answers one result
 //! each, `set_parameters_atomically` all or none. Requests are polled every
-//! [`PARAM_POLL`] and answered at once; the `helicoid-rt` loop never waits on them.
-//!
-//! A request can arrive before this side has discovered the client's reply reader (the
-//! client starts asking when it has discovered the service, not when the service has
-//! discovered it), and a reply written then would never reach it. As rmw_fastrtps does,
-//! such a reply waits until the reader is discovered (then one more poll, for the writer to
-//! match it), at most [`REPLY_WAIT`].
+//! [`PARAM_POLL`] and answered at once; the `helicoid-rt` loop never waits on them. A reply
+//! waits for the client's reply reader to be discovered ([`super::service`]).
 
-use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use ros2_client::{
     dds::rustdds::DomainParticipant,
     parameters::{raw, Parameter, ParameterValue},
-    qos::{History, WhenFull},
     rcl_interfaces::{
         DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest, GetParameterTypesResponse,
         GetParametersRequest, GetParametersResponse, ListParametersRequest, ListParametersResponse,
         ListParametersResult, SetParametersAtomicallyResponse, SetParametersRequest, SetParametersResponse,
     },
-    Gid, Name, Node, QosProfile, RmwRequestId, Server, ServiceMapping, ServiceTypeName,
+    Node,
 };
 
-use super::{config::ParameterAccess, setup::create_err, RosError};
+use super::service::{DiscoveredReaders, Service};
+pub use super::service::{ServeErrors, REPLY_WAIT};
+use super::{config::ParameterAccess, RosError};
 use crate::config::NodeConfig;
 use crate::live::LiveConfig;
 use crate::params::{self, ParamError, Range, Spec};
 
 /// How often the services are polled: a set takes effect within this plus one loop tick.
 pub const PARAM_POLL: Duration = Duration::from_millis(2);
-
-/// Longest a reply waits for this side to discover the client's reply reader. Generous:
-/// on a loaded 2-core machine discovery can take longer than a second (a fresh-clone
-/// test run under load timed out waiting for a `list_parameters` reply with a 1 s wait
-/// here); it holds only that reply, never the thread.
-pub const REPLY_WAIT: Duration = Duration::from_secs(5);
-
-/// One service: its server, its reply topic and the replies waiting for their reader.
-struct Service<Req, Resp>
-where
-    Req: ros2_client::Message,
-    Resp: ros2_client::Message,
-{
-    server: Server<Req, Resp>,
-    what: &'static str,
-    reply_topic: String,
-    waiting: VecDeque<Waiting<Resp>>,
-}
-
-struct Waiting<Resp> {
-    id: RmwRequestId,
-    reply: Resp,
-    since: Instant,
-    reader_seen: Option<Instant>,
-}
-
-/// The readers discovery knows, as (GID, GUID prefix, topic), read from it at most once.
-struct DiscoveredReaders<'a> {
-    participant: &'a DomainParticipant,
-    cache: Option<Vec<(Gid, [u8; 12], String)>>,
-}
-
-impl DiscoveredReaders<'_> {
-    fn get(&mut self) -> &[(Gid, [u8; 12], String)] {
-        let participant = self.participant;
-        self.cache.get_or_insert_with(|| {
-            participant
-                .discovered_readers()
-                .into_iter()
-                .map(|r| {
-                    let gid = Gid::from(r.reader_proxy.remote_reader_guid);
-                    let prefix = std::array::from_fn(|i| gid.as_bytes()[i]);
-                    (gid, prefix, r.subscription_topic_data.topic_name().clone())
-                })
-                .collect()
-        })
-    }
-}
-
-/// The client's reply reader, as discovery knows it: the reader whose GID the request
-/// names (Fast DDS clients name their reply reader), else any reader of the reply topic in
-/// the client's participant.
-fn reader_known(readers: &[(Gid, [u8; 12], String)], id: &RmwRequestId, reply_topic: &str) -> bool {
-    let prefix: [u8; 12] = std::array::from_fn(|i| id.writer_gid.as_bytes()[i]);
-    readers
-        .iter()
-        .any(|(gid, p, topic)| *gid == id.writer_gid || (*p == prefix && topic == reply_topic))
-}
-
-/// QoS of the service requests: ROS 2's `rmw_qos_profile_services_default` (reliable,
-/// volatile, keep last 10), never blocking.
-fn request_qos() -> QosProfile {
-    QosProfile::subscription_default()
-        .history(History::KeepLast { depth: 10 })
-        .reliability_reliable(WhenFull::Fail)
-}
-
-/// QoS of the service replies: as the requests', but the writer keeps the last 1000 replies,
-/// so that a client that stops reading for a moment (a descheduled process under a burst of
-/// requests) still gets every reply repaired; with keep last 10 a 1 kHz client lost 257
-/// replies in one such stall. History depth does not take part in QoS matching.
-fn reply_qos() -> QosProfile {
-    request_qos().history(History::KeepLast { depth: 1000 })
-}
 
 /// The parameter services of one node.
 pub struct ParamServer {
@@ -133,90 +54,8 @@ where
     Req: ros2_client::Message + Clone + 'static,
     Resp: ros2_client::Message + 'static,
 {
-    let name = Name::new(fq_name, what).map_err(|e| create_err(format!("service name {fq_name}/{what}"), e))?;
-    let server = node
-        .create_server(
-            ServiceMapping::Enhanced,
-            &name,
-            &ServiceTypeName::new("rcl_interfaces", ty),
-            request_qos(),
-            reply_qos(),
-        )
-        .map_err(|e| create_err(format!("service {fq_name}/{what}"), e))?;
-    Ok(Service {
-        server,
-        what,
-        // The DDS topic of the replies (`name` is absolute): rr/<node>/<service>Reply.
-        reply_topic: format!("rr{fq_name}/{what}Reply"),
-        waiting: VecDeque::new(),
-    })
+    super::service::service(node, fq_name, what, "rcl_interfaces", ty)
 }
-
-impl<Req, Resp> Service<Req, Resp>
-where
-    Req: ros2_client::Message + Clone + 'static,
-    Resp: ros2_client::Message + 'static,
-{
-    /// Answers the requests waiting with `answer` (replies whose reader is unknown wait).
-    fn serve(
-        &mut self,
-        readers: &mut DiscoveredReaders<'_>,
-        errors: &mut ServeErrors,
-        mut answer: impl FnMut(Req) -> Resp,
-    ) {
-        loop {
-            match self.server.receive_request() {
-                Ok(Some((id, req))) => {
-                    tracing::debug!(service = self.what, ?id, "parameter request");
-                    self.waiting.push_back(Waiting {
-                        id,
-                        reply: answer(req),
-                        since: Instant::now(),
-                        reader_seen: None,
-                    });
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    errors.push((self.what, e.to_string()));
-                    break;
-                }
-            }
-        }
-        if self.waiting.is_empty() {
-            return;
-        }
-        let known = readers.get();
-        let now = Instant::now();
-        let mut i = 0;
-        while i < self.waiting.len() {
-            let w = &mut self.waiting[i];
-            let known_now = reader_known(known, &w.id, &self.reply_topic);
-            // Known when the request came: send now. Found later: give the writer one
-            // poll to match it first.
-            let ready = match (w.reader_seen, known_now) {
-                (None, true) if now.duration_since(w.since) < PARAM_POLL => true,
-                (None, true) => {
-                    w.reader_seen = Some(now);
-                    false
-                }
-                (Some(t), _) => now.duration_since(t) >= PARAM_POLL,
-                (None, false) => false,
-            } || now.duration_since(w.since) >= REPLY_WAIT;
-            if ready {
-                if let Some(w) = self.waiting.remove(i) {
-                    if let Err(e) = self.server.send_response(w.id, w.reply) {
-                        errors.push((self.what, e.to_string()));
-                    }
-                }
-            } else {
-                i += 1;
-            }
-        }
-    }
-}
-
-/// Failures of the services while running, for the thread's error report.
-pub type ServeErrors = Vec<(&'static str, String)>;
 
 impl ParamServer {
     /// Creates the six services on `node` (fully qualified name `fq_name`). `access` is
@@ -248,10 +87,7 @@ impl ParamServer {
         let live = Arc::clone(&self.live);
         let writable = self.writable;
         // Discovery's readers, read once a poll and only when a reply waits.
-        let mut readers = DiscoveredReaders {
-            participant: &self.participant,
-            cache: None,
-        };
+        let mut readers = DiscoveredReaders::new(&self.participant);
         let snapshot = || live.lock().map(|l| l.running().clone()).ok();
         self.list
             .serve(&mut readers, &mut errors, |req| ListParametersResponse {

@@ -18,6 +18,8 @@ use ros2_client::{
 
 use super::config::{check_absolute_name, ParameterAccess, RosConfig};
 use super::logging::Rosout;
+use super::lifecycle::{LifecycleLink, LifecycleServer};
+use super::logging::RosLogger;
 use super::params::ParamServer;
 use super::RosError;
 use crate::live::LiveConfig;
@@ -42,6 +44,8 @@ pub(super) struct Setup {
     pub(super) markers: Publisher<MarkerArray>,
     pub(super) rosout: Rosout,
     pub(super) params: Option<ParamServer>,
+    /// The lifecycle services of a managed node.
+    pub(super) lifecycle: Option<LifecycleServer>,
     pub(super) live: Option<Arc<Mutex<LiveConfig>>>,
     pub(super) fq_name: String,
 }
@@ -82,13 +86,14 @@ fn publisher<M: serde::Serialize>(
 }
 
 /// Creates the DDS participant (every endpoint announcing its type hash), the node, its
-/// publishers and, unless off, the parameter server. Not real-time: runs once on the
-/// `helicoid-ros` thread before it reports ready.
+/// publishers, unless off, the parameter server, and with `lifecycle` the lifecycle
+/// services. Not real-time: runs once on the `helicoid-ros` thread before it reports ready.
 pub(super) fn setup(
     cfg: &RosConfig,
     domain_id: u16,
     localhost: bool,
     live: Option<Arc<Mutex<LiveConfig>>>,
+    lifecycle: Option<(LifecycleLink, RosLogger)>,
 ) -> Result<Setup, RosError> {
     let mut builder = DomainParticipantBuilder::new(domain_id);
     if localhost {
@@ -177,6 +182,16 @@ pub(super) fn setup(
         )?),
         None => None,
     };
+    let lifecycle = match lifecycle {
+        Some((link, logger)) => Some(LifecycleServer::new(
+            &mut node,
+            context.domain_participant(),
+            &fq_name,
+            link,
+            logger,
+        )?),
+        None => None,
+    };
     Ok(Setup {
         node,
         context,
@@ -188,6 +203,7 @@ pub(super) fn setup(
             logger_name,
         },
         params,
+        lifecycle,
         live,
         fq_name,
     })

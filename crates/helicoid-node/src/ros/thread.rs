@@ -13,6 +13,7 @@ use triple_buffer::Output;
 use super::convert::{time_from_ns, wall_now};
 use super::diagnostics::DiagnosticsBuilder;
 use super::foot_forces::FootForcesFill;
+use super::lifecycle::LifecycleLink;
 use super::logging::{LogLevel, LogRecord, RosLogger};
 use super::markers::{MarkerBuilder, MarkerSettings};
 use super::report::{Counters, ErrorReport, PublisherCounts};
@@ -60,6 +61,33 @@ impl RosOutput {
         live: Option<Arc<Mutex<LiveConfig>>>,
         stop: Arc<AtomicBool>,
     ) -> Result<RosOutput, RosError> {
+        Self::spawn_with(cfg, leg_names, results, stats, live, stop, None)
+    }
+
+    /// [`spawn`](Self::spawn) for a managed node: the thread also serves the lifecycle
+    /// services ([`super::lifecycle`]), running each transition's callback through `link`,
+    /// and publishes `/foot_forces` and the markers only while `active`.
+    pub fn spawn_managed(
+        cfg: &RosConfig,
+        leg_names: &[String],
+        results: Output<TickResult>,
+        stats: Output<StatsSnapshot>,
+        live: Option<Arc<Mutex<LiveConfig>>>,
+        stop: Arc<AtomicBool>,
+        link: LifecycleLink,
+    ) -> Result<RosOutput, RosError> {
+        Self::spawn_with(cfg, leg_names, results, stats, live, stop, Some(link))
+    }
+
+    fn spawn_with(
+        cfg: &RosConfig,
+        leg_names: &[String],
+        results: Output<TickResult>,
+        stats: Output<StatsSnapshot>,
+        live: Option<Arc<Mutex<LiveConfig>>>,
+        stop: Arc<AtomicBool>,
+        link: Option<LifecycleLink>,
+    ) -> Result<RosOutput, RosError> {
         cfg.validate()?;
         if leg_names.len() > MAX_CONTACTS {
             return Err(RosError::TooManyContacts(leg_names.len()));
@@ -73,11 +101,12 @@ impl RosOutput {
         let (logger, log_queue) = RosLogger::new(Arc::clone(&counters));
         let wake = Wake::new().map_err(RosError::Wake)?;
         let thread_wake = wake.clone();
+        let lifecycle = link.map(|l| (l, logger.clone()));
         let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RosError>>();
         let thread = std::thread::Builder::new()
             .name(THREAD_NAME.into())
             .spawn(move || {
-                let s = match setup(&cfg, domain_id, localhost, live) {
+                let s = match setup(&cfg, domain_id, localhost, live, lifecycle) {
                     Ok(s) => s,
                     Err(e) => {
                         // `spawn` returns it.
@@ -258,12 +287,17 @@ impl PublisherThread {
             if self.results.update() {
                 self.pending = true;
             }
+            // A managed node outside `active` publishes no answer; one left from before a
+            // deactivation is never published after the next activation.
+            let answering = self.answering();
+            self.pending &= answering;
             for output in self.schedule.due(now, self.pending, stopping).into_iter().flatten() {
                 match output {
                     schedule::Output::Parameters => self.serve_parameters(),
-                    schedule::Output::FootForces => self.publish_foot_forces(),
+                    schedule::Output::FootForces if answering => self.publish_foot_forces(),
                     schedule::Output::Diagnostics => self.publish_diagnostics(now),
-                    schedule::Output::Markers => self.publish_markers(),
+                    schedule::Output::Markers if answering => self.publish_markers(),
+                    schedule::Output::FootForces | schedule::Output::Markers => {}
                 }
             }
             self.errors.maybe_report(now);
@@ -274,11 +308,24 @@ impl PublisherThread {
         }
     }
 
+    /// Whether the node answers: always, or for a managed node while `active`.
+    fn answering(&self) -> bool {
+        self.s
+            .lifecycle
+            .as_ref()
+            .is_none_or(|l| l.state() == crate::lifecycle::State::Active)
+    }
+
     /// Answers pending parameter requests and publishes the configuration's notices:
     /// `/rosout` lines and `/parameter_events`. Not real-time: takes the configuration
     /// lock (shared with the reload thread, never with the loop) and allocates.
     fn serve_parameters(&mut self) {
         if let Some(server) = &mut self.s.params {
+            for (what, e) in server.poll() {
+                self.errors.record(&self.counters, what, e);
+            }
+        }
+        if let Some(server) = &mut self.s.lifecycle {
             for (what, e) in server.poll() {
                 self.errors.record(&self.counters, what, e);
             }
@@ -342,9 +389,19 @@ impl PublisherThread {
     /// real-time: allocates the array (about once a second); never blocks.
     fn publish_diagnostics(&mut self, now: Instant) {
         let own = self.counters.snapshot();
-        let arr = self
+        let mut arr = self
             .diagnostics
             .build(now, wall_now(), self.stats.read(), self.results.output_buffer(), &own);
+        if let Some(l) = &self.s.lifecycle {
+            // Without a loop (unconfigured, finalized) its statuses would only say "stalled".
+            if !matches!(
+                l.state(),
+                crate::lifecycle::State::Inactive | crate::lifecycle::State::Active
+            ) {
+                arr.status.clear();
+            }
+            arr.status.push(l.status(&self.s.fq_name));
+        }
         match self.s.diagnostics.publish(arr) {
             Ok(()) => {
                 self.counters.diagnostics.fetch_add(1, Ordering::Relaxed);
@@ -382,9 +439,11 @@ impl PublisherThread {
             markers,
             rosout,
             params,
+            lifecycle,
             live,
             fq_name: _,
         } = s;
+        drop(lifecycle);
         drop(params);
         drop(foot_forces);
         drop(diagnostics);
