@@ -29,8 +29,9 @@ from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
 
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
-#: Managed, and an input timeout a Python publisher stalled by a loaded machine cannot reach.
-MANAGED = {"ros.lifecycle": "true", "control.input_timeout_ms": 1000.0}
+#: Managed, the loop on SCHED_FIFO as deployed (its ticks keep their rate on a loaded machine),
+#: and an input timeout a Python publisher stalled by a loaded machine cannot reach.
+MANAGED = {"ros.lifecycle": "true", "control.input_timeout_ms": 1000.0, "realtime.priority": 50}
 NODE = "/helicoid"
 #: (id, label) of every state, in rcl_lifecycle's registration order.
 STATES = [(0, "unknown"), (1, "unconfigured"), (2, "inactive"), (3, "active"), (4, "finalized"), (10, "configuring"), (11, "cleaningup"), (12, "shuttingdown"), (13, "activating"), (14, "deactivating"), (15, "errorprocessing")]
@@ -123,6 +124,16 @@ class Lifecycle:
         return l2, n2
 
 
+def first_sample(sub, timeout):
+    """The oldest sample queued in iceoryx2 subscriber `sub`, waiting for one (polled every
+    0.2 ms, so that the 4-sample queue does not drop the first ones)."""
+    deadline = time.monotonic() + timeout
+    while (x := sub.next_sample()) is None:
+        assert time.monotonic() < deadline, f"no iceoryx2 output within {timeout} s"
+        time.sleep(0.0002)
+    return x
+
+
 def stamp_wall(m):
     return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
@@ -170,16 +181,17 @@ def test_lifecycle_state_machine_and_outputs(tmp_path):
             t0 = (node.started, node.started_wall)
             first_outputs = []
 
-            def step(label=None, id=0, expect=None):
+            def step(label=None, id=0, expect=None, after_reply=None):
                 ok, t_req, t_rep = lc.change_state(id=id, label=label or "")
+                first = after_reply() if after_reply else None
                 assert ok, (label, id)
                 st = lc.state()
                 states_seen.append(st)
                 assert st == expect, (label, st)
-                return t_req, t_rep
+                return t_req, t_rep, first
 
             # configure: the loop runs, answers nothing.
-            _, t_rep = step("configure", expect=(2, "inactive"))
+            _, t_rep, _ = step("configure", expect=(2, "inactive"))
             inactive_from = t0
             values, ticks = lc.loop_ticking(t_rep[0])
             assert values["state"] == "inactive"
@@ -189,27 +201,28 @@ def test_lifecycle_state_machine_and_outputs(tmp_path):
                     # Nothing on iceoryx2 computed since the node left `active` (or started).
                     x = mirror.latest()
                     assert x is None or x.stamp_ns < inactive_from[0] * 1e9, (x.stamp_ns, inactive_from)
-                    t_req, t_rep = step(id=tid, expect=(3, "active"))  # by id this time
-                    windows.append((inactive_from, t_req))
-                    # The first /foot_forces and iceoryx2 output after the reply.
+                    # By id this time. The first iceoryx2 output (the oldest of the
+                    # subscriber's 4 queued, polled closely from the reply on) and the first
+                    # /foot_forces received after the reply.
                     n_before = len(lc.ff)
+                    t_req, t_rep, x_first = step(id=tid, expect=(3, "active"), after_reply=lambda: first_sample(mirror, 30))
+                    windows.append((inactive_from, t_req))
                     m_first = peer.wait_until(lambda: next((m for t, m in lc.ff[n_before:] if t > t_rep[0]), None), 30, "/foot_forces after activate")
-                    x_first = peer.wait_until(lambda: mirror.next_sample(), 30, "an iceoryx2 output after activate")
                     first_outputs.append((t_req, t_rep, m_first, x_first))
                 else:
-                    t_req, t_rep = step(label, expect=(2, "inactive"))
+                    t_req, t_rep, _ = step(label, expect=(2, "inactive"))
                     inactive_from = t_rep
                     # The loop keeps ticking (and counting) with nothing out.
                     values, ticks2 = lc.loop_ticking(t_rep[0])
                     assert values["state"] == "inactive" and ticks2 > ticks
                     ticks = ticks2
-            _, t_rep = step("cleanup", expect=(1, "unconfigured"))
+            _, t_rep, _ = step("cleanup", expect=(1, "unconfigured"))
             values, loop = lc.lifecycle_status(t_rep[0])
             assert values["state"] == "unconfigured" and loop is None
             # configure again: a new loop; shutdown from inactive (by label: id 6).
-            _, t_rep = step("configure", expect=(2, "inactive"))
+            _, t_rep, _ = step("configure", expect=(2, "inactive"))
             lc.loop_ticking(t_rep[0])
-            t_req, t_rep = step("shutdown", expect=(4, "finalized"))
+            t_req, t_rep, _ = step("shutdown", expect=(4, "finalized"))
             windows.append((inactive_from, t_rep))
             assert lc.call(lc.transitions).available_transitions == []
             ok, _, _ = lc.change_state(label="configure")
@@ -259,6 +272,9 @@ def test_lifecycle_state_machine_and_outputs(tmp_path):
         assert m.input_sequence >= k_req - 1, (m.input_sequence, k_req)
         assert stamp_wall(m) > t_req[1]
         assert x.stamp_ns > t_req[0] * 1e9 and x.input_sequence >= k_req - 1, (x.stamp_ns, x.input_sequence, k_req)
+        # The loop answered before activate's reply reached the client: the gate opens
+        # before the reply is sent, and the next tick (a period at most) publishes.
+        assert x.stamp_ns < t_rep[0] * 1e9, (x.stamp_ns, t_rep)
         per.append({"first_seq": m.input_sequence, "first_sample_after_request": k_req, "iceoryx2_first_output_before_reply": x.stamp_ns < t_rep[0] * 1e9, "iceoryx2_first_output_after_reply_ms": round((x.stamp_ns - t_rep[0] * 1e9) / 1e6, 3)})
     figures.update(states=states_seen, activations=per, foot_forces=len(ff), refused=refused)
     report("lifecycle", **figures)
@@ -294,7 +310,8 @@ def test_lifecycle_off_is_active_at_start(tmp_path):
             assert d.read_only
             # The parameter services answered, so discovery is complete: no lifecycle server.
             assert not lc_get.service_is_ready()
-            assert f"{NODE}/get_state" not in dict(peer.node.get_service_names_and_types())
+            served = dict(peer.node.get_service_names_and_types_by_node("helicoid", "/"))
+            assert f"{NODE}/get_parameters" in served and not any(n.startswith(f"{NODE}/get_state") or "change_state" in n for n in served), served
         pub.stop()
     finally:
         stop_all(pub)

@@ -399,17 +399,11 @@ impl TypeDescription {
         ),
         ty(
             "lifecycle_msgs/msg/State",
-            &[
-                f("id", scalar(UINT8)),
-                f("label", scalar(STRING)),
-            ],
+            &[f("id", scalar(UINT8)), f("label", scalar(STRING))],
         ),
         ty(
             "lifecycle_msgs/msg/Transition",
-            &[
-                f("id", scalar(UINT8)),
-                f("label", scalar(STRING)),
-            ],
+            &[f("id", scalar(UINT8)), f("label", scalar(STRING))],
         ),
         ty(
             "lifecycle_msgs/msg/TransitionDescription",
@@ -446,21 +440,23 @@ impl TypeDescription {
         ),
         ty(
             "lifecycle_msgs/srv/ChangeState_Request",
-            &[
-                f("transition", nested("lifecycle_msgs/msg/Transition")),
-            ],
+            &[f("transition", nested("lifecycle_msgs/msg/Transition"))],
         ),
         ty(
             "lifecycle_msgs/srv/ChangeState_Response",
-            &[
-                f("success", scalar(BOOLEAN)),
-            ],
+            &[f("success", scalar(BOOLEAN))],
         ),
         ty(
             "lifecycle_msgs/srv/GetAvailableStates",
             &[
-                f("request_message", nested("lifecycle_msgs/srv/GetAvailableStates_Request")),
-                f("response_message", nested("lifecycle_msgs/srv/GetAvailableStates_Response")),
+                f(
+                    "request_message",
+                    nested("lifecycle_msgs/srv/GetAvailableStates_Request"),
+                ),
+                f(
+                    "response_message",
+                    nested("lifecycle_msgs/srv/GetAvailableStates_Response"),
+                ),
                 f("event_message", nested("lifecycle_msgs/srv/GetAvailableStates_Event")),
             ],
         ),
@@ -468,49 +464,65 @@ impl TypeDescription {
             "lifecycle_msgs/srv/GetAvailableStates_Event",
             &[
                 f("info", nested("service_msgs/msg/ServiceEventInfo")),
-                f("request", nested_bounded("lifecycle_msgs/srv/GetAvailableStates_Request", 1)),
-                f("response", nested_bounded("lifecycle_msgs/srv/GetAvailableStates_Response", 1)),
+                f(
+                    "request",
+                    nested_bounded("lifecycle_msgs/srv/GetAvailableStates_Request", 1),
+                ),
+                f(
+                    "response",
+                    nested_bounded("lifecycle_msgs/srv/GetAvailableStates_Response", 1),
+                ),
             ],
         ),
         ty(
             "lifecycle_msgs/srv/GetAvailableStates_Request",
-            &[
-                f("structure_needs_at_least_one_member", scalar(UINT8)),
-            ],
+            &[f("structure_needs_at_least_one_member", scalar(UINT8))],
         ),
         ty(
             "lifecycle_msgs/srv/GetAvailableStates_Response",
-            &[
-                f("available_states", nested_sequence("lifecycle_msgs/msg/State")),
-            ],
+            &[f("available_states", nested_sequence("lifecycle_msgs/msg/State"))],
         ),
         ty(
             "lifecycle_msgs/srv/GetAvailableTransitions",
             &[
-                f("request_message", nested("lifecycle_msgs/srv/GetAvailableTransitions_Request")),
-                f("response_message", nested("lifecycle_msgs/srv/GetAvailableTransitions_Response")),
-                f("event_message", nested("lifecycle_msgs/srv/GetAvailableTransitions_Event")),
+                f(
+                    "request_message",
+                    nested("lifecycle_msgs/srv/GetAvailableTransitions_Request"),
+                ),
+                f(
+                    "response_message",
+                    nested("lifecycle_msgs/srv/GetAvailableTransitions_Response"),
+                ),
+                f(
+                    "event_message",
+                    nested("lifecycle_msgs/srv/GetAvailableTransitions_Event"),
+                ),
             ],
         ),
         ty(
             "lifecycle_msgs/srv/GetAvailableTransitions_Event",
             &[
                 f("info", nested("service_msgs/msg/ServiceEventInfo")),
-                f("request", nested_bounded("lifecycle_msgs/srv/GetAvailableTransitions_Request", 1)),
-                f("response", nested_bounded("lifecycle_msgs/srv/GetAvailableTransitions_Response", 1)),
+                f(
+                    "request",
+                    nested_bounded("lifecycle_msgs/srv/GetAvailableTransitions_Request", 1),
+                ),
+                f(
+                    "response",
+                    nested_bounded("lifecycle_msgs/srv/GetAvailableTransitions_Response", 1),
+                ),
             ],
         ),
         ty(
             "lifecycle_msgs/srv/GetAvailableTransitions_Request",
-            &[
-                f("structure_needs_at_least_one_member", scalar(UINT8)),
-            ],
+            &[f("structure_needs_at_least_one_member", scalar(UINT8))],
         ),
         ty(
             "lifecycle_msgs/srv/GetAvailableTransitions_Response",
-            &[
-                f("available_transitions", nested_sequence("lifecycle_msgs/msg/TransitionDescription")),
-            ],
+            &[f(
+                "available_transitions",
+                nested_sequence("lifecycle_msgs/msg/TransitionDescription"),
+            )],
         ),
         ty(
             "lifecycle_msgs/srv/GetState",
@@ -530,15 +542,11 @@ impl TypeDescription {
         ),
         ty(
             "lifecycle_msgs/srv/GetState_Request",
-            &[
-                f("structure_needs_at_least_one_member", scalar(UINT8)),
-            ],
+            &[f("structure_needs_at_least_one_member", scalar(UINT8))],
         ),
         ty(
             "lifecycle_msgs/srv/GetState_Response",
-            &[
-                f("current_state", nested("lifecycle_msgs/msg/State")),
-            ],
+            &[f("current_state", nested("lifecycle_msgs/msg/State"))],
         ),
         ty(
             "rcl_interfaces/msg/FloatingPointRange",

@@ -344,7 +344,12 @@ mod tests {
 
     const PRIMARY: [State; 4] = [Unconfigured, Inactive, Active, Finalized];
 
-    fn run(m: &mut Machine, id: u8, label: &str, results: &[CallbackReturn]) -> (CallbackReturn, Vec<(u8, State, State)>) {
+    fn run(
+        m: &mut Machine,
+        id: u8,
+        label: &str,
+        results: &[CallbackReturn],
+    ) -> (CallbackReturn, Vec<(u8, State, State)>) {
         let t = m.lookup(id, label).expect("a valid transition");
         let mut calls = results.iter();
         let mut events = vec![];
@@ -401,7 +406,10 @@ mod tests {
         for s in State::ALL.iter().filter(|s| !s.is_primary()) {
             let out: Vec<&Transition> = transitions_from(*s).collect();
             assert_eq!(out.len(), 3, "{s:?}");
-            assert_eq!(out.iter().map(|t| t.label).collect::<Vec<_>>(), [SUCCESS, FAILURE, ERROR]);
+            assert_eq!(
+                out.iter().map(|t| t.label).collect::<Vec<_>>(),
+                [SUCCESS, FAILURE, ERROR]
+            );
             assert_eq!(out[1].id, out[0].id + 1);
             assert_eq!(out[2].id, out[0].id + 2);
         }
@@ -454,7 +462,11 @@ mod tests {
             for (on_error, end) in [(Success, Unconfigured), (Failure, Finalized), (Error, Finalized)] {
                 let mut m = machine_in(from);
                 let (r, ev) = run(&mut m, id, "", &[Error, on_error]);
-                assert_eq!((r, m.state()), (Error, end), "{label} erring from {from:?}, on_error {on_error:?}");
+                assert_eq!(
+                    (r, m.state()),
+                    (Error, end),
+                    "{label} erring from {from:?}, on_error {on_error:?}"
+                );
                 let states: Vec<State> = ev.iter().map(|e| e.2).collect();
                 assert_eq!(states, [mid, ErrorProcessing, end]);
             }
@@ -469,7 +481,15 @@ mod tests {
                 let valid = transitions_from(s).any(|t| t.id == id);
                 assert_eq!(m.lookup(id, "").is_some(), valid, "{id} from {s:?}");
             }
-            for label in ["configure", "cleanup", "activate", "deactivate", "shutdown", SUCCESS, "bogus"] {
+            for label in [
+                "configure",
+                "cleanup",
+                "activate",
+                "deactivate",
+                "shutdown",
+                SUCCESS,
+                "bogus",
+            ] {
                 let valid = transitions_from(s).any(|t| t.label == label);
                 assert_eq!(m.lookup(0, label).is_some(), valid, "{label} from {s:?}");
             }
@@ -512,7 +532,16 @@ mod tests {
         use CallbackReturn::Success;
         let mut m = Machine::new();
         let mut seen = vec![m.state()];
-        for label in ["configure", "activate", "deactivate", "activate", "deactivate", "cleanup", "configure", "shutdown"] {
+        for label in [
+            "configure",
+            "activate",
+            "deactivate",
+            "activate",
+            "deactivate",
+            "cleanup",
+            "configure",
+            "shutdown",
+        ] {
             let (r, ev) = run(&mut m, 0, label, &[Success]);
             assert_eq!(r, Success);
             assert_eq!(ev[0].1, *seen.last().unwrap());
@@ -520,7 +549,17 @@ mod tests {
         }
         assert_eq!(
             seen,
-            [Unconfigured, Inactive, Active, Inactive, Active, Inactive, Unconfigured, Inactive, Finalized]
+            [
+                Unconfigured,
+                Inactive,
+                Active,
+                Inactive,
+                Active,
+                Inactive,
+                Unconfigured,
+                Inactive,
+                Finalized
+            ]
         );
     }
 }

@@ -165,11 +165,15 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     Ok(RunSummary { stats, lifecycle: None })
 }
 
-/// The loop's iceoryx2 ports: the two input subscribers and the output publisher. Not
-/// real-time: creates iceoryx2 nodes and services.
-fn open_ports(
-    cfg: &NodeConfig,
-) -> Result<(ContactStateSubscriber, ContactStateV2Subscriber, ForceSetpointsPublisher), NodeError> {
+/// The loop's iceoryx2 ports: the two input subscribers and the output publisher.
+type Ports = (
+    ContactStateSubscriber,
+    ContactStateV2Subscriber,
+    ForceSetpointsPublisher,
+);
+
+/// Opens the loop's [`Ports`]. Not real-time: creates iceoryx2 nodes and services.
+fn open_ports(cfg: &NodeConfig) -> Result<Ports, NodeError> {
     let sub = ContactStateSubscriber::new(&service(
         cfg,
         &cfg.ipc.contact_state_service,
@@ -220,11 +224,12 @@ impl Helpers {
             ),
             None => None,
         };
-        let sweeper =
-            spawn_sweeper(cfg.ipc.prefix.clone(), rosout, Arc::clone(sweep_stop)).map_err(|source| NodeError::Spawn {
+        let sweeper = spawn_sweeper(cfg.ipc.prefix.clone(), rosout, Arc::clone(sweep_stop)).map_err(|source| {
+            NodeError::Spawn {
                 thread: "helicoid-sweep",
                 source,
-            })?;
+            }
+        })?;
         Ok(Helpers {
             reloader,
             sweeper,

@@ -33,6 +33,23 @@ struct Slots {
     live_out: triple_buffer::Output<Live>,
 }
 
+impl Slots {
+    /// The slots of a finished loop's I/O; its iceoryx2 ports are dropped (closed) here.
+    fn keep(io: LoopIo) -> Slots {
+        let LoopIo {
+            results_in,
+            stats_in,
+            live_out,
+            ..
+        } = io;
+        Slots {
+            results_in,
+            stats_in,
+            live_out,
+        }
+    }
+}
+
 /// A running `helicoid-rt` and its own stop flag.
 struct Running {
     handle: JoinHandle<(StatsSnapshot, LoopIo)>,
@@ -81,7 +98,10 @@ impl Supervisor {
             live_out,
         }) = self.slots.take()
         else {
-            self.log(LogLevel::Error, "lifecycle: configure: the loop's slots are lost".into());
+            self.log(
+                LogLevel::Error,
+                "lifecycle: configure: the loop's slots are lost".into(),
+            );
             return CallbackReturn::Error;
         };
         self.gate.store(false, Ordering::Release);
@@ -99,14 +119,12 @@ impl Supervisor {
         let params = LoopParams::new(&cfg, None, false);
         let stop = Arc::new(AtomicBool::new(false));
         let loop_stop = Arc::clone(&stop);
-        let spawned = std::thread::Builder::new()
-            .name("helicoid-rt".into())
-            .spawn(move || {
-                let outcome = rt::setup(&params.realtime);
-                let mut l = RtLoop::new(controller, io, params, outcome.flags());
-                while l.tick(&loop_stop) {}
-                l.release()
-            });
+        let spawned = std::thread::Builder::new().name("helicoid-rt".into()).spawn(move || {
+            let outcome = rt::setup(&params.realtime);
+            let mut l = RtLoop::new(controller, io, params, outcome.flags());
+            while l.tick(&loop_stop) {}
+            l.release()
+        });
         match spawned {
             Ok(handle) => {
                 self.running = Some(Running { handle, stop });
@@ -138,17 +156,7 @@ impl Supervisor {
         match handle.join() {
             Ok((stats, io)) => {
                 self.last_stats = stats;
-                let LoopIo {
-                    results_in,
-                    stats_in,
-                    live_out,
-                    ..
-                } = io;
-                self.slots = Some(Slots {
-                    results_in,
-                    stats_in,
-                    live_out,
-                });
+                self.slots = Some(Slots::keep(io));
                 self.log(
                     LogLevel::Info,
                     format!(

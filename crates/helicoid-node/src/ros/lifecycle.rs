@@ -122,7 +122,13 @@ impl LifecycleServer {
                 pkg,
                 "GetAvailableTransitions",
             )?,
-            get_transition_graph: service::service(node, fq_name, "get_transition_graph", pkg, "GetAvailableTransitions")?,
+            get_transition_graph: service::service(
+                node,
+                fq_name,
+                "get_transition_graph",
+                pkg,
+                "GetAvailableTransitions",
+            )?,
             machine: Machine::new(),
             participant,
             link,
@@ -164,7 +170,11 @@ impl LifecycleServer {
                 if let Ok(mut r) = link.report.lock() {
                     r.refused += 1;
                 }
-                let asked = if label.is_empty() { format!("{id}") } else { format!("{label:?}") };
+                let asked = if label.is_empty() {
+                    format!("{id}")
+                } else {
+                    format!("{label:?}")
+                };
                 log(
                     LogLevel::Warn,
                     format!(

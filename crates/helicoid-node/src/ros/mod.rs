@@ -66,8 +66,8 @@ pub use config::{
     MAX_PUBLISH_RATE_HZ, MAX_SIDE_RATE_HZ,
 };
 pub use convert::{time_from_ns, wall_now};
-pub(crate) use logging::trace_log;
 pub use lifecycle::{LifecycleLink, LifecycleRequest};
+pub(crate) use logging::trace_log;
 pub use logging::{LogLevel, RosLogger, LOG_QUEUE};
 pub use report::PublisherCounts;
 pub use thread::{RosOutput, FLUSH_DELAY, POLL_PERIOD};

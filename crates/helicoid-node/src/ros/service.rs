@@ -199,4 +199,3 @@ where
 
 /// Failures of the services while running, for the thread's error report.
 pub type ServeErrors = Vec<(&'static str, String)>;
-

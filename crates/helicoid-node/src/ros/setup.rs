@@ -17,9 +17,9 @@ use ros2_client::{
 };
 
 use super::config::{check_absolute_name, ParameterAccess, RosConfig};
-use super::logging::Rosout;
 use super::lifecycle::{LifecycleLink, LifecycleServer};
 use super::logging::RosLogger;
+use super::logging::Rosout;
 use super::params::ParamServer;
 use super::RosError;
 use crate::live::LiveConfig;
