@@ -104,21 +104,19 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let controller = Controller::new(&cfg)?;
     let (sub, sub_v2, publ) = open_ports(&cfg)?;
 
-    let (results_in, results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
-    let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
-    let (live_in, live_out) = triple_buffer::TripleBuffer::new(controller.live()).split();
-    let counters = Arc::new(ReloadCounters::default());
-    // File edits (helicoid-reload) and parameter sets (helicoid-ros) change it; the loop
-    // only reads `live_out`.
-    let live = Arc::new(Mutex::new(LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters))));
-
-    let (ros_stop, reload_stop, sweep_stop) = (
-        Arc::new(AtomicBool::new(false)),
-        Arc::new(AtomicBool::new(false)),
-        Arc::new(AtomicBool::new(false)),
-    );
-    // A setup step that fails, or a panicking loop, stops the threads already started.
-    let _stop_helpers = StopOnDrop([&ros_stop, &reload_stop, &sweep_stop].map(Arc::clone));
+    let Wiring {
+        results_in,
+        results_out,
+        stats_in,
+        stats_out,
+        live_out,
+        counters,
+        live,
+        ros_stop,
+        reload_stop,
+        sweep_stop,
+        stop_helpers: _stop_helpers,
+    } = Wiring::new(&cfg, controller.live());
     let ros = crate::ros::RosOutput::spawn(
         &cfg.ros,
         &cfg.legs.names(),
@@ -163,6 +161,52 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         })?;
     }
     Ok(RunSummary { stats, lifecycle: None })
+}
+
+/// What a run wires between its threads: the loop's wait-free slots (results and statistics
+/// out, live parameters in), the running configuration, and the helper threads' stop flags.
+struct Wiring {
+    results_in: triple_buffer::Input<TickResult>,
+    results_out: triple_buffer::Output<TickResult>,
+    stats_in: triple_buffer::Input<StatsSnapshot>,
+    stats_out: triple_buffer::Output<StatsSnapshot>,
+    live_out: triple_buffer::Output<Live>,
+    counters: Arc<ReloadCounters>,
+    /// File edits (helicoid-reload) and parameter sets (helicoid-ros) change it; the loop
+    /// only reads `live_out`.
+    live: Arc<Mutex<LiveConfig>>,
+    ros_stop: Arc<AtomicBool>,
+    reload_stop: Arc<AtomicBool>,
+    sweep_stop: Arc<AtomicBool>,
+    /// A setup step that fails, or a panicking loop, stops the threads already started.
+    stop_helpers: StopOnDrop,
+}
+
+impl Wiring {
+    /// The wiring of `cfg`, its live parameters `live` first in the slot. Not real-time.
+    fn new(cfg: &NodeConfig, live: &Live) -> Wiring {
+        let (results_in, results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
+        let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
+        let (live_in, live_out) = triple_buffer::TripleBuffer::new(live).split();
+        let counters = Arc::new(ReloadCounters::default());
+        let live = Arc::new(Mutex::new(LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters))));
+        let flags: [Arc<AtomicBool>; 3] = std::array::from_fn(|_| Arc::new(AtomicBool::new(false)));
+        let stop_helpers = StopOnDrop(flags.clone());
+        let [ros_stop, reload_stop, sweep_stop] = flags;
+        Wiring {
+            results_in,
+            results_out,
+            stats_in,
+            stats_out,
+            live_out,
+            counters,
+            live,
+            ros_stop,
+            reload_stop,
+            sweep_stop,
+            stop_helpers,
+        }
+    }
 }
 
 /// The loop's iceoryx2 ports: the two input subscribers and the output publisher.

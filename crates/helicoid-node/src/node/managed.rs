@@ -193,17 +193,19 @@ impl Supervisor {
 /// [`super::run`] for `ros.lifecycle: true`.
 pub(super) fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, NodeError> {
     cfg.validate()?;
-    let (results_in, results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
-    let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
-    let (live_in, live_out) = triple_buffer::TripleBuffer::new(&cfg.live()?).split();
-    let counters = Arc::new(ReloadCounters::default());
-    let live = Arc::new(Mutex::new(LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters))));
-    let (ros_stop, reload_stop, sweep_stop) = (
-        Arc::new(AtomicBool::new(false)),
-        Arc::new(AtomicBool::new(false)),
-        Arc::new(AtomicBool::new(false)),
-    );
-    let _stop_helpers = StopOnDrop([&ros_stop, &reload_stop, &sweep_stop].map(Arc::clone));
+    let Wiring {
+        results_in,
+        results_out,
+        stats_in,
+        stats_out,
+        live_out,
+        counters,
+        live,
+        ros_stop,
+        reload_stop,
+        sweep_stop,
+        stop_helpers: _stop_helpers,
+    } = Wiring::new(&cfg, &cfg.live()?);
     let (requests, inbox) = mpsc::channel::<LifecycleRequest>();
     let report = Arc::new(Mutex::new(Report::default()));
     let ros = RosOutput::spawn_managed(
