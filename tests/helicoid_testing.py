@@ -114,9 +114,10 @@ class Node:
     or one of its own) and the {dotted key: value} of `extra` as `--set` overrides, and
     ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log.
     localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface. `env`:
-    further environment variables, a value of None removes the variable (applied last)."""
+    further environment variables, a value of None removes the variable (applied last).
+    `args`: further `helicoid run` arguments (e.g. `--summary PATH`)."""
 
-    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None):
+    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None, args=()):
         extra_env = env
         self.prefix = prefix or f"hlcpy{name}{os.getpid()}_"
         self.domain = domain
@@ -139,7 +140,7 @@ class Node:
         self.log = open(self.log_path, "w")
         self.started, self.started_wall = time.monotonic(), time.time()
         self.proc = subprocess.Popen(
-            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra)],
+            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra), *map(str, args)],
             env=env,
             stdout=subprocess.DEVNULL,
             stderr=self.log,

@@ -145,7 +145,8 @@ def test_lifecycle_state_machine_and_outputs(tmp_path):
     inactive (while the loop ticks, as /diagnostics shows); output again at once after each
     activate."""
     domain = 218
-    node = Node(tmp_path, "lc", domain, extra=MANAGED)
+    summary_path = tmp_path / "summary.json"
+    node = Node(tmp_path, "lc", domain, extra=MANAGED, args=["--summary", summary_path])
     pub = mirror = None
     stamps_path = tmp_path / "stamps.json"
     figures = {}
@@ -278,6 +279,13 @@ def test_lifecycle_state_machine_and_outputs(tmp_path):
         per.append({"first_seq": m.input_sequence, "first_sample_after_request": k_req, "iceoryx2_first_output_before_reply": x.stamp_ns < t_rep[0] * 1e9, "iceoryx2_first_output_after_reply_ms": round((x.stamp_ns - t_rep[0] * 1e9) / 1e6, 3)})
     figures.update(states=states_seen, activations=per, foot_forces=len(ff), refused=refused)
     report("lifecycle", **figures)
+    # The summary counts the same transitions; its loop statistics are the last loop's.
+    summary = json.loads(summary_path.read_text())
+    assert summary["lifecycle"]["state"] == "finalized", summary["lifecycle"]
+    assert summary["lifecycle"]["transitions_total"] == 16 and summary["lifecycle"]["refused"] == refused
+    assert summary["lifecycle"]["transitions"]["deactivate (active -> deactivating)"] == 2
+    assert summary["lifecycle"]["transitions"]["transition_success (configuring -> inactive)"] == 2
+    assert summary["ticks"] > 0
     assert "lifecycle: configure (1): unconfigured -> configuring" in log
     assert "change_state refused: no transition 3 from state unconfigured" in log
 
