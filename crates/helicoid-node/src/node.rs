@@ -104,29 +104,17 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let controller = Controller::new(&cfg)?;
     let (sub, sub_v2, publ) = open_ports(&cfg)?;
 
-    let Wiring {
-        results_in,
-        results_out,
-        stats_in,
-        stats_out,
-        live_out,
-        counters,
-        live,
-        ros_stop,
-        reload_stop,
-        sweep_stop,
-        stop_helpers: _stop_helpers,
-    } = Wiring::new(&cfg, controller.live());
+    let w = Wiring::new(&cfg, controller.live());
     let ros = crate::ros::RosOutput::spawn(
         &cfg.ros,
         &cfg.legs.names(),
-        results_out,
-        stats_out,
-        Some(Arc::clone(&live)),
-        Arc::clone(&ros_stop),
+        w.results_out,
+        w.stats_out,
+        Some(Arc::clone(&w.live)),
+        Arc::clone(&w.ros_stop),
     )?;
 
-    let helpers = Helpers::spawn(&cfg, &opts, &live, ros.logger(), &reload_stop, &sweep_stop)?;
+    let helpers = Helpers::spawn(&cfg, &opts, &w.live, ros.logger(), &w.reload_stop, &w.sweep_stop)?;
 
     let loop_cfg = LoopParams::new(&cfg, opts.duration_s, opts.trace_path.is_some());
     let rt_stop = Arc::clone(&stop);
@@ -134,10 +122,10 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
         sub,
         sub_v2,
         publ,
-        results_in,
-        stats_in,
-        live_out,
-        Arc::clone(&counters),
+        w.results_in,
+        w.stats_in,
+        w.live_out,
+        Arc::clone(&w.counters),
         Some(ros.waker()),
     );
     let handle = std::thread::Builder::new()
@@ -152,7 +140,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     helpers.join();
     // The loop's final result is already in the slot; Release pairs with the ROS
     // thread's Acquire so that it sees it.
-    ros_stop.store(true, Ordering::Release);
+    w.ros_stop.store(true, Ordering::Release);
     ros.join()?;
     if let (Some(path), Some(trace)) = (&opts.trace_path, trace) {
         write_trace(path, &trace).map_err(|source| NodeError::Trace {
@@ -179,7 +167,7 @@ struct Wiring {
     reload_stop: Arc<AtomicBool>,
     sweep_stop: Arc<AtomicBool>,
     /// A setup step that fails, or a panicking loop, stops the threads already started.
-    stop_helpers: StopOnDrop,
+    _stop_helpers: StopOnDrop,
 }
 
 impl Wiring {
@@ -204,7 +192,7 @@ impl Wiring {
             ros_stop,
             reload_stop,
             sweep_stop,
-            stop_helpers,
+            _stop_helpers: stop_helpers,
         }
     }
 }

@@ -193,45 +193,33 @@ impl Supervisor {
 /// [`super::run`] for `ros.lifecycle: true`.
 pub(super) fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, NodeError> {
     cfg.validate()?;
-    let Wiring {
-        results_in,
-        results_out,
-        stats_in,
-        stats_out,
-        live_out,
-        counters,
-        live,
-        ros_stop,
-        reload_stop,
-        sweep_stop,
-        stop_helpers: _stop_helpers,
-    } = Wiring::new(&cfg, &cfg.live()?);
+    let w = Wiring::new(&cfg, &cfg.live()?);
     let (requests, inbox) = mpsc::channel::<LifecycleRequest>();
     let report = Arc::new(Mutex::new(Report::default()));
     let ros = RosOutput::spawn_managed(
         &cfg.ros,
         &cfg.legs.names(),
-        results_out,
-        stats_out,
-        Some(Arc::clone(&live)),
-        Arc::clone(&ros_stop),
+        w.results_out,
+        w.stats_out,
+        Some(Arc::clone(&w.live)),
+        Arc::clone(&w.ros_stop),
         LifecycleLink {
             requests,
             report: Arc::clone(&report),
         },
     )?;
-    let helpers = Helpers::spawn(&cfg, &opts, &live, ros.logger(), &reload_stop, &sweep_stop)?;
+    let helpers = Helpers::spawn(&cfg, &opts, &w.live, ros.logger(), &w.reload_stop, &w.sweep_stop)?;
     if opts.trace_path.is_some() {
         tracing::warn!("--trace is not recorded by a managed node (ros.lifecycle: true)");
     }
     let mut sup = Supervisor {
-        live,
-        counters,
+        live: w.live,
+        counters: w.counters,
         wake: ros.waker(),
         slots: Some(Slots {
-            results_in,
-            stats_in,
-            live_out,
+            results_in: w.results_in,
+            stats_in: w.stats_in,
+            live_out: w.live_out,
         }),
         running: None,
         gate: Arc::new(AtomicBool::new(false)),
@@ -264,7 +252,7 @@ pub(super) fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> R
     drop(inbox);
     sup.release();
     helpers.join();
-    ros_stop.store(true, Ordering::Release);
+    w.ros_stop.store(true, Ordering::Release);
     ros.join()?;
     let lifecycle = report.lock().map(|r| *r).unwrap_or_default();
     Ok(RunSummary {
