@@ -16,7 +16,7 @@
 //! both change the configuration through [`crate::live::LiveConfig`]), `helicoid-sweep`
 //! (removes the iceoryx2 resources of dead peers once a second), plus RustDDS's own.
 //!
-//! With `ros.lifecycle: true` the node is a managed one ([`managed`]): the ROS thread starts
+//! With `ros.lifecycle: true` the node is a managed one (`node/managed.rs`): the ROS thread starts
 //! first, and the loop with its controller and ports is built, started, gated and released
 //! as its lifecycle transitions ask.
 

@@ -5,7 +5,7 @@
 //! serves them: `set_parameters` applies each parameter on its own and answers one result
 //! each, `set_parameters_atomically` all or none. Requests are polled every
 //! [`PARAM_POLL`] and answered at once; the `helicoid-rt` loop never waits on them. A reply
-//! waits for the client's reply reader to be discovered ([`super::service`]).
+//! waits for the client's reply reader to be discovered (`ros/service.rs`).
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
