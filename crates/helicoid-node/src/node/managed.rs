@@ -52,7 +52,8 @@ impl Slots {
 
 /// A running `helicoid-rt` and its own stop flag.
 struct Running {
-    handle: JoinHandle<(StatsSnapshot, LoopIo)>,
+    /// Gives the loop back, so that its controller is dropped here, not on `helicoid-rt`.
+    handle: JoinHandle<RtLoop>,
     stop: Arc<AtomicBool>,
 }
 
@@ -123,7 +124,7 @@ impl Supervisor {
             let outcome = rt::setup(&params.realtime);
             let mut l = RtLoop::new(controller, io, params, outcome.flags());
             while l.tick(&loop_stop) {}
-            l.release()
+            l
         });
         match spawned {
             Ok(handle) => {
@@ -154,7 +155,8 @@ impl Supervisor {
         };
         stop.store(true, Ordering::Relaxed);
         match handle.join() {
-            Ok((stats, io)) => {
+            Ok(l) => {
+                let (stats, io) = l.release();
                 self.last_stats = stats;
                 self.slots = Some(Slots::keep(io));
                 self.log(
