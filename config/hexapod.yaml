@@ -80,6 +80,7 @@ ros:                         # restart; every field is also a ROS 2 parameter (l
   use_sim_time: false        # true: follow /clock (the parameter use_sim_time): stamps, input timeout,
                              # hold, ramp and deadline ticks in simulated time (docs/ros.md)
   start_type_description_service: true  # serve ~/get_type_description (REP 2011); the parameter of this name
+  lifecycle: false           # true: a managed node (starts unconfigured; ~/change_state configure, activate, ...)
 
 realtime:
   lock_memory: false         # mlockall; warns when refused

@@ -115,9 +115,10 @@ class Node:
     ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log. `ros_args`: arguments after
     `--ros-args` (`-r __ns:=/hex1`, `-p name:=value`, ...).
     localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface. `env`:
-    further environment variables, a value of None removes the variable (applied last)."""
+    further environment variables, a value of None removes the variable (applied last).
+    `args`: further `helicoid run` arguments (e.g. `--summary PATH`)."""
 
-    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None, ros_args=()):
+    def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None, args=(), ros_args=()):
         extra_env = env
         self.prefix = prefix or f"hlcpy{name}{os.getpid()}_"
         self.domain = domain
@@ -140,7 +141,7 @@ class Node:
         self.log = open(self.log_path, "w")
         self.started, self.started_wall = time.monotonic(), time.time()
         self.proc = subprocess.Popen(
-            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra),
+            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra), *map(str, args),
              *(["--ros-args", *map(str, ros_args)] if ros_args else [])],
             env=env,
             stdout=subprocess.DEVNULL,

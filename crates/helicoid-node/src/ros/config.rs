@@ -169,6 +169,11 @@ pub struct RosConfig {
     /// read-only parameter `start_type_description_service` is false (helicoid's parameter of
     /// that name is this field). Default true.
     pub start_type_description_service: bool,
+    /// A managed (lifecycle) node: start `unconfigured` and follow `~/change_state`
+    /// (`configure`, `activate`, `deactivate`, `cleanup`, `shutdown`), answering only while
+    /// `active` ([`super::lifecycle`]). Default false: active from the start, no lifecycle
+    /// services.
+    pub lifecycle: bool,
 }
 
 impl Default for RosConfig {
@@ -194,6 +199,7 @@ impl Default for RosConfig {
             parameters: ParameterAccess::ReadWrite,
             use_sim_time: false,
             start_type_description_service: true,
+            lifecycle: false,
         }
     }
 }

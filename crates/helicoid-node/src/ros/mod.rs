@@ -15,6 +15,8 @@
 //!   configuration as parameters, live fields writable ([`RosConfig::parameters`]);
 //! * `~/get_type_description` ([`type_description`], REP 2011): the description of every
 //!   type the node's endpoints carry ([`RosConfig::start_type_description_service`]).
+//! * with [`RosConfig::lifecycle`], the lifecycle services and `~/transition_event`
+//!   ([`lifecycle`]): a managed node.
 //!
 //! Every endpoint announces its type's REP 2011 hash in its USER_DATA, as ROS 2 Jazzy's
 //! rmw implementations do (`helicoid_msgs::type_description`; RustDDS is patched for it,
@@ -53,6 +55,7 @@ mod config;
 mod convert;
 pub mod diagnostics;
 pub mod foot_forces;
+pub mod lifecycle;
 mod logging;
 pub mod markers;
 pub mod params;
@@ -68,6 +71,7 @@ pub use config::{
     MAX_PUBLISH_RATE_HZ, MAX_SIDE_RATE_HZ,
 };
 pub use convert::{time_from_ns, wall_now};
+pub use lifecycle::{LifecycleLink, LifecycleRequest};
 pub(crate) use logging::trace_log;
 pub use logging::{LogLevel, RosLogger, LOG_QUEUE};
 pub use report::PublisherCounts;

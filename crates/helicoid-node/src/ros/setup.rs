@@ -18,6 +18,8 @@ use ros2_client::{
 
 use super::clock::{ClockInput, Stamper};
 use super::config::{check_absolute_name, ParameterAccess, RosConfig};
+use super::lifecycle::{LifecycleLink, LifecycleServer};
+use super::logging::RosLogger;
 use super::logging::Rosout;
 use super::params::ParamServer;
 use super::type_description::{TypeCache, TypeDescriptionServer};
@@ -47,6 +49,8 @@ pub(super) struct Setup {
     pub(super) params: Option<ParamServer>,
     /// `~/get_type_description`, unless off.
     pub(super) type_description: Option<TypeDescriptionServer>,
+    /// The lifecycle services of a managed node.
+    pub(super) lifecycle: Option<LifecycleServer>,
     pub(super) live: Option<Arc<Mutex<LiveConfig>>>,
     pub(super) fq_name: String,
     /// The `/clock` subscription (simulated time only).
@@ -94,15 +98,17 @@ fn publisher<M: serde::Serialize>(
 
 /// Creates the DDS participant (every endpoint announcing its type hash), the node, its
 /// Creates the DDS participant (every endpoint announcing its type hash), the node, its
-/// publishers, unless off the parameter server and `~/get_type_description`, and with
-/// `ros_time` (simulated time) the `/clock` subscription that feeds it. Not real-time: runs
-/// once on the `helicoid-ros` thread before it reports ready.
+/// publishers, unless off the parameter server and `~/get_type_description`, with
+/// `ros_time` (simulated time) the `/clock` subscription that feeds it, and with `lifecycle`
+/// the lifecycle services. Not real-time: runs once on the `helicoid-ros` thread before it
+/// reports ready.
 pub(super) fn setup(
     cfg: &RosConfig,
     domain_id: u16,
     localhost: bool,
     live: Option<Arc<Mutex<LiveConfig>>>,
     ros_time: Option<Arc<RosTime>>,
+    lifecycle: Option<(LifecycleLink, RosLogger)>,
 ) -> Result<Setup, RosError> {
     let mut builder = DomainParticipantBuilder::new(domain_id);
     if localhost {
@@ -217,6 +223,17 @@ pub(super) fn setup(
         )?),
         None => None,
     };
+    let lifecycle = match lifecycle {
+        Some((link, logger)) => Some(LifecycleServer::new(
+            &mut node,
+            &mut types,
+            context.domain_participant(),
+            cfg,
+            link,
+            logger,
+        )?),
+        None => None,
+    };
     // Last, so that every endpoint's type is in the cache it answers from.
     let type_description = if cfg.start_type_description_service {
         Some(TypeDescriptionServer::new(
@@ -241,6 +258,7 @@ pub(super) fn setup(
         },
         params,
         type_description,
+        lifecycle,
         live,
         fq_name,
         clock,

@@ -14,6 +14,7 @@ use super::clock::CLOCK_TOPIC;
 use super::convert::time_from_ns;
 use super::diagnostics::DiagnosticsBuilder;
 use super::foot_forces::FootForcesFill;
+use super::lifecycle::LifecycleLink;
 use super::logging::{LogLevel, LogRecord, RosLogger};
 use super::markers::{MarkerBuilder, MarkerSettings};
 use super::report::{Counters, ErrorReport, PublisherCounts};
@@ -63,6 +64,33 @@ impl RosOutput {
         live: Option<Arc<Mutex<LiveConfig>>>,
         stop: Arc<AtomicBool>,
     ) -> Result<RosOutput, RosError> {
+        Self::spawn_with(cfg, leg_names, results, stats, live, stop, None)
+    }
+
+    /// [`spawn`](Self::spawn) for a managed node: the thread also serves the lifecycle
+    /// services ([`super::lifecycle`]), running each transition's callback through `link`,
+    /// and publishes `/foot_forces` and the markers only while `active`.
+    pub fn spawn_managed(
+        cfg: &RosConfig,
+        leg_names: &[String],
+        results: Output<TickResult>,
+        stats: Output<StatsSnapshot>,
+        live: Option<Arc<Mutex<LiveConfig>>>,
+        stop: Arc<AtomicBool>,
+        link: LifecycleLink,
+    ) -> Result<RosOutput, RosError> {
+        Self::spawn_with(cfg, leg_names, results, stats, live, stop, Some(link))
+    }
+
+    fn spawn_with(
+        cfg: &RosConfig,
+        leg_names: &[String],
+        results: Output<TickResult>,
+        stats: Output<StatsSnapshot>,
+        live: Option<Arc<Mutex<LiveConfig>>>,
+        stop: Arc<AtomicBool>,
+        link: Option<LifecycleLink>,
+    ) -> Result<RosOutput, RosError> {
         cfg.validate()?;
         if leg_names.len() > MAX_CONTACTS {
             return Err(RosError::TooManyContacts(leg_names.len()));
@@ -78,11 +106,12 @@ impl RosOutput {
         let thread_wake = wake.clone();
         let ros_time = cfg.use_sim_time.then(|| Arc::new(RosTime::new()));
         let thread_time = ros_time.clone();
+        let lifecycle = link.map(|l| (l, logger.clone()));
         let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RosError>>();
         let thread = std::thread::Builder::new()
             .name(THREAD_NAME.into())
             .spawn(move || {
-                let s = match setup(&cfg, domain_id, localhost, live, thread_time) {
+                let s = match setup(&cfg, domain_id, localhost, live, thread_time, lifecycle) {
                     Ok(s) => s,
                     Err(e) => {
                         // `spawn` returns it.
@@ -280,12 +309,17 @@ impl PublisherThread {
             if self.results.update() {
                 self.pending = true;
             }
+            // A managed node outside `active` publishes no answer; one left from before a
+            // deactivation is never published after the next activation.
+            let answering = self.answering();
+            self.pending &= answering;
             for output in self.schedule.due(now, self.pending, stopping).into_iter().flatten() {
                 match output {
                     schedule::Output::Parameters => self.serve_parameters(),
-                    schedule::Output::FootForces => self.publish_foot_forces(),
+                    schedule::Output::FootForces if answering => self.publish_foot_forces(),
                     schedule::Output::Diagnostics => self.publish_diagnostics(now),
-                    schedule::Output::Markers => self.publish_markers(),
+                    schedule::Output::Markers if answering => self.publish_markers(),
+                    schedule::Output::FootForces | schedule::Output::Markers => {}
                 }
             }
             self.errors.maybe_report(now);
@@ -308,6 +342,14 @@ impl PublisherThread {
         });
     }
 
+    /// Whether the node answers: always, or for a managed node while `active`.
+    fn answering(&self) -> bool {
+        self.s
+            .lifecycle
+            .as_ref()
+            .is_none_or(|l| l.state() == crate::lifecycle::State::Active)
+    }
+
     /// Answers pending parameter requests and publishes the configuration's notices:
     /// `/rosout` lines and `/parameter_events`. Not real-time: takes the configuration
     /// lock (shared with the reload thread, never with the loop) and allocates.
@@ -318,6 +360,11 @@ impl PublisherThread {
             }
         }
         if let Some(server) = &mut self.s.type_description {
+            for (what, e) in server.poll() {
+                self.errors.record(&self.counters, what, e);
+            }
+        }
+        if let Some(server) = &mut self.s.lifecycle {
             for (what, e) in server.poll() {
                 self.errors.record(&self.counters, what, e);
             }
@@ -382,7 +429,7 @@ impl PublisherThread {
     fn publish_diagnostics(&mut self, now: Instant) {
         let own = self.counters.snapshot();
         let clock = self.s.clock.as_ref().map(|c| c.status(now)).unwrap_or_default();
-        let arr = self.diagnostics.build_at(
+        let mut arr = self.diagnostics.build_at(
             now,
             self.s.stamper.now(),
             self.stats.read(),
@@ -390,6 +437,16 @@ impl PublisherThread {
             &own,
             &clock,
         );
+        if let Some(l) = &self.s.lifecycle {
+            // Without a loop (unconfigured, finalized) its statuses would only say "stalled".
+            if !matches!(
+                l.state(),
+                crate::lifecycle::State::Inactive | crate::lifecycle::State::Active
+            ) {
+                arr.status.clear();
+            }
+            arr.status.push(l.status(&self.s.fq_name));
+        }
         match self.s.diagnostics.publish(arr) {
             Ok(()) => {
                 self.counters.diagnostics.fetch_add(1, Ordering::Relaxed);
@@ -428,11 +485,13 @@ impl PublisherThread {
             rosout,
             params,
             type_description,
+            lifecycle,
             live,
             fq_name: _,
             clock,
             stamper: _,
         } = s;
+        drop(lifecycle);
         drop(params);
         drop(clock);
         drop(type_description);
