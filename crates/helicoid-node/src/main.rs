@@ -9,9 +9,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use helicoid_node::config::{ConfigError, NodeConfig, Override, DEFAULT_CONFIG};
-use helicoid_node::ros_args::{configure, split, RosArgs};
 use helicoid_node::node::RunOptions;
 use helicoid_node::result::{StatsSnapshot, Status};
+use helicoid_node::ros_args::{configure, split, RosArgs};
 
 /// helicoid: force allocation for walking robots (Kumar & Waldron's helicoidal
 /// equilibrating field plus friction-cone interaction forces).

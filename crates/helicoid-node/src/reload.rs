@@ -14,8 +14,8 @@
 //! way ([`crate::ros_args`]).
 
 use crate::config::{NodeConfig, Override};
-use crate::ros_args::RosArgs;
 use crate::live::LiveConfig;
+use crate::ros_args::RosArgs;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};

@@ -309,9 +309,13 @@ impl RosArgs {
                 .any(|t| t.is_empty() || !t.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'/'))
         {
             if name.contains('*') {
-                return Err(err("wildcards in parameter names are not implemented (rcl refuses them too)".into()));
+                return Err(err(
+                    "wildcards in parameter names are not implemented (rcl refuses them too)".into(),
+                ));
             }
-            return Err(err(format!("{name:?} is not a parameter name (tokens separated by '.')")));
+            return Err(err(format!(
+                "{name:?} is not a parameter name (tokens separated by '.')"
+            )));
         }
         let value = parse_yaml(text)
             .and_then(|y| y.parameter())
@@ -336,12 +340,15 @@ impl RosArgs {
                 if logger.is_empty() {
                     return Err(err("the logger name is empty"));
                 }
-                let s = Severity::parse(level).ok_or(err("not a valid severity level (debug, info, warn, error, fatal, unset)"))?;
+                let s = Severity::parse(level).ok_or(err(
+                    "not a valid severity level (debug, info, warn, error, fatal, unset)",
+                ))?;
                 self.logger_levels.push((logger.into(), s));
             }
             None => {
-                self.log_level =
-                    Some(Severity::parse(rule).ok_or(err("not a valid severity level (debug, info, warn, error, fatal, unset)"))?)
+                self.log_level = Some(Severity::parse(rule).ok_or(err(
+                    "not a valid severity level (debug, info, warn, error, fatal, unset)",
+                ))?)
             }
         }
         Ok(())
@@ -352,9 +359,7 @@ impl RosArgs {
     fn parameters_for<'a>(&'a self, fq_name: &'a str) -> impl Iterator<Item = &'a ParamEntry> {
         let files = self.params.iter().filter(|p| !p.origin.starts_with("-p "));
         let cli = self.params.iter().filter(|p| p.origin.starts_with("-p "));
-        files
-            .chain(cli)
-            .filter(move |p| node_pattern_matches(&p.node, fq_name))
+        files.chain(cli).filter(move |p| node_pattern_matches(&p.node, fq_name))
     }
 
     /// Applies the node name, namespace and name remaps (prepended to `ros.remappings`:
@@ -447,7 +452,11 @@ impl RosArgs {
         if self.log_level.is_none() && self.logger_levels.is_empty() && self.external_lib_logs.is_none() {
             return None;
         }
-        let mut default = self.log_level.and_then(Severity::tracing).unwrap_or(base_level).to_string();
+        let mut default = self
+            .log_level
+            .and_then(Severity::tracing)
+            .unwrap_or(base_level)
+            .to_string();
         let mut targets = Vec::new();
         for (logger, s) in &self.logger_levels {
             match (logger == node_logger, s.tracing()) {
@@ -609,7 +618,11 @@ fn c_double(s: &str) -> Option<f64> {
         "-.inf" | "-.Inf" | "-.INF" => return Some(f64::NEG_INFINITY),
         _ => {}
     }
-    if t.is_empty() || !t.bytes().all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'+' | b'-')) {
+    if t.is_empty()
+        || !t
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'.' | b'+' | b'-'))
+    {
         return None;
     }
     t.parse::<f64>().ok()
@@ -658,7 +671,9 @@ impl Yaml {
                     Err("an empty sequence has no type".into())
                 } else if same(|v| matches!(v, ParameterValue::Boolean(_))) {
                     Ok(ParameterValue::BooleanArray(
-                        vals.iter().map(|v| matches!(v, ParameterValue::Boolean(true))).collect(),
+                        vals.iter()
+                            .map(|v| matches!(v, ParameterValue::Boolean(true)))
+                            .collect(),
                     ))
                 } else if same(|v| matches!(v, ParameterValue::Integer(_))) {
                     Ok(ParameterValue::IntegerArray(
@@ -675,7 +690,13 @@ impl Yaml {
                 } else if same(|v| matches!(v, ParameterValue::String(_))) {
                     Ok(ParameterValue::StringArray(
                         vals.into_iter()
-                            .map(|v| if let ParameterValue::String(s) = v { s } else { String::new() })
+                            .map(|v| {
+                                if let ParameterValue::String(s) = v {
+                                    s
+                                } else {
+                                    String::new()
+                                }
+                            })
                             .collect(),
                     ))
                 } else {
@@ -704,12 +725,7 @@ fn parse_params_file(path: &Path) -> Result<Vec<ParamEntry>, RosArgsError> {
     };
     let origin = format!("--params-file {}", path.display());
     let mut out = Vec::new();
-    fn nodes_in(
-        ns: &str,
-        entries: &[(String, Yaml)],
-        origin: &str,
-        out: &mut Vec<ParamEntry>,
-    ) -> Result<(), String> {
+    fn nodes_in(ns: &str, entries: &[(String, Yaml)], origin: &str, out: &mut Vec<ParamEntry>) -> Result<(), String> {
         for (k, v) in entries {
             if k == "ros__parameters" {
                 if ns.is_empty() {
@@ -718,7 +734,11 @@ fn parse_params_file(path: &Path) -> Result<Vec<ParamEntry>, RosArgsError> {
                 let Yaml::Map(params) = v else {
                     return Err(format!("{ns}: ros__parameters must be a mapping"));
                 };
-                let node = if ns.starts_with('/') { ns.to_string() } else { format!("/{ns}") };
+                let node = if ns.starts_with('/') {
+                    ns.to_string()
+                } else {
+                    format!("/{ns}")
+                };
                 let shared = node.contains('*');
                 params_in(&node, "", params, origin, shared, out)?;
             } else {
@@ -744,7 +764,11 @@ fn parse_params_file(path: &Path) -> Result<Vec<ParamEntry>, RosArgsError> {
         out: &mut Vec<ParamEntry>,
     ) -> Result<(), String> {
         for (k, v) in entries {
-            let name = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            let name = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
             match v {
                 Yaml::Map(inner) => params_in(node, &name, inner, origin, shared, out)?,
                 other => out.push(ParamEntry {
@@ -778,7 +802,16 @@ mod tests {
     #[test]
     fn ros_arguments_are_separated_from_the_programs_own() {
         let (own, ros) = args(&[
-            "run", "--ros-args", "-r", "__ns:=/hex1", "--", "--duration", "3", "--ros-args", "-p", "ipc.prefix:=x_",
+            "run",
+            "--ros-args",
+            "-r",
+            "__ns:=/hex1",
+            "--",
+            "--duration",
+            "3",
+            "--ros-args",
+            "-p",
+            "ipc.prefix:=x_",
         ])
         .unwrap();
         assert_eq!(own, ["helicoid", "run", "--duration", "3"]);
@@ -825,8 +858,17 @@ mod tests {
         .unwrap();
         let fs = f.to_str().unwrap();
         let (_, ros) = args(&[
-            "--ros-args", "-r", "__ns:=/hex1", "-r", "__node:=legs", "--params-file", fs, "-p", "legs.defaults.mu:=0.3",
-            "-p", "control.rate_hz:=500.0",
+            "--ros-args",
+            "-r",
+            "__ns:=/hex1",
+            "-r",
+            "__node:=legs",
+            "--params-file",
+            fs,
+            "-p",
+            "legs.defaults.mu:=0.3",
+            "-p",
+            "control.rate_hz:=500.0",
         ])
         .unwrap();
         let (c, warnings) = ros.apply_with_warnings(cfg()).unwrap();
@@ -843,7 +885,10 @@ mod tests {
             e(&["--ros-args", "-p", "legs.defaults.mu:=20.0"]),
             "-p legs.defaults.mu:=20.0: legs.defaults.mu = 20: legs.list[0] (lf): mu = 20.0 is outside [0.001, 10.0]"
         );
-        assert_eq!(e(&["--ros-args", "-p", "nope:=1"]), "-p nope:=1: nope: no such parameter");
+        assert_eq!(
+            e(&["--ros-args", "-p", "nope:=1"]),
+            "-p nope:=1: nope: no such parameter"
+        );
         assert_eq!(
             e(&["--ros-args", "-p", "legs.defaults.mu:=1"]),
             "-p legs.defaults.mu:=1: legs.defaults.mu is a double, not an integer"
@@ -868,8 +913,14 @@ mod tests {
     #[test]
     fn unknown_and_refused_arguments_name_themselves() {
         let e = |a: &[&str]| args(a).unwrap_err().to_string();
-        assert_eq!(e(&["--ros-args", "--foo", "bar"]), "found unknown ROS arguments: '--foo', 'bar'");
-        assert_eq!(e(&["--ros-args", "-r"]), "couldn't parse trailing -r flag: no remap rule found");
+        assert_eq!(
+            e(&["--ros-args", "--foo", "bar"]),
+            "found unknown ROS arguments: '--foo', 'bar'"
+        );
+        assert_eq!(
+            e(&["--ros-args", "-r"]),
+            "couldn't parse trailing -r flag: no remap rule found"
+        );
         assert!(e(&["--ros-args", "-e", "/x"]).contains("does not support SROS2"));
         assert!(e(&["--ros-args", "--log-level", "loud"]).contains("not a valid severity level"));
         assert!(e(&["--ros-args", "-p", "a.b"]).contains("no ':='"));
@@ -882,9 +933,21 @@ mod tests {
             ros.log_filter("info", "helicoid").unwrap(),
             "debug,rustdds=error,ros2_client=warn,ros2_client::distributions=error,rustdds=warn"
         );
-        let (_, ros) = args(&["--ros-args", "--log-level", "hex1.legs:=WARN", "--disable-external-lib-logs"]).unwrap();
-        assert_eq!(ros.log_filter("info", "hex1.legs").unwrap(), "warn,rustdds=off,ros2_client=off,iceoryx2=off");
-        assert_eq!(args(&["--ros-args", "-p", "a:=1"]).unwrap().1.log_filter("info", "x"), None);
+        let (_, ros) = args(&[
+            "--ros-args",
+            "--log-level",
+            "hex1.legs:=WARN",
+            "--disable-external-lib-logs",
+        ])
+        .unwrap();
+        assert_eq!(
+            ros.log_filter("info", "hex1.legs").unwrap(),
+            "warn,rustdds=off,ros2_client=off,iceoryx2=off"
+        );
+        assert_eq!(
+            args(&["--ros-args", "-p", "a:=1"]).unwrap().1.log_filter("info", "x"),
+            None
+        );
         let (_, ros) = args(&["--ros-args", "--disable-rosout-logs", "--log-file-name", "x"]).unwrap();
         assert_eq!(ros.rosout_logs, Some(false));
         assert_eq!(ros.warnings.len(), 1);

@@ -55,7 +55,9 @@ pub struct RemapRule {
 
 /// A name token as rcl's lexer reads it: letters, digits and `_`.
 pub(crate) fn token_len(s: &str) -> usize {
-    s.bytes().take_while(|b| b.is_ascii_alphanumeric() || *b == b'_').count()
+    s.bytes()
+        .take_while(|b| b.is_ascii_alphanumeric() || *b == b'_')
+        .count()
 }
 
 /// Splits an optional `node:` prefix (a token and a colon that does not start `:=`).
@@ -101,9 +103,7 @@ impl RemapRule {
             reason,
         };
         let (node, rest) = node_prefix(rule);
-        let (lhs, rhs) = rest
-            .split_once(":=")
-            .ok_or_else(|| err("no ':=' separator".into()))?;
+        let (lhs, rhs) = rest.split_once(":=").ok_or_else(|| err("no ':=' separator".into()))?;
         let remap = match lhs {
             "__node" | "__name" => {
                 if rhs.is_empty() || token_len(rhs) != rhs.len() || rhs.starts_with(|c: char| c.is_ascii_digit()) {
@@ -114,7 +114,9 @@ impl RemapRule {
             "__ns" => {
                 let trimmed = if rhs.len() > 1 { rhs.trim_end_matches('/') } else { rhs };
                 if !trimmed.starts_with('/') {
-                    return Err(err(format!("namespace not remapped to a fully qualified name (found: {rhs})")));
+                    return Err(err(format!(
+                        "namespace not remapped to a fully qualified name (found: {rhs})"
+                    )));
                 }
                 if trimmed != "/" {
                     check_rule_name(trimmed, "namespace").map_err(err)?;
@@ -231,7 +233,6 @@ pub fn remap_name(expanded: &str, kind: NameKind, rules: &[RemapRule], node: &st
     expanded.to_string()
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -243,9 +244,16 @@ mod tests {
         assert_eq!(r("__name:=legs").unwrap(), "__node:=legs");
         assert_eq!(r("__ns:=/hex1/").unwrap(), "__ns:=/hex1");
         assert_eq!(r("legs:foot_forces:=/x").unwrap(), "legs:foot_forces:=/x");
-        assert_eq!(r("rosservice://~/get_parameters:=p").unwrap(), "rosservice://~/get_parameters:=p");
+        assert_eq!(
+            r("rosservice://~/get_parameters:=p").unwrap(),
+            "rosservice://~/get_parameters:=p"
+        );
         let e = |s: &str| RemapRule::parse(s).unwrap_err().to_string();
-        assert!(e("__ns:=hex1").contains("not remapped to a fully qualified name"), "{}", e("__ns:=hex1"));
+        assert!(
+            e("__ns:=hex1").contains("not remapped to a fully qualified name"),
+            "{}",
+            e("__ns:=hex1")
+        );
         assert!(e("__node:=/x").contains("invalid name"));
         assert!(e("foo/*:=bar").contains("wildcard"));
         assert!(e("foo:=\\1").contains("backreferences"));
@@ -260,11 +268,23 @@ mod tests {
         assert_eq!(expand_name("/diagnostics", "legs", "/hex1"), "/diagnostics");
         assert_eq!(expand_name("foot_forces", "helicoid", "/"), "/foot_forces");
         assert_eq!(expand_name("{node}/x", "legs", "/a"), "/a/legs/x");
-        let rules: Vec<RemapRule> = ["other:foot_forces:=nope", "rosservice://foot_forces:=nope", "/hex1/foot_forces:=forces"]
-            .iter()
-            .map(|s| RemapRule::parse(s).unwrap())
-            .collect();
-        let t = |n: &str| remap_name(&expand_name(n, "legs", "/hex1"), NameKind::Topic, &rules, "legs", "/hex1");
+        let rules: Vec<RemapRule> = [
+            "other:foot_forces:=nope",
+            "rosservice://foot_forces:=nope",
+            "/hex1/foot_forces:=forces",
+        ]
+        .iter()
+        .map(|s| RemapRule::parse(s).unwrap())
+        .collect();
+        let t = |n: &str| {
+            remap_name(
+                &expand_name(n, "legs", "/hex1"),
+                NameKind::Topic,
+                &rules,
+                "legs",
+                "/hex1",
+            )
+        };
         assert_eq!(t("foot_forces"), "/hex1/forces");
         assert_eq!(t("/foot_forces"), "/foot_forces");
         assert_eq!(

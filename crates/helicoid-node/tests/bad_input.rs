@@ -455,10 +455,13 @@ fn every_ros_argument_row_is_refused() {
     for row in rows {
         let name = row["name"].as_str().unwrap();
         let needle = row["refused"].as_str().unwrap();
-        let argv = ["helicoid", "run", "--ros-args"]
-            .into_iter()
-            .map(String::from)
-            .chain(row["args"].as_array().unwrap().iter().map(|a| a.as_str().unwrap().to_string()));
+        let argv = ["helicoid", "run", "--ros-args"].into_iter().map(String::from).chain(
+            row["args"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|a| a.as_str().unwrap().to_string()),
+        );
         let outcome = helicoid_node::ros_args::split(argv)
             .map_err(|e| e.to_string())
             .and_then(|(_, ros)| {

@@ -273,7 +273,10 @@ impl RosConfig {
             ("diagnostics_topic", &self.diagnostics_topic),
             ("markers_topic", &self.markers_topic),
         ] {
-            if let Some(c) = topic.chars().find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '~'))) {
+            if let Some(c) = topic
+                .chars()
+                .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '/' | '~')))
+            {
                 return Err(RosConfigError::new(
                     key,
                     format!("{topic:?} is not a valid topic name: character {c:?} is not allowed"),
@@ -285,9 +288,9 @@ impl RosConfig {
                     format!("{topic:?} is not a valid topic name: '~' only starts a private name (~/x)"),
                 ));
             }
-            let resolved = self.resolve_topic(topic).map_err(|reason| {
-                RosConfigError::new(key, format!("{topic:?} is not a valid topic name: {reason}"))
-            })?;
+            let resolved = self
+                .resolve_topic(topic)
+                .map_err(|reason| RosConfigError::new(key, format!("{topic:?} is not a valid topic name: {reason}")))?;
             topics.push(resolved);
         }
         if topics[0] == topics[1] || topics[0] == topics[2] {
@@ -335,7 +338,12 @@ impl RosConfig {
         self.remappings
             .iter()
             .map(|r| match RemapRule::parse(r) {
-                Ok(rule @ RemapRule { remap: Remap::Name { .. }, .. }) => Ok(rule),
+                Ok(
+                    rule @ RemapRule {
+                        remap: Remap::Name { .. },
+                        ..
+                    },
+                ) => Ok(rule),
                 Ok(_) => Err(RosConfigError::new(
                     "remappings",
                     format!("{r:?}: set the node's name and namespace with ros.node_name and ros.namespace"),

@@ -119,7 +119,14 @@ impl LifecycleServer {
         Ok(LifecycleServer {
             change_state: service::service(node, types, cfg, "change_state", pkg, "ChangeState")?,
             get_state: service::service(node, types, cfg, "get_state", pkg, "GetState")?,
-            get_available_states: service::service(node, types, cfg, "get_available_states", pkg, "GetAvailableStates")?,
+            get_available_states: service::service(
+                node,
+                types,
+                cfg,
+                "get_available_states",
+                pkg,
+                "GetAvailableStates",
+            )?,
             get_available_transitions: service::service(
                 node,
                 types,

@@ -61,22 +61,8 @@ impl ParamServer {
     ) -> Result<ParamServer, RosError> {
         Ok(ParamServer {
             writable: access == ParameterAccess::ReadWrite,
-            list: service(
-                node,
-                types,
-                cfg,
-                "list_parameters",
-                "rcl_interfaces",
-                "ListParameters",
-            )?,
-            get: service(
-                node,
-                types,
-                cfg,
-                "get_parameters",
-                "rcl_interfaces",
-                "GetParameters",
-            )?,
+            list: service(node, types, cfg, "list_parameters", "rcl_interfaces", "ListParameters")?,
+            get: service(node, types, cfg, "get_parameters", "rcl_interfaces", "GetParameters")?,
             get_types: service(
                 node,
                 types,
@@ -85,14 +71,7 @@ impl ParamServer {
                 "rcl_interfaces",
                 "GetParameterTypes",
             )?,
-            set: service(
-                node,
-                types,
-                cfg,
-                "set_parameters",
-                "rcl_interfaces",
-                "SetParameters",
-            )?,
+            set: service(node, types, cfg, "set_parameters", "rcl_interfaces", "SetParameters")?,
             set_atomically: service(
                 node,
                 types,

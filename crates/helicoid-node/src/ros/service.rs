@@ -242,6 +242,9 @@ mod tests {
             remappings: vec!["rosservice://~/get_parameters:=/elsewhere/get".into()],
             ..RosConfig::default()
         };
-        assert_eq!(reply_topic(&service_name(&moved, "get_parameters").unwrap()), "rr/elsewhere/getReply");
+        assert_eq!(
+            reply_topic(&service_name(&moved, "get_parameters").unwrap()),
+            "rr/elsewhere/getReply"
+        );
     }
 }

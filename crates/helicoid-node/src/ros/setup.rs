@@ -208,7 +208,10 @@ pub(super) fn setup(
             let name = topic_name("clock", super::clock::CLOCK_TOPIC)?;
             // A subscription's type is in the node's type cache too (rcl registers it).
             types.register("rosgraph_msgs/msg/Clock")?;
-            (Some(ClockInput::new(&mut node, &name, Arc::clone(&t))?), Stamper::Sim(t))
+            (
+                Some(ClockInput::new(&mut node, &name, Arc::clone(&t))?),
+                Stamper::Sim(t),
+            )
         }
         None => (None, Stamper::System),
     };

@@ -37,7 +37,10 @@ fn defaults_are_valid_and_documented_values() {
     // Relative and private names resolve against the node, absolute ones stay.
     assert_eq!(c.resolve_topic(&c.foot_forces_topic).unwrap(), "/foot_forces");
     assert_eq!(c.resolve_topic(&c.markers_topic).unwrap(), "/helicoid/markers");
-    assert_eq!(c.resolve_service("~/get_parameters").unwrap(), "/helicoid/get_parameters");
+    assert_eq!(
+        c.resolve_service("~/get_parameters").unwrap(),
+        "/helicoid/get_parameters"
+    );
     let moved = RosConfig {
         namespace: "/hex1".into(),
         node_name: "legs".into(),
@@ -49,7 +52,10 @@ fn defaults_are_valid_and_documented_values() {
     assert_eq!(moved.resolve_topic(&moved.markers_topic).unwrap(), "/hex1/legs/markers");
     assert_eq!(moved.resolve_topic(&moved.diagnostics_topic).unwrap(), "/diagnostics");
     assert_eq!(moved.resolve_service("~/get_parameters").unwrap(), "/p");
-    assert_eq!(moved.resolve_topic("~/get_parameters").unwrap(), "/hex1/legs/get_parameters");
+    assert_eq!(
+        moved.resolve_topic("~/get_parameters").unwrap(),
+        "/hex1/legs/get_parameters"
+    );
     assert_eq!(c.foot_forces_qos.reliability, Reliability::Reliable);
     assert_eq!(c.foot_forces_qos.depth, 1);
     assert_eq!(c.diagnostics_rate_hz, 1.0);
