@@ -16,7 +16,6 @@ import time
 import pytest
 
 import helicoid_ipc as hi
-import helicoid_ros
 import rclpy_testing as rt
 from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     Node,
@@ -41,14 +40,7 @@ def report(test, **figures):
     print(f"\n[{test}] " + json.dumps(figures, default=str))
 
 
-@pytest.fixture(scope="module", autouse=True)
-def localhost_discovery():
-    mp = pytest.MonkeyPatch()
-    mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    mp.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    helicoid_ros.check()
-    yield
-    mp.undo()
+from rclpy_testing import localhost_discovery  # noqa: E402,F401 (autouse: LOCALHOST discovery for this module)
 
 
 def status_values(s):

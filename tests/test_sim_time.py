@@ -50,16 +50,7 @@ TIMEOUT_MS = 50  # control.input_timeout_ms of config/hexapod.yaml
 
 if __name__ != "__main__":
 
-    @pytest.fixture(scope="module", autouse=True)
-    def localhost_discovery():
-        """ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST for this process's rclpy and the helper
-        (the node gets ROS_LOCALHOST_ONLY=1 from helicoid_testing.Node)."""
-        mp = pytest.MonkeyPatch()
-        mp.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        mp.delenv("ROS_LOCALHOST_ONLY", raising=False)
-        helicoid_ros.check()
-        yield
-        mp.undo()
+    from rclpy_testing import localhost_discovery  # noqa: E402,F401 (autouse: LOCALHOST discovery for this module)
 
 
 def ns_of(t):
