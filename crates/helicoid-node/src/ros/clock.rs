@@ -1,6 +1,6 @@
 //! Simulated time on the `helicoid-ros` thread: the `/clock` subscription under
-//! `ros.use_sim_time` ([`ClockInput`]), and the stamp of every message this thread builds
-//! ([`Stamper`]: ROS time, or the system clock).
+//! `ros.use_sim_time` (`ClockInput`), and the stamp of every message this thread builds
+//! (`Stamper`: ROS time, or the system clock).
 //!
 //! As rclcpp's time source (`rclcpp/src/rclcpp/time_source.cpp`, Jazzy): the topic is the
 //! absolute `/clock`, type `rosgraph_msgs/msg/Clock`, QoS `rclcpp::ClockQoS` (keep last 1,
