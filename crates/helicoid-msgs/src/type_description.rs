@@ -443,6 +443,10 @@ const SOURCES: &[(&str, &str)] = &[
         "visualization_msgs/msg/MeshFile",
         include_str!("../ros_sources/visualization_msgs/msg/MeshFile.msg"),
     ),
+    (
+        "visualization_msgs/msg/UVCoordinate",
+        include_str!("../ros_sources/visualization_msgs/msg/UVCoordinate.msg"),
+    ),
 ];
 
 impl TypeDescription {

@@ -269,9 +269,27 @@ mod tests {
                     t.type_name
                 ),
                 "srv" => {
-                    let (req, resp) = src.raw_file_contents.split_once("\n---").expect("a .srv file");
-                    assert_eq!(field_names(req), described(&format!("{}_Request", t.type_name)));
-                    assert_eq!(field_names(resp), described(&format!("{}_Response", t.type_name)));
+                    // The request and the response, split at the `---` line (the first line
+                    // when the request is empty, as in lifecycle_msgs/srv/GetState).
+                    let text = format!("\n{}", src.raw_file_contents);
+                    let (req, resp) = text.split_once("\n---").expect("a .srv file");
+                    // rosidl gives an empty structure one member of its own.
+                    let fields = |part: &str| match field_names(part) {
+                        f if f.is_empty() => vec!["structure_needs_at_least_one_member".to_string()],
+                        f => f,
+                    };
+                    assert_eq!(
+                        fields(req),
+                        described(&format!("{}_Request", t.type_name)),
+                        "{}",
+                        t.type_name
+                    );
+                    assert_eq!(
+                        fields(resp),
+                        described(&format!("{}_Response", t.type_name)),
+                        "{}",
+                        t.type_name
+                    );
                 }
                 e => panic!("{}: encoding {e}", t.type_name),
             }
