@@ -276,7 +276,7 @@ mod tests {
         assert_eq!(all.len(), params::flatten(&cfg()).len());
         assert!(prefixes.contains(&"legs.defaults".to_string()));
         let (top, _) = names(&[], 1);
-        assert_eq!(top, ["use_sim_time"]);
+        assert_eq!(top, ["start_type_description_service", "use_sim_time"]);
         let (two, _) = names(&[], 2);
         assert!(two.contains(&"control.rate_hz".to_string()) && !two.contains(&"legs.defaults.mu".to_string()));
         let (legs, p) = names(&["legs.defaults"], 0);

@@ -1053,7 +1053,13 @@ fn torques_on_the_wire_are_minus_j_transpose_f() {
         set.push(c).unwrap();
     }
     let w = Wrench::new(Vector3::new(15.0, -5.0, 300.0), Vector3::new(1.0, -2.0, 0.5));
-    let mut alloc: Allocator = Allocator::new(&AllocatorConfig::default()).unwrap();
+    // A budget in iterations, not time: no clock decides the answer (under load a 500 µs
+    // budget ran out and the degraded answer missed the limit this test checks).
+    let budget = AllocatorConfig {
+        iteration_budget: 200,
+        ..AllocatorConfig::default()
+    };
+    let mut alloc: Allocator = Allocator::new(&budget).unwrap();
     let mut a = Allocation::default();
     let report = alloc.allocate(&set, &w, &mut a).unwrap();
 
