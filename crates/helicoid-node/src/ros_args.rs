@@ -159,6 +159,8 @@ struct ParamEntry {
     value: ParameterValue,
     /// `-p RULE` or `--params-file FILE`.
     origin: String,
+    /// From `-p` (applied after every params file).
+    cli: bool,
     /// From a wildcard key of a params file: a name this node does not have is skipped (a
     /// shared file names other nodes' parameters), with a warning.
     shared: bool,
@@ -206,12 +208,15 @@ pub fn split(argv: impl IntoIterator<Item = String>) -> Result<(Vec<String>, Ros
         if !in_ros {
             if a == "--ros-args" {
                 in_ros = true;
-            } else if i > 1 && a.contains(":=") && !a.starts_with('-') && RemapRule::parse(a).is_ok() {
+            } else if let Some(rule) = (i > 1 && a.contains(":=") && !a.starts_with('-'))
+                .then(|| RemapRule::parse(a).ok())
+                .flatten()
+            {
                 // rcl: "Found remap rule '...'. This syntax is deprecated."
                 ros.warnings.push(format!(
                     "found remap rule '{a}'. This syntax is deprecated. Use '--ros-args --remap {a}' instead."
                 ));
-                ros.remaps.push(RemapRule::parse(a)?);
+                ros.remaps.push(rule);
             } else {
                 own.push(a.to_string());
             }
@@ -325,6 +330,7 @@ impl RosArgs {
             name: name.into(),
             value,
             origin: format!("-p {rule}"),
+            cli: true,
             shared: false,
         });
         Ok(())
@@ -357,8 +363,8 @@ impl RosArgs {
     /// The parameters for the node `fq_name` in precedence order (params files, then `-p`),
     /// with the origin of each and whether it came from a wildcard key of a params file.
     fn parameters_for<'a>(&'a self, fq_name: &'a str) -> impl Iterator<Item = &'a ParamEntry> {
-        let files = self.params.iter().filter(|p| !p.origin.starts_with("-p "));
-        let cli = self.params.iter().filter(|p| p.origin.starts_with("-p "));
+        let files = self.params.iter().filter(|p| !p.cli);
+        let cli = self.params.iter().filter(|p| p.cli);
         files.chain(cli).filter(move |p| node_pattern_matches(&p.node, fq_name))
     }
 
@@ -776,6 +782,7 @@ fn parse_params_file(path: &Path) -> Result<Vec<ParamEntry>, RosArgsError> {
                     value: other.parameter().map_err(|e| format!("{node}: {name}: {e}"))?,
                     name,
                     origin: origin.to_string(),
+                    cli: false,
                     shared,
                 }),
             }

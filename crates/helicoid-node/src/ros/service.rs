@@ -92,7 +92,7 @@ fn reader_known(readers: &[(Gid, [u8; 12], String)], id: &RmwRequestId, reply_to
 
 /// QoS of the service requests: ROS 2's `rmw_qos_profile_services_default` (reliable,
 /// volatile, keep last 10), never blocking.
-pub(super) fn request_qos() -> QosProfile {
+fn request_qos() -> QosProfile {
     QosProfile::subscription_default()
         .history(History::KeepLast { depth: 10 })
         .reliability_reliable(WhenFull::Fail)
@@ -102,7 +102,7 @@ pub(super) fn request_qos() -> QosProfile {
 /// so that a client that stops reading for a moment (a descheduled process under a burst of
 /// requests) still gets every reply repaired; with keep last 10 a 1 kHz client lost 257
 /// replies in one such stall. History depth does not take part in QoS matching.
-pub(super) fn reply_qos() -> QosProfile {
+fn reply_qos() -> QosProfile {
     request_qos().history(History::KeepLast { depth: 1000 })
 }
 
