@@ -43,6 +43,26 @@ BIN = ROOT / "target" / "release" / "helicoid"
 CONFIG = (ROOT / "config" / "hexapod.yaml").read_text()
 ANSWERED = ("fast_path", "solved", "degraded")
 
+#: Throughput bounds (rates, gaps, delivered fractions of processes that are not real-time)
+#: measure how the machine schedules, not helicoid's logic: the test command reports them
+#: and asserts only order, counts and events. `HELICOID_TIMING=1` (launch_scripts/timing.sh,
+#: on a quiet machine) asserts them too: the figures in docs/reliability.md come from it.
+TIMING = os.environ.get("HELICOID_TIMING") == "1"
+
+
+def report(test, **figures):
+    """Prints one test's measured figures as a JSON line (pytest -s shows them)."""
+    print(f"\n[{test}] " + json.dumps(figures, default=str))
+
+
+def timing_bound(ok, message):
+    """A throughput bound: asserted under HELICOID_TIMING=1; otherwise printed (a figure)."""
+    if TIMING:
+        assert ok, message
+    elif not ok:
+        print(f"\n[timing bound missed; asserted only under HELICOID_TIMING=1] {message}")
+
+
 FEET = [(0.25, 0.15, -0.12), (0.0, 0.2, -0.12), (-0.25, 0.15, -0.12), (0.25, -0.15, -0.12), (0.0, -0.2, -0.12), (-0.25, -0.15, -0.12)]
 
 

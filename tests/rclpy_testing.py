@@ -24,32 +24,34 @@ line, flushed; times are CLOCK_MONOTONIC seconds, comparable between processes):
         "n": messages so far, "last_stamp": header stamp of the newest (wall s)} once a
         second, and on SIGTERM/SIGINT or the end the record is written to PATH (see
         `read_record`) and {"event": "done", "n": ...} printed.
-    python tests/rclpy_testing.py churn --domain D [--subs 5] [--seconds 20] [--seed 0]
-            [--restart 4]
-        `subs` default-QoS subscriptions on /foot_forces that come and go: every 0.2 s one
-        is destroyed and a new one created; every `--restart` s (+-25 %) the whole
-        context (the DDS participant) is shut down and a new one created. Messages are
-        taken at a bounded rate (they cost CPU the healthy subscriber needs), so most
-        subscriptions also fall behind, as a slow consumer does. {"event": "beat", "t",
-        "created", "destroyed", "participants", "received", "with_data": subscriptions
-        that received at least one message} once a second, "done" at the end.
-    python tests/rclpy_testing.py flood --domain D --node /helicoid [--rate 1000]
-            [--seconds 5] [--final MU] [--client-depth N]
-        set_parameters requests through one AsyncParameterClient at `rate` per second
-        (each waits for nothing: up to MAX_IN_FLIGHT waiting for an answer, one without
-        an answer after LOST_AFTER_S counted unanswered), a mix of valid and invalid sets
-        of legs.defaults.mu (see FLOOD_MIX), then (--final) one valid set to MU. "ready"
-        once the services answered a first request, "done" with {"sent", "answered",
-        "ok", "refused", "wrong_outcome", "late", "unanswered", "unanswered_valid",
-        "answer_ms", "reasons": {reason: n}, "seconds", "rate_hz", "last_valid"}. --client-depth: the
-        history depth of the client's endpoints (default rclpy's 10: a Python client that
-        falls behind loses answers in its own reply reader).
+    python tests/rclpy_testing.py churn --domain D [--subs 5] [--changes 100] [--seed 0]
+            [--restart 20] [--seconds 600]
+        `subs` default-QoS subscriptions on /foot_forces that come and go: every 0.2 s (or
+        later, on a busy machine) one is destroyed and a new one created, `--changes` times
+        in all; after every `--restart` changes (+-25 %) the whole context (the DDS
+        participant) is shut down and a new one created. The counts, not the clock, end it
+        (`--seconds` only bounds a hang). Messages are taken at a bounded rate (they cost
+        CPU the healthy subscriber needs), so most subscriptions also fall behind, as a slow
+        consumer does. {"event": "beat", "t", "created", "destroyed", "participants",
+        "received", "with_data": subscriptions that received at least one message} once a
+        second, "done" at the end.
+    python tests/rclpy_testing.py flood --domain D --node /helicoid [--count 5000]
+            [--rate 1000] [--final MU] [--client-depth N] [--seconds 600]
+        `count` set_parameters requests through one AsyncParameterClient, at most `rate`
+        per second and at most MAX_IN_FLIGHT unanswered at once (fewer than the client's
+        reply history, so that a client the machine deschedules never overwrites a reply
+        it has not taken), a mix of valid and invalid sets of legs.defaults.mu (see
+        FLOOD_MIX); then every answer is awaited (`--seconds` only bounds a hang), then
+        (--final) one valid set to MU. "ready" once the services answered a first
+        request, "done" with {"sent", "answered", "ok", "refused", "wrong_outcome",
+        "unanswered", "unanswered_valid", "answer_ms", "reasons": {reason: n}, "seconds",
+        "rate_hz", "last_valid"}. --client-depth: the history depth of the client's
+        endpoints (default rclpy's 10).
     python tests/rclpy_testing.py watch --domain D [--seconds 20]
         {"event": "graph", "t", "nodes": ["/ns/name", ...]} twice a second.
 """
 
 import argparse
-import collections
 import itertools
 import json
 import os
@@ -388,9 +390,11 @@ def _churn(a):
     next_beat = start + 1.0
 
     def beat(event="beat"):
-        _emit(event=event, t=time.monotonic(), created=created, destroyed=destroyed, participants=participants, received=received, with_data=len(with_data))
+        _emit(event=event, t=time.monotonic(), created=created, destroyed=destroyed, participants=participants, changes=changes, received=received, with_data=len(with_data))
 
-    while not flag["stop"] and time.monotonic() - start < a.seconds:
+    changes = 0
+    hang_guard = start + a.seconds
+    while not flag["stop"] and changes < a.changes and time.monotonic() < hang_guard:
         rclpy, ctx = _init(a.domain)
         participants += 1
         node = Node(f"churn{a.seed}_{participants}", context=ctx)
@@ -413,9 +417,9 @@ def _churn(a):
 
         for _ in range(a.subs):
             add()
-        life_end = time.monotonic() + a.restart * rng.uniform(0.75, 1.25)
+        life = min(a.changes - changes, max(1, round(a.restart * rng.uniform(0.75, 1.25))))
         next_change = time.monotonic() + 0.2
-        while not flag["stop"] and time.monotonic() < min(life_end, start + a.seconds):
+        while not flag["stop"] and life > 0 and time.monotonic() < hang_guard:
             # At most ~10 messages per 50 ms: a slow consumer, and CPU left for the others.
             for _ in range(10):
                 ex.spin_once(timeout_sec=0)
@@ -426,6 +430,8 @@ def _churn(a):
                 node.destroy_subscription(subs.pop(k))
                 destroyed += 1
                 add()
+                changes += 1
+                life -= 1
                 next_change = now + 0.2
             if now >= next_beat:
                 beat()
@@ -454,12 +460,10 @@ FLOOD_MIX = [
 ]
 
 
-#: A request without an answer after this long is counted as unanswered (an answer that
-#: comes later is counted as late).
-LOST_AFTER_S = 2.0
-#: Requests waiting for an answer at most (above the rate times LOST_AFTER_S: unanswered
-#: requests do not slow the flood down).
-MAX_IN_FLIGHT = 3000
+#: Requests waiting for an answer at most: below the client's reply history depth
+#: (--client-depth), so that replies a descheduled client has not taken yet are never
+#: overwritten by newer ones.
+MAX_IN_FLIGHT = 500
 
 
 def _flood(a):
@@ -504,48 +508,26 @@ def _flood(a):
             value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
         return ParameterMsg(name="legs.defaults.mu", value=value)
 
-    stats = {"sent": 0, "answered": 0, "ok": 0, "refused": 0, "wrong_outcome": 0, "late": 0}
+    stats = {"sent": 0, "answered": 0, "ok": 0, "refused": 0, "wrong_outcome": 0}
     reasons = {}
-    # Requests in sending order: k -> (future, sent at, valid). Answers come in order, so
-    # only the front is looked at (a scan of everything would slow this client down as
-    # much as the answers it waits for).
-    pending = collections.OrderedDict()
-    timed_out = {}  # no answer within LOST_AFTER_S: k -> (future, sent at, valid)
+    pending = {}  # k -> (future, sent at, valid)
     latencies = []
     last_valid = None
+    hang_guard = time.monotonic() + a.seconds
 
-    def outcome(f, t_sent, valid, now, late=False):
-        stats["answered"] += 1
-        stats["late"] += late
-        latencies.append(now - t_sent)
-        r = f.result().results[0]
-        stats["ok" if r.successful else "refused"] += 1
-        if r.successful != valid:
-            stats["wrong_outcome"] += 1
-        if not r.successful:
-            reasons[r.reason] = reasons.get(r.reason, 0) + 1
-
-    def sweep(now):
-        # The oldest requests: answered, or given up after LOST_AFTER_S; then answers a
-        # little further on (behind an unanswered one).
-        while pending:
-            k, (f, t_sent, valid) = next(iter(pending.items()))
-            if f.done():
-                outcome(f, t_sent, valid, now)
-            elif now - t_sent > LOST_AFTER_S:
-                timed_out[k] = (f, t_sent, valid)
-            else:
-                break
-            del pending[k]
-        done_ahead = [k for k, (f, _t, _v) in itertools.islice(pending.items(), 64) if f.done()]
-        for k in done_ahead:
+    def sweep(now, ahead=64):
+        # Answers come in order: the oldest `ahead` requests are looked at (a scan of all of
+        # them would slow this client down as much as the answers it waits for).
+        for k in [k for k, (f, _t, _v) in itertools.islice(pending.items(), ahead) if f.done()]:
             f, t_sent, valid = pending.pop(k)
-            outcome(f, t_sent, valid, now)
-
-    def sweep_late(now):
-        for k in [k for k, (f, _t, _v) in timed_out.items() if f.done()]:
-            f, t_sent, valid = timed_out.pop(k)
-            outcome(f, t_sent, valid, now, late=True)
+            stats["answered"] += 1
+            latencies.append(now - t_sent)
+            r = f.result().results[0]
+            stats["ok" if r.successful else "refused"] += 1
+            if r.successful != valid:
+                stats["wrong_outcome"] += 1
+            if not r.successful:
+                reasons[r.reason] = reasons.get(r.reason, 0) + 1
 
     def send(v, valid):
         k = stats["sent"]
@@ -557,9 +539,8 @@ def _flood(a):
     period = 1.0 / a.rate
     start = time.monotonic()
     next_t = start
-    next_late = start + 0.1
     j = 0
-    while not flag["stop"] and time.monotonic() - start < a.seconds:
+    while not flag["stop"] and stats["sent"] < a.count and time.monotonic() < hang_guard:
         now = time.monotonic()
         if now >= next_t and len(pending) < MAX_IN_FLIGHT:
             v, valid = FLOOD_MIX[j % len(FLOOD_MIX)]
@@ -567,35 +548,24 @@ def _flood(a):
             send(v, valid)
             if valid:
                 last_valid = v
-            next_t += period
-            if next_t < now - 0.1:
-                next_t = now
+            next_t = max(next_t + period, now - 0.1)
         ex.spin_once(timeout_sec=0)
         sweep(now)
-        if now >= next_late:
-            sweep_late(now)
-            next_late = now + 0.1
         if now < next_t and not pending:
             time.sleep(min(next_t - now, 0.0005))
     seconds = time.monotonic() - start
     sent_flood = stats["sent"]
-    # Every earlier request answered (or given up), then the final valid set.
-    drain = time.monotonic() + LOST_AFTER_S + 1
-    while pending and time.monotonic() < drain:
+    # Every answer awaited (the node answers each request; a lost reply is the failure).
+    while pending and not flag["stop"] and time.monotonic() < hang_guard:
         ex.spin_once(timeout_sec=0.01)
-        sweep(time.monotonic())
+        sweep(time.monotonic(), MAX_IN_FLIGHT)
     if a.final is not None:
         f = send(a.final, True)
         last_valid = a.final
-        while not f.done() and time.monotonic() < drain + 5:
+        while not f.done() and time.monotonic() < hang_guard:
             ex.spin_once(timeout_sec=0.01)
-    for _ in range(20):
-        ex.spin_once(timeout_sec=0)
-    now = time.monotonic()
-    sweep(now)
-    sweep_late(now)
-    sweep(now + LOST_AFTER_S + 1)  # what is left is unanswered
-    lost = sorted(timed_out)
+        sweep(time.monotonic(), MAX_IN_FLIGHT)
+    lost = sorted(pending)
     latencies.sort()
     pct = (lambda q: round(latencies[min(len(latencies) - 1, int(q * len(latencies)))] * 1e3, 2)) if latencies else (lambda q: None)
     _emit(
@@ -605,9 +575,8 @@ def _flood(a):
         rate_hz=round(sent_flood / seconds, 1),
         last_valid=last_valid,
         unanswered=len(lost),
-        unanswered_valid=sum(1 for k in lost if timed_out[k][2]),
+        unanswered_valid=sum(1 for k in lost if pending[k][2]),
         unanswered_first=lost[:20],
-        unanswered_per_100=[sum(1 for k in lost if b <= k < b + 100) for b in range(0, stats["sent"], 100)],
         answer_ms={"p50": pct(0.5), "p99": pct(0.99), "max": pct(1.0)},
         reasons=reasons,
         **stats,
@@ -641,7 +610,9 @@ def main(argv=None):
     ap.add_argument("--out", default=None)
     ap.add_argument("--decode", action="store_true")
     ap.add_argument("--subs", type=int, default=5)
-    ap.add_argument("--restart", type=float, default=4.0)
+    ap.add_argument("--restart", type=int, default=20, help="churn: subscription changes per participant")
+    ap.add_argument("--changes", type=int, default=100, help="churn: subscription changes in all")
+    ap.add_argument("--count", type=int, default=5000, help="flood: requests in all")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--node", default="/helicoid")
     ap.add_argument("--rate", type=float, default=1000.0)

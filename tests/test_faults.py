@@ -29,6 +29,8 @@ import time
 import pytest
 
 from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
+    report,
+    timing_bound,
     ANSWERED,
     Netns,
     Node,
@@ -72,10 +74,6 @@ def is_ff(m):
 def is_diag(m):
     """A DiagnosticArray message."""
     return isinstance(m.get("status"), list)
-
-
-def report(test, **figures):
-    print(f"\n[{test}] " + json.dumps(figures, default=str))
 
 
 def start_bare(tmp_path):

@@ -18,6 +18,8 @@ import pytest
 import helicoid_ipc as hi
 import rclpy_testing as rt
 from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
+    report,
+    timing_bound,
     Node,
     built,
     helper,
@@ -34,10 +36,6 @@ MANAGED = {"ros.lifecycle": "true", "control.input_timeout_ms": 1000.0, "realtim
 NODE = "/helicoid"
 #: (id, label) of every state, in rcl_lifecycle's registration order.
 STATES = [(0, "unknown"), (1, "unconfigured"), (2, "inactive"), (3, "active"), (4, "finalized"), (10, "configuring"), (11, "cleaningup"), (12, "shuttingdown"), (13, "activating"), (14, "deactivating"), (15, "errorprocessing")]
-
-
-def report(test, **figures):
-    print(f"\n[{test}] " + json.dumps(figures, default=str))
 
 
 from rclpy_testing import localhost_discovery  # noqa: E402,F401 (autouse: LOCALHOST discovery for this module)

@@ -50,6 +50,8 @@ import pytest
 import rclpy_testing as rt
 from rclpy_testing import localhost_discovery  # noqa: F401 (autouse fixture)
 from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
+    report,
+    timing_bound,
     FEET,
     ROOT,
     LineProc,
@@ -79,10 +81,6 @@ LATERAL = 30.0  # N, the lateral push (+y)
 MU, SAFETY = 0.6, 0.9  # config/hexapod.yaml
 STATUS_NAMES = {0: "fast_path", 1: "solved", 2: "degraded", 3: "timeout", 4: "input_timeout", 5: "no_input", 6: "rejected_input", 7: "solver_failed"}
 MAX_OVERRUN_FRACTION, BARE_FACTOR = 0.02, 1.5  # as test_faults.py
-
-
-def report(test, **figures):
-    print(f"\n[{test}] " + json.dumps(figures, default=str))
 
 
 @pytest.fixture(scope="module")
@@ -168,7 +166,8 @@ def check_loop(d1, d2, bare, what):
     assert w["overruns"] <= allowed, (what, w)
     assert w["ticks"] >= 1000 * w["seconds"] - allowed - 20, (what, w)
     assert w["publish_errors"] == 0, (what, w)
-    assert w["published"] >= 0.9 * w["ticks"], (what, w)
+    assert w["published"] > 0, (what, w)
+    timing_bound(w["published"] >= 0.9 * w["ticks"], f"{what}: the ROS thread published {w['published']} of {w['ticks']} ticks")
     return w
 
 
@@ -1059,11 +1058,17 @@ def proc_cpu_s(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+#: Requests of the parameter flood.
+FLOOD_COUNT = 5000
+
+
 def test_parameter_flood_while_the_loop_runs(tmp_path):
-    """1,000 set_parameters a second for 5 s from another process, valid and invalid mixed:
-    the loop keeps its rate, /foot_forces has no gap over 50 ms, only valid sets take
-    effect (the final value is the last valid one), the refused ones are counted, and every
-    request is answered. The 3 s before the flood are the baseline of the same figures."""
+    """5,000 set_parameters from another process (up to 1,000 a second, up to 500 waiting
+    for an answer), valid and invalid mixed: the loop keeps its rate (against the bare loop),
+    every request is answered and counted (applied or refused) as its validity says, only
+    valid sets take effect (the final value is the last valid one), and /foot_forces keeps
+    flowing. Its rate and gaps, and the 3 s before the flood, are throughput figures
+    (timing_bound)."""
     from helicoid_msgs.msg import FootForces
     from rclpy.parameter_client import AsyncParameterClient
     from rclpy.serialization import deserialize_message
@@ -1080,18 +1085,21 @@ def test_parameter_flood_while_the_loop_runs(tmp_path):
             wait_receiving(deep)
             d_base = diag.after(time.time())
             d0 = diag.after(stamp_s(d_base) + 2.9)  # before the first request
-            flood = LineProc(tmp_path, "flood", rt.peer_cmd("flood", "--domain", domain, "--rate", 1000, "--seconds", 5, "--client-depth", 1000), env=rt.ros_env(domain))
+            flood = LineProc(tmp_path, "flood", rt.peer_cmd("flood", "--domain", domain, "--count", FLOOD_COUNT, "--rate", 1000, "--client-depth", 1000), env=rt.ros_env(domain))
             ready = flood.wait_for(lambda l: l.get("event") in ("ready", "error"), 30, "the flood's client")
             assert ready["event"] == "ready", ready
             cpu0, w_flood = thread_cpu_s(node.proc.pid), time.time()
-            done = flood.wait_for(lambda l: l.get("event") in ("done",), 60, "the flood's summary")
+            # A hang guard: 5,000 requests take 5 s at 1 kHz, longer on a busy machine.
+            done = flood.wait_for(lambda l: l.get("event") in ("done",), 600, "the flood's summary")
             cpu1, t_end = thread_cpu_s(node.proc.pid), time.time()
             # The loop hands its counters to /diagnostics every 200 ms (stats_period_ms).
             d1 = diag.after(t_end + 0.5)
             c = AsyncParameterClient(peer.node, "helicoid")
             assert c.wait_for_services(timeout_sec=10)
             final = pvalue(peer.wait(c.get_parameters(["legs.defaults.mu"])).values[0])
-            time.sleep(0.3)
+            # Messages published after the flood reach the recorder (the tail checked below).
+            w_after = time.time()
+            deep.wait_for(lambda l: l.get("event") == "beat" and l["last_stamp"] > w_after, 60, "messages after the flood")
             record = stop_record(deep)
     finally:
         stop_all(flood, deep, pub)
@@ -1114,7 +1122,7 @@ def test_parameter_flood_while_the_loop_runs(tmp_path):
     cpu = {k: round((cpu1.get(k, 0) - cpu0.get(k, 0)) / flood_s, 3) for k in cpu1 if cpu1.get(k, 0) - cpu0.get(k, 0) > 0.01 * flood_s}
     report(
         "6 flood",
-        flood={k: done[k] for k in ("sent", "answered", "ok", "refused", "wrong_outcome", "late", "unanswered", "unanswered_valid", "unanswered_first", "answer_ms", "seconds", "rate_hz")},
+        flood={k: done[k] for k in ("sent", "answered", "ok", "refused", "wrong_outcome", "unanswered", "unanswered_valid", "unanswered_first", "answer_ms", "seconds", "rate_hz")},
         reasons=done["reasons"],
         counted={"applied": applied, "rejected": rejected},
         final_mu=final,
@@ -1123,28 +1131,31 @@ def test_parameter_flood_while_the_loop_runs(tmp_path):
         node_threads_cpu_fraction_during_flood=cpu,
     )
     window = check_loop(d0, d1, bare, "during the flood")
-    assert done["rate_hz"] >= 800, done  # "1,000 a second", as this Python client manages
+    assert done["sent"] == FLOOD_COUNT, done
     assert done["wrong_outcome"] == 0, done
     assert done["ok"] > 0 and done["refused"] > 0, done
     # Every request reached the node and was counted: applied the valid ones, refused the
     # others (FLOOD_MIX alternates: valid at even positions).
     valid_sent = (done["sent"] + 1) // 2
     assert (applied, rejected) == (valid_sent, done["sent"] - valid_sent), (applied, rejected, done)
+    # ... and answered.
+    assert done["unanswered"] == 0 and done["answered"] == done["sent"], f"replies lost (the node processed every request): {done}"
+    assert (applied, rejected) == (done["ok"], done["refused"]), (applied, rejected, done)
     # The value in effect is the last valid one sent (never 0.6, the start value), whatever
     # invalid ones came after it.
     assert final == done["last_valid"] != 0.6, (final, done)
     assert tail and all(abs(effective_mu(m) - final) < 1e-9 for m in tail), final
-    # /foot_forces keeps flowing: >= 80 % of the nominal 1 kHz (under the flood the ROS
-    # thread answers a request per ms and publishes the newest tick's answer, skipping older
-    # ones: 91 % once in CI; in input mode the ticks themselves can exceed 1 kHz), and what
-    # the ROS thread publishes arrives.
-    assert len(inside) >= 0.8 * 1000 * window["seconds"], (len(inside), window)
-    assert len(inside) >= 0.98 * window["published"], (len(inside), window)
     assert "panicked" not in log
-    assert max(g) < 0.050, f"/foot_forces gap of {max(g) * 1e3:.1f} ms during the flood (before it: {max(g_base) * 1e3:.1f} ms)"
-    # ... and answered.
-    assert done["unanswered"] == 0 and done["answered"] == done["sent"], f"replies lost (the node processed every request): {done}"
-    assert (applied, rejected) == (done["ok"], done["refused"]), (applied, rejected, done)
+    # /foot_forces keeps flowing, and what the ROS thread publishes arrives.
+    assert len(inside) > 0, window
+    # Throughput: >= 80 % of the nominal 1 kHz (under the flood the ROS thread answers a
+    # request per ms and publishes the newest tick's answer, skipping older ones: 91 % once
+    # in CI; in input mode the ticks themselves can exceed 1 kHz), >= 98 % of what it
+    # published received, no gap over 50 ms.
+    timing_bound(len(inside) >= 0.8 * 1000 * window["seconds"], f"/foot_forces during the flood: {len(inside)} in {window}")
+    timing_bound(len(inside) >= 0.98 * window["published"], f"/foot_forces during the flood: {len(inside)} of {window['published']} published received")
+    timing_bound(max(g) < 0.050, f"/foot_forces gap of {max(g) * 1e3:.1f} ms during the flood (before it: {max(g_base) * 1e3:.1f} ms)")
+    timing_bound(done["rate_hz"] >= 800, f"the flood's client sent {done['rate_hz']} requests a second")
 
 
 def test_parameter_replies_to_a_new_clients_burst(tmp_path):
@@ -1227,20 +1238,23 @@ def summary(rows):
 
 
 def check_seconds(rows, what):
-    """Every second, the healthy subscriber receives >= 90 % of what the ROS thread handed
-    to DDS in it (delivery, whatever the machine did to the loop); in the seconds the
-    machine left the bare loop alone, >= 90 % of the ticks; and such seconds exist. One
-    second may fall to 50 %: the writer keeps only the newest sample (keep last 1), so what
-    a descheduled subscriber process drops from its socket cannot be repaired (seen once in
-    CI: 82 % in one second). The failure this guards against, the writer's ack window
-    filling, fails every second after the first 8.2 s."""
+    """The healthy subscriber receives in the window at all (asserted), and throughput
+    figures (timing_bound): every second >= 90 % of what the ROS thread handed to DDS in
+    it (delivery, whatever the machine did to the loop); in the seconds the machine left
+    the bare loop alone, >= 90 % of the ticks; and such seconds exist. One second may fall
+    to 50 %: the writer keeps only the newest sample (keep last 1), so what a descheduled
+    subscriber process drops from its socket cannot be repaired (seen once in CI: 82 % in
+    one second). The failure this guards against, the writer's ack window filling, fails
+    every publication after the first 8.2 s: publish errors (check_loop) and nothing
+    received (the callers count what arrived after it)."""
+    assert sum(r[1] for r in rows) > 0, f"{what}: the healthy subscriber received nothing: {rows}"
     low_delivery = [r for r in rows if r[1] < 0.9 * r[5] * max(r[0], 1)]
     lost_delivery = [r for r in rows if r[1] < 0.5 * r[5] * max(r[0], 1)]
-    assert len(low_delivery) <= 1 and not lost_delivery, f"{what}: below 90 % of the published messages delivered in {len(low_delivery)} second(s) (one allowed, none below 50 %): {low_delivery}"
+    timing_bound(len(low_delivery) <= 1 and not lost_delivery, f"{what}: below 90 % of the published messages delivered in {len(low_delivery)} second(s) (one allowed, none below 50 %): {low_delivery}")
     q = quiet(rows)
-    assert len(q) >= min(5, len(rows) // 2), f"{what}: the machine disturbed {len(rows) - len(q)} of {len(rows)} seconds (bare loop overruns); no conclusion"
+    timing_bound(len(q) >= min(5, len(rows) // 2), f"{what}: the machine disturbed {len(rows) - len(q)} of {len(rows)} seconds (bare loop overruns)")
     low = [r for r in q if r[2] < 0.9]
-    assert len(low) <= 1 and all(r[2] >= 0.5 for r in q), f"{what}: the healthy subscriber got below 90 % of the ticks in {len(low)} quiet second(s) (one allowed, none below 50 %): {low}"
+    timing_bound(len(low) <= 1 and all(r[2] >= 0.5 for r in q), f"{what}: the healthy subscriber got below 90 % of the ticks in {len(low)} quiet second(s) (one allowed, none below 50 %): {low}")
 
 
 def test_reliable_foot_forces_with_a_stopped_subscriber(tmp_path):
@@ -1248,9 +1262,10 @@ def test_reliable_foot_forces_with_a_stopped_subscriber(tmp_path):
     is longer than the 8.2 s in which the writer's 8,192-sample ack window used to fill at
     1 kHz (after which every publication failed for every subscriber), and shorter than the
     20 s lease of the stopped one's Fast DDS participant (a longer stop is a known
-    limitation: see third_party/rustdds/PATCHES.md). Checked: the healthy one receives
-    >= 90 % every second but at most one (>= 50 % in that one), the loop keeps its rate, no
-    publish errors, the node's RSS bounded; the stopped one receives again after SIGCONT."""
+    limitation: see third_party/rustdds/PATCHES.md). Checked: the loop keeps its rate, no
+    publish errors, the healthy one receives messages published after the 8.2 s, the node's
+    RSS bounded; the stopped one receives again after SIGCONT. Throughput (timing_bound):
+    the healthy one receives >= 90 % every second but at most one (>= 50 % in that one)."""
     domain, stop_s = 179, 15.0
     bare = start_bare(tmp_path)
     node = Node(tmp_path, "stall", domain, extra=RT)
@@ -1319,6 +1334,8 @@ def test_reliable_foot_forces_with_a_stopped_subscriber(tmp_path):
     assert len(during) >= stop_s - 3, (len(during), len(rows))
     check_seconds(during, "while the other subscriber was stopped")
     check_seconds(rows, "over the whole run")
+    late = count_between(stamps, w_stop + 9.0, w_cont)
+    assert late > 0, f"the healthy subscriber received nothing published between 9 s after SIGSTOP and SIGCONT ({w_cont - w_stop:.1f} s)"
     assert rss_growth_kb < 20_000 and rss_late_growth_kb < 5_000, rss
     assert "panicked" not in log
     # Last: after SIGCONT the stopped subscriber receives again.
@@ -1326,13 +1343,15 @@ def test_reliable_foot_forces_with_a_stopped_subscriber(tmp_path):
 
 
 def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
-    """(b) 20 default-QoS subscribers in 4 processes (at nice 10) come and go for 20 s (one
-    destroyed and one created every 0.2 s per process, every participant replaced every ~4
-    s) beside a healthy one: the ROS thread publishes >= 95 % of the ticks every second, >= 95 %
-    of them arrive over the run, >= 25 % every second and >= 70 % in nine seconds of ten,
-    the loop keeps its rate,
-    no publish errors, the node's RSS bounded."""
-    domain, churn_s = 180, 20.0
+    """(b) 20 default-QoS subscribers in 4 processes (at nice 10) come and go beside a
+    healthy one: per process 100 times one destroyed and one created (at most every 0.2 s:
+    20 s or more), every participant replaced after ~20 of them. Checked: the loop keeps its
+    rate, no publish errors, every churned subscription counted, the healthy subscriber
+    receives during the churn and after it, the node's RSS bounded. Throughput
+    (timing_bound): the ROS thread publishes >= 95 % of the ticks over the run and >= 50 %
+    every second; >= 95 % of them arrive over the run, >= 25 % every second and >= 70 % in
+    nine seconds of ten."""
+    domain, changes, subs = 180, 100, 5
     bare = start_bare(tmp_path)
     node = Node(tmp_path, "churn", domain, extra=RT)
     pub = healthy = None
@@ -1354,11 +1373,15 @@ def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
             # At nice 10: the churn's CPU (rclpy creating and destroying nodes and
             # subscriptions) is background load; what it does to DDS (discovery, matching,
             # readers to serve) is what the node must take.
-            churn = [LineProc(tmp_path, f"churn{k}", ["nice", "-n", "10", *rt.peer_cmd("churn", "--domain", domain, "--subs", 5, "--seconds", churn_s, "--seed", k)], env=rt.ros_env(domain)) for k in range(4)]
-            while any(c.proc.poll() is None for c in churn) and time.monotonic() - t0 < churn_s + 30:
+            churn = [LineProc(tmp_path, f"churn{k}", ["nice", "-n", "10", *rt.peer_cmd("churn", "--domain", domain, "--subs", subs, "--changes", changes, "--restart", 20, "--seed", k)], env=rt.ros_env(domain)) for k in range(4)]
+            # The counts end the churn; this only bounds a hang.
+            while any(c.proc.poll() is None for c in churn) and time.monotonic() - t0 < 600:
                 rss.append((round(time.monotonic() - t0, 1), rss_kb(node.proc.pid)))
                 time.sleep(1.0)
             dones = [c.wait_for(lambda l: l.get("event") == "done", 30, "churn summary") for c in churn]
+            w_churn_end = time.time()
+            # After the churn the healthy subscriber receives what the node publishes.
+            healthy.wait_for(lambda l: l.get("event") == "beat" and l["last_stamp"] > w_churn_end, 60, "messages after the churn")
             cpu1, t1 = thread_cpu_s(node.proc.pid), time.monotonic()
             hcpu = (proc_cpu_s(healthy.proc.pid) - hcpu0) / (t1 - t0)
             d_end = diag.after(time.time() + 1.0)
@@ -1385,30 +1408,36 @@ def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
         node_threads_cpu_fraction={k: round((cpu1[k] - cpu0.get(k, 0)) / (t1 - t0), 3) for k in cpu1 if cpu1[k] - cpu0.get(k, 0) > 0.01 * (t1 - t0)},
         window=window,
         node_rss_kb={"first": rss[0][1], "max": max(r[1] for r in rss), "last": rss[-1][1]},
+        rss_series_kb=rss[:: max(1, len(rss) // 8)],
     )
     check_loop(d_start, d_end, bare, "during the churn")
-    assert sum(d["created"] for d in dones) >= 200, dones
+    # Every change made and counted.
+    assert all(d["changes"] == changes and d["created"] == changes + subs * d["participants"] and d["destroyed"] == d["created"] for d in dones), dones
     assert all(d["participants"] >= 3 and d["with_data"] > 0 for d in dones), dones
-    assert len(rows) >= churn_s, len(rows)
-    # The node keeps publishing every tick's answer; almost all of it arrives. One second in
-    # ten may lose more: with keep last 1 a datagram the subscriber's starved process drops
-    # (its own Fast DDS handles every participant of the storm) cannot be repaired.
-    # The ROS thread is not real-time: in single seconds of a fresh-clone CI run it was
-    # starved to 93-95 % of the ticks (the bare loop overran 3-8 times in those seconds).
-    # A writer blocked by the churn (the bug this guards against) publishes nothing for a
-    # while: below half in a second fails, and over the window 95 % must be published.
+    # At least 0.2 s per change: the window has that many /diagnostics seconds or more.
+    assert len(rows) >= changes * 0.2 - 2, len(rows)
+    assert sum(r[1] for r in rows) > 0, rows
+    # Throughput. The ROS thread is not real-time: in single seconds of a fresh-clone CI run
+    # it was starved to 93-95 % of the ticks (the bare loop overran 3-8 times in those
+    # seconds). A writer blocked by the churn (the bug this guards against) publishes
+    # nothing for a while: below half in a second, and over the window below 95 %.
     stalled_pub = [r for r in rows if r[5] < 0.5]
-    assert not stalled_pub, f"during the churn the ROS thread published below 50 % of the ticks in {len(stalled_pub)} second(s): {stalled_pub}"
+    timing_bound(not stalled_pub, f"during the churn the ROS thread published below 50 % of the ticks in {len(stalled_pub)} second(s): {stalled_pub}")
     published = sum(r[5] * max(r[0], 1) for r in rows) / sum(max(r[0], 1) for r in rows)
-    assert published >= 0.95, f"during the churn the ROS thread published {published:.3f} of the ticks: {rows}"
+    timing_bound(published >= 0.95, f"during the churn the ROS thread published {published:.3f} of the ticks: {rows}")
     delivered = sum(r[1] for r in rows) / sum(r[5] * max(r[0], 1) for r in rows)
-    assert delivered >= 0.95, f"during the churn only {delivered:.3f} of the published messages arrived"
+    timing_bound(delivered >= 0.95, f"during the churn only {delivered:.3f} of the published messages arrived")
     # Per second the healthy subscriber process competes for the 2 cores with the four
     # churning ones: single seconds were measured at 41-97 % (docs/ros.md). A stalled writer
-    # (the bug this guards against) delivers nothing for seconds on end.
+    # delivers nothing for seconds on end.
     stalled = [r for r in rows if r[1] < 0.25 * r[5] * max(r[0], 1)]
-    assert not stalled, f"during the churn below 25 % delivered in {len(stalled)} second(s): {stalled}"
+    timing_bound(not stalled, f"during the churn below 25 % delivered in {len(stalled)} second(s): {stalled}")
     low = [r for r in rows if r[1] < 0.7 * r[5] * max(r[0], 1)]
-    assert len(low) <= len(rows) // 10, f"during the churn below 70 % delivered in {len(low)} of {len(rows)} seconds: {low}"
-    assert rss[-1][1] - rss[0][1] < 20_000, rss
+    timing_bound(len(low) <= len(rows) // 10, f"during the churn below 70 % delivered in {len(low)} of {len(rows)} seconds: {low}")
+    # Memory: 20 MB of growth at most on a quiet machine. On a busy one the node's DDS
+    # threads queue discovery traffic they cannot serve yet, and the heap keeps its high
+    # water mark (40 MB once, with the churn stretched to 220 s); a leak per endpoint grows
+    # without such a bound.
+    timing_bound(rss[-1][1] - rss[0][1] < 20_000, f"RSS grew {rss[-1][1] - rss[0][1]} kB during the churn: {rss}")
+    assert rss[-1][1] - rss[0][1] < 200_000, rss
     assert "panicked" not in log

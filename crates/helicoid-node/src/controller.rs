@@ -40,7 +40,7 @@ use crate::config::{Live, NodeConfig};
 use crate::result::{Status, TickResult, MAX_CONTACTS};
 use helicoid::{ContactSet, Leg, Wrench};
 use helicoid_ipc::{ContactState, ContactStateV2};
-use helicoid_qp::{Allocation, Allocator};
+use helicoid_qp::{Allocation, Allocator, PreparedSettings};
 use nalgebra::Vector3;
 
 /// The newest input sample of a tick, of either payload version (version 1 on
@@ -206,6 +206,32 @@ pub struct Controller {
     last_fault: Option<SampleFault>,
 }
 
+/// A change of the live parameters on its way to the loop: the [`Live`] values and the
+/// allocator settings made ready for them ([`PreparedSettings`]), built off the real-time
+/// thread by the one that validated the change, taken by [`Controller::apply_update`]
+/// without allocating. Cloning or dropping one allocates or frees.
+#[derive(Clone, Debug)]
+pub struct LiveUpdate {
+    live: Live,
+    settings: PreparedSettings,
+}
+
+impl LiveUpdate {
+    /// The update to `live`. Not real-time safe (allocates). An error is an allocator
+    /// setting out of range.
+    pub fn new(live: &Live) -> Result<LiveUpdate, helicoid_qp::SetupError> {
+        Ok(LiveUpdate {
+            live: *live,
+            settings: PreparedSettings::new(&live.allocator, live.leg_count)?,
+        })
+    }
+
+    /// The live values it carries.
+    pub fn live(&self) -> &Live {
+        &self.live
+    }
+}
+
 impl Controller {
     /// Builds the allocator for the configured legs. Not real-time safe.
     pub fn new(cfg: &NodeConfig) -> Result<Controller, crate::error::NodeError> {
@@ -260,15 +286,29 @@ impl Controller {
         &self.live
     }
 
-    /// Takes over new live parameters (hot reload). The leg count must not change
-    /// (the reload thread checks). Updating the solver settings copies them inside
-    /// Clarabel (a few µs, one allocation); friction and limits are plain copies.
-    pub fn apply_live(&mut self, live: &Live) -> Result<(), helicoid_qp::SetupError> {
-        if live.allocator != self.live.allocator {
-            self.allocator.update_config(&live.allocator)?;
+    /// The allocator's settings in force (they follow [`Live::allocator`]). Real-time safe.
+    pub fn allocator_config(&self) -> &helicoid_qp::AllocatorConfig {
+        self.allocator.config()
+    }
+
+    /// Takes over a live change (a reload or a parameter set) made ready off the real-time
+    /// thread. Real-time safe: allocates and frees nothing. When the allocator's settings
+    /// changed they are exchanged with the update's ([`Allocator::apply_settings`]), which
+    /// then holds the previous ones for the thread that built it to drop; friction and
+    /// limits are plain copies. The leg count must not change (the reload thread checks).
+    /// On error nothing changed.
+    pub fn apply_update(&mut self, update: &mut LiveUpdate) -> Result<(), helicoid_qp::SetupError> {
+        if update.live.allocator != self.live.allocator {
+            self.allocator.apply_settings(&mut update.settings)?;
         }
-        self.live = *live;
+        self.live = update.live;
         Ok(())
+    }
+
+    /// [`apply_update`](Self::apply_update) of [`LiveUpdate::new`]`(live)`, on one thread.
+    /// Not real-time safe (builds and drops the allocator's settings).
+    pub fn apply_live(&mut self, live: &Live) -> Result<(), helicoid_qp::SetupError> {
+        self.apply_update(&mut LiveUpdate::new(live)?)
     }
 
     /// One tick with a version-1 sample: [`step_input`](Self::step_input) with

@@ -17,23 +17,23 @@
 //!
 //! ```
 //! use std::sync::Arc;
-//! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, live::LiveConfig, reload::ReloadCounters};
+//! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, controller::LiveUpdate, live::LiveConfig, reload::ReloadCounters};
 //! use ros2_client::parameters::{Parameter, ParameterValue};
 //!
 //! let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
-//! let (live_in, mut live_out) = triple_buffer::triple_buffer(&cfg.live().unwrap());
+//! let (live_in, mut live_out) = triple_buffer::triple_buffer(&LiveUpdate::new(&cfg.live().unwrap()).unwrap());
 //! let counters = Arc::new(ReloadCounters::default());
 //! let mut live = LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters));
 //!
 //! let mu = Parameter { name: "legs.defaults.mu".into(), value: ParameterValue::Double(0.3) };
 //! live.set_parameters(&[mu]).unwrap();
-//! assert_eq!(live_out.read().legs[0].mu, 0.3); // what the loop reads at its next tick
+//! assert_eq!(live_out.read().live().legs[0].mu, 0.3); // what the loop reads at its next tick
 //!
 //! // The file's own edit of another field keeps the parameter's value.
 //! let edited = DEFAULT_CONFIG.replace("time_budget_us: 500.0", "time_budget_us: 400.0");
 //! live.file_changed("hexapod.yaml", NodeConfig::from_yaml(&edited).unwrap());
-//! assert_eq!(live_out.read().legs[0].mu, 0.3);
-//! assert_eq!(live_out.read().allocator.time_budget_us, 400.0);
+//! assert_eq!(live_out.read().live().legs[0].mu, 0.3);
+//! assert_eq!(live_out.read().live().allocator.time_budget_us, 400.0);
 //! assert_eq!(counters.applied.load(std::sync::atomic::Ordering::Relaxed), 2);
 //! ```
 
@@ -44,7 +44,8 @@ use std::time::{Duration, Instant};
 
 use ros2_client::parameters::Parameter;
 
-use crate::config::{Live, NodeConfig};
+use crate::config::NodeConfig;
+use crate::controller::LiveUpdate;
 use crate::params::{self, ParamError, Shown};
 use crate::reload::ReloadCounters;
 use crate::ros::{trace_log, LogLevel};
@@ -87,7 +88,7 @@ struct LogLimiter {
 pub struct LiveConfig {
     running: NodeConfig,
     file: NodeConfig,
-    live_in: triple_buffer::Input<Live>,
+    live_in: triple_buffer::Input<LiveUpdate>,
     counters: Arc<ReloadCounters>,
     notices: VecDeque<Notice>,
     notices_dropped: u64,
@@ -97,7 +98,11 @@ pub struct LiveConfig {
 impl LiveConfig {
     /// `running` is in effect now (the loop started with its [`NodeConfig::live`]); new
     /// live parameters go to `live_in`; outcomes are counted in `counters`.
-    pub fn new(running: NodeConfig, live_in: triple_buffer::Input<Live>, counters: Arc<ReloadCounters>) -> LiveConfig {
+    pub fn new(
+        running: NodeConfig,
+        live_in: triple_buffer::Input<LiveUpdate>,
+        counters: Arc<ReloadCounters>,
+    ) -> LiveConfig {
         LiveConfig {
             file: running.clone(),
             running,
@@ -193,15 +198,22 @@ impl LiveConfig {
     }
 
     fn commit(&mut self, new: NodeConfig, changed: Vec<Parameter>, line: String) {
-        let live = match new.live() {
-            Ok(l) => l,
+        // Built here, off the real-time thread: the loop only swaps the allocator's
+        // settings in. What the slot held before (the settings the loop swapped out) is
+        // dropped here too.
+        let update = match new
+            .live()
+            .map_err(|e| e.to_string())
+            .and_then(|l| LiveUpdate::new(&l).map_err(|e| e.to_string()))
+        {
+            Ok(u) => u,
             Err(e) => {
                 // Validated above; a failure here is a bug, refused rather than applied.
                 self.refused(format!("configuration change refused: {e}"));
                 return;
             }
         };
-        self.live_in.write(live);
+        self.live_in.write(update);
         self.running = new;
         self.counters.applied.fetch_add(1, Ordering::Relaxed);
         if !changed.is_empty() {
@@ -271,9 +283,9 @@ mod tests {
     use crate::config::DEFAULT_CONFIG;
     use ros2_client::parameters::ParameterValue;
 
-    fn setup() -> (LiveConfig, triple_buffer::Output<Live>, Arc<ReloadCounters>) {
+    fn setup() -> (LiveConfig, triple_buffer::Output<LiveUpdate>, Arc<ReloadCounters>) {
         let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
-        let (live_in, live_out) = triple_buffer::triple_buffer(&cfg.live().unwrap());
+        let (live_in, live_out) = triple_buffer::triple_buffer(&LiveUpdate::new(&cfg.live().unwrap()).unwrap());
         let counters = Arc::new(ReloadCounters::default());
         (LiveConfig::new(cfg, live_in, Arc::clone(&counters)), live_out, counters)
     }
@@ -295,17 +307,17 @@ mod tests {
             live.file_changed("f", NodeConfig::from_yaml(&text).unwrap()),
             FileOutcome::Applied(vec!["legs.defaults.mu".into()])
         );
-        assert_eq!(out.read().legs[0].mu, 0.5);
+        assert_eq!(out.read().live().legs[0].mu, 0.5);
         // Then a parameter again.
         live.set_parameters(&[mu(0.4)]).unwrap();
-        assert_eq!(out.read().legs[0].mu, 0.4);
+        assert_eq!(out.read().live().legs[0].mu, 0.4);
         // A file edit of nothing live changes nothing.
         let text2 = format!("{text}\n# a comment\n");
         assert_eq!(
             live.file_changed("f", NodeConfig::from_yaml(&text2).unwrap()),
             FileOutcome::Applied(vec![])
         );
-        assert_eq!(out.read().legs[0].mu, 0.4);
+        assert_eq!(out.read().live().legs[0].mu, 0.4);
         assert_eq!(counters.applied.load(Ordering::Relaxed), 4);
         assert_eq!(counters.rejected.load(Ordering::Relaxed), 0);
         let (notices, dropped) = live.take_notices();
@@ -340,7 +352,7 @@ mod tests {
             live.file_changed("f", NodeConfig::from_yaml(&text).unwrap()),
             FileOutcome::Refused(l) if l.contains("normal_min = 100 N is greater than normal_max = 50 N")
         ));
-        assert_eq!(out.read().legs[0].normal_max, 150.0);
+        assert_eq!(out.read().live().legs[0].normal_max, 150.0);
         assert_eq!(counters.rejected.load(Ordering::Relaxed), 3);
         assert_eq!(counters.applied.load(Ordering::Relaxed), 1);
     }

@@ -23,7 +23,7 @@
 mod managed;
 
 use crate::config::{Live, NodeConfig, Override, Trigger};
-use crate::controller::{Controller, Input};
+use crate::controller::{Controller, Input, LiveUpdate};
 use crate::error::NodeError;
 use crate::live::LiveConfig;
 use crate::reload::{self, ReloadCounters, Watcher};
@@ -108,7 +108,7 @@ pub fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<R
     let controller = Controller::new(&cfg)?;
     let (sub, sub_v2, publ) = open_ports(&cfg)?;
 
-    let w = Wiring::new(&cfg, controller.live());
+    let w = Wiring::new(&cfg, controller.live())?;
     let ros = crate::ros::RosOutput::spawn(
         &cfg.ros,
         &cfg.legs.names(),
@@ -163,7 +163,7 @@ struct Wiring {
     results_out: triple_buffer::Output<TickResult>,
     stats_in: triple_buffer::Input<StatsSnapshot>,
     stats_out: triple_buffer::Output<StatsSnapshot>,
-    live_out: triple_buffer::Output<Live>,
+    live_out: triple_buffer::Output<LiveUpdate>,
     counters: Arc<ReloadCounters>,
     /// File edits (helicoid-reload) and parameter sets (helicoid-ros) change it; the loop
     /// only reads `live_out`.
@@ -177,16 +177,16 @@ struct Wiring {
 
 impl Wiring {
     /// The wiring of `cfg`, its live parameters `live` first in the slot. Not real-time.
-    fn new(cfg: &NodeConfig, live: &Live) -> Wiring {
+    fn new(cfg: &NodeConfig, live: &Live) -> Result<Wiring, NodeError> {
         let (results_in, results_out) = triple_buffer::TripleBuffer::new(&TickResult::default()).split();
         let (stats_in, stats_out) = triple_buffer::TripleBuffer::new(&StatsSnapshot::default()).split();
-        let (live_in, live_out) = triple_buffer::TripleBuffer::new(live).split();
+        let (live_in, live_out) = triple_buffer::TripleBuffer::new(&LiveUpdate::new(live)?).split();
         let counters = Arc::new(ReloadCounters::default());
         let live = Arc::new(Mutex::new(LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters))));
         let flags: [Arc<AtomicBool>; 3] = std::array::from_fn(|_| Arc::new(AtomicBool::new(false)));
         let stop_helpers = StopOnDrop(flags.clone());
         let [ros_stop, reload_stop, sweep_stop] = flags;
-        Wiring {
+        Ok(Wiring {
             results_in,
             results_out,
             stats_in,
@@ -198,7 +198,7 @@ impl Wiring {
             reload_stop,
             sweep_stop,
             _stop_helpers: stop_helpers,
-        }
+        })
     }
 }
 
@@ -404,7 +404,7 @@ pub struct LoopIo {
     publ: ForceSetpointsPublisher,
     results_in: triple_buffer::Input<TickResult>,
     stats_in: triple_buffer::Input<StatsSnapshot>,
-    live_out: triple_buffer::Output<Live>,
+    live_out: triple_buffer::Output<LiveUpdate>,
     counters: Arc<ReloadCounters>,
     ros_wake: Option<Wake>,
     ros_time: Option<Arc<RosTime>>,
@@ -422,7 +422,7 @@ impl LoopIo {
         publ: ForceSetpointsPublisher,
         results_in: triple_buffer::Input<TickResult>,
         stats_in: triple_buffer::Input<StatsSnapshot>,
-        live_out: triple_buffer::Output<Live>,
+        live_out: triple_buffer::Output<LiveUpdate>,
         counters: Arc<ReloadCounters>,
         ros_wake: Option<Wake>,
     ) -> LoopIo {
@@ -721,8 +721,8 @@ impl RtLoop {
 
         // read
         if self.io.live_out.update() {
-            let live = *self.io.live_out.output_buffer();
-            if self.ctrl.apply_live(&live).is_err() {
+            // The settings the update replaces stay in its slot: the writer drops them.
+            if self.ctrl.apply_update(self.io.live_out.output_buffer_mut()).is_err() {
                 // Validated by the reload thread; Clarabel refusing is counted as a reject.
                 self.io.counters.rejected.fetch_add(1, Ordering::Relaxed);
             }
@@ -839,6 +839,11 @@ impl RtLoop {
     /// The last tick's result.
     pub fn last_result(&self) -> &TickResult {
         &self.result
+    }
+
+    /// The controller the loop steps (its live parameters, its allocator). Real-time safe.
+    pub fn controller(&self) -> &Controller {
+        &self.ctrl
     }
 
     /// Ends the loop: its final statistics and trace.

@@ -145,7 +145,8 @@ mod tests {
         let path = dir.join("node.yaml");
         std::fs::write(&path, DEFAULT_CONFIG).unwrap();
         let running = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
-        let (live_in, mut live_out) = triple_buffer::triple_buffer(&running.live().unwrap());
+        let (live_in, mut live_out) =
+            triple_buffer::triple_buffer(&crate::controller::LiveUpdate::new(&running.live().unwrap()).unwrap());
         let counters = Arc::new(ReloadCounters::default());
         let mut live = LiveConfig::new(running, live_in, Arc::clone(&counters));
         let mut w = Watcher::new(path.clone(), vec![], RosArgs::default());
@@ -160,7 +161,7 @@ mod tests {
             live.file_changed(&w.path(), *cfg),
             FileOutcome::Applied(vec!["legs.defaults.mu".into()])
         );
-        assert!((live_out.read().legs[0].mu - 0.3).abs() < 1e-12);
+        assert!((live_out.read().live().legs[0].mu - 0.3).abs() < 1e-12);
         assert_eq!(w.poll(), Outcome::Unchanged);
 
         std::fs::write(&path, DEFAULT_CONFIG.replace("rate_hz: 1000.0", "rate_hz: 500.0")).unwrap();
@@ -188,7 +189,7 @@ mod tests {
             matches!(live.file_changed(&w.path(), *cfg), FileOutcome::Applied(_)),
             "recovers once the file is valid again"
         );
-        assert_eq!(live_out.read().legs[0].normal_max, 120.0);
+        assert_eq!(live_out.read().live().legs[0].normal_max, 120.0);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -228,7 +229,8 @@ mod tests {
             .collect();
         let running = NodeConfig::load_with(&path, &overrides).unwrap();
         assert_eq!((running.legs.defaults.mu, running.control.rate_hz), (0.2, 250.0));
-        let (live_in, mut live_out) = triple_buffer::triple_buffer(&running.live().unwrap());
+        let (live_in, mut live_out) =
+            triple_buffer::triple_buffer(&crate::controller::LiveUpdate::new(&running.live().unwrap()).unwrap());
         let mut live = LiveConfig::new(running, live_in, Arc::new(ReloadCounters::default()));
         let mut w = Watcher::new(path.clone(), overrides, RosArgs::default());
 
@@ -245,8 +247,8 @@ mod tests {
             live.file_changed(&w.path(), *cfg),
             FileOutcome::Applied(vec!["allocator.time_budget_us".into()])
         );
-        assert_eq!(live_out.read().legs[0].mu, 0.2);
-        assert_eq!(live_out.read().allocator.time_budget_us, 400.0);
+        assert_eq!(live_out.read().live().legs[0].mu, 0.2);
+        assert_eq!(live_out.read().live().allocator.time_budget_us, 400.0);
         assert_eq!(live.running().control.rate_hz, 250.0);
         assert_eq!(live.running().ipc.prefix.as_deref(), Some("t_"));
         std::fs::remove_dir_all(&dir).unwrap();

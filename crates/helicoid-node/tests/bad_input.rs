@@ -352,10 +352,11 @@ fn every_parameter_row_has_its_outcome() {
                 value: parameter_value(s[1].as_str().unwrap(), s[2].as_str().unwrap()),
             })
             .collect();
-        let (live_in, mut live_out) = triple_buffer::triple_buffer(&cfg.live().unwrap());
+        let (live_in, mut live_out) =
+            triple_buffer::triple_buffer(&helicoid_node::controller::LiveUpdate::new(&cfg.live().unwrap()).unwrap());
         let counters = Arc::new(ReloadCounters::default());
         let mut live = LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters));
-        let before = *live_out.read();
+        let before = *live_out.read().live();
         let atomic = row["atomic"].as_bool().unwrap_or(false);
         let results: Vec<Result<(), String>> = if atomic {
             vec![live.set_parameters(&sets).map_err(|e| e.to_string())]
@@ -371,7 +372,7 @@ fn every_parameter_row_has_its_outcome() {
                     assert!(reason.contains(needle), "{name}: {reason:?} lacks {needle:?}");
                 }
                 assert_eq!(
-                    *live_out.read(),
+                    *live_out.read().live(),
                     before,
                     "{name}: a refused set changed the live parameters"
                 );

@@ -262,6 +262,39 @@ pub struct Allocator<const N: usize = { helicoid::DEFAULT_CAPACITY }> {
     last: Repeat<N>,
 }
 
+/// Allocator settings made ready off the real-time thread for
+/// [`Allocator::apply_settings`]: the validated configuration, Clarabel's settings of each
+/// of the three programs, and the degraded program's cost diagonal. Cloning or dropping
+/// one allocates or frees: keep that off the real-time thread.
+#[derive(Clone, Debug)]
+pub struct PreparedSettings {
+    config: AllocatorConfig,
+    contacts: usize,
+    /// Primary, degraded, margin.
+    solvers: [DefaultSettings<f64>; 3],
+    degraded_p: Vec<f64>,
+}
+
+impl PreparedSettings {
+    /// Validates `config` and builds the settings of the programs of an allocator for
+    /// `contacts` contacts. Not real-time safe (allocates).
+    pub fn new(config: &AllocatorConfig, contacts: usize) -> Result<Self, SetupError> {
+        config.validate()?;
+        let s = settings(config);
+        Ok(PreparedSettings {
+            config: *config,
+            contacts,
+            solvers: [s.clone(), s.clone(), s],
+            degraded_p: degraded_p(config, contacts),
+        })
+    }
+
+    /// The configuration these settings are for.
+    pub fn config(&self) -> &AllocatorConfig {
+        &self.config
+    }
+}
+
 /// One allocation's input and answer.
 struct Repeat<const N: usize> {
     /// Set by an allocation with an iteration budget, cleared by new settings.
@@ -270,6 +303,21 @@ struct Repeat<const N: usize> {
     wrench: Wrench,
     out: Allocation<N>,
     report: Report,
+}
+
+/// The degraded program's cost diagonal: the regulariser on the 3n forces, then the six
+/// wrench-error weights.
+fn degraded_p(config: &AllocatorConfig, n: usize) -> Vec<f64> {
+    let mut p = vec![0.0; 3 * n + 6];
+    fill_degraded_p(config, &mut p);
+    p
+}
+
+/// [`degraded_p`] written over `p` (3n + 6 long) in place.
+fn fill_degraded_p(config: &AllocatorConfig, p: &mut [f64]) {
+    let (forces, wrench) = p.split_at_mut(p.len() - 6);
+    forces.fill(config.regularization);
+    wrench.copy_from_slice(&config.priorities.weights());
 }
 
 fn settings(config: &AllocatorConfig) -> DefaultSettings<f64> {
@@ -414,7 +462,7 @@ impl<const N: usize> Allocator<N> {
         }
         let s = settings(config);
         let primary = Program::build(contacts, false, &vec![1.0; 3 * contacts], s.clone())?;
-        let degraded = Program::build(contacts, true, &Self::degraded_p(config, contacts), s.clone())?;
+        let degraded = Program::build(contacts, true, &degraded_p(config, contacts), s.clone())?;
         let margin = MarginProgram::build(contacts, s)?;
         let mut a = Allocator {
             config: *config,
@@ -464,12 +512,6 @@ impl<const N: usize> Allocator<N> {
         Ok(a)
     }
 
-    fn degraded_p(config: &AllocatorConfig, n: usize) -> Vec<f64> {
-        let mut p = vec![config.regularization; 3 * n];
-        p.extend_from_slice(&config.priorities.weights());
-        p
-    }
-
     /// Number of contacts the programs are built for.
     pub fn contacts(&self) -> usize {
         self.n
@@ -482,22 +524,56 @@ impl<const N: usize> Allocator<N> {
 
     /// Applies new settings (tolerances, budget, priorities, the objective and its margin
     /// weight) to the running solvers without rebuilding them: the next allocation uses
-    /// them. Not real-time safe (Clarabel copies its settings),
-    /// but cheap: microseconds. On error the previous settings stay.
+    /// them. [`prepare`](Self::prepare) then [`apply_settings`](Self::apply_settings) on
+    /// one thread; not real-time safe (it builds and drops Clarabel's settings), but cheap:
+    /// microseconds. On error the previous settings stay.
     pub fn update_config(&mut self, config: &AllocatorConfig) -> Result<(), SetupError> {
-        config.validate()?;
-        let s = settings(config);
-        for solver in [
-            &mut self.primary.solver,
-            &mut self.degraded.solver,
-            &mut self.margin.solver,
-        ] {
-            // Clarabel's `SettingsError` is not nameable outside it; its `SolverError`
-            // wraps it as the source.
-            solver.update_settings(s.clone()).map_err(SolverError::from)?;
+        let mut prepared = self.prepare(config)?;
+        self.apply_settings(&mut prepared)
+    }
+
+    /// New settings made ready for this allocator's programs: [`PreparedSettings::new`]
+    /// for its contact count. Not real-time safe (allocates).
+    pub fn prepare(&self, config: &AllocatorConfig) -> Result<PreparedSettings, SetupError> {
+        PreparedSettings::new(config, self.n)
+    }
+
+    /// Takes over settings made ready elsewhere ([`PreparedSettings::new`]): the next
+    /// allocation uses them. Real-time safe: allocates and frees nothing. The settings are
+    /// exchanged: afterwards `prepared` holds the previous ones (configuration, Clarabel's
+    /// settings and cost), so drop it off the real-time thread (applying it again would
+    /// go back). Taken whole or not at all: on error (settings for another contact count,
+    /// or that Clarabel refuses as an update) nothing changed.
+    pub fn apply_settings(&mut self, prepared: &mut PreparedSettings) -> Result<(), SetupError> {
+        if prepared.contacts != self.n {
+            return Err(SetupError::Contacts {
+                contacts: prepared.contacts,
+                capacity: self.n,
+            });
         }
-        self.degraded.solver.update_P(&Self::degraded_p(config, self.n))?;
-        self.config = *config;
+        let [primary, degraded, margin] = &mut prepared.solvers;
+        self.primary
+            .solver
+            .check_settings_update(primary)
+            .map_err(SolverError::from)?;
+        self.degraded
+            .solver
+            .check_settings_update(degraded)
+            .map_err(SolverError::from)?;
+        self.margin
+            .solver
+            .check_settings_update(margin)
+            .map_err(SolverError::from)?;
+        // Checked: neither the swaps nor the in-place copy of the cost can fail now.
+        self.degraded.solver.update_P(&prepared.degraded_p)?;
+        self.primary.solver.swap_settings(primary).map_err(SolverError::from)?;
+        self.degraded
+            .solver
+            .swap_settings(degraded)
+            .map_err(SolverError::from)?;
+        self.margin.solver.swap_settings(margin).map_err(SolverError::from)?;
+        std::mem::swap(&mut self.config, &mut prepared.config);
+        fill_degraded_p(&prepared.config, &mut prepared.degraded_p);
         // New settings: the next allocation is computed.
         self.last.valid = false;
         Ok(())

@@ -72,8 +72,8 @@ pub mod fallback;
 pub mod margin;
 
 pub use allocator::{
-    clarabel_settings, torque_limit_active, Allocation, Allocator, Report, SetupError, Stage, CLIP_TOL,
-    SOLVED_RESIDUAL_TOL, TORQUE_ACTIVE_TOL,
+    clarabel_settings, torque_limit_active, Allocation, Allocator, PreparedSettings, Report, SetupError, Stage,
+    CLIP_TOL, SOLVED_RESIDUAL_TOL, TORQUE_ACTIVE_TOL,
 };
 pub use clarabel::solver::SolverStatus;
 pub use config::{AllocatorConfig, ConfigError, ExactConfig, Objective, SolverConfig, WrenchPriorities};

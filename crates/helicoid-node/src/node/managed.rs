@@ -30,7 +30,7 @@ const IDLE_WAIT: Duration = Duration::from_millis(20);
 struct Slots {
     results_in: triple_buffer::Input<TickResult>,
     stats_in: triple_buffer::Input<StatsSnapshot>,
-    live_out: triple_buffer::Output<Live>,
+    live_out: triple_buffer::Output<LiveUpdate>,
 }
 
 impl Slots {
@@ -198,7 +198,7 @@ impl Supervisor {
 /// [`super::run`] for `ros.lifecycle: true`.
 pub(super) fn run(cfg: NodeConfig, opts: RunOptions, stop: Arc<AtomicBool>) -> Result<RunSummary, NodeError> {
     cfg.validate()?;
-    let w = Wiring::new(&cfg, &cfg.live()?);
+    let w = Wiring::new(&cfg, &cfg.live()?)?;
     let (requests, inbox) = mpsc::channel::<LifecycleRequest>();
     let report = Arc::new(Mutex::new(Report::default()));
     let ros = RosOutput::spawn_managed(
