@@ -3,6 +3,9 @@
 #   allocate  arbitrary contact sets and wrenches through the core and the allocator
 #   payload   arbitrary bytes as an iceoryx2 ContactState through the node's controller
 #   scenario  arbitrary text as a `helicoid solve` scenario
+# payload needs fuzz/'s feature `node` (helicoid-node: RustDDS, iceoryx2); allocate and
+# scenario build without it. When payload is among the targets every target is built with the
+# feature, so that one build of the dependencies serves all of them.
 # Usage: launch_scripts/fuzz.sh [seconds per target, default 60] [target ...]
 # Environment: FUZZ_SANITIZER=address (default) | none  (none builds faster; the test
 # command uses it for its short run: the fuzzed code is safe Rust apart from one
@@ -17,6 +20,8 @@ shift || true
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(allocate payload scenario)
 SANITIZER="${FUZZ_SANITIZER:-address}"
+FEATURES=()
+for t in "${TARGETS[@]}"; do [ "$t" != payload ] || FEATURES=(--features node); done
 export PATH="$HOME/.cargo/bin:$PATH"
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --version 0.13.2 --locked
 cd "$ROOT/fuzz"
@@ -29,7 +34,7 @@ for t in "${TARGETS[@]}"; do
     echo "== fuzz $t for ${SECONDS_EACH} s (sanitizer $SANITIZER) ==" >&2
     log="$(mktemp)"
     set +e
-    cargo fuzz run -O -s "$SANITIZER" "$t" "corpus/$t" "${seeds[@]}" -- \
+    cargo fuzz run -O -s "$SANITIZER" "${FEATURES[@]}" "$t" "corpus/$t" "${seeds[@]}" -- \
         -max_total_time="$SECONDS_EACH" -rss_limit_mb=4096 -print_final_stats=1 2>&1 | tee "$log" | grep -v '^#[0-9]' >&2
     rc=${PIPESTATUS[0]}
     set -e

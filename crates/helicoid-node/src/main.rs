@@ -186,12 +186,12 @@ fn run(cli: Cli, ros: RosArgs) -> Result<()> {
         }
         Command::Solve { scenario, json } => {
             init_logging(&ros, "helicoid");
-            let out = helicoid_node::solve::solve_file(&scenario)
+            let out = helicoid_solve::solve::solve_file(&scenario)
                 .map_err(|e| anyhow::anyhow!("{}: {}", scenario.display(), e))?;
             let text = if json {
                 serde_json::to_string(&out)? + "\n"
             } else {
-                helicoid_node::solve::table(&out)
+                helicoid_solve::solve::table(&out)
             };
             write_stdout(&text)
         }

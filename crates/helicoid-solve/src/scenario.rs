@@ -2,7 +2,7 @@
 //!
 //! ```
 //! let yaml = "wrench: {force: [0, 0, 30]}\ncontacts:\n  - {name: a, position: [0.3, 0, 0]}\n  - {name: b, position: [-0.3, 0.2, 0]}\n  - {name: c, position: [-0.3, -0.2, 0]}\n";
-//! let s = helicoid_node::scenario::Scenario::from_yaml(yaml).unwrap();
+//! let s = helicoid_solve::scenario::Scenario::from_yaml(yaml).unwrap();
 //! let (set, w) = s.build::<8>().unwrap();
 //! assert_eq!(set.len(), 3);
 //! assert_eq!(w.force.z, 30.0);
@@ -10,13 +10,13 @@
 //! // A contact may carry its leg: the Jacobian (rows) and per-joint torque limits.
 //! let yaml = yaml.replace("{name: a, position: [0.3, 0, 0]}",
 //!     "{name: a, position: [0.3, 0, 0], leg: {jacobian: [[0, 0.1, 0], [0.2, 0, 0], [0, 0.1, 0.15]], torque_max: [5, 5, 5]}}");
-//! let (set, _) = helicoid_node::scenario::Scenario::from_yaml(&yaml).unwrap().build::<8>().unwrap();
+//! let (set, _) = helicoid_solve::scenario::Scenario::from_yaml(&yaml).unwrap().build::<8>().unwrap();
 //! let leg = set.get(0).unwrap().leg.unwrap();
 //! assert_eq!((leg.jacobian[(1, 0)], leg.torque_max.x), (0.2, 5.0));
 //! ```
 
-use crate::config::ContactDefaults;
 use helicoid::{ContactSet, InputError, Leg, Name, Site, Wrench};
+use helicoid_config::ContactDefaults;
 use helicoid_qp::AllocatorConfig;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -206,7 +206,7 @@ impl Scenario {
         }
         let d = &self.defaults;
         d.validate().map_err(|source| ScenarioError::Defaults { source })?;
-        if let Some(index) = crate::config::first_duplicate_name(self.contacts.iter().map(|c| c.name.as_str())) {
+        if let Some(index) = helicoid_config::first_duplicate_name(self.contacts.iter().map(|c| c.name.as_str())) {
             return Err(ScenarioError::DuplicateName {
                 index,
                 name: self.contacts[index].name.clone(),
