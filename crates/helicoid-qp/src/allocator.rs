@@ -1,20 +1,21 @@
-//! The two-stage allocator with persistent Clarabel solvers.
+//! The allocator: its chain of stages ([`Allocator::allocate`]) and the persistent
+//! minimum-interaction programs (primary and degraded) it runs on Clarabel.
 
 use crate::cone;
 use crate::config::{AllocatorConfig, ConfigError};
 use crate::exact::{DualNewton, Kkt};
 use crate::fallback::{self, Fallback};
 use crate::margin::MarginProgram;
+use crate::rows::{Layout, PER_CONTACT};
 use crate::Objective;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DataUpdateError, DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverError, SolverStatus,
-    SupportedConeT,
 };
 use helicoid::{
     ContactSet, EquilibratingField, EquilibratingOperator, Forces, InputError, Screw, Solvability, Status, Wrench,
 };
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
@@ -195,34 +196,84 @@ pub enum SetupError {
     DataUpdate(#[from] DataUpdateError),
 }
 
-/// Entries of A per contact. The variables are the contact-frame components
-/// y_i = (t1·F_i, t2·F_i, n·F_i) (see [`cone::tangents`]): each tangential column
-/// has the 6 equality rows, its cone row and the 6 torque rows (13 entries), the
-/// normal column the 6 equality rows, the 2 limit rows, the cone's first row and the
-/// 6 torque rows (15).
-const PER_CONTACT: usize = 41;
-
-/// Entries of one tangential column of a contact (see [`PER_CONTACT`]).
-const TANGENT_COLUMN: usize = 13;
-
-/// Offsets in a contact's [`PER_CONTACT`] entries of A: of the three columns' first
-/// torque entry.
-const TORQUE_ENTRIES: [usize; 3] = [7, TANGENT_COLUMN + 7, 2 * TANGENT_COLUMN + 9];
-
-/// First of the [`cone::TORQUE_ROWS`] torque rows of contact `i` of `n`: after the 6
-/// equality rows, the 2n limit rows and the 3n cone rows.
-pub(crate) const fn torque_row(n: usize, i: usize) -> usize {
-    6 + 5 * n + cone::TORQUE_ROWS * i
+/// What one stage of [`Allocator::allocate`] did.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    /// It answered: the forces are in the allocation.
+    Done(End),
+    /// It did not answer, for this reason.
+    Next(Why),
 }
 
-/// Writes the coefficients `a` of a contact's torque rows ([`cone::torque_rows`]) into
-/// its [`PER_CONTACT`] entries of A `col`: column j (y_t1, y_t2, y_n) holds a[r][j] at
-/// its torque entries, rows in order.
-pub(crate) fn write_torque_entries(col: &mut [f64], a: &[[f64; 3]; cone::TORQUE_ROWS]) {
-    for (j, start) in TORQUE_ENTRIES.iter().enumerate() {
-        for (r, row) in a.iter().enumerate() {
-            col[start + r] = row[j];
+impl Step {
+    fn done(status: Status, stage: Stage) -> Step {
+        Step::Done(End::new(status, stage))
+    }
+}
+
+/// How the stage that answered ended.
+#[derive(Clone, Copy, Debug)]
+struct End {
+    status: Status,
+    stage: Stage,
+    fallback: Option<Fallback>,
+}
+
+impl End {
+    fn new(status: Status, stage: Stage) -> End {
+        End {
+            status,
+            stage,
+            fallback: None,
         }
+    }
+}
+
+/// Why a stage passed the allocation on.
+#[derive(Clone, Copy, Debug)]
+enum Why {
+    /// The stance is degenerate (rank-deficient): only the degraded program applies.
+    Degenerate,
+    /// The field is not the answer: it leaves a cone or limit, or the objective is the
+    /// margin.
+    Outside,
+    /// The exact path is off or did not certify its answer.
+    Uncertified,
+    /// The program found the demand infeasible.
+    Infeasible,
+    /// The solve was late or failed.
+    Failed(Failure),
+}
+
+/// A late or failed solve: of which program, with which status.
+#[derive(Clone, Copy, Debug)]
+struct Failure {
+    stage: Stage,
+    status: SolverStatus,
+}
+
+/// One allocation's input and its field.
+struct Job<'a, const N: usize> {
+    contacts: &'a ContactSet<N>,
+    wrench: &'a Wrench,
+    op: &'a EquilibratingOperator<N>,
+    f_eq: &'a Forces<N>,
+}
+
+/// What the stages of one allocation add up for its report.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
+    iterations: u32,
+    solver_status: Option<SolverStatus>,
+    newton_steps: u32,
+    exact: Option<Kkt>,
+}
+
+impl Tally {
+    /// A Clarabel solve that ended with `status` after `iterations`.
+    fn add(&mut self, status: SolverStatus, iterations: u32) {
+        self.iterations += iterations;
+        self.solver_status = Some(status);
     }
 }
 
@@ -293,65 +344,32 @@ pub fn clarabel_settings(s: &crate::SolverConfig) -> DefaultSettings<f64> {
         .unwrap_or_default()
 }
 
-/// Rows of A: 6 equality, 2 per contact for the limits, 3 per contact for the cone,
-/// 6 per contact for the joint torques.
-const fn rows(n: usize) -> usize {
-    6 + 5 * n + cone::TORQUE_ROWS * n
-}
-
-/// The column-compressed pattern of A for `n` contacts, the same whatever the
-/// contacts' stance, normals or legs: per contact the columns y_t1, y_t2 (equality
-/// rows, cone rows 1 and 2, torque rows) and y_n (equality rows, limit rows, cone row
-/// 0, torque rows), [`PER_CONTACT`] entries; `extra` error columns (degraded stage)
-/// add −1 on the equality rows.
-fn pattern(n: usize, extra: bool) -> (Vec<usize>, Vec<usize>) {
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    for i in 0..n {
-        let base = 6 + 2 * n + 3 * i;
-        let torque = torque_row(n, i)..torque_row(n, i) + cone::TORQUE_ROWS;
-        for k in 1..3 {
-            rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, base + k]);
-            rowval.extend(torque.clone());
-            colptr.push(rowval.len());
-        }
-        rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, 6 + 2 * i, 7 + 2 * i, base]);
-        rowval.extend(torque);
-        colptr.push(rowval.len());
-    }
-    if extra {
-        for r in 0..6 {
-            rowval.push(r);
-            colptr.push(rowval.len());
-        }
-    }
-    (colptr, rowval)
-}
-
-fn cones(n: usize) -> Vec<SupportedConeT<f64>> {
-    let mut c = vec![SupportedConeT::ZeroConeT(6), SupportedConeT::NonnegativeConeT(2 * n)];
-    c.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
-    c.push(SupportedConeT::NonnegativeConeT(cone::TORQUE_ROWS * n));
-    c
-}
-
 impl Program {
     fn build(n: usize, extra: bool, p_diag: &[f64], settings: DefaultSettings<f64>) -> Result<Program, SetupError> {
         let nx = p_diag.len();
         let p = CscMatrix::new(nx, nx, (0..=nx).collect(), (0..nx).collect(), p_diag.to_vec());
-        let (colptr, rowval) = pattern(n, extra);
+        let l = Layout::new(n, 0);
+        // The contacts' columns; `extra` error columns (degraded stage) add −1 on the
+        // equality rows.
+        let (mut colptr, mut rowval) = l.pattern();
+        if extra {
+            for r in 0..6 {
+                rowval.push(r);
+                colptr.push(rowval.len());
+            }
+        }
         // A feasible, well-posed initial problem: every contact in swing, w = 0.
         let mut a = vec![0.0; rowval.len()];
-        let mut b = vec![0.0; rows(n)];
+        let mut b = vec![0.0; l.rows()];
         for i in 0..n {
-            swing_rows(n, i, &mut b);
+            l.write_swing(i, Layout::contact_entries(&mut a, i), &mut b);
         }
         if extra {
             a[PER_CONTACT * n..].iter_mut().for_each(|v| *v = -1.0);
         }
         let q = vec![0.0; nx];
-        let am = CscMatrix::new(rows(n), nx, colptr, rowval, a.clone());
-        let solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)?;
+        let am = CscMatrix::new(l.rows(), nx, colptr, rowval, a.clone());
+        let solver = DefaultSolver::new(&p, &q, &am, &b, &l.cones(), settings)?;
         Ok(Program { solver, q, a, b })
     }
 
@@ -364,19 +382,6 @@ impl Program {
         self.solver.solve();
         Ok(())
     }
-}
-
-/// b entries of a swing contact: limit, cone and torque slacks held at a constant
-/// interior point (rows of A are zero).
-fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
-    b[6 + 2 * i] = 1.0;
-    b[7 + 2 * i] = 1.0;
-    let base = 6 + 2 * n + 3 * i;
-    b[base] = 1.0;
-    b[base + 1] = 0.0;
-    b[base + 2] = 0.0;
-    let t = torque_row(n, i);
-    b[t..t + cone::TORQUE_ROWS].iter_mut().for_each(|v| *v = 1.0);
 }
 
 /// The lower normal-force limit the degraded stage keeps at contact `c`: `normal_min`,
@@ -505,6 +510,22 @@ impl<const N: usize> Allocator<N> {
 
     /// Allocates the forces for `wrench` on `contacts` into `out`.
     ///
+    /// The stages, in order; each answers or passes the allocation on with its reason:
+    /// 1. fast: the field F_eq, when it meets every cone, limit and joint-torque limit
+    ///    (always with `friction_cones: false`; never with `objective: max_margin`, whose
+    ///    optimum it is not). A degenerate stance goes to the degraded stage.
+    /// 2. exact ([`crate::exact`], if enabled), then primary (Clarabel's
+    ///    minimum-interaction program) when the exact path did not certify its answer;
+    ///    or, with `objective: max_margin`, the margin program ([`crate::margin`]).
+    /// 3. degraded: when the demand is infeasible or the stance degenerate, the
+    ///    always-feasible program of the weighted wrench error (with an iteration budget,
+    ///    it gets what the stage before left).
+    /// 4. fallback: after a late or failed solve, its iterate if that meets every
+    ///    constraint (and the wrench, unless it is the degraded program's), else the warm
+    ///    or the cold fallback ([`Fallback`]).
+    ///
+    /// Then the final forces are analysed (and clipped, see below) into `out`.
+    ///
     /// Joint-torque limits: every stage keeps |(Jᵢᵀ Fᵢ)_k| ≤ τ_max,k for the stance
     /// contacts with a leg. The field is returned (fast path) only when it meets them
     /// too (with `friction_cones: false` it is returned as it is and
@@ -552,6 +573,54 @@ impl<const N: usize> Allocator<N> {
         let op = EquilibratingOperator::new(contacts);
         let mut f_eq = [Vector3::zeros(); N];
         out.field = op.field(wrench, &mut f_eq)?;
+        let job = Job {
+            contacts,
+            wrench,
+            op: &op,
+            f_eq: &f_eq,
+        };
+        let mut tally = Tally::default();
+        self.arm_budget();
+
+        let step = match self.fast(&job, out) {
+            Step::Next(Why::Outside) if self.config.objective == Objective::MaxMargin => {
+                self.margin_stage(&job, &mut tally, out)
+            }
+            Step::Next(Why::Outside) => match self.exact_stage(&job, &mut tally, out) {
+                Step::Next(Why::Uncertified) => self.primary_stage(&job, &mut tally, out),
+                step => step,
+            },
+            step => step,
+        };
+        let end = match step {
+            Step::Done(end) => end,
+            Step::Next(Why::Failed(failure)) => self.fallback_stage(failure, &job, out),
+            // Degenerate or infeasible (no other reason is left): the always-feasible program.
+            Step::Next(_) => self
+                .degraded_stage(&job, &mut tally, out)
+                .unwrap_or_else(|failure| self.fallback_stage(failure, &job, out)),
+        };
+
+        self.disarm_budget();
+        let report = Report {
+            solve_time_us: start.elapsed().as_secs_f64() * 1e6,
+            ..self.finish(&job, end, tally, out)?
+        };
+        if self.config.iteration_budget > 0 {
+            self.last = Repeat {
+                valid: true,
+                contacts: *contacts,
+                wrench: *wrench,
+                out: *out,
+                report,
+            };
+        }
+        Ok(report)
+    }
+
+    /// Sets the budget the solver callbacks read: the iteration budget, or the deadline
+    /// `time_budget_us` from now.
+    fn arm_budget(&self) {
         let iteration_budget = self.config.iteration_budget;
         if iteration_budget > 0 {
             self.deadline_ns.store(u64::MAX, Ordering::Relaxed);
@@ -562,127 +631,212 @@ impl<const N: usize> Allocator<N> {
                 .store(self.epoch.elapsed().as_nanos() as u64 + budget_ns, Ordering::Relaxed);
             self.iteration_limit.store(u64::MAX, Ordering::Relaxed);
         }
-        let mut fallback = None;
+    }
 
-        let mut iterations = 0;
-        let mut newton_steps = 0;
-        let mut exact = None;
-        let mut solver_status = None;
-        let full = out.field.solvability.is_full();
-        // The field is the minimum-interaction optimum, not the margin one: in max_margin
-        // mode only the margin program answers (see crate::margin).
-        let margin_mode = self.config.objective == Objective::MaxMargin;
-        let fast = !self.config.friction_cones
-            || !margin_mode
-                && full
-                && contacts.iter().zip(&f_eq).all(|(c, f)| {
+    /// Clears the budget: a solve outside an allocation is not limited.
+    fn disarm_budget(&self) {
+        self.deadline_ns.store(u64::MAX, Ordering::Relaxed);
+        self.iteration_limit.store(u64::MAX, Ordering::Relaxed);
+    }
+
+    /// The fast path: the field, when it meets every cone, limit and joint-torque limit
+    /// (or with the cones off).
+    fn fast(&mut self, job: &Job<'_, N>, out: &mut Allocation<N>) -> Step {
+        if self.config.friction_cones {
+            if !out.field.solvability.is_full() {
+                return Step::Next(Why::Degenerate);
+            }
+            // The field is the minimum-interaction optimum, not the margin one (see
+            // crate::margin).
+            let inside = self.config.objective != Objective::MaxMargin
+                && job.contacts.iter().zip(job.f_eq).all(|(c, f)| {
                     !c.in_contact
                         || cone::violation(c, f) <= 0.0 && cone::torque_violation(c, f).is_none_or(|v| v <= 0.0)
                 });
-        let (status, stage) = if fast {
-            out.forces = f_eq;
-            // λ = 0 is the optimum's multiplier.
-            self.exact.reset();
-            (Status::FastPath, Stage::Field)
-        } else {
-            let mut outcome = None;
-            if full && margin_mode {
-                self.exact.reset();
-                self.margin.load(contacts, wrench, &f_eq, self.config.margin_weight);
-                let st = match self.margin.solve() {
-                    Ok(()) => self.margin.solver.solution.status,
-                    Err(_) => SolverStatus::NumericalError,
-                };
-                iterations += self.margin.solver.info.iterations;
-                solver_status = Some(st);
-                outcome = match st {
-                    SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                        self.margin.read(contacts, &mut out.forces);
-                        Some((Status::Solved, Stage::Margin))
-                    }
-                    SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
-                    other => {
-                        let mut iterate = [Vector3::zeros(); N];
-                        self.margin.read(contacts, &mut iterate);
-                        let (st, fb) =
-                            self.fallback_from(other, iterate, false, contacts, &op, wrench, &f_eq, &mut out.forces);
-                        fallback = Some(fb);
-                        Some((st, Stage::Fallback))
-                    }
-                };
+            if !inside {
+                return Step::Next(Why::Outside);
             }
-            if full && !margin_mode && self.config.exact.enabled {
-                let o = self.exact.solve(
-                    contacts,
-                    &out.field.centroid,
-                    &f_eq,
-                    wrench,
-                    self.config.exact.max_steps,
-                    &mut out.forces,
-                );
-                newton_steps = o.steps;
-                exact = Some(o.kkt);
-                if o.kkt.certified() {
-                    outcome = Some((Status::Solved, Stage::Exact));
-                }
-            }
-            if full && !margin_mode && outcome.is_none() {
-                self.load(contacts, wrench, &f_eq, false);
-                let st = self.run(false, &mut iterations, &mut solver_status);
-                outcome = match st {
-                    SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                        self.read(false, contacts, &mut out.forces);
-                        // Clarabel's multipliers of G F = w, negated, warm-start the
-                        // exact path next tick.
-                        let z = &self.primary.solver.solution.z;
-                        self.exact
-                            .set_warm(-Vector3::new(z[0], z[1], z[2]), -Vector3::new(z[3], z[4], z[5]));
-                        Some((Status::Solved, Stage::Primary))
-                    }
-                    SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
-                    other => {
-                        self.exact.reset();
-                        let (st, fb) = self.fallback(other, false, contacts, &op, wrench, &f_eq, &mut out.forces);
-                        fallback = Some(fb);
-                        Some((st, Stage::Fallback))
-                    }
-                };
-            }
-            match outcome {
-                Some(o) => o,
-                None => {
-                    self.exact.reset();
-                    if iteration_budget > 0 {
-                        // The degraded stage gets what the primary stage left.
-                        let left = (iteration_budget as u64).saturating_sub(iterations as u64);
-                        self.iteration_limit.store(left, Ordering::Relaxed);
-                    }
-                    self.load(contacts, wrench, &f_eq, true);
-                    let st = self.run(true, &mut iterations, &mut solver_status);
-                    match st {
-                        SolverStatus::Solved | SolverStatus::AlmostSolved => {
-                            self.read(true, contacts, &mut out.forces);
-                            (Status::Degraded, Stage::Degraded)
-                        }
-                        other => {
-                            let (st, fb) = self.fallback(other, true, contacts, &op, wrench, &f_eq, &mut out.forces);
-                            fallback = Some(fb);
-                            (st, Stage::Fallback)
-                        }
-                    }
-                }
-            }
-        };
-        self.deadline_ns.store(u64::MAX, Ordering::Relaxed);
-        self.iteration_limit.store(u64::MAX, Ordering::Relaxed);
+        }
+        out.forces = *job.f_eq;
+        // λ = 0 is the optimum's multiplier.
+        self.exact.reset();
+        Step::done(Status::FastPath, Stage::Field)
+    }
 
-        // Analysis of the final forces. Clarabel's tolerances are relative to the
-        // problem's scale: with an extreme demand (say 1e4 N·m on a nearly frictionless
-        // foot, found by fuzzing) a solved stage can leave a force outside its cone by
-        // more than its usual ~1e-7 N. A force outside by more than CLIP_TOL is clipped
-        // into its cone and limits, so that the promise of `Solved` and `Degraded`
-        // holds; a primary answer whose equilibrium the clip spoiled is `Degraded`.
-        let solved_stage = matches!(stage, Stage::Exact | Stage::Primary | Stage::Degraded | Stage::Margin);
+    /// The exact path (see [`crate::exact`]), when enabled: answers when its KKT
+    /// conditions certify its answer.
+    fn exact_stage(&mut self, job: &Job<'_, N>, tally: &mut Tally, out: &mut Allocation<N>) -> Step {
+        if !self.config.exact.enabled {
+            return Step::Next(Why::Uncertified);
+        }
+        let o = self.exact.solve(
+            job.contacts,
+            &out.field.centroid,
+            job.f_eq,
+            job.wrench,
+            self.config.exact.max_steps,
+            &mut out.forces,
+        );
+        tally.newton_steps = o.steps;
+        tally.exact = Some(o.kkt);
+        if o.kkt.certified() {
+            Step::done(Status::Solved, Stage::Exact)
+        } else {
+            Step::Next(Why::Uncertified)
+        }
+    }
+
+    /// Clarabel's minimum-interaction program. Its multipliers warm-start the exact path.
+    fn primary_stage(&mut self, job: &Job<'_, N>, tally: &mut Tally, out: &mut Allocation<N>) -> Step {
+        self.load(job, false);
+        match self.run(false, tally) {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                self.read(false, job.contacts, &mut out.forces);
+                // Clarabel's multipliers of G F = w, negated, warm-start the exact path
+                // next tick.
+                let z = &self.primary.solver.solution.z;
+                self.exact
+                    .set_warm(-Vector3::new(z[0], z[1], z[2]), -Vector3::new(z[3], z[4], z[5]));
+                Step::done(Status::Solved, Stage::Primary)
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Step::Next(Why::Infeasible),
+            status => Step::Next(Why::Failed(Failure {
+                stage: Stage::Primary,
+                status,
+            })),
+        }
+    }
+
+    /// The friction-margin program (`objective: max_margin`, see [`crate::margin`]).
+    fn margin_stage(&mut self, job: &Job<'_, N>, tally: &mut Tally, out: &mut Allocation<N>) -> Step {
+        self.exact.reset();
+        self.margin
+            .load(job.contacts, job.wrench, job.f_eq, self.config.margin_weight);
+        let st = match self.margin.solve() {
+            Ok(()) => self.margin.solver.solution.status,
+            Err(_) => SolverStatus::NumericalError,
+        };
+        tally.add(st, self.margin.solver.info.iterations);
+        match st {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                self.margin.read(job.contacts, &mut out.forces);
+                Step::done(Status::Solved, Stage::Margin)
+            }
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Step::Next(Why::Infeasible),
+            status => Step::Next(Why::Failed(Failure {
+                stage: Stage::Margin,
+                status,
+            })),
+        }
+    }
+
+    /// The always-feasible program of the weighted wrench error; with an iteration
+    /// budget it gets what the stages before left.
+    fn degraded_stage(&mut self, job: &Job<'_, N>, tally: &mut Tally, out: &mut Allocation<N>) -> Result<End, Failure> {
+        self.exact.reset();
+        let iteration_budget = self.config.iteration_budget;
+        if iteration_budget > 0 {
+            let left = (iteration_budget as u64).saturating_sub(tally.iterations as u64);
+            self.iteration_limit.store(left, Ordering::Relaxed);
+        }
+        self.load(job, true);
+        match self.run(true, tally) {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => {
+                self.read(true, job.contacts, &mut out.forces);
+                Ok(End::new(Status::Degraded, Stage::Degraded))
+            }
+            status => Err(Failure {
+                stage: Stage::Degraded,
+                status,
+            }),
+        }
+    }
+
+    /// The fallbacks after a late or failed solve: the iterate of that solve if it meets
+    /// every constraint (and, for the primary and margin programs, the wrench) to 1e-6
+    /// relative; else whichever of the warm and the cold fallback (see [`Fallback`])
+    /// meets the wrench better, both inside every cone, limit and joint-torque box
+    /// ([`cone::clip`]). The status says whether the budget ran out
+    /// ([`Status::Timeout`]) or the solver failed. Allocates nothing.
+    fn fallback_stage(&mut self, failure: Failure, job: &Job<'_, N>, out: &mut Allocation<N>) -> End {
+        self.exact.reset();
+        let Failure { stage, status: st } = failure;
+        let out_of_budget = match st {
+            SolverStatus::CallbackTerminated | SolverStatus::MaxTime => true,
+            // With a budget in iterations, Clarabel's own iteration cap is one too.
+            SolverStatus::MaxIterations => self.config.iteration_budget > 0,
+            _ => false,
+        };
+        let status = if out_of_budget {
+            Status::Timeout
+        } else {
+            Status::SolverFailed
+        };
+        let mut iterate = [Vector3::zeros(); N];
+        if stage == Stage::Margin {
+            self.margin.read(job.contacts, &mut iterate);
+        } else {
+            self.read(stage == Stage::Degraded, job.contacts, &mut iterate);
+        }
+        let contacts = job.contacts;
+        let scale = contacts
+            .iter()
+            .map(|c| if c.in_contact { c.normal_max } else { 0.0 })
+            .fold(1.0, f64::max);
+        let finite = iterate.iter().all(|v| v.iter().all(|x| x.is_finite()));
+        let feasible = finite
+            && contacts.iter().zip(&iterate).all(|(c, f)| {
+                !c.in_contact
+                    || cone::violation(c, f) <= 1e-6 * scale
+                        && relative_torque_violation(c, f).is_none_or(|v| v <= 1e-6)
+            });
+        let balanced = stage == Stage::Degraded || {
+            let r = contacts.resultant(&iterate) - contacts.resultant(job.f_eq);
+            r.max_abs() <= 1e-6 * scale
+        };
+        if feasible && balanced {
+            out.forces = iterate;
+            return End {
+                status,
+                stage: Stage::Fallback,
+                fallback: Some(Fallback::Iterate),
+            };
+        }
+        let (forces, kind) = fallback::choose(
+            contacts,
+            job.op,
+            job.wrench,
+            job.f_eq,
+            &self.previous_interaction,
+            &self.config.priorities.weights(),
+        );
+        out.forces = forces;
+        End {
+            status,
+            stage: Stage::Fallback,
+            fallback: Some(kind),
+        }
+    }
+
+    /// The analysis of the final forces into `out` and the report (its `solve_time_us`
+    /// zero). Clarabel's tolerances are relative to the problem's scale: with an extreme
+    /// demand (say 1e4 N·m on a nearly frictionless foot, found by fuzzing) a solved
+    /// stage can leave a force outside its cone by more than its usual ~1e-7 N. A force
+    /// outside by more than CLIP_TOL is clipped into its cone and limits, so that the
+    /// promise of `Solved` and `Degraded` holds; a primary answer whose equilibrium the
+    /// clip spoiled is `Degraded`.
+    fn finish(
+        &mut self,
+        job: &Job<'_, N>,
+        end: End,
+        tally: Tally,
+        out: &mut Allocation<N>,
+    ) -> Result<Report, InputError> {
+        let (contacts, wrench, op) = (job.contacts, job.wrench, job.op);
+        let solved_stage = matches!(
+            end.stage,
+            Stage::Exact | Stage::Primary | Stage::Degraded | Stage::Margin
+        );
         let mut clipped = false;
         let mut max_violation = f64::NEG_INFINITY;
         let mut max_torque_violation = f64::NEG_INFINITY;
@@ -740,97 +894,61 @@ impl<const N: usize> Allocator<N> {
         self.previous_interaction = out.interaction;
         let residual = *wrench - op.resultant(&out.forces);
         let status = if clipped
-            && status == Status::Solved
+            && end.status == Status::Solved
             && residual.max_abs() > SOLVED_RESIDUAL_TOL * wrench.max_abs().max(1.0)
         {
             Status::Degraded
         } else {
-            status
+            end.status
         };
-        let report = Report {
+        Ok(Report {
             status,
-            stage,
-            solver_status,
-            iterations,
-            fallback,
-            newton_steps,
-            exact,
-            solve_time_us: start.elapsed().as_secs_f64() * 1e6,
+            stage: end.stage,
+            solver_status: tally.solver_status,
+            iterations: tally.iterations,
+            fallback: end.fallback,
+            newton_steps: tally.newton_steps,
+            exact: tally.exact,
+            solve_time_us: 0.0,
             residual,
             max_violation,
             max_torque_violation,
-        };
-        if self.config.iteration_budget > 0 {
-            self.last = Repeat {
-                valid: true,
-                contacts: *contacts,
-                wrench: *wrench,
-                out: *out,
-                report,
-            };
-        }
-        Ok(report)
+        })
     }
 
-    /// Writes q, A and b of one stage for the current contacts and wrench.
-    fn load(&mut self, contacts: &ContactSet<N>, w: &Wrench, f_eq: &Forces<N>, degraded: bool) {
+    /// Writes q, A and b of the primary or the degraded program for the job's contacts
+    /// and wrench.
+    fn load(&mut self, job: &Job<'_, N>, degraded: bool) {
         let eps = self.config.regularization;
-        let n = self.n;
+        let (n, l) = (self.n, Layout::new(self.n, 0));
         let prog = if degraded {
             &mut self.degraded
         } else {
             &mut self.primary
         };
         let (a, b, q) = (&mut prog.a, &mut prog.b, &mut prog.q);
-        b[..3].copy_from_slice(w.force.as_slice());
-        b[3..6].copy_from_slice(w.torque.as_slice());
+        b[..3].copy_from_slice(job.wrench.force.as_slice());
+        b[3..6].copy_from_slice(job.wrench.torque.as_slice());
         let q_scale = if degraded { eps } else { 1.0 };
         for i in 0..n {
-            let col = &mut a[PER_CONTACT * i..PER_CONTACT * (i + 1)];
             let qi = &mut q[3 * i..3 * i + 3];
-            let Some(c) = contacts.get(i).filter(|c| c.in_contact) else {
-                col.iter_mut().for_each(|v| *v = 0.0);
+            let col = Layout::contact_entries(a, i);
+            let Some(c) = job.contacts.get(i).filter(|c| c.in_contact) else {
                 qi.iter_mut().for_each(|v| *v = 0.0);
-                swing_rows(n, i, b);
+                l.write_swing(i, col, b);
                 continue;
             };
-            let (r, normal, mu) = (c.position, c.normal, c.usable_mu());
-            let (t1, t2) = cone::tangents(&normal);
+            let normal_min = if degraded { degraded_normal_min(c) } else { c.normal_min };
+            let frame = l.write_stance(i, c, normal_min, 1.0, col, b);
             // The frame R = (t1, t2, n) is orthonormal: ½‖F − F_eq‖² = ½‖y − Rᵀ F_eq‖².
-            for (j, t) in [t1, t2, normal].iter().enumerate() {
-                qi[j] = -q_scale * t.dot(&f_eq[i]);
-                // Equality rows: column j of G R, (t, r × t).
-                let e = &mut col[TANGENT_COLUMN * j..TANGENT_COLUMN * j + 6];
-                e[..3].copy_from_slice(t.as_slice());
-                e[3..].copy_from_slice(r.cross(t).as_slice());
+            for (qj, t) in qi.iter_mut().zip(&frame) {
+                *qj = -q_scale * t.dot(&job.f_eq[i]);
             }
-            // Cone: s = (μ s y_n, y_t1, y_t2) ∈ SOC; rows 1 and 2 on the tangents.
-            col[6] = -1.0;
-            col[TANGENT_COLUMN + 6] = -1.0;
-            // Limits on y_n: s = y_n − f_min ≥ 0 and s = f_max − y_n ≥ 0; then cone row 0.
-            let nc = 2 * TANGENT_COLUMN;
-            col[nc + 6] = -1.0;
-            col[nc + 7] = 1.0;
-            col[nc + 8] = -mu;
-            b[6 + 2 * i] = -if degraded { degraded_normal_min(c) } else { c.normal_min };
-            b[7 + 2 * i] = c.normal_max;
-            let base = 6 + 2 * n + 3 * i;
-            b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
-            // Joint torques: |(J e_k)ᵀ R y| ≤ τ_max,k (inactive rows without a leg).
-            let (mut ta, mut tb) = ([[0.0; 3]; cone::TORQUE_ROWS], [0.0; cone::TORQUE_ROWS]);
-            cone::torque_rows(
-                c.leg.as_ref(),
-                &Matrix3::from_columns(&[t1, t2, normal]),
-                &mut ta,
-                &mut tb,
-            );
-            write_torque_entries(col, &ta);
-            let t = torque_row(n, i);
-            b[t..t + cone::TORQUE_ROWS].copy_from_slice(&tb);
         }
     }
 
-    fn run(&mut self, degraded: bool, iterations: &mut u32, status: &mut Option<SolverStatus>) -> SolverStatus {
+    /// Solves the primary or the degraded program, adding to the tally.
+    fn run(&mut self, degraded: bool, tally: &mut Tally) -> SolverStatus {
         let prog = if degraded {
             &mut self.degraded
         } else {
@@ -842,8 +960,7 @@ impl<const N: usize> Allocator<N> {
             Ok(()) => prog.solver.solution.status,
             Err(_) => SolverStatus::NumericalError,
         };
-        *iterations += prog.solver.info.iterations;
-        *status = Some(st);
+        tally.add(st, prog.solver.info.iterations);
         st
     }
 
@@ -853,92 +970,8 @@ impl<const N: usize> Allocator<N> {
         } else {
             &self.primary.solver.solution.x
         };
-        for i in 0..N {
-            out[i] = match contacts.get(i).filter(|c| i < self.n && c.in_contact) {
-                // From the contact frame back to the contacts' common frame: F = R y.
-                Some(c) => {
-                    let (t1, t2) = cone::tangents(&c.normal);
-                    t1 * x[3 * i] + t2 * x[3 * i + 1] + c.normal * x[3 * i + 2]
-                }
-                None => Vector3::zeros(),
-            };
-        }
-    }
-
-    /// After a late or failed solve: the iterate if it meets every constraint (and,
-    /// for the primary stage, the wrench) to 1e-6 relative; else whichever of the warm
-    /// and the cold fallback (see [`Fallback`]) meets the wrench better, both inside
-    /// every cone, limit and joint-torque box ([`cone::clip`]). Allocates nothing.
-    #[allow(clippy::too_many_arguments)]
-    fn fallback(
-        &self,
-        st: SolverStatus,
-        degraded: bool,
-        contacts: &ContactSet<N>,
-        op: &EquilibratingOperator<N>,
-        wrench: &Wrench,
-        f_eq: &Forces<N>,
-        out: &mut Forces<N>,
-    ) -> (Status, Fallback) {
-        let mut iterate = [Vector3::zeros(); N];
-        self.read(degraded, contacts, &mut iterate);
-        self.fallback_from(st, iterate, degraded, contacts, op, wrench, f_eq, out)
-    }
-
-    /// [`Allocator::fallback`] with the stage's iterate given: `degraded` says whether it
-    /// need not meet the wrench.
-    #[allow(clippy::too_many_arguments)]
-    fn fallback_from(
-        &self,
-        st: SolverStatus,
-        iterate: Forces<N>,
-        degraded: bool,
-        contacts: &ContactSet<N>,
-        op: &EquilibratingOperator<N>,
-        wrench: &Wrench,
-        f_eq: &Forces<N>,
-        out: &mut Forces<N>,
-    ) -> (Status, Fallback) {
-        let out_of_budget = match st {
-            SolverStatus::CallbackTerminated | SolverStatus::MaxTime => true,
-            // With a budget in iterations, Clarabel's own iteration cap is one too.
-            SolverStatus::MaxIterations => self.config.iteration_budget > 0,
-            _ => false,
-        };
-        let status = if out_of_budget {
-            Status::Timeout
-        } else {
-            Status::SolverFailed
-        };
-        let scale = contacts
-            .iter()
-            .map(|c| if c.in_contact { c.normal_max } else { 0.0 })
-            .fold(1.0, f64::max);
-        let finite = iterate.iter().all(|v| v.iter().all(|x| x.is_finite()));
-        let feasible = finite
-            && contacts.iter().zip(&iterate).all(|(c, f)| {
-                !c.in_contact
-                    || cone::violation(c, f) <= 1e-6 * scale
-                        && relative_torque_violation(c, f).is_none_or(|v| v <= 1e-6)
-            });
-        let balanced = degraded || {
-            let r = contacts.resultant(&iterate) - contacts.resultant(f_eq);
-            r.max_abs() <= 1e-6 * scale
-        };
-        if feasible && balanced {
-            *out = iterate;
-            return (status, Fallback::Iterate);
-        }
-        let (forces, kind) = fallback::choose(
-            contacts,
-            op,
-            wrench,
-            f_eq,
-            &self.previous_interaction,
-            &self.config.priorities.weights(),
-        );
-        *out = forces;
-        (status, kind)
+        // From the contact frame back to the contacts' common frame: F = R y.
+        Layout::new(self.n, 0).read_forces(contacts, x, 1.0, out);
     }
 
     /// Clarabel's primal solution x, dual solution z and slacks s of the last solve of

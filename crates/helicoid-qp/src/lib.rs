@@ -10,17 +10,12 @@
 //! |(J_iᵀ F_i)_k| ≤ τ_max,i,k (k = 0..2, contacts with a leg),  F_swing = 0.
 //!
 //! When F_eq already satisfies every constraint it is the optimum and the solver is
-//! skipped ([`Status::FastPath`]). Otherwise the fast exact path ([`exact`]: the
-//! six-variable dual by semismooth Newton, warm-started) answers when it can certify
-//! its answer by the KKT conditions ([`Stage::Exact`]; it solves the program without
-//! the joint-torque limits and is accepted only when its answer meets them too), and
-//! Clarabel, the solver of record, answers the rest ([`Stage::Primary`]). When the
-//! demand is infeasible (or the stance set degenerate), a second, always-feasible
-//! program keeps every cone, limit and joint-torque limit and minimises the weighted
-//! wrench error ([`Status::Degraded`]; where a leg's torque limits exclude its
-//! `normal_min` even along the normal, that stage lowers it to what they allow, see
-//! [`Allocator::allocate`]). The fallbacks clip into the cones, limits and torque
-//! limits ([`cone::clip`]).
+//! skipped ([`Status::FastPath`]). Otherwise the exact path ([`exact`], [`Stage::Exact`])
+//! or Clarabel, the solver of record ([`Stage::Primary`]), answers; an infeasible demand
+//! or a degenerate stance gets an always-feasible program that keeps every cone, limit
+//! and joint-torque limit and minimises the weighted wrench error ([`Status::Degraded`]);
+//! a late or failed solve gets a fallback clipped into the cones ([`cone::clip`]). The
+//! stages' order and rules: [`Allocator::allocate`].
 //!
 //! Joint-torque limits (`Contact::leg`, [`helicoid::Leg`]) are six linear
 //! inequalities per contact with a leg, rows of both programs whatever the legs
@@ -29,8 +24,7 @@
 //!
 //! With `objective: max_margin` ([`Objective::MaxMargin`]) the interaction stage instead
 //! maximises the smallest friction margin of the stance feet, regularised by the
-//! interaction norm: a third persistent Clarabel program ([`margin`], [`Stage::Margin`]),
-//! with no fast or exact path; an infeasible demand goes to the same degraded stage.
+//! interaction norm: a third persistent Clarabel program ([`margin`], [`Stage::Margin`]).
 //!
 //! The programs are built once in [`Allocator::new`] over a fixed pattern for all
 //! `N` contacts (swing contacts get zero rows), and only their data are overwritten
@@ -70,6 +64,7 @@ mod config;
 pub mod exact;
 pub mod fallback;
 pub mod margin;
+mod rows;
 
 pub use allocator::{
     clarabel_settings, torque_limit_active, Allocation, Allocator, Report, SetupError, Stage, CLIP_TOL,

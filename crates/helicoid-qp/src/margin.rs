@@ -67,9 +67,9 @@
 //! leg or in swing has inactive rows (zero coefficients, b = 1), as in the primary program.
 //! A swing contact keeps all its entries with zero values and constant interior slacks, so
 //! the sparsity (41 entries of A per contact, then the m column's 2 + n) does not depend on
-//! stance, normals or legs and every tick only overwrites data. Each contact's columns
-//! place their entries as the primary program's do (the torque entries last), so the
-//! allocator's `write_torque_entries` writes them.
+//! stance, normals or legs and every tick only overwrites data. The contacts' rows and
+//! columns are the layout every program shares (`rows`, with the two rows of m as its
+//! own rows).
 //!
 //! ```
 //! use helicoid::{Contact, ContactSet, EquilibratingOperator, Wrench};
@@ -90,12 +90,11 @@
 //! # Ok::<(), helicoid::InputError>(())
 //! ```
 
-use crate::allocator::{write_torque_entries, SetupError};
 use crate::cone;
+use crate::rows::{Layout, PER_CONTACT};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DataUpdateError, DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
+use clarabel::solver::{DataUpdateError, DefaultSettings, DefaultSolver, IPSolver, SolverError};
 use helicoid::{ContactSet, Forces, Wrench};
-use nalgebra::Vector3;
 
 /// Share of the mean normal load of the field below which no reference load N_i falls
 /// (unless the foot's `normal_max` is lower).
@@ -151,86 +150,22 @@ pub fn friction_margin<const N: usize>(contacts: &ContactSet<N>, loads: &[f64; N
     m
 }
 
-/// Entries of A per contact, as in the minimum-interaction program: y_t1 and y_t2 have
-/// the 6 equality rows, their cone row and the 6 torque rows (13 each), y_n the 6
-/// equality rows, its 2 limit rows, the cone's first row and the 6 torque rows (15). The
-/// torque entries sit where [`write_torque_entries`] writes them.
-const PER_CONTACT: usize = 41;
-
-/// Entries of one tangential column of a contact (see [`PER_CONTACT`]).
-const TANGENT_COLUMN: usize = 13;
-
-/// Row of contact i's lower limit (its upper limit is the next).
-const fn limit_row(i: usize) -> usize {
-    6 + 2 * i
-}
-
-/// Row of m ≥ 0 (m ≤ 1 is the next).
-const fn margin_row(n: usize) -> usize {
-    6 + 2 * n
-}
-
-/// First of contact i's three cone rows.
-const fn cone_row(n: usize, i: usize) -> usize {
-    8 + 2 * n + 3 * i
-}
-
-/// First of the [`cone::TORQUE_ROWS`] torque rows of contact `i`: after the cone rows.
-const fn torque_row(n: usize, i: usize) -> usize {
-    8 + 5 * n + cone::TORQUE_ROWS * i
-}
-
-/// Rows of A.
-const fn rows(n: usize) -> usize {
-    8 + 5 * n + cone::TORQUE_ROWS * n
+/// The rows of the program for `n` contacts: the shared layout with the two rows of m
+/// (m ≥ 0, 1 − m ≥ 0) after the limit rows.
+const fn layout(n: usize) -> Layout {
+    Layout::new(n, 2)
 }
 
 /// The column-compressed pattern of A for `n` contacts, independent of stance, normals
-/// and legs: per contact y_t1, y_t2 (equality rows, cone row 1 or 2, torque rows) and
-/// y_n (equality rows, limit rows, cone row 0, torque rows), [`PER_CONTACT`] entries;
-/// then the m column (its two bound rows, then every contact's first cone row).
+/// and legs: the contacts' columns ([`PER_CONTACT`] entries each), then the m column
+/// (its two bound rows, then every contact's first cone row).
 fn pattern(n: usize) -> (Vec<usize>, Vec<usize>) {
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    for i in 0..n {
-        let base = cone_row(n, i);
-        let torque = torque_row(n, i)..torque_row(n, i) + cone::TORQUE_ROWS;
-        for k in 1..3 {
-            rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, base + k]);
-            rowval.extend(torque.clone());
-            colptr.push(rowval.len());
-        }
-        rowval.extend_from_slice(&[0, 1, 2, 3, 4, 5, limit_row(i), limit_row(i) + 1, base]);
-        rowval.extend(torque);
-        colptr.push(rowval.len());
-    }
-    rowval.extend_from_slice(&[margin_row(n), margin_row(n) + 1]);
-    rowval.extend((0..n).map(|i| cone_row(n, i)));
+    let l = layout(n);
+    let (mut colptr, mut rowval) = l.pattern();
+    rowval.extend_from_slice(&[l.extra_row(), l.extra_row() + 1]);
+    rowval.extend((0..n).map(|i| l.cone_row(i)));
     colptr.push(rowval.len());
     (colptr, rowval)
-}
-
-fn cones(n: usize) -> Vec<SupportedConeT<f64>> {
-    let mut c = vec![
-        SupportedConeT::ZeroConeT(6),
-        SupportedConeT::NonnegativeConeT(2 * n + 2),
-    ];
-    c.extend((0..n).map(|_| SupportedConeT::SecondOrderConeT(3)));
-    c.push(SupportedConeT::NonnegativeConeT(cone::TORQUE_ROWS * n));
-    c
-}
-
-/// b entries of a swing contact: limit, cone and torque slacks held at a constant
-/// interior point (its rows of A are zero).
-fn swing_rows(n: usize, i: usize, b: &mut [f64]) {
-    b[limit_row(i)] = 1.0;
-    b[limit_row(i) + 1] = 1.0;
-    let base = cone_row(n, i);
-    b[base] = 1.0;
-    b[base + 1] = 0.0;
-    b[base + 2] = 0.0;
-    let t = torque_row(n, i);
-    b[t..t + cone::TORQUE_ROWS].iter_mut().for_each(|v| *v = 1.0);
 }
 
 /// The persistent margin program: built once, its q, A and b overwritten every tick.
@@ -248,7 +183,7 @@ impl MarginProgram {
     /// Builds the program for `n` contacts (all in swing, w = 0) and solves it once, so that
     /// the first real solve (maybe after a live switch of the objective) allocates nothing.
     /// Not real-time safe.
-    pub(crate) fn build(n: usize, settings: DefaultSettings<f64>) -> Result<MarginProgram, SetupError> {
+    pub(crate) fn build(n: usize, settings: DefaultSettings<f64>) -> Result<MarginProgram, SolverError> {
         let nx = 3 * n + 1;
         // P = diag(1, ..., 1, 0): the regulariser on the scaled forces, nothing on m.
         let p = CscMatrix::new(
@@ -258,19 +193,20 @@ impl MarginProgram {
             (0..nx - 1).collect(),
             vec![1.0; nx - 1],
         );
+        let l = layout(n);
         let (colptr, rowval) = pattern(n);
         let mut a = vec![0.0; rowval.len()];
-        let mut b = vec![0.0; rows(n)];
+        let mut b = vec![0.0; l.rows()];
         for i in 0..n {
-            swing_rows(n, i, &mut b);
+            l.write_swing(i, Layout::contact_entries(&mut a, i), &mut b);
         }
         a[PER_CONTACT * n] = -1.0;
         a[PER_CONTACT * n + 1] = 1.0;
-        b[margin_row(n) + 1] = 1.0;
+        b[l.extra_row() + 1] = 1.0;
         let mut q = vec![0.0; nx];
         q[nx - 1] = -1.0;
-        let am = CscMatrix::new(rows(n), nx, colptr, rowval, a.clone());
-        let mut solver = DefaultSolver::new(&p, &q, &am, &b, &cones(n), settings)?;
+        let am = CscMatrix::new(l.rows(), nx, colptr, rowval, a.clone());
+        let mut solver = DefaultSolver::new(&p, &q, &am, &b, &l.cones(), settings)?;
         solver.solve();
         Ok(MarginProgram {
             solver,
@@ -285,7 +221,7 @@ impl MarginProgram {
     /// Writes q, A and b for `contacts` (at most n of them), `w`, the field `f_eq` and the
     /// margin weight `alpha`. Allocates nothing.
     pub(crate) fn load<const N: usize>(&mut self, contacts: &ContactSet<N>, w: &Wrench, f_eq: &Forces<N>, alpha: f64) {
-        let n = self.n;
+        let (n, l) = (self.n, layout(self.n));
         let loads = reference_loads(contacts, f_eq);
         let scale = loads.iter().map(|l| l * l).sum::<f64>().sqrt().max(1.0);
         self.scale = scale;
@@ -296,46 +232,22 @@ impl MarginProgram {
         }
         let m_col = PER_CONTACT * n;
         for i in 0..n {
-            let col = &mut a[PER_CONTACT * i..PER_CONTACT * (i + 1)];
             let qi = &mut q[3 * i..3 * i + 3];
+            let col = Layout::contact_entries(a, i);
             let Some(c) = contacts.get(i).filter(|c| c.in_contact) else {
-                col.iter_mut().for_each(|v| *v = 0.0);
                 qi.iter_mut().for_each(|v| *v = 0.0);
+                l.write_swing(i, col, b);
                 a[m_col + 2 + i] = 0.0;
-                swing_rows(n, i, b);
                 continue;
             };
-            let (r, normal, mu) = (c.position, c.normal, c.usable_mu());
-            let (t1, t2) = cone::tangents(&normal);
-            for (j, t) in [t1, t2, normal].iter().enumerate() {
+            // Cone: s = (μ s (y_n − m N_i / S), y_t1, y_t2) ∈ SOC, the m entry below; the
+            // torque rows' b is τ_max,k / S.
+            let frame = l.write_stance(i, c, c.normal_min, scale, col, b);
+            for (qj, t) in qi.iter_mut().zip(&frame) {
                 // ½‖y − Rᵀ F_eq / S‖²: the frame R = (t1, t2, n) is orthonormal.
-                qi[j] = -t.dot(&f_eq[i]) / scale;
-                let e = &mut col[TANGENT_COLUMN * j..TANGENT_COLUMN * j + 6];
-                e[..3].copy_from_slice(t.as_slice());
-                e[3..].copy_from_slice(r.cross(t).as_slice());
+                *qj = -t.dot(&f_eq[i]) / scale;
             }
-            // Cone: s = (μ s (y_n − m N_i / S), y_t1, y_t2) ∈ SOC.
-            let nc = 2 * TANGENT_COLUMN;
-            col[6] = -1.0;
-            col[TANGENT_COLUMN + 6] = -1.0;
-            col[nc + 6] = -1.0;
-            col[nc + 7] = 1.0;
-            col[nc + 8] = -mu;
-            b[limit_row(i)] = -c.normal_min / scale;
-            b[limit_row(i) + 1] = c.normal_max / scale;
-            let base = cone_row(n, i);
-            b[base..base + 3].iter_mut().for_each(|v| *v = 0.0);
-            // Joint torques: |(J e_k)ᵀ R (S y)| ≤ τ_max,k, i.e. the rows of
-            // `cone::torque_rows` with b = τ_max,k / S (inactive rows without a leg).
-            let (mut ta, mut tb) = ([[0.0; 3]; cone::TORQUE_ROWS], [0.0; cone::TORQUE_ROWS]);
-            cone::torque_rows(c.leg.as_ref(), &cone::frame(&normal), &mut ta, &mut tb);
-            write_torque_entries(col, &ta);
-            let t = torque_row(n, i);
-            let tb_scale = if c.leg.is_some() { scale } else { 1.0 };
-            for (dst, src) in b[t..t + cone::TORQUE_ROWS].iter_mut().zip(&tb) {
-                *dst = src / tb_scale;
-            }
-            a[m_col + 2 + i] = mu * loads[i] / scale;
+            a[m_col + 2 + i] = c.usable_mu() * loads[i] / scale;
         }
         q[3 * n] = -alpha;
     }
@@ -351,16 +263,7 @@ impl MarginProgram {
 
     /// The forces of the last solution (or iterate), indexed like `contacts`, N.
     pub(crate) fn read<const N: usize>(&self, contacts: &ContactSet<N>, out: &mut Forces<N>) {
-        let x = &self.solver.solution.x;
-        for i in 0..N {
-            out[i] = match contacts.get(i).filter(|c| i < self.n && c.in_contact) {
-                Some(c) => {
-                    let (t1, t2) = cone::tangents(&c.normal);
-                    (t1 * x[3 * i] + t2 * x[3 * i + 1] + c.normal * x[3 * i + 2]) * self.scale
-                }
-                None => Vector3::zeros(),
-            };
-        }
+        layout(self.n).read_forces(contacts, &self.solver.solution.x, self.scale, out);
     }
 
     /// m of the last solution.
@@ -377,7 +280,9 @@ impl MarginProgram {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rows::TANGENT_COLUMN;
     use helicoid::Contact;
+    use nalgebra::Vector3;
 
     #[test]
     fn pattern_matches_the_layout() {
@@ -385,7 +290,7 @@ mod tests {
             let (colptr, rowval) = pattern(n);
             assert_eq!(colptr.len(), 3 * n + 2);
             assert_eq!(rowval.len(), PER_CONTACT * n + 2 + n);
-            assert!(rowval.iter().all(|&r| r < rows(n)));
+            assert!(rowval.iter().all(|&r| r < layout(n).rows()));
             // Rows sorted within each column, as CSC requires.
             for c in 0..3 * n + 1 {
                 assert!(rowval[colptr[c]..colptr[c + 1]].windows(2).all(|w| w[0] < w[1]));
@@ -393,7 +298,7 @@ mod tests {
         }
     }
 
-    /// The torque entries of every contact's columns sit where `write_torque_entries`
+    /// The torque entries of every contact's columns sit where `Layout::write_stance`
     /// writes them (the primary program's offsets), on that contact's torque rows, and
     /// `load` writes the torque rows with b = τ_max / S (b = 1 without a leg).
     #[test]
@@ -405,9 +310,10 @@ mod tests {
             for j in 0..3 {
                 let col = rows_of(j);
                 let t = &col[col.len() - cone::TORQUE_ROWS..];
-                let want: Vec<usize> = (torque_row(n, i)..torque_row(n, i) + cone::TORQUE_ROWS).collect();
+                let t0 = layout(n).torque_row(i);
+                let want: Vec<usize> = (t0..t0 + cone::TORQUE_ROWS).collect();
                 assert_eq!(t, &want[..]);
-                // The entries before them: the offsets write_torque_entries assumes.
+                // The entries before them: the offsets Layout::write_stance assumes.
                 let offset = colptr[3 * i + j] - PER_CONTACT * i + col.len() - cone::TORQUE_ROWS;
                 assert_eq!(offset, [7, TANGENT_COLUMN + 7, 2 * TANGENT_COLUMN + 9][j]);
             }
@@ -423,18 +329,19 @@ mod tests {
         let w = Wrench::new(Vector3::new(0.0, 0.0, 90.0), Vector3::zeros());
         let mut f_eq = [Vector3::zeros(); 4];
         helicoid::EquilibratingOperator::new(&set).field(&w, &mut f_eq).unwrap();
-        let settings = crate::allocator::clarabel_settings(&crate::SolverConfig::default());
+        let settings = crate::clarabel_settings(&crate::SolverConfig::default());
         let mut prog = MarginProgram::build(n, settings).unwrap();
         prog.load(&set, &w, &f_eq, 1.0);
         let s = prog.scale();
         assert!(s > 1.0);
-        let t = torque_row(n, 1);
+        let t = layout(n).torque_row(1);
         for k in 0..3 {
             let tau = [4.0, 5.0, 3.0][k];
             assert!((prog.b[t + 2 * k] - tau / s).abs() < 1e-15);
             assert!((prog.b[t + 2 * k + 1] - tau / s).abs() < 1e-15);
         }
-        assert!(prog.b[torque_row(n, 0)..torque_row(n, 0) + 6].iter().all(|&b| b == 1.0));
+        let t0 = layout(n).torque_row(0);
+        assert!(prog.b[t0..t0 + 6].iter().all(|&b| b == 1.0));
         prog.solve().unwrap();
         let mut out = [Vector3::zeros(); 4];
         prog.read(&set, &mut out);
