@@ -196,87 +196,6 @@ pub enum SetupError {
     DataUpdate(#[from] DataUpdateError),
 }
 
-/// What one stage of [`Allocator::allocate`] did.
-#[derive(Clone, Copy, Debug)]
-enum Step {
-    /// It answered: the forces are in the allocation.
-    Done(End),
-    /// It did not answer, for this reason.
-    Next(Why),
-}
-
-impl Step {
-    fn done(status: Status, stage: Stage) -> Step {
-        Step::Done(End::new(status, stage))
-    }
-}
-
-/// How the stage that answered ended.
-#[derive(Clone, Copy, Debug)]
-struct End {
-    status: Status,
-    stage: Stage,
-    fallback: Option<Fallback>,
-}
-
-impl End {
-    fn new(status: Status, stage: Stage) -> End {
-        End {
-            status,
-            stage,
-            fallback: None,
-        }
-    }
-}
-
-/// Why a stage passed the allocation on.
-#[derive(Clone, Copy, Debug)]
-enum Why {
-    /// The stance is degenerate (rank-deficient): only the degraded program applies.
-    Degenerate,
-    /// The field is not the answer: it leaves a cone or limit, or the objective is the
-    /// margin.
-    Outside,
-    /// The exact path is off or did not certify its answer.
-    Uncertified,
-    /// The program found the demand infeasible.
-    Infeasible,
-    /// The solve was late or failed.
-    Failed(Failure),
-}
-
-/// A late or failed solve: of which program, with which status.
-#[derive(Clone, Copy, Debug)]
-struct Failure {
-    stage: Stage,
-    status: SolverStatus,
-}
-
-/// One allocation's input and its field.
-struct Job<'a, const N: usize> {
-    contacts: &'a ContactSet<N>,
-    wrench: &'a Wrench,
-    op: &'a EquilibratingOperator<N>,
-    f_eq: &'a Forces<N>,
-}
-
-/// What the stages of one allocation add up for its report.
-#[derive(Clone, Copy, Debug, Default)]
-struct Tally {
-    iterations: u32,
-    solver_status: Option<SolverStatus>,
-    newton_steps: u32,
-    exact: Option<Kkt>,
-}
-
-impl Tally {
-    /// A Clarabel solve that ended with `status` after `iterations`.
-    fn add(&mut self, status: SolverStatus, iterations: u32) {
-        self.iterations += iterations;
-        self.solver_status = Some(status);
-    }
-}
-
 /// One persistent Clarabel solver and the data it was built from.
 struct Program {
     solver: DefaultSolver<f64>,
@@ -1011,6 +930,87 @@ impl<const N: usize> Allocator<N> {
     /// allocation's stage was [`Stage::Margin`]).
     pub fn last_margin(&self) -> f64 {
         self.margin.margin()
+    }
+}
+
+/// What one stage of [`Allocator::allocate`] did.
+#[derive(Clone, Copy, Debug)]
+enum Step {
+    /// It answered: the forces are in the allocation.
+    Done(End),
+    /// It did not answer, for this reason.
+    Next(Why),
+}
+
+impl Step {
+    fn done(status: Status, stage: Stage) -> Step {
+        Step::Done(End::new(status, stage))
+    }
+}
+
+/// How the stage that answered ended.
+#[derive(Clone, Copy, Debug)]
+struct End {
+    status: Status,
+    stage: Stage,
+    fallback: Option<Fallback>,
+}
+
+impl End {
+    fn new(status: Status, stage: Stage) -> End {
+        End {
+            status,
+            stage,
+            fallback: None,
+        }
+    }
+}
+
+/// Why a stage passed the allocation on.
+#[derive(Clone, Copy, Debug)]
+enum Why {
+    /// The stance is degenerate (rank-deficient): only the degraded program applies.
+    Degenerate,
+    /// The field is not the answer: it leaves a cone or limit, or the objective is the
+    /// margin.
+    Outside,
+    /// The exact path is off or did not certify its answer.
+    Uncertified,
+    /// The program found the demand infeasible.
+    Infeasible,
+    /// The solve was late or failed.
+    Failed(Failure),
+}
+
+/// A late or failed solve: of which program, with which status.
+#[derive(Clone, Copy, Debug)]
+struct Failure {
+    stage: Stage,
+    status: SolverStatus,
+}
+
+/// One allocation's input and its field.
+struct Job<'a, const N: usize> {
+    contacts: &'a ContactSet<N>,
+    wrench: &'a Wrench,
+    op: &'a EquilibratingOperator<N>,
+    f_eq: &'a Forces<N>,
+}
+
+/// What the stages of one allocation add up for its report.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
+    iterations: u32,
+    solver_status: Option<SolverStatus>,
+    newton_steps: u32,
+    exact: Option<Kkt>,
+}
+
+impl Tally {
+    /// A Clarabel solve that ended with `status` after `iterations`.
+    fn add(&mut self, status: SolverStatus, iterations: u32) {
+        self.iterations += iterations;
+        self.solver_status = Some(status);
     }
 }
 

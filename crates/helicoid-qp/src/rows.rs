@@ -39,7 +39,7 @@ pub(crate) const TORQUE_ENTRIES: [usize; 3] = [7, TANGENT_COLUMN + 7, 2 * TANGEN
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Layout {
     /// Contacts.
-    pub(crate) n: usize,
+    n: usize,
     /// The program's own rows after the limit rows.
     extra: usize,
 }
