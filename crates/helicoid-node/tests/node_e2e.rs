@@ -190,26 +190,40 @@ fn timing_bound(ok: bool, what: impl FnOnce() -> String) {
     if std::env::var("HELICOID_TIMING").as_deref() == Ok("1") {
         assert!(ok, "{}", what());
     } else if !ok {
-        println!("timing bound missed (asserted only under HELICOID_TIMING=1): {}", what());
+        println!(
+            "timing bound missed (asserted only under HELICOID_TIMING=1): {}",
+            what()
+        );
     }
+}
+
+/// Runs `step` (which adds outputs) until `done(outputs so far)` or [`HANG`] (then fails,
+/// naming `what`).
+fn until(
+    what: &str,
+    mut step: impl FnMut(&mut Vec<ForceSetpoints>),
+    mut done: impl FnMut(&[ForceSetpoints]) -> bool,
+) -> Vec<ForceSetpoints> {
+    let mut got = vec![];
+    let end = Instant::now() + HANG;
+    while !done(&got) {
+        assert!(
+            Instant::now() < end,
+            "{what}: not within {HANG:?} ({} outputs)",
+            got.len()
+        );
+        step(&mut got);
+    }
+    got
 }
 
 /// Reads outputs until `done(outputs so far)` or [`HANG`] (then fails, naming `what`).
 fn collect_until(
     out: &mut ForceSetpointsSubscriber,
     what: &str,
-    mut done: impl FnMut(&[ForceSetpoints]) -> bool,
+    done: impl FnMut(&[ForceSetpoints]) -> bool,
 ) -> Vec<ForceSetpoints> {
-    let mut got = vec![];
-    let end = Instant::now() + HANG;
-    while !done(&got) {
-        assert!(Instant::now() < end, "{what}: not within {HANG:?} ({} outputs)", got.len());
-        while let Some(s) = out.next_sample().unwrap() {
-            got.push(s);
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    got
+    until(what, |got| got.extend(collect(out, Duration::from_millis(1))), done)
 }
 
 /// Publishes at ~500 Hz until `done(outputs so far)` or [`HANG`] (then fails).
@@ -219,15 +233,13 @@ fn drive_until(
     seq: &mut u64,
     lateral: f64,
     what: &str,
-    mut done: impl FnMut(&[ForceSetpoints]) -> bool,
+    done: impl FnMut(&[ForceSetpoints]) -> bool,
 ) -> Vec<ForceSetpoints> {
-    let mut got = vec![];
-    let end = Instant::now() + HANG;
-    while !done(&got) {
-        assert!(Instant::now() < end, "{what}: not within {HANG:?} ({} outputs)", got.len());
-        got.extend(drive(p, out, seq, lateral, Duration::from_millis(2)));
-    }
-    got
+    until(
+        what,
+        |got| got.extend(drive(p, out, seq, lateral, Duration::from_millis(2))),
+        done,
+    )
 }
 
 fn fast_paths(got: &[ForceSetpoints]) -> usize {
@@ -252,7 +264,9 @@ fn serves_forces_then_times_out_and_ramps_then_resumes_after_a_publisher_restart
 
     let mut seq = 0;
     let p = publisher(&node);
-    let got = drive_until(&p, &mut out, &mut seq, 0.0, "50 fast_path answers", |g| fast_paths(g) > 50);
+    let got = drive_until(&p, &mut out, &mut seq, 0.0, "50 fast_path answers", |g| {
+        fast_paths(g) > 50
+    });
     let served: Vec<_> = got.iter().filter(|s| status(s) == "fast_path").collect();
     let last = served.last().unwrap();
     assert!((total_z(last) - 196.2).abs() < 1e-6);
@@ -261,12 +275,15 @@ fn serves_forces_then_times_out_and_ramps_then_resumes_after_a_publisher_restart
     // The publisher goes away: input_timeout, hold, ramp to zero (50 + 100 + 400 ms).
     drop(p);
     let quiet = collect_until(&mut out, "the ramp to zero", |g| {
-        g.last().is_some_and(|s| status(s) == "input_timeout" && total_z(s) == 0.0)
+        g.last()
+            .is_some_and(|s| status(s) == "input_timeout" && total_z(s) == 0.0)
     });
     let timeouts: Vec<_> = quiet.iter().filter(|s| status(s) == "input_timeout").collect();
     // 550 ms of input_timeout outputs at 1 kHz; the test reads through a queue of 4.
     assert!(timeouts.len() > 10, "{} input_timeout outputs", timeouts.len());
-    timing_bound(timeouts.len() > 100, || format!("{} input_timeout outputs read", timeouts.len()));
+    timing_bound(timeouts.len() > 100, || {
+        format!("{} input_timeout outputs read", timeouts.len())
+    });
     assert!((total_z(timeouts[0]) - 196.2).abs() < 1e-6, "held first");
     assert_eq!(total_z(quiet.last().unwrap()), 0.0, "ramped to zero");
     let mut prev = f64::INFINITY;
@@ -278,7 +295,9 @@ fn serves_forces_then_times_out_and_ramps_then_resumes_after_a_publisher_restart
     // A new publisher process would start its sequence again: resumes.
     let p = publisher(&node);
     let mut seq = 0;
-    let got = drive_until(&p, &mut out, &mut seq, 0.0, "resumed: 30 fast_path answers", |g| fast_paths(g) > 30);
+    let got = drive_until(&p, &mut out, &mut seq, 0.0, "resumed: 30 fast_path answers", |g| {
+        fast_paths(g) > 30
+    });
     let resumed: Vec<_> = got.iter().filter(|s| status(s) == "fast_path").collect();
     assert!(resumed.last().unwrap().input_sequence <= seq);
 
@@ -418,7 +437,9 @@ fn every_bad_input_row_through_the_node_process_keeps_it_at_rate() {
         .max()
         .unwrap_or(u64::MAX);
     assert!(all.len() > 100, "{} outputs", all.len());
-    timing_bound(worst < 50_000_000, || format!("{} outputs, worst gap {worst} ns", all.len()));
+    timing_bound(worst < 50_000_000, || {
+        format!("{} outputs, worst gap {worst} ns", all.len())
+    });
     let prefix = node.prefix.clone();
     let (code, err) = node.stop();
     drop((p, out));
@@ -448,12 +469,18 @@ fn hot_reload_changes_friction_without_a_gap_and_refuses_restart_fields() {
         g.last().is_some_and(|s| status(s) == "degraded")
     });
     let after = written.elapsed();
-    timing_bound(after < Duration::from_millis(100), || format!("the reload took {after:?}"));
+    timing_bound(after < Duration::from_millis(100), || {
+        format!("the reload took {after:?}")
+    });
     got.extend(drive(&p, &mut out, &mut seq, 60.0, Duration::from_millis(100)));
     // Once in effect it stays.
     assert_eq!(status(got.last().unwrap()), "degraded");
     // No missed tick across the reload: consecutive outputs about 1 ms apart.
-    let worst = got.windows(2).map(|w| w[1].stamp_ns.saturating_sub(w[0].stamp_ns)).max().unwrap_or(0);
+    let worst = got
+        .windows(2)
+        .map(|w| w[1].stamp_ns.saturating_sub(w[0].stamp_ns))
+        .max()
+        .unwrap_or(0);
     timing_bound(worst < 50_000_000, || format!("a gap of {worst} ns in the output"));
 
     // A rate change needs a restart: refused, the running config stays.
