@@ -338,9 +338,10 @@ fn drive_with(
 #[test]
 fn every_bad_input_row_through_the_node_process_keeps_it_at_rate() {
     use matrix::{NodeOnly, WEIGHT};
-    // An input timeout this test's thread cannot reach by being descheduled between two
-    // samples (the rows are checked for their own statuses, not input_timeout).
-    let config = DEFAULT.replace("input_timeout_ms: 50.0", "input_timeout_ms: 2000.0");
+    // An input timeout three times the shipped one, so that this test's thread being
+    // descheduled between two samples does not reach it (the rows are checked for their
+    // own statuses, not input_timeout), and below the 200 ms of the old-stamp row.
+    let config = DEFAULT.replace("input_timeout_ms: 50.0", "input_timeout_ms: 150.0");
     assert_ne!(config, DEFAULT);
     let node = Node::start("bad", 62, &config);
     let mut out = output(&node);

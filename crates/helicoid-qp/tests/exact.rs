@@ -87,7 +87,13 @@ fn agrees_with_clarabel(
     prop_assert!(residual <= EQUILIBRIUM_TOL, "equilibrium {:e}", residual);
     prop_assert!(r.residual.max_abs() <= EQUILIBRIUM_TOL * w.max_abs().max(1.0));
     let d2: f64 = (0..CAP).map(|i| (out.forces[i] - expected[i]).norm_squared()).sum();
-    let accuracy = (2.0 * reference.gap.max(0.0)).sqrt();
+    // The objective is ½‖F − F_eq‖² (strongly convex, modulus 1), so a feasible point
+    // whose objective is within δ of the optimum lies within √(2δ) of it. Clarabel's point
+    // is within its gap in objective and off the feasible set by its tolerance: δ is the
+    // `slack` above (gap, relative tolerance and violations times multipliers), not the
+    // gap alone (a case whose residual-weighted term exceeded the gap failed that bound
+    // while our answer's KKT residuals were all below 1e-15).
+    let accuracy = (2.0 * slack).sqrt();
     prop_assert!(
         d2.sqrt() <= 1e-5f64.max(accuracy),
         "{:e} N from Clarabel, whose accuracy is {:e} N ({:?})",
