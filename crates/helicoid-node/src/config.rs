@@ -17,9 +17,12 @@
 
 use crate::ros::RosConfig;
 use helicoid::{Contact, Name};
+use helicoid_config::schema;
 use helicoid_qp::AllocatorConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+pub use helicoid_config::{first_duplicate_name, ContactDefaults, Overrides};
 
 /// The configuration a new user runs (`config/hexapod.yaml`), embedded in the binary.
 pub const DEFAULT_CONFIG: &str = include_str!("../../../config/hexapod.yaml");
@@ -38,18 +41,9 @@ pub enum ConfigError {
     /// YAML syntax or schema (unknown field, wrong type).
     #[error("{0}")]
     Yaml(#[from] serde_norway::Error),
-    /// A value out of range.
-    #[error("{key} = {value:?} is outside [{min:?}, {max:?}]")]
-    Range {
-        /// Dotted YAML key.
-        key: String,
-        /// The value.
-        value: f64,
-        /// Lowest accepted.
-        min: f64,
-        /// Highest accepted.
-        max: f64,
-    },
+    /// A value out of its range (the configuration table's, [`schema::FIELDS`]).
+    #[error(transparent)]
+    Range(#[from] schema::RangeError),
     /// A leg's parameters that no contact may have (the core library's check).
     #[error("{key}: {}", .source.without_site())]
     Leg {
@@ -88,19 +82,6 @@ pub enum ConfigError {
     /// ROS settings.
     #[error(transparent)]
     Ros(#[from] crate::ros::RosConfigError),
-}
-
-fn range(key: &str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
-    if value.is_finite() && value >= min && value <= max {
-        Ok(())
-    } else {
-        Err(ConfigError::Range {
-            key: key.to_owned(),
-            value,
-            min,
-            max,
-        })
-    }
 }
 
 /// The whole node configuration.
@@ -191,86 +172,6 @@ impl Default for ControlConfig {
             future_tolerance_ms: 5.0,
             stats_period_ms: 200.0,
         }
-    }
-}
-
-/// Friction and limits shared by every contact unless the contact overrides them
-/// (`legs.defaults` of the node, `defaults` of a `helicoid solve` scenario).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ContactDefaults {
-    /// Friction coefficient μ, in [0.001, 10]. Live.
-    pub mu: f64,
-    /// Friction safety factor s, in [0.01, 1]. Live.
-    pub friction_safety: f64,
-    /// Lowest normal force in stance, N, in [0, normal_max]. Live.
-    pub normal_min: f64,
-    /// Highest normal force in stance, N, in [normal_min, 1e8]. Live.
-    pub normal_max: f64,
-}
-
-impl Default for ContactDefaults {
-    fn default() -> Self {
-        ContactDefaults {
-            mu: 0.6,
-            friction_safety: 0.9,
-            normal_min: 2.0,
-            normal_max: 150.0,
-        }
-    }
-}
-
-/// Per-contact overrides of [`ContactDefaults`]: μ, safety, normal_min, normal_max.
-pub type Overrides = [Option<f64>; 4];
-
-/// The index of the first name equal to an earlier one. Contacts are matched by name (in
-/// messages, parameters and the simulator), so the node's legs and a scenario's contacts
-/// must be distinct.
-pub fn first_duplicate_name<'a>(names: impl IntoIterator<Item = &'a str>) -> Option<usize> {
-    let names: Vec<&str> = names.into_iter().collect();
-    (0..names.len()).find(|&i| names[..i].contains(&names[i]))
-}
-
-impl ContactDefaults {
-    /// Checks the defaults on their own (μ, safety factor, finite limits with
-    /// normal_min ≤ normal_max), as any contact without overrides would be checked.
-    /// The error's site is contact 0; [`helicoid::InputError::without_site`] gives the message alone.
-    pub fn validate(&self) -> Result<(), helicoid::InputError> {
-        self.contact(
-            0,
-            Name::default(),
-            nalgebra::Vector3::zeros(),
-            nalgebra::Vector3::z(),
-            true,
-            [None; 4],
-        )
-        .map(|_| ())
-    }
-
-    /// A contact with these defaults under `overrides`, validated (`index` labels
-    /// errors; the normal is normalised).
-    pub fn contact(
-        &self,
-        index: usize,
-        name: Name,
-        position: nalgebra::Vector3<f64>,
-        normal: nalgebra::Vector3<f64>,
-        in_contact: bool,
-        overrides: Overrides,
-    ) -> Result<Contact, helicoid::InputError> {
-        let [mu, friction_safety, normal_min, normal_max] = overrides;
-        Contact {
-            name,
-            position,
-            normal,
-            mu: mu.unwrap_or(self.mu),
-            friction_safety: friction_safety.unwrap_or(self.friction_safety),
-            normal_min: normal_min.unwrap_or(self.normal_min),
-            normal_max: normal_max.unwrap_or(self.normal_max),
-            in_contact,
-            leg: None,
-        }
-        .validated(index)
     }
 }
 
@@ -423,15 +324,17 @@ impl NodeConfig {
         NodeConfig::from_yaml_with(&text, overrides)
     }
 
-    /// Checks every field.
+    /// The configuration as a YAML tree (what the configuration table's checks read).
+    pub fn tree(&self) -> serde_norway::Value {
+        // NodeConfig is plain data (numbers, strings, options, lists): serialising cannot
+        // fail; a failure would be a bug, reported as an empty tree.
+        serde_norway::to_value(self).unwrap_or(serde_norway::Value::Null)
+    }
+
+    /// Checks every field: the ranges of the configuration table ([`schema::check_ranges`]),
+    /// then the legs, the allocator, the ROS names and the services.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let c = &self.control;
-        range("control.rate_hz", c.rate_hz, 1.0, 10_000.0)?;
-        range("control.input_timeout_ms", c.input_timeout_ms, 1.0, 10_000.0)?;
-        range("control.hold_ms", c.hold_ms, 0.0, 10_000.0)?;
-        range("control.ramp_ms", c.ramp_ms, 0.0, 10_000.0)?;
-        range("control.future_tolerance_ms", c.future_tolerance_ms, 0.0, 1000.0)?;
-        range("control.stats_period_ms", c.stats_period_ms, 10.0, 10_000.0)?;
+        schema::check_ranges(&self.tree())?;
         if self.legs.list.is_empty() || self.legs.list.len() > helicoid::DEFAULT_CAPACITY {
             return Err(ConfigError::Invalid {
                 key: "legs.list".into(),
@@ -496,12 +399,6 @@ impl NodeConfig {
                 });
             }
         }
-        let r = &self.realtime;
-        range("realtime.priority", r.priority as f64, 0.0, 99.0)?;
-        if let Some(ns) = r.timer_slack_ns {
-            range("realtime.timer_slack_ns", ns as f64, 1.0, 1e6)?;
-        }
-        range("realtime.spin_us", r.spin_us, 0.0, 500.0)?;
         Ok(())
     }
 
@@ -551,30 +448,10 @@ impl NodeConfig {
         })
     }
 
-    /// The first field that differs from `running` and needs a restart, if any.
+    /// The first field that differs from `running` and needs a restart, if any: the
+    /// configuration table's restart-only fields ([`schema::first_restart_difference`]).
     pub fn restart_fields_differ(&self, running: &NodeConfig) -> Option<&'static str> {
-        if self.control.rate_hz != running.control.rate_hz {
-            return Some("control.rate_hz");
-        }
-        if self.control.trigger != running.control.trigger {
-            return Some("control.trigger");
-        }
-        if self.control.stats_period_ms != running.control.stats_period_ms {
-            return Some("control.stats_period_ms");
-        }
-        if self.legs.names() != running.legs.names() {
-            return Some("legs.list (names or count)");
-        }
-        if self.ipc != running.ipc {
-            return Some("ipc");
-        }
-        if self.ros != running.ros {
-            return Some("ros");
-        }
-        if self.realtime != running.realtime {
-            return Some("realtime");
-        }
-        None
+        schema::first_restart_difference(&self.tree(), &running.tree())
     }
 }
 
@@ -837,7 +714,7 @@ mod tests {
         assert_eq!(b.restart_fields_differ(&a), Some("control.trigger"));
         let mut c = a.clone();
         c.legs.list.pop();
-        assert_eq!(c.restart_fields_differ(&a), Some("legs.list (names or count)"));
+        assert_eq!(c.restart_fields_differ(&a), Some("legs.list"));
     }
 
     #[test]

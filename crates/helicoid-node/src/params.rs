@@ -34,102 +34,19 @@ use std::fmt;
 use ros2_client::parameters::{Parameter, ParameterType, ParameterValue};
 use serde_norway::{Mapping, Number, Value};
 
+use helicoid_config::schema::{self, Field, Kind, FIELDS};
+
 use crate::config::{ConfigError, NodeConfig};
 
-/// The value kind of a parameter (the ROS 2 `ParameterType`s the configuration uses).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    /// `bool`.
-    Bool,
-    /// `int64`.
-    Integer,
-    /// `float64`.
-    Double,
-    /// `string`.
-    String,
-    /// `string[]`.
-    StringArray,
-}
-
-impl Kind {
-    /// The ROS 2 parameter type.
-    pub fn parameter_type(self) -> ParameterType {
-        match self {
-            Kind::Bool => ParameterType::Bool,
-            Kind::Integer => ParameterType::Integer,
-            Kind::Double => ParameterType::Double,
-            Kind::String => ParameterType::String,
-            Kind::StringArray => ParameterType::StringArray,
-        }
+/// The ROS 2 parameter type of a field's kind.
+pub fn parameter_type(kind: Kind) -> ParameterType {
+    match kind {
+        Kind::Bool => ParameterType::Bool,
+        Kind::Integer => ParameterType::Integer,
+        Kind::Double => ParameterType::Double,
+        Kind::String => ParameterType::String,
+        Kind::StringArray => ParameterType::StringArray,
     }
-}
-
-/// A closed numeric range of a parameter, as the descriptors announce it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Range {
-    /// No numeric range.
-    None,
-    /// `[from, to]`, floating point.
-    Float(f64, f64),
-    /// `[from, to]`, integer.
-    Integer(i64, i64),
-}
-
-/// One parameter of the schema: `name` is a dotted YAML name, with `*` standing for a leg's
-/// name in the per-leg overrides.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Spec {
-    /// Dotted name; `legs.*.mu` matches `legs.lf.mu`.
-    pub name: &'static str,
-    /// Value kind.
-    pub kind: Kind,
-    /// Whether the field is optional (unset is `NOT_SET`).
-    pub optional: bool,
-    /// Whether it may change while running (writable); otherwise read-only.
-    pub live: bool,
-    /// The accepted range.
-    pub range: Range,
-    /// Unit, or empty.
-    pub unit: &'static str,
-    /// What it is (the descriptor's description).
-    pub description: &'static str,
-    /// Constraints the range does not express, or empty.
-    pub constraints: &'static str,
-}
-
-const fn spec(
-    name: &'static str,
-    kind: Kind,
-    live: bool,
-    range: Range,
-    unit: &'static str,
-    description: &'static str,
-) -> Spec {
-    Spec {
-        name,
-        kind,
-        optional: false,
-        live,
-        range,
-        unit,
-        description,
-        constraints: "",
-    }
-}
-
-const BOOL: Kind = Kind::Bool;
-const INT: Kind = Kind::Integer;
-const DOUBLE: Kind = Kind::Double;
-const STRING: Kind = Kind::String;
-const STRINGS: Kind = Kind::StringArray;
-const LIVE: bool = true;
-const RESTART: bool = false;
-const NONE: Range = Range::None;
-const fn f(a: f64, b: f64) -> Range {
-    Range::Float(a, b)
-}
-const fn i(a: i64, b: i64) -> Range {
-    Range::Integer(a, b)
 }
 
 /// The name of the parameter every ROS 2 node has; helicoid's is the field
@@ -140,130 +57,10 @@ pub const USE_SIM_TIME: &str = "use_sim_time";
 /// off; helicoid's is the field `ros.start_type_description_service`.
 pub const START_TYPE_DESCRIPTION_SERVICE: &str = "start_type_description_service";
 
-/// The YAML field the parameter [`USE_SIM_TIME`] is.
-const USE_SIM_TIME_FIELD: &str = "ros.use_sim_time";
-
-/// The parameters every ROS 2 node has under their ROS names, and the YAML field each one
-/// is (the field has no parameter of its own name).
-const STANDARD: &[(&str, &str)] = &[
-    (USE_SIM_TIME, USE_SIM_TIME_FIELD),
-    (START_TYPE_DESCRIPTION_SERVICE, "ros.start_type_description_service"),
-];
-
-/// Every parameter, in name order (per-leg ones once, as `legs.*.<field>`).
-pub const SCHEMA: &[Spec] = &[
-    spec("allocator.exact.enabled", BOOL, LIVE, NONE, "", "try the fast exact path (certified dual Newton) before Clarabel; false: Clarabel answers every solver tick"),
-    spec("allocator.exact.max_steps", INT, LIVE, i(1, 100), "", "Newton step cap of the exact path; beyond it Clarabel answers"),
-    spec("allocator.friction_cones", BOOL, LIVE, NONE, "", "enforce friction cones and normal-force limits; false: equilibrating forces only (comparison baseline, never for hardware)"),
-    spec("allocator.iteration_budget", INT, LIVE, i(0, 500), "", "budget of one allocation in interior-point iterations, both stages (1 to 500); 0: allocator.time_budget_us. No clock then decides the answer: repeatable runs for simulation"),
-    spec("allocator.margin_weight", DOUBLE, LIVE, f(1e-3, 1e3), "", "max_margin only: weight alpha of the friction margin against the interaction norm (-alpha m + |F - F_eq|^2 / 2 S^2); 1 and above: the largest margin, smaller: towards min_interaction"),
-    spec("allocator.objective", STRING, LIVE, NONE, "", "what the interaction stage optimises: min_interaction (smallest interaction forces, the default) or max_margin (largest smallest friction margin, regularised by the interaction norm)"),
-    spec("allocator.priorities.force_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the horizontal force errors"),
-    spec("allocator.priorities.force_z", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the vertical force error"),
-    spec("allocator.priorities.torque_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/(N m)^2", "degraded stage: weight of the roll and pitch moment errors"),
-    spec("allocator.priorities.torque_z", DOUBLE, LIVE, f(1e-6, 1e6), "1/(N m)^2", "degraded stage: weight of the yaw moment error"),
-    spec("allocator.regularization", DOUBLE, LIVE, f(1e-9, 1.0), "", "degraded stage: weight of the regulariser eps/2 |F - F_eq|^2"),
-    spec("allocator.solver.iterative_refinement", BOOL, LIVE, NONE, "", "iterative refinement of the interior-point KKT solves"),
-    spec("allocator.solver.max_iter", INT, LIVE, i(1, 500), "", "interior-point iteration cap of one solve"),
-    spec("allocator.solver.tol_feas", DOUBLE, LIVE, f(1e-12, 1e-2), "", "primal and dual feasibility tolerance (relative)"),
-    spec("allocator.solver.tol_gap_abs", DOUBLE, LIVE, f(1e-12, 1e-2), "", "absolute duality-gap tolerance"),
-    spec("allocator.solver.tol_gap_rel", DOUBLE, LIVE, f(1e-12, 1e-2), "", "relative duality-gap tolerance"),
-    spec("allocator.time_budget_us", DOUBLE, LIVE, f(10.0, 1e6), "us", "time budget of one allocation, both stages; not used when allocator.iteration_budget is set"),
-    spec("control.future_tolerance_ms", DOUBLE, LIVE, f(0.0, 1000.0), "ms", "a sample stamped further ahead than this is rejected"),
-    spec("control.hold_ms", DOUBLE, LIVE, f(0.0, 10_000.0), "ms", "after an input timeout the last forces are held this long"),
-    spec("control.input_timeout_ms", DOUBLE, LIVE, f(1.0, 10_000.0), "ms", "no fresh sample for this long: status input_timeout"),
-    spec("control.ramp_ms", DOUBLE, LIVE, f(0.0, 10_000.0), "ms", "then they ramp to zero over this long"),
-    spec("control.rate_hz", DOUBLE, RESTART, f(1.0, 10_000.0), "Hz", "loop rate"),
-    spec("control.stats_period_ms", DOUBLE, RESTART, f(10.0, 10_000.0), "ms", "loop statistics are handed to /diagnostics this often"),
-    spec("control.trigger", STRING, RESTART, NONE, "", "what wakes the loop: input (each signalled sample at once, and a tick at the latest 1.25 periods after the previous one) or timer (a fixed grid at rate_hz)"),
-    spec("ipc.contact_state_service", STRING, RESTART, NONE, "", "iceoryx2 input service, payload version 1 (ContactState)"),
-    spec("ipc.contact_state_v2_service", STRING, RESTART, NONE, "", "iceoryx2 input service, payload version 2 (ContactStateV2: per-tick normal ranges, legs); both inputs are read"),
-    spec("ipc.foot_forces_service", STRING, RESTART, NONE, "", "iceoryx2 output service (ForceSetpoints)"),
-    spec("ipc.prefix", STRING, RESTART, NONE, "", "iceoryx2 global prefix; unset: iceoryx2's default").optional(),
-    spec("legs.*.friction_safety", DOUBLE, LIVE, f(0.01, 1.0), "", "this leg's friction safety factor s (usable cone mu s); unset: legs.defaults.friction_safety").optional(),
-    spec("legs.*.mu", DOUBLE, LIVE, f(0.001, 10.0), "", "this leg's friction coefficient mu; unset: legs.defaults.mu").optional(),
-    spec("legs.*.normal_max", DOUBLE, LIVE, f(0.0, 1e8), "N", "this leg's highest normal force in stance; unset: legs.defaults.normal_max").optional().constrained("at least the leg's normal_min"),
-    spec("legs.*.normal_min", DOUBLE, LIVE, f(0.0, 1e8), "N", "this leg's lowest normal force in stance; unset: legs.defaults.normal_min").optional().constrained("at most the leg's normal_max"),
-    spec("legs.defaults.friction_safety", DOUBLE, LIVE, f(0.01, 1.0), "", "friction safety factor s of every leg without an override (usable cone mu s)"),
-    spec("legs.defaults.mu", DOUBLE, LIVE, f(0.001, 10.0), "", "friction coefficient mu of every leg without an override"),
-    spec("legs.defaults.normal_max", DOUBLE, LIVE, f(0.0, 1e8), "N", "highest normal force in stance of every leg without an override").constrained("at least normal_min"),
-    spec("legs.defaults.normal_min", DOUBLE, LIVE, f(0.0, 1e8), "N", "lowest normal force in stance of every leg without an override").constrained("at most normal_max"),
-    spec("legs.list", STRINGS, RESTART, NONE, "", "the legs in payload order (contact i of the input is leg i)"),
-    spec("realtime.cpu", INT, RESTART, NONE, "", "CPU the loop thread is pinned to; unset: affinity left alone").optional(),
-    spec("realtime.lock_memory", BOOL, RESTART, NONE, "", "mlockall at start"),
-    spec("realtime.priority", INT, RESTART, i(0, 99), "", "SCHED_FIFO priority of the loop thread; 0 leaves the scheduler alone"),
-    spec("realtime.spin_us", DOUBLE, RESTART, f(0.0, 500.0), "us", "busy-wait before each deadline"),
-    spec("realtime.timer_slack_ns", INT, RESTART, i(1, 1_000_000), "ns", "timer slack of the loop thread; unset: the default").optional(),
-    spec("ros.diagnostics_rate_hz", DOUBLE, RESTART, f(0.0, 100.0), "Hz", "rate of /diagnostics (above 0)"),
-    spec("ros.diagnostics_topic", STRING, RESTART, NONE, "", "topic of diagnostic_msgs/msg/DiagnosticArray"),
-    spec("ros.domain_id", INT, RESTART, i(0, 232), "", "DDS domain id; unset: ROS_DOMAIN_ID, else 0").optional(),
-    spec("ros.foot_forces_qos.depth", INT, RESTART, i(1, 1000), "", "history depth (keep last) of /foot_forces"),
-    spec("ros.foot_forces_qos.reliability", STRING, RESTART, NONE, "", "reliability of /foot_forces: reliable or best_effort"),
-    spec("ros.foot_forces_topic", STRING, RESTART, NONE, "", "topic of helicoid_msgs/msg/FootForces"),
-    spec("ros.frame_id", STRING, RESTART, NONE, "", "TF frame of every published vector: the body frame of the input"),
-    spec("ros.lifecycle", BOOL, RESTART, NONE, "", "a managed (lifecycle) node: starts unconfigured, answers only when active"),
-    spec("ros.localhost_only", BOOL, RESTART, NONE, "", "keep DDS on the loopback interface"),
-    spec("ros.marker_axis_length_m", DOUBLE, RESTART, f(0.0, 100.0), "m", "length of the drawn screw axis (above 0)"),
-    spec("ros.marker_cone_height_m", DOUBLE, RESTART, f(0.0, 10.0), "m", "smallest height of a drawn friction cone (above 0)"),
-    spec("ros.marker_force_scale_m_per_n", DOUBLE, RESTART, f(0.0, 1.0), "m/N", "length of a force arrow per newton (above 0)"),
-    spec("ros.markers_rate_hz", DOUBLE, RESTART, f(0.0, 100.0), "Hz", "rate of the markers (above 0)"),
-    spec("ros.markers_topic", STRING, RESTART, NONE, "", "topic of visualization_msgs/msg/MarkerArray"),
-    spec("ros.namespace", STRING, RESTART, NONE, "", "node namespace"),
-    spec("ros.node_name", STRING, RESTART, NONE, "", "node name"),
-    spec("ros.parameters", STRING, RESTART, NONE, "", "parameter services: read_write, read_only or off"),
-    spec("ros.publish_rate_hz", DOUBLE, RESTART, f(0.0, 1000.0), "Hz", "highest rate of /foot_forces (above 0); unset: every answer of the loop").optional(),
-    spec("ros.remappings", STRINGS, RESTART, NONE, "", "remap rules of the node's topic and service names, from:=to (after the command line's -r rules)"),
-    spec("ros.rosout", BOOL, RESTART, NONE, "", "publish the log lines on /rosout (--disable-rosout-logs: false)"),
-    spec(START_TYPE_DESCRIPTION_SERVICE, BOOL, RESTART, NONE, "", "serve ~/get_type_description (REP 2011): the description of every type the node's endpoints carry, as rclpy's and rclcpp's parameter of this name (the YAML field ros.start_type_description_service)"),
-    spec(USE_SIM_TIME, BOOL, RESTART, NONE, "", "follow /clock (simulated time): stamps and every configured duration (input timeout, hold, ramp, deadline ticks) in ROS time; false: the system clock (the YAML field ros.use_sim_time)"),
-];
-
-impl Spec {
-    const fn optional(self) -> Spec {
-        Spec { optional: true, ..self }
-    }
-
-    const fn constrained(self, constraints: &'static str) -> Spec {
-        Spec { constraints, ..self }
-    }
-
-    /// The spec of parameter `name` (a leg's override matches `legs.*.<field>` when the leg
-    /// exists in `cfg`).
-    pub fn find(cfg: &NodeConfig, name: &str) -> Option<&'static Spec> {
-        if let Some(s) = SCHEMA.iter().find(|s| s.name == name) {
-            return Some(s);
-        }
-        let (leg, field) = leg_field(name)?;
-        cfg.legs.list.iter().any(|l| l.name == leg).then_some(())?;
-        SCHEMA.iter().find(|s| s.name.strip_prefix("legs.*.") == Some(field))
-    }
-
-    /// The descriptor text: the description, then the unit and the range.
-    pub fn text(&self) -> String {
-        let mut s = self.description.to_string();
-        match self.range {
-            Range::Float(a, b) => s.push_str(&format!("; [{a}, {b}]")),
-            Range::Integer(a, b) => s.push_str(&format!("; [{a}, {b}]")),
-            Range::None => {}
-        }
-        if !self.unit.is_empty() {
-            s.push_str(&format!(" {}", self.unit));
-        }
-        if self.live {
-            s.push_str("; live");
-        } else {
-            s.push_str("; read-only: change it in the YAML file and restart");
-        }
-        s
-    }
-}
-
-/// `legs.<leg>.<field>` → (leg, field), for names that are not `legs.defaults.*` or
-/// `legs.list`.
-fn leg_field(name: &str) -> Option<(&str, &str)> {
-    let rest = name.strip_prefix("legs.")?;
-    let (leg, field) = rest.split_once('.')?;
-    (leg != "defaults" && !field.contains('.')).then_some((leg, field))
+/// The field of parameter `name` (a leg's override matches `legs.*.<field>` when the leg
+/// exists in `cfg`).
+pub fn find(cfg: &NodeConfig, name: &str) -> Option<&'static Field> {
+    schema::field_of_parameter(name, &cfg.legs.names())
 }
 
 /// Why a parameter set was refused. `Display` names the parameter.
@@ -320,8 +117,8 @@ fn type_phrase(t: ParameterType) -> &'static str {
     }
 }
 
-fn kind_phrase(s: &Spec) -> String {
-    let t = type_phrase(s.kind.parameter_type());
+fn kind_phrase(s: &Field) -> String {
+    let t = type_phrase(parameter_type(s.kind));
     if s.optional {
         format!("{t} or not set")
     } else {
@@ -348,9 +145,7 @@ impl fmt::Display for Shown<'_> {
 
 /// The YAML tree of a configuration.
 fn tree(cfg: &NodeConfig) -> Value {
-    // NodeConfig is plain data (numbers, strings, options, lists): serialising cannot fail,
-    // and a failure would be a bug, reported as an empty tree (every set then refused).
-    serde_norway::to_value(cfg).unwrap_or(Value::Null)
+    cfg.tree()
 }
 
 fn to_parameter(v: &Value) -> ParameterValue {
@@ -398,8 +193,8 @@ fn flatten_into(prefix: &str, v: &Value, out: &mut Vec<(String, ParameterValue)>
                 };
                 if name == "legs.list" {
                     flatten_legs(v, out);
-                } else if let Some((param, _)) = STANDARD.iter().find(|(_, f)| *f == name) {
-                    out.push(((*param).into(), to_parameter(v)));
+                } else if let Some(f) = FIELDS.iter().find(|f| !f.parameter.is_empty() && f.name == name) {
+                    out.push((f.parameter.into(), to_parameter(v)));
                 } else {
                     flatten_into(&name, v, out);
                 }
@@ -465,7 +260,7 @@ fn same_value(a: &ParameterValue, b: &ParameterValue) -> bool {
 /// The entry of `tree` a parameter name addresses (a leg's overrides: its entry of
 /// `legs.list`).
 fn slot<'a>(tree: &'a mut Value, name: &str) -> Option<&'a mut Value> {
-    if let Some((leg, field)) = leg_field(name) {
+    if let Some((leg, field)) = schema::leg_field(name) {
         let list = tree.get_mut("legs")?.get_mut("list")?.as_sequence_mut()?;
         let entry = list
             .iter_mut()
@@ -477,7 +272,7 @@ fn slot<'a>(tree: &'a mut Value, name: &str) -> Option<&'a mut Value> {
         return m.get_mut(field);
     }
     let mut v = tree;
-    let name = STANDARD.iter().find(|(p, _)| *p == name).map_or(name, |(_, f)| *f);
+    let name = FIELDS.iter().find(|f| f.parameter == name).map_or(name, |f| f.name);
     for part in name.split('.') {
         v = v.get_mut(part)?;
     }
@@ -504,15 +299,15 @@ fn apply_as(cfg: &NodeConfig, sets: &[Parameter], start: bool) -> Result<NodeCon
         if sets[..k].iter().any(|q| q.name == name) {
             return Err(ParamError::Duplicate(name.into()));
         }
-        let spec = Spec::find(cfg, name).ok_or_else(|| ParamError::Unknown(name.into()))?;
+        let spec = find(cfg, name).ok_or_else(|| ParamError::Unknown(name.into()))?;
         if name == "legs.list" && start {
             return Err(ParamError::FileOnly(name.into()));
         }
-        if !spec.live && !start {
+        if !spec.is_live() && !start {
             return Err(ParamError::ReadOnly(name.into()));
         }
         let t_got = p.value.to_parameter_type();
-        if t_got != spec.kind.parameter_type() && !(spec.optional && t_got == ParameterType::NotSet) {
+        if t_got != parameter_type(spec.kind) && !(spec.optional && t_got == ParameterType::NotSet) {
             return Err(ParamError::WrongType {
                 name: name.into(),
                 expected: kind_phrase(spec),
@@ -544,6 +339,7 @@ fn apply_as(cfg: &NodeConfig, sets: &[Parameter], start: bool) -> Result<NodeCon
 mod tests {
     use super::*;
     use crate::config::DEFAULT_CONFIG;
+    use helicoid_config::schema::Range;
 
     fn cfg() -> NodeConfig {
         NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap()
@@ -561,32 +357,33 @@ mod tests {
         let c = cfg();
         let flat = flatten(&c);
         for (name, value) in &flat {
-            let s = Spec::find(&c, name).unwrap_or_else(|| panic!("{name} is not in the schema"));
+            let s = find(&c, name).unwrap_or_else(|| panic!("{name} is not in the schema"));
             let t = value.to_parameter_type();
             assert!(
-                t == s.kind.parameter_type() || (s.optional && t == ParameterType::NotSet),
+                t == parameter_type(s.kind) || (s.optional && t == ParameterType::NotSet),
                 "{name}: {t:?} vs {:?}",
                 s.kind
             );
         }
         // Every schema entry is used: per-leg ones once per leg.
-        for s in SCHEMA {
+        for s in FIELDS {
             match s.name.strip_prefix("legs.*.") {
                 Some(field) => {
                     assert_eq!(
                         flat.iter()
-                            .filter(|(n, _)| n.ends_with(&format!(".{field}")) && leg_field(n).is_some())
+                            .filter(|(n, _)| n.ends_with(&format!(".{field}")) && schema::leg_field(n).is_some())
                             .count(),
                         6,
                         "{}",
                         s.name
                     )
                 }
-                None => assert!(flat.iter().any(|(n, _)| n == s.name), "{} is not a field", s.name),
+                None => assert!(
+                    flat.iter().any(|(n, _)| n == s.parameter_name()),
+                    "{} is not a field",
+                    s.name
+                ),
             }
-        }
-        for w in SCHEMA.windows(2) {
-            assert!(w[0].name < w[1].name, "{} before {}", w[0].name, w[1].name);
         }
         assert_eq!(get(&c, "legs.list"), Some(ParameterValue::StringArray(c.legs.names())));
         assert_eq!(get(&c, "legs.lf.mu"), Some(ParameterValue::NotSet));
@@ -605,12 +402,12 @@ mod tests {
         assert_eq!(get(&c, USE_SIM_TIME), Some(ParameterValue::Boolean(false)));
         c.ros.use_sim_time = true;
         assert_eq!(get(&c, USE_SIM_TIME), Some(ParameterValue::Boolean(true)));
-        assert_eq!(get(&c, USE_SIM_TIME_FIELD), None);
+        assert_eq!(get(&c, "ros.use_sim_time"), None);
         let mut t = tree(&cfg());
         *slot(&mut t, USE_SIM_TIME).unwrap() = to_value(&ParameterValue::Boolean(true));
         let back: NodeConfig = serde_norway::from_value(t).unwrap();
         assert!(back.ros.use_sim_time);
-        assert_eq!(Spec::find(&c, USE_SIM_TIME).map(|s| s.live), Some(false));
+        assert_eq!(find(&c, USE_SIM_TIME).map(|s| s.is_live()), Some(false));
     }
 
     /// The schema's live flags are the reload's: a live parameter set to another valid
@@ -619,8 +416,8 @@ mod tests {
     fn live_flags_follow_the_reload_rules() {
         let c = cfg();
         for (name, value) in flatten(&c) {
-            let s = Spec::find(&c, &name).unwrap();
-            if !s.live {
+            let s = find(&c, &name).unwrap();
+            if !s.is_live() {
                 assert!(
                     matches!(apply(&c, &set(&name, value)), Err(ParamError::ReadOnly(_))),
                     "{name}"
@@ -659,22 +456,40 @@ mod tests {
     /// The schema's ranges are the validation's: the ends are accepted, just outside refused.
     #[test]
     fn ranges_follow_the_validation() {
+        // Every field with a range, restart-only ones included (set as at start).
         let c = cfg();
-        for s in SCHEMA.iter().filter(|s| s.live) {
-            let name = s.name.replace('*', "lm");
-            let (lo, hi, below, above) = match s.range {
-                Range::Float(a, b) => (
+        for s in FIELDS {
+            let name = s.parameter_name().replace('*', "lm");
+            let double = |a: f64, b: f64| {
+                let up = a.abs().max(b.abs()).max(1e-300) * 1e-9;
+                (
                     ParameterValue::Double(a),
                     ParameterValue::Double(b),
                     ParameterValue::Double(a - a.abs().max(1e-300) * 1e-9 - f64::MIN_POSITIVE),
                     ParameterValue::Double(b + b.abs() * 1e-9),
-                ),
-                Range::Integer(a, b) => (
-                    ParameterValue::Integer(a),
-                    ParameterValue::Integer(b),
-                    ParameterValue::Integer(a - 1),
-                    ParameterValue::Integer(b + 1),
-                ),
+                    up,
+                )
+            };
+            let cases = match s.range {
+                Range::Float(a, b) => {
+                    let (lo, hi, below, above, _) = double(a, b);
+                    [(lo, true), (hi, true), (below, false), (above, false)]
+                }
+                Range::AboveFloat(a, b) => {
+                    let (lo, hi, _, above, up) = double(a, b);
+                    [
+                        (lo, false),
+                        (hi, true),
+                        (ParameterValue::Double(a + up), true),
+                        (above, false),
+                    ]
+                }
+                Range::Integer(a, b) => [
+                    (ParameterValue::Integer(a), true),
+                    (ParameterValue::Integer(b), true),
+                    (ParameterValue::Integer(a - 1), false),
+                    (ParameterValue::Integer(b + 1), false),
+                ],
                 Range::None => continue,
             };
             // normal_min and normal_max bound each other: move the partner out of the way.
@@ -692,7 +507,7 @@ mod tests {
                     _ => vec![],
                 }
             };
-            for (v, ok) in [(lo, true), (hi, true), (below, false), (above, false)] {
+            for (v, ok) in cases {
                 let x = match v {
                     ParameterValue::Double(d) => d,
                     ParameterValue::Integer(i) => i as f64,
@@ -700,7 +515,7 @@ mod tests {
                 };
                 let mut sets = set(&name, v.clone());
                 sets.extend(partner(x.clamp(0.0, 1e8)));
-                let r = apply(&c, &sets);
+                let r = apply_start(&c, &sets);
                 assert_eq!(
                     r.is_ok(),
                     ok,
@@ -828,18 +643,18 @@ mod tests {
     #[test]
     fn descriptions_carry_unit_range_and_access() {
         let c = cfg();
-        let s = Spec::find(&c, "allocator.time_budget_us").unwrap();
+        let s = find(&c, "allocator.time_budget_us").unwrap();
         assert_eq!(
             s.text(),
             "time budget of one allocation, both stages; not used when allocator.iteration_budget is set; [10, 1000000] us; live"
         );
-        let s = Spec::find(&c, "control.rate_hz").unwrap();
+        let s = find(&c, "control.rate_hz").unwrap();
         assert!(
             s.text().ends_with("read-only: change it in the YAML file and restart"),
             "{}",
             s.text()
         );
-        assert_eq!(Spec::find(&c, "legs.lf.normal_max").unwrap().name, "legs.*.normal_max");
-        assert!(Spec::find(&c, "legs.zz.normal_max").is_none());
+        assert_eq!(find(&c, "legs.lf.normal_max").unwrap().name, "legs.*.normal_max");
+        assert!(find(&c, "legs.zz.normal_max").is_none());
     }
 }

@@ -6,17 +6,12 @@ use ros2_client::{
 };
 use serde::{Deserialize, Serialize};
 
+use helicoid_config::schema;
+
 use crate::ros_names::{expand_name, remap_name, NameKind, Remap, RemapRule};
 
-/// Largest DDS domain id usable with the standard RTPS port mapping on Linux (as in ROS 2).
-pub const MAX_DOMAIN_ID: u16 = 232;
-
-/// Highest publication rate the publisher thread supports: it polls the real-time loop's
-/// output every 250 µs (`POLL_PERIOD`).
-pub const MAX_PUBLISH_RATE_HZ: f64 = 1000.0;
-
-/// Highest rate of `/diagnostics` and of the markers.
-pub const MAX_SIDE_RATE_HZ: f64 = 100.0;
+// The limits of the `ros:` ranges are the configuration table's (helicoid_config::schema).
+pub use helicoid_config::schema::{MAX_DOMAIN_ID, MAX_PUBLISH_RATE_HZ, MAX_SIDE_RATE_HZ};
 
 /// An invalid `ros:` setting. Display: `ros.<key>: <reason>`, the key as written in YAML.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -244,14 +239,16 @@ impl RosConfig {
                 format!("{:?} is not a valid namespace ({e})", self.namespace),
             ));
         }
-        if let Some(d) = self.domain_id {
-            if d > MAX_DOMAIN_ID {
-                return Err(RosConfigError::new(
-                    "domain_id",
-                    format!("{d} is outside 0..={MAX_DOMAIN_ID}"),
-                ));
-            }
-        } else {
+        // The ranges, from the configuration table (the same check as the whole
+        // configuration's, here for the `ros:` section alone).
+        let tree = serde_norway::to_value(self).unwrap_or(serde_norway::Value::Null);
+        let mut root = serde_norway::Mapping::new();
+        root.insert("ros".into(), tree);
+        schema::check_ranges(&serde_norway::Value::Mapping(root)).map_err(|e| RosConfigError {
+            key: e.key.strip_prefix("ros.").unwrap_or(e.key),
+            reason: e.reason(),
+        })?;
+        if self.domain_id.is_none() {
             domain_id_from_env(env)?;
         }
         if self.frame_id.is_empty() {
@@ -305,25 +302,6 @@ impl RosConfig {
                 format!("{:?} ({}) is used by another output", self.markers_topic, topics[2]),
             ));
         }
-        if !(1..=1000).contains(&self.foot_forces_qos.depth) {
-            return Err(RosConfigError::new(
-                "foot_forces_qos.depth",
-                format!("{} is outside 1..=1000", self.foot_forces_qos.depth),
-            ));
-        }
-        if let Some(r) = self.publish_rate_hz {
-            check_rate("publish_rate_hz", r, MAX_PUBLISH_RATE_HZ)?;
-        }
-        check_rate("diagnostics_rate_hz", self.diagnostics_rate_hz, MAX_SIDE_RATE_HZ)?;
-        check_rate("markers_rate_hz", self.markers_rate_hz, MAX_SIDE_RATE_HZ)?;
-        check_range(
-            "marker_force_scale_m_per_n",
-            self.marker_force_scale_m_per_n,
-            1.0,
-            "m/N",
-        )?;
-        check_range("marker_cone_height_m", self.marker_cone_height_m, 10.0, "m")?;
-        check_range("marker_axis_length_m", self.marker_axis_length_m, 100.0, "m")?;
         Ok(())
     }
 
@@ -420,22 +398,6 @@ fn domain_id_from_env(env: &dyn Fn(&str) -> Option<String>) -> Result<Option<u16
                  0..={MAX_DOMAIN_ID}"
             ),
         )),
-    }
-}
-
-fn check_rate(key: &'static str, v: f64, max: f64) -> Result<(), RosConfigError> {
-    if v.is_finite() && v > 0.0 && v <= max {
-        Ok(())
-    } else {
-        Err(RosConfigError::new(key, format!("{v} Hz is outside (0, {max}]")))
-    }
-}
-
-fn check_range(key: &'static str, v: f64, max: f64, unit: &str) -> Result<(), RosConfigError> {
-    if v.is_finite() && v > 0.0 && v <= max {
-        Ok(())
-    } else {
-        Err(RosConfigError::new(key, format!("{v} {unit} is outside (0, {max}]")))
     }
 }
 

@@ -29,7 +29,8 @@ use super::{
 };
 use crate::config::NodeConfig;
 use crate::live::LiveConfig;
-use crate::params::{self, ParamError, Range, Spec};
+use crate::params::{self, ParamError};
+use helicoid_config::schema::Range;
 
 /// How often the services are polled: a set takes effect within this plus one loop tick.
 pub const PARAM_POLL: Duration = SERVICE_POLL;
@@ -215,7 +216,7 @@ fn list(cfg: &NodeConfig, req: &ListParametersRequest) -> ListParametersResult {
 /// fields (and every field when writes are off), the range. An unknown name gets type
 /// `NOT_SET` and says so.
 fn describe(cfg: Option<&NodeConfig>, name: &str, writable: bool) -> raw::ParameterDescriptor {
-    let spec = cfg.and_then(|c| Spec::find(c, name));
+    let spec = cfg.and_then(|c| params::find(c, name));
     let mut d = raw::ParameterDescriptor {
         name: name.to_string(),
         r#type: raw::ParameterType::NOT_SET,
@@ -227,18 +228,22 @@ fn describe(cfg: Option<&NodeConfig>, name: &str, writable: bool) -> raw::Parame
         integer_range: vec![],
     };
     if let Some(s) = spec {
-        d.r#type = s.kind.parameter_type() as u8;
+        d.r#type = params::parameter_type(s.kind) as u8;
         d.description = s.text();
         d.additional_constraints = s.constraints.to_string();
-        d.read_only = !s.live || !writable;
+        d.read_only = !s.is_live() || !writable;
         // An optional field is NOT_SET or of its kind.
         d.dynamic_typing = s.optional;
         match s.range {
-            Range::Float(from_value, to_value) => d.floating_point_range.push(raw::FloatingPointRange {
-                from_value,
-                to_value,
-                step: 0.0,
-            }),
+            // rcl_interfaces ranges are closed: an open end is announced as its bound (the
+            // description says which).
+            Range::Float(from_value, to_value) | Range::AboveFloat(from_value, to_value) => {
+                d.floating_point_range.push(raw::FloatingPointRange {
+                    from_value,
+                    to_value,
+                    step: 0.0,
+                })
+            }
             Range::Integer(from_value, to_value) => d.integer_range.push(raw::IntegerRange {
                 from_value,
                 to_value,
