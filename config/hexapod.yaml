@@ -1,7 +1,7 @@
 # helicoid node configuration for a six-legged robot (the reference hexapod).
 # `helicoid run --config config/hexapod.yaml`; `helicoid check-config FILE` validates
 # a file offline. `--set key.path=value` (both commands, repeatable) overrides one value
-# (e.g. `--set ipc.prefix=test_`, `--set legs.list.1.mu=0.3`); it beats this file, also
+# (e.g. `--set ipc.prefix=test_`, `--set legs.lm.mu=0.3`); it beats this file, also
 # across hot reloads. Fields marked "live" take effect while running (hot reload, within
 # 100 ms); the others need a restart and a changed value is refused with a log line.
 # Every field is also a ROS 2 parameter of the node with its dotted name (legs.defaults.mu,

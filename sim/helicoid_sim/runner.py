@@ -31,7 +31,7 @@ VARIANT_LABEL = {"cones": "friction cones (shipped)", "eq": "equilibrating force
 def config_normal_limits(config: str, overrides: Optional[Dict[str, object]] = None):
     """Per leg (in the config's payload order), the node's configured (normal_min,
     normal_max) in N: ``legs.defaults``, each ``legs.list`` entry's own values, then
-    ``--set`` style ``overrides`` (``legs.defaults.normal_max``, ``legs.list.2.normal_min``).
+    ``--set`` style ``overrides`` (``legs.defaults.normal_max``, ``legs.lr.normal_min``).
     The gait's load-transfer ramps run from and to these."""
     import yaml
 
@@ -47,8 +47,8 @@ def config_normal_limits(config: str, overrides: Optional[Dict[str, object]] = N
     lo, hi = [], []
     for k, leg in enumerate(lst):
         for key in ("normal_min", "normal_max"):
-            if f"legs.list.{k}.{key}" in ov:
-                leg[key] = ov[f"legs.list.{k}.{key}"]
+            if f"legs.{leg.get('name')}.{key}" in ov:
+                leg[key] = ov[f"legs.{leg.get('name')}.{key}"]
         lo.append(float(leg.get("normal_min", dflt.get("normal_min", 0.0))))
         hi.append(float(leg.get("normal_max", dflt.get("normal_max", 1e8))))
     return lo, hi

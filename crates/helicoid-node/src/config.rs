@@ -459,7 +459,9 @@ impl NodeConfig {
 /// `0.3`, `true`, `name`, `"123"` for a string of digits, `[1, 2]`, `{a: 1}`; empty is null)
 /// replaces the node at the dotted `key.path` of the configuration's YAML tree before it is
 /// deserialised, so unknown keys and bad values are refused as in the file. Missing sections
-/// are created; a number segment indexes a list (`legs.list.1.mu=0.3`).
+/// are created. A leg's field is named after the leg, as its ROS 2 parameter
+/// (`legs.lm.mu=0.3` for the entry of `legs.list` named `lm`); `legs.list.1.mu` is refused
+/// with the name to use.
 ///
 /// ```
 /// use helicoid_node::config::{NodeConfig, Override, DEFAULT_CONFIG};
@@ -471,6 +473,11 @@ impl NodeConfig {
 /// let typo: Override = "control.rate=5".parse().unwrap();
 /// let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[typo]).unwrap_err();
 /// assert!(err.to_string().starts_with("--set control.rate: unknown field `rate`"), "{err}");
+/// let leg: Override = "legs.lm.mu=0.3".parse().unwrap();
+/// assert_eq!(NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[leg]).unwrap().legs.list[1].mu, Some(0.3));
+/// let by_index: Override = "legs.list.1.mu=0.3".parse().unwrap();
+/// let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[by_index]).unwrap_err();
+/// assert_eq!(err.to_string(), "--set legs.list.1.mu: a leg is addressed by its name: use legs.lm.mu");
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
@@ -520,9 +527,47 @@ impl Override {
         &self.key
     }
 
-    /// Sets the node at the key in `tree` to the value.
+    /// Sets the node at the key in `tree` to the value. A leg's field is `legs.<leg>.<field>`
+    /// (as its ROS 2 parameter); `legs.list.<i>...` is refused with the name to use.
     fn apply(&self, tree: &mut serde_norway::Value) -> Result<(), ConfigError> {
         use serde_norway::Value;
+        let path_error = |message: String| ConfigError::OverridePath {
+            key: self.key.clone(),
+            message,
+        };
+        let names: Vec<String> = schema::value_at(tree, "legs.list")
+            .and_then(Value::as_sequence)
+            .map(|l| {
+                l.iter()
+                    .filter_map(|e| e.get("name").and_then(Value::as_str).map(str::to_owned))
+                    .collect()
+            })
+            .unwrap_or_default();
+        if let Some(rest) = self.key.strip_prefix("legs.list.") {
+            let (index, field) = rest.split_once('.').unwrap_or((rest, "<field>"));
+            let leg = index.parse::<usize>().ok().and_then(|i| names.get(i));
+            return Err(path_error(match leg {
+                Some(leg) => format!("a leg is addressed by its name: use legs.{leg}.{field}"),
+                None => format!(
+                    "a leg is addressed by its name: use legs.<name>.{field} (legs: {})",
+                    names.join(", ")
+                ),
+            }));
+        }
+        if let Some((leg, field)) = schema::leg_field(&self.key) {
+            let entry = tree
+                .get_mut("legs")
+                .and_then(|l| l.get_mut("list"))
+                .and_then(Value::as_sequence_mut)
+                .and_then(|l| {
+                    l.iter_mut()
+                        .find(|e| e.get("name").and_then(Value::as_str) == Some(leg))
+                })
+                .and_then(Value::as_mapping_mut)
+                .ok_or_else(|| path_error(format!("no leg is named {leg:?} (legs: {})", names.join(", "))))?;
+            entry.insert(Value::String(field.into()), self.value.clone());
+            return Ok(());
+        }
         let mut node = tree;
         let mut walked = 0;
         for seg in self.key.split('.') {
@@ -588,7 +633,7 @@ mod tests {
 
     #[test]
     fn a_bad_leg_names_its_key_and_keeps_the_core_error_as_source() {
-        let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &["legs.list.1.mu=-0.2".parse().unwrap()]).unwrap_err();
+        let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &["legs.lm.mu=-0.2".parse().unwrap()]).unwrap_err();
         assert!(matches!(err, ConfigError::Leg { .. }), "{err:?}");
         assert!(err.to_string().starts_with("legs.list[1] ("), "{err}");
         assert!(!err.to_string().contains("contact 1:"), "{err}");
@@ -624,7 +669,7 @@ mod tests {
         let cfg = NodeConfig::from_yaml_with(
             DEFAULT_CONFIG,
             &[
-                set("legs.list.1.mu=0.2"),
+                set("legs.lm.mu=0.2"),
                 set("realtime.cpu=1"),
                 set("ipc.prefix=\"123\""),
                 set("allocator.exact={enabled: false}"),
@@ -680,8 +725,18 @@ mod tests {
         let e = err(&[set("legs.list.6.mu=1")]);
         assert_eq!(
             e,
-            "--set legs.list.6.mu: legs.list is a list of 6: \"6\" is not an index in it"
+            "--set legs.list.6.mu: a leg is addressed by its name: use legs.<name>.mu (legs: lf, lm, lr, rf, rm, rr)"
         );
+        assert_eq!(
+            err(&[set("legs.list.0.mu=1")]),
+            "--set legs.list.0.mu: a leg is addressed by its name: use legs.lf.mu"
+        );
+        assert_eq!(
+            err(&[set("legs.zz.mu=1")]),
+            "--set legs.zz.mu: no leg is named \"zz\" (legs: lf, lm, lr, rf, rm, rr)"
+        );
+        let e = err(&[set("legs.lf.muu=1")]);
+        assert!(e.starts_with("--set legs.lf.muu: unknown field `muu`"), "{e}");
         // The file's own error keeps its location.
         let e = NodeConfig::from_yaml_with("legs: {list: [{name: a}]}\nbogus: 1\n", &[set("control.hold_ms=7")])
             .unwrap_err()

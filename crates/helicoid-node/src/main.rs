@@ -39,7 +39,7 @@ struct RunArgs {
     #[arg(long)]
     config: Option<PathBuf>,
     /// Overrides one configuration value: KEY is the dotted YAML path
-    /// (`legs.defaults.mu`, `legs.list.1.mu`, `ipc.prefix`), VALUE is YAML. Repeatable;
+    /// (`legs.defaults.mu`, `legs.lm.mu` for the leg `lm`, `ipc.prefix`), VALUE is YAML. Repeatable;
     /// applied to the file (or the embedded config) before it is checked, and again to
     /// every reloaded content, so the override beats the file while the node runs.
     #[arg(long = "set", value_name = "KEY=VALUE")]

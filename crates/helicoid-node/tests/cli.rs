@@ -187,7 +187,7 @@ fn check_config(file: &Path, set: &[&str]) -> (i32, String, String) {
 #[test]
 fn set_overrides_the_file_and_bad_overrides_name_their_key() {
     let file = root().join("config/hexapod.yaml");
-    let (code, stdout, stderr) = check_config(&file, &["control.rate_hz=250", "legs.list.0.mu=0.3"]);
+    let (code, stdout, stderr) = check_config(&file, &["control.rate_hz=250", "legs.lf.mu=0.3"]);
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("valid (6 legs, 250 Hz)"), "{stdout}");
     for (set, needle) in [
@@ -198,7 +198,11 @@ fn set_overrides_the_file_and_bad_overrides_name_their_key() {
             "--set control.rate_hz: invalid type: string \"fast\"",
         ),
         ("control.rate_hz=-5", "control.rate_hz = -5.0 is outside"),
-        ("legs.list.9.mu=0.3", "--set legs.list.9.mu: legs.list is a list of 6"),
+        (
+            "legs.list.1.mu=0.3",
+            "--set legs.list.1.mu: a leg is addressed by its name: use legs.lm.mu",
+        ),
+        ("legs.zz.mu=0.3", "--set legs.zz.mu: no leg is named \"zz\""),
         ("control.rate_hz=[1,", "control.rate_hz: value \"[1,\" is not YAML"),
         ("control.rate_hz", "\"control.rate_hz\" is not key.path=value"),
     ] {
