@@ -432,8 +432,8 @@ pub fn first_restart_difference(new: &Value, running: &Value) -> Option<&'static
 
 /// The field table of docs/configuration.md, one row per field: name (per-leg fields as
 /// `legs.<leg>.<field>`), type, unit, range, live or restart, default, doc line. `default`
-/// gives a field's default as the table shows it (`None`: none, e.g. a required field).
-pub fn markdown(default: impl Fn(&Field) -> Option<String>) -> String {
+/// gives a field's default cell (empty: none, e.g. a required field).
+pub fn markdown(default: impl Fn(&Field) -> String) -> String {
     let mut s =
         String::from("| field | type | unit | range | live | default | what |\n|---|---|---|---|---|---|---|\n");
     for f in FIELDS {
@@ -458,7 +458,7 @@ pub fn markdown(default: impl Fn(&Field) -> Option<String>) -> String {
             Access::Live => "live",
             Access::Restart => "restart",
         };
-        let default = default(f).map(|d| format!("`{d}`")).unwrap_or_default();
+        let default = default(f);
         let doc = f.doc.replace('|', "\\|");
         s.push_str(&format!(
             "| {name} | {kind} | {} | {range} | {live} | {default} | {doc} |\n",
