@@ -19,6 +19,7 @@
 #![warn(missing_docs)]
 
 pub mod contact;
+pub mod control;
 pub mod schema;
 
 pub use contact::{first_duplicate_name, ContactDefaults, Overrides};

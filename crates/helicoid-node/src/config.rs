@@ -15,13 +15,14 @@
 //! assert_eq!(err.to_string(), "control.rate_hz = -5.0 is outside [1.0, 10000.0]");
 //! ```
 
-use crate::ros::RosConfig;
+use crate::ros_config::RosConfig;
 use helicoid::{Contact, Name};
 use helicoid_config::schema;
 use helicoid_qp::AllocatorConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use helicoid_config::control::Trigger;
 pub use helicoid_config::{first_duplicate_name, ContactDefaults, Overrides};
 
 /// The configuration a new user runs (`config/hexapod.yaml`), embedded in the binary.
@@ -81,7 +82,7 @@ pub enum ConfigError {
     Allocator(#[from] helicoid_qp::ConfigError),
     /// ROS settings.
     #[error(transparent)]
-    Ros(#[from] crate::ros::RosConfigError),
+    Ros(#[from] crate::ros_config::RosConfigError),
 }
 
 /// The whole node configuration.
@@ -105,37 +106,6 @@ pub struct NodeConfig {
     /// Real-time setup of the loop thread.
     #[serde(default)]
     pub realtime: RealtimeConfig,
-}
-
-/// What wakes the loop (`control.trigger`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Trigger {
-    /// A new input sample, signalled by its publisher on the event service beside the
-    /// input service, is answered at once; without one the loop ticks 1.25 periods after a tick
-    /// an input woke, then every period, so timeouts, the hold and the ramp run as in `timer`
-    /// mode and the output never pauses for longer than 1.25 periods. (The quarter period
-    /// keeps a publisher at the loop's rate, jittering less than that, from racing a deadline
-    /// tick and doubling the output rate.) A publisher that does not signal is answered at
-    /// the next such tick. The default: the answer to a state estimator's or simulator's sample
-    /// no longer waits up to a period for the next tick (the phase lag a controller upstream
-    /// would otherwise have to model), and nothing is lost for a publisher that does not signal.
-    #[default]
-    Input,
-    /// A fixed grid of absolute deadlines, `rate_hz` apart, as ros2_control's loop: each tick
-    /// takes the newest sample since the previous one. For a consumer that needs the output
-    /// on a fixed grid whatever the input does.
-    Timer,
-}
-
-impl Trigger {
-    /// `input` or `timer`, as in the configuration.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Trigger::Input => "input",
-            Trigger::Timer => "timer",
-        }
-    }
 }
 
 /// The loop and its input handling.

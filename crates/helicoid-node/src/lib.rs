@@ -16,15 +16,18 @@
 
 pub mod config;
 pub mod controller;
+pub mod counters;
 pub mod error;
 pub mod lifecycle;
 pub mod live;
+pub mod log_level;
 pub mod node;
 pub mod params;
 pub mod reload;
 pub mod result;
 pub mod ros;
 pub mod ros_args;
+pub mod ros_config;
 pub mod ros_names;
 pub mod rt;
 pub mod scenario;

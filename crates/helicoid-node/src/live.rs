@@ -45,9 +45,9 @@ use std::time::{Duration, Instant};
 use ros2_client::parameters::Parameter;
 
 use crate::config::{Live, NodeConfig};
+use crate::counters::ReloadCounters;
+use crate::log_level::{trace_log, LogLevel};
 use crate::params::{self, ParamError, Shown};
-use crate::reload::ReloadCounters;
-use crate::ros::{trace_log, LogLevel};
 
 /// Log lines about configuration changes per second; further changes in the same second
 /// are summed up in one line (a flood of parameter sets must not flood the log).

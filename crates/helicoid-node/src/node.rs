@@ -457,9 +457,8 @@ impl LoopIo {
     }
 }
 
-/// In input mode, a tick an input woke is followed by a deadline one period and
-/// `1 / INPUT_GRACE_DIV` of a period later (then every period while no input comes).
-pub const INPUT_GRACE_DIV: u64 = 4;
+// The grace of an input-woken tick (defined beside `control.trigger`, which it is part of).
+pub use helicoid_config::control::INPUT_GRACE_DIV;
 
 /// One tick of the trace: `[wake_ns, compute_ns, input_age_ns, flags]`. `wake_ns` is the
 /// lateness after the deadline of a deadline tick, or the time from the input's stamp to the

@@ -17,22 +17,14 @@ use crate::config::{NodeConfig, Override};
 use crate::live::LiveConfig;
 use crate::ros_args::RosArgs;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 /// How often the file is checked.
 pub const POLL: Duration = Duration::from_millis(20);
 
-/// Counters of configuration changes (file edits and parameter sets), shared with the loop
-/// (for the statistics).
-#[derive(Debug, Default)]
-pub struct ReloadCounters {
-    /// Changes handed to the loop.
-    pub applied: AtomicU64,
-    /// Changes refused.
-    pub rejected: AtomicU64,
-}
+pub use crate::counters::ReloadCounters;
 
 /// What one look at the file found.
 #[derive(Debug, PartialEq)]

@@ -202,7 +202,7 @@ pub struct StatsSnapshot {
     /// Solved ticks whose forces the exact path found (the rest of `solved`: Clarabel).
     pub exact_answers: u64,
     /// What wakes the loop (`control.trigger`).
-    pub trigger: crate::config::Trigger,
+    pub trigger: helicoid_config::control::Trigger,
     /// Allocations a fallback answered, by kind: the solver's last iterate, warm, cold
     /// (indexed by [`helicoid_qp::Fallback::index`]).
     pub fallback_answers: [u64; 3],

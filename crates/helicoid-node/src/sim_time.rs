@@ -135,14 +135,14 @@ impl SimClock {
 
     /// Records a tick made at reading `r`: the next tick without a sample is due one period
     /// of ROS time later, plus a quarter period after a tick an input woke (as the wall-clock
-    /// deadlines, [`crate::node::INPUT_GRACE_DIV`]). Returns whether the clock jumped back
+    /// deadlines, [`helicoid_config::control::INPUT_GRACE_DIV`]). Returns whether the clock jumped back
     /// since the previous tick (then the controller restarts its timing). Real-time safe.
     pub fn ticked(&mut self, r: &Reading, input_woke: bool) -> bool {
         let Some(ns) = r.ns else { return false };
         let jumped = r.jumps != self.seen_jumps || self.last_ns.is_some_and(|last| ns < last);
         self.seen_jumps = r.jumps;
         let grace = if input_woke {
-            self.period_ns / crate::node::INPUT_GRACE_DIV
+            self.period_ns / helicoid_config::control::INPUT_GRACE_DIV
         } else {
             0
         };

@@ -14,20 +14,8 @@ use super::report::{Counters, ErrorReport, PublisherCounts};
 /// Log records waiting for `/rosout` beyond this many are dropped (and counted).
 pub const LOG_QUEUE: usize = 256;
 
-/// Severity of a `/rosout` record (`rcl_interfaces/msg/Log` levels).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum LogLevel {
-    /// 10.
-    Debug,
-    /// 20.
-    Info,
-    /// 30.
-    Warn,
-    /// 40.
-    Error,
-    /// 50.
-    Fatal,
-}
+pub(crate) use crate::log_level::trace_log;
+pub use crate::log_level::LogLevel;
 
 impl From<LogLevel> for ros2_client::ros2::LogLevel {
     fn from(l: LogLevel) -> Self {
@@ -41,21 +29,6 @@ impl From<LogLevel> for ros2_client::ros2::LogLevel {
         }
     }
 }
-
-/// Writes a log line to `tracing` at a [`LogLevel`] (`Error` and `Fatal` as errors), as
-/// an event of the calling module (the target that `RUST_LOG` filters and the log shows).
-/// The one mapping of every line that also goes to `/rosout`. Not real-time safe.
-macro_rules! trace_log {
-    ($level:expr, $line:expr) => {
-        match $level {
-            $crate::ros::LogLevel::Debug => ::tracing::debug!("{}", $line),
-            $crate::ros::LogLevel::Info => ::tracing::info!("{}", $line),
-            $crate::ros::LogLevel::Warn => ::tracing::warn!("{}", $line),
-            $crate::ros::LogLevel::Error | $crate::ros::LogLevel::Fatal => ::tracing::error!("{}", $line),
-        }
-    };
-}
-pub(crate) use trace_log;
 
 /// One `/rosout` record on its way to the publisher thread.
 #[derive(Debug)]

@@ -51,7 +51,9 @@
 //! ```
 
 pub mod clock;
-mod config;
+// The `ros:` section is a module of its own (crate::ros_config), outside `ros`: the
+// configuration reads it without depending on the DDS side.
+use crate::ros_config as config;
 mod convert;
 pub mod diagnostics;
 pub mod foot_forces;

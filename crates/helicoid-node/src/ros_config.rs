@@ -1,4 +1,4 @@
-//! The `ros:` section of the node configuration.
+//! The `ros:` section of the node configuration (re-exported by [`crate::ros`]).
 
 use ros2_client::{
     qos::{History, WhenFull},
