@@ -410,8 +410,9 @@ mod tests {
         assert_eq!(find(&c, USE_SIM_TIME).map(|s| s.is_live()), Some(false));
     }
 
-    /// The schema's live flags are the reload's: a live parameter set to another valid
-    /// value needs no restart; a read-only one is refused.
+    /// The table's live flags are the reload's and the loop's: a live parameter set to
+    /// another valid value needs no restart and changes the live snapshot; a read-only one
+    /// is refused.
     #[test]
     fn live_flags_follow_the_reload_rules() {
         let c = cfg();
@@ -450,6 +451,8 @@ mod tests {
             let new = apply(&c, &set(&name, other.clone())).unwrap_or_else(|e| panic!("{name}: {e}"));
             assert_eq!(get(&new, &name), Some(other), "{name}");
             assert_eq!(diff(&c, &new).len(), 1, "{name}");
+            // Every live field of the table reaches the loop: the live snapshot changes.
+            assert_ne!(new.live().unwrap(), c.live().unwrap(), "{name} is live but not in Live");
         }
     }
 
