@@ -1,5 +1,8 @@
 //! The node's YAML configuration: one serde struct per section, unknown fields
-//! refused, every field documented with unit and range, validated once at load.
+//! refused, validated once at load. Each field's unit, range, doc line and whether it is
+//! live are stated once, in the configuration table [`helicoid_config::schema::FIELDS`]:
+//! [`NodeConfig::validate`] checks its ranges, [`NodeConfig::restart_fields_differ`] its
+//! restart-only fields, [`crate::params`] serves it as ROS 2 parameters.
 //!
 //! Hot reload: [`NodeConfig::live`] is the part that may change while running
 //! (friction, force limits, safety factor, allocator settings, input timeouts);
@@ -304,7 +307,13 @@ impl NodeConfig {
     /// Checks every field: the ranges of the configuration table ([`schema::check_ranges`]),
     /// then the legs, the allocator, the ROS names and the services.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        schema::check_ranges(&self.tree())?;
+        self.validate_tree(&self.tree())
+    }
+
+    /// [`validate`](Self::validate) with `tree`, the YAML tree this configuration was
+    /// deserialised from (or its [`tree`](Self::tree)), read by the table's range checks.
+    pub(crate) fn validate_tree(&self, tree: &serde_norway::Value) -> Result<(), ConfigError> {
+        schema::check_ranges(tree)?;
         if self.legs.list.is_empty() || self.legs.list.len() > helicoid::DEFAULT_CAPACITY {
             return Err(ConfigError::Invalid {
                 key: "legs.list".into(),
@@ -339,7 +348,8 @@ impl NodeConfig {
         }
         self.leg_contacts()?;
         self.allocator.validate()?;
-        self.ros.validate()?;
+        // The ranges of `ros:` are checked above.
+        self.ros.validate_names()?;
         for (key, name) in [
             ("ipc.contact_state_service", &self.ipc.contact_state_service),
             ("ipc.contact_state_v2_service", &self.ipc.contact_state_v2_service),

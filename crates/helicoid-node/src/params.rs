@@ -9,8 +9,10 @@
 //! A set is applied to the running configuration's YAML tree and goes through the same
 //! deserialisation and validation as a YAML reload ([`NodeConfig`]'s serde rules,
 //! [`NodeConfig::validate`], [`NodeConfig::restart_fields_differ`]), so it is refused with
-//! the same messages. Pure functions, no ROS: [`crate::live`] applies the result,
-//! [`crate::ros`] serves it.
+//! the same messages. Each parameter's type, range, access and description are its row of
+//! the configuration table ([`helicoid_config::schema::FIELDS`]); this module translates
+//! between that table, the YAML tree and ros2-client's parameter values. Pure functions, no
+//! DDS: [`crate::live`] applies the result, [`crate::ros`] serves it.
 //!
 //! ```
 //! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, params};
@@ -293,7 +295,8 @@ pub fn apply_start(cfg: &NodeConfig, sets: &[Parameter]) -> Result<NodeConfig, P
 }
 
 fn apply_as(cfg: &NodeConfig, sets: &[Parameter], start: bool) -> Result<NodeConfig, ParamError> {
-    let mut t = tree(cfg);
+    let running = tree(cfg);
+    let mut t = running.clone();
     for (k, p) in sets.iter().enumerate() {
         let name = p.name.as_str();
         if sets[..k].iter().any(|q| q.name == name) {
@@ -325,9 +328,10 @@ fn apply_as(cfg: &NodeConfig, sets: &[Parameter], start: bool) -> Result<NodeCon
             .join(", "),
         source,
     };
-    let new: NodeConfig = serde_norway::from_value(t).map_err(|e| invalid(ConfigError::Yaml(e)))?;
-    new.validate().map_err(invalid)?;
-    if let Some(field) = new.restart_fields_differ(cfg).filter(|_| !start) {
+    let new: NodeConfig = serde_norway::from_value(t.clone()).map_err(|e| invalid(ConfigError::Yaml(e)))?;
+    // `t` is the tree `new` was deserialised from: the table's checks read it.
+    new.validate_tree(&t).map_err(invalid)?;
+    if let Some(field) = schema::first_restart_difference(&t, &running).filter(|_| !start) {
         // Unreachable through the schema (only live fields are written); kept as the guard
         // the YAML reload has.
         return Err(ParamError::ReadOnly(field.into()));

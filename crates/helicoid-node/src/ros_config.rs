@@ -213,6 +213,25 @@ impl RosConfig {
 
     /// [`validate`](Self::validate) with the environment given as a lookup function.
     pub fn validate_with_env(&self, env: &dyn Fn(&str) -> Option<String>) -> Result<(), RosConfigError> {
+        // The ranges, from the configuration table (the same check as the whole
+        // configuration's, here for the `ros:` section alone).
+        let tree = serde_norway::to_value(self).unwrap_or(serde_norway::Value::Null);
+        let mut root = serde_norway::Mapping::new();
+        root.insert("ros".into(), tree);
+        schema::check_ranges(&serde_norway::Value::Mapping(root)).map_err(|e| RosConfigError {
+            key: e.key.strip_prefix("ros.").unwrap_or(e.key),
+            reason: e.reason(),
+        })?;
+        self.validate_names_with_env(env)
+    }
+
+    /// [`validate`](Self::validate) without the ranges (which
+    /// [`crate::config::NodeConfig::validate`] checks for the whole configuration).
+    pub(crate) fn validate_names(&self) -> Result<(), RosConfigError> {
+        self.validate_names_with_env(&env_var)
+    }
+
+    fn validate_names_with_env(&self, env: &dyn Fn(&str) -> Option<String>) -> Result<(), RosConfigError> {
         if let Err(e) = NodeName::new("/", &self.node_name) {
             return Err(RosConfigError::new(
                 "node_name",
@@ -239,15 +258,6 @@ impl RosConfig {
                 format!("{:?} is not a valid namespace ({e})", self.namespace),
             ));
         }
-        // The ranges, from the configuration table (the same check as the whole
-        // configuration's, here for the `ros:` section alone).
-        let tree = serde_norway::to_value(self).unwrap_or(serde_norway::Value::Null);
-        let mut root = serde_norway::Mapping::new();
-        root.insert("ros".into(), tree);
-        schema::check_ranges(&serde_norway::Value::Mapping(root)).map_err(|e| RosConfigError {
-            key: e.key.strip_prefix("ros.").unwrap_or(e.key),
-            reason: e.reason(),
-        })?;
         if self.domain_id.is_none() {
             domain_id_from_env(env)?;
         }
