@@ -5,6 +5,12 @@
 //! scenario, `helicoid_solve::scenario`) share: the friction and limits every contact
 //! gets unless it overrides them. Depends on the core crate, nalgebra and serde only.
 //!
+//! [`schema`] is the one table of the node's configuration fields (name, type, unit,
+//! range, live or restart-only, doc line) from which the node derives its validation, its
+//! restart check, its ROS 2 parameters and docs/configuration.md's field table;
+//! [`control`] holds `control.trigger` (serde and thiserror, plus serde_norway for the
+//! table's checks on YAML trees).
+//!
 //! ```
 //! use helicoid_config::{first_duplicate_name, ContactDefaults};
 //! let d = ContactDefaults::default();

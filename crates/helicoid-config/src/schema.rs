@@ -194,7 +194,7 @@ impl Field {
         }
     }
 
-    const fn parameter(self, parameter: &'static str) -> Field {
+    const fn ros_parameter(self, parameter: &'static str) -> Field {
         Field { parameter, ..self }
     }
 }
@@ -313,8 +313,8 @@ pub const FIELDS: &[Field] = &[
     entry("ros.publish_rate_hz", DOUBLE, RESTART, above(0.0, MAX_PUBLISH_RATE_HZ), "Hz", "highest rate of /foot_forces; unset: every answer of the loop").optional(),
     entry("ros.remappings", STRINGS, RESTART, NONE, "", "remap rules of the node's topic and service names, from:=to (after the command line's -r rules)"),
     entry("ros.rosout", BOOL, RESTART, NONE, "", "publish the log lines on /rosout (--disable-rosout-logs: false)"),
-    entry("ros.start_type_description_service", BOOL, RESTART, NONE, "", "serve ~/get_type_description (REP 2011): the description of every type the node's endpoints carry, as rclpy's and rclcpp's parameter start_type_description_service").parameter("start_type_description_service"),
-    entry("ros.use_sim_time", BOOL, RESTART, NONE, "", "follow /clock (simulated time): stamps and every configured duration (input timeout, hold, ramp, deadline ticks) in ROS time; false: the system clock (the standard parameter use_sim_time)").parameter("use_sim_time"),
+    entry("ros.start_type_description_service", BOOL, RESTART, NONE, "", "serve ~/get_type_description (REP 2011): the description of every type the node's endpoints carry, as rclpy's and rclcpp's parameter start_type_description_service").ros_parameter("start_type_description_service"),
+    entry("ros.use_sim_time", BOOL, RESTART, NONE, "", "follow /clock (simulated time): stamps and every configured duration (input timeout, hold, ramp, deadline ticks) in ROS time; false: the system clock (the standard parameter use_sim_time)").ros_parameter("use_sim_time"),
 ];
 
 /// The field named `name` (a YAML name, `legs.*.<field>` for a leg's override).
