@@ -1,5 +1,8 @@
 //! The node's YAML configuration: one serde struct per section, unknown fields
-//! refused, every field documented with unit and range, validated once at load.
+//! refused, validated once at load. Each field's unit, range, doc line and whether it is
+//! live are stated once, in the configuration table [`helicoid_config::schema::FIELDS`]:
+//! [`NodeConfig::validate`] checks its ranges, [`NodeConfig::restart_fields_differ`] its
+//! restart-only fields, [`crate::params`] serves it as ROS 2 parameters.
 //!
 //! Hot reload: [`NodeConfig::live`] is the part that may change while running
 //! (friction, force limits, safety factor, allocator settings, input timeouts);
@@ -15,12 +18,14 @@
 //! assert_eq!(err.to_string(), "control.rate_hz = -5.0 is outside [1.0, 10000.0]");
 //! ```
 
-use crate::ros::RosConfig;
+use crate::ros_config::RosConfig;
 use helicoid::{Contact, Name};
+use helicoid_config::schema;
 use helicoid_qp::AllocatorConfig;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+pub use helicoid_config::control::Trigger;
 pub use helicoid_config::{first_duplicate_name, ContactDefaults, Overrides};
 
 /// The configuration a new user runs (`config/hexapod.yaml`), embedded in the binary.
@@ -40,18 +45,9 @@ pub enum ConfigError {
     /// YAML syntax or schema (unknown field, wrong type).
     #[error("{0}")]
     Yaml(#[from] serde_norway::Error),
-    /// A value out of range.
-    #[error("{key} = {value:?} is outside [{min:?}, {max:?}]")]
-    Range {
-        /// Dotted YAML key.
-        key: String,
-        /// The value.
-        value: f64,
-        /// Lowest accepted.
-        min: f64,
-        /// Highest accepted.
-        max: f64,
-    },
+    /// A value out of its range (the configuration table's, [`schema::FIELDS`]).
+    #[error(transparent)]
+    Range(#[from] schema::RangeError),
     /// A leg's parameters that no contact may have (the core library's check).
     #[error("{key}: {}", .source.without_site())]
     Leg {
@@ -89,20 +85,7 @@ pub enum ConfigError {
     Allocator(#[from] helicoid_qp::ConfigError),
     /// ROS settings.
     #[error(transparent)]
-    Ros(#[from] crate::ros::RosConfigError),
-}
-
-fn range(key: &str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
-    if value.is_finite() && value >= min && value <= max {
-        Ok(())
-    } else {
-        Err(ConfigError::Range {
-            key: key.to_owned(),
-            value,
-            min,
-            max,
-        })
-    }
+    Ros(#[from] crate::ros_config::RosConfigError),
 }
 
 /// The whole node configuration.
@@ -126,37 +109,6 @@ pub struct NodeConfig {
     /// Real-time setup of the loop thread.
     #[serde(default)]
     pub realtime: RealtimeConfig,
-}
-
-/// What wakes the loop (`control.trigger`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Trigger {
-    /// A new input sample, signalled by its publisher on the event service beside the
-    /// input service, is answered at once; without one the loop ticks 1.25 periods after a tick
-    /// an input woke, then every period, so timeouts, the hold and the ramp run as in `timer`
-    /// mode and the output never pauses for longer than 1.25 periods. (The quarter period
-    /// keeps a publisher at the loop's rate, jittering less than that, from racing a deadline
-    /// tick and doubling the output rate.) A publisher that does not signal is answered at
-    /// the next such tick. The default: the answer to a state estimator's or simulator's sample
-    /// no longer waits up to a period for the next tick (the phase lag a controller upstream
-    /// would otherwise have to model), and nothing is lost for a publisher that does not signal.
-    #[default]
-    Input,
-    /// A fixed grid of absolute deadlines, `rate_hz` apart, as ros2_control's loop: each tick
-    /// takes the newest sample since the previous one. For a consumer that needs the output
-    /// on a fixed grid whatever the input does.
-    Timer,
-}
-
-impl Trigger {
-    /// `input` or `timer`, as in the configuration.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Trigger::Input => "input",
-            Trigger::Timer => "timer",
-        }
-    }
 }
 
 /// The loop and its input handling.
@@ -345,15 +297,23 @@ impl NodeConfig {
         NodeConfig::from_yaml_with(&text, overrides)
     }
 
-    /// Checks every field.
+    /// The configuration as a YAML tree (what the configuration table's checks read).
+    pub fn tree(&self) -> serde_norway::Value {
+        // NodeConfig is plain data (numbers, strings, options, lists): serialising cannot
+        // fail; a failure would be a bug, reported as an empty tree.
+        serde_norway::to_value(self).unwrap_or(serde_norway::Value::Null)
+    }
+
+    /// Checks every field: the ranges of the configuration table ([`schema::check_ranges`]),
+    /// then the legs, the allocator, the ROS names and the services.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let c = &self.control;
-        range("control.rate_hz", c.rate_hz, 1.0, 10_000.0)?;
-        range("control.input_timeout_ms", c.input_timeout_ms, 1.0, 10_000.0)?;
-        range("control.hold_ms", c.hold_ms, 0.0, 10_000.0)?;
-        range("control.ramp_ms", c.ramp_ms, 0.0, 10_000.0)?;
-        range("control.future_tolerance_ms", c.future_tolerance_ms, 0.0, 1000.0)?;
-        range("control.stats_period_ms", c.stats_period_ms, 10.0, 10_000.0)?;
+        self.validate_tree(&self.tree())
+    }
+
+    /// [`validate`](Self::validate) with `tree`, the YAML tree this configuration was
+    /// deserialised from (or its [`tree`](Self::tree)), read by the table's range checks.
+    pub(crate) fn validate_tree(&self, tree: &serde_norway::Value) -> Result<(), ConfigError> {
+        schema::check_ranges(tree)?;
         if self.legs.list.is_empty() || self.legs.list.len() > helicoid::DEFAULT_CAPACITY {
             return Err(ConfigError::Invalid {
                 key: "legs.list".into(),
@@ -388,7 +348,8 @@ impl NodeConfig {
         }
         self.leg_contacts()?;
         self.allocator.validate()?;
-        self.ros.validate()?;
+        // The ranges of `ros:` are checked above.
+        self.ros.validate_names()?;
         for (key, name) in [
             ("ipc.contact_state_service", &self.ipc.contact_state_service),
             ("ipc.contact_state_v2_service", &self.ipc.contact_state_v2_service),
@@ -418,12 +379,6 @@ impl NodeConfig {
                 });
             }
         }
-        let r = &self.realtime;
-        range("realtime.priority", r.priority as f64, 0.0, 99.0)?;
-        if let Some(ns) = r.timer_slack_ns {
-            range("realtime.timer_slack_ns", ns as f64, 1.0, 1e6)?;
-        }
-        range("realtime.spin_us", r.spin_us, 0.0, 500.0)?;
         Ok(())
     }
 
@@ -473,30 +428,10 @@ impl NodeConfig {
         })
     }
 
-    /// The first field that differs from `running` and needs a restart, if any.
+    /// The first field that differs from `running` and needs a restart, if any: the
+    /// configuration table's restart-only fields ([`schema::first_restart_difference`]).
     pub fn restart_fields_differ(&self, running: &NodeConfig) -> Option<&'static str> {
-        if self.control.rate_hz != running.control.rate_hz {
-            return Some("control.rate_hz");
-        }
-        if self.control.trigger != running.control.trigger {
-            return Some("control.trigger");
-        }
-        if self.control.stats_period_ms != running.control.stats_period_ms {
-            return Some("control.stats_period_ms");
-        }
-        if self.legs.names() != running.legs.names() {
-            return Some("legs.list (names or count)");
-        }
-        if self.ipc != running.ipc {
-            return Some("ipc");
-        }
-        if self.ros != running.ros {
-            return Some("ros");
-        }
-        if self.realtime != running.realtime {
-            return Some("realtime");
-        }
-        None
+        schema::first_restart_difference(&self.tree(), &running.tree())
     }
 }
 
@@ -504,7 +439,9 @@ impl NodeConfig {
 /// `0.3`, `true`, `name`, `"123"` for a string of digits, `[1, 2]`, `{a: 1}`; empty is null)
 /// replaces the node at the dotted `key.path` of the configuration's YAML tree before it is
 /// deserialised, so unknown keys and bad values are refused as in the file. Missing sections
-/// are created; a number segment indexes a list (`legs.list.1.mu=0.3`).
+/// are created. A leg's field is named after the leg, as its ROS 2 parameter
+/// (`legs.lm.mu=0.3` for the entry of `legs.list` named `lm`); `legs.list.1.mu` is refused
+/// with the name to use.
 ///
 /// ```
 /// use helicoid_node::config::{NodeConfig, Override, DEFAULT_CONFIG};
@@ -516,6 +453,11 @@ impl NodeConfig {
 /// let typo: Override = "control.rate=5".parse().unwrap();
 /// let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[typo]).unwrap_err();
 /// assert!(err.to_string().starts_with("--set control.rate: unknown field `rate`"), "{err}");
+/// let leg: Override = "legs.lm.mu=0.3".parse().unwrap();
+/// assert_eq!(NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[leg]).unwrap().legs.list[1].mu, Some(0.3));
+/// let by_index: Override = "legs.list.1.mu=0.3".parse().unwrap();
+/// let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &[by_index]).unwrap_err();
+/// assert_eq!(err.to_string(), "--set legs.list.1.mu: a leg is addressed by its name: use legs.lm.mu");
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
@@ -565,9 +507,47 @@ impl Override {
         &self.key
     }
 
-    /// Sets the node at the key in `tree` to the value.
+    /// Sets the node at the key in `tree` to the value. A leg's field is `legs.<leg>.<field>`
+    /// (as its ROS 2 parameter); `legs.list.<i>...` is refused with the name to use.
     fn apply(&self, tree: &mut serde_norway::Value) -> Result<(), ConfigError> {
         use serde_norway::Value;
+        let path_error = |message: String| ConfigError::OverridePath {
+            key: self.key.clone(),
+            message,
+        };
+        let names: Vec<String> = schema::value_at(tree, "legs.list")
+            .and_then(Value::as_sequence)
+            .map(|l| {
+                l.iter()
+                    .filter_map(|e| e.get("name").and_then(Value::as_str).map(str::to_owned))
+                    .collect()
+            })
+            .unwrap_or_default();
+        if let Some(rest) = self.key.strip_prefix("legs.list.") {
+            let (index, field) = rest.split_once('.').unwrap_or((rest, "<field>"));
+            let leg = index.parse::<usize>().ok().and_then(|i| names.get(i));
+            return Err(path_error(match leg {
+                Some(leg) => format!("a leg is addressed by its name: use legs.{leg}.{field}"),
+                None => format!(
+                    "a leg is addressed by its name: use legs.<name>.{field} (legs: {})",
+                    names.join(", ")
+                ),
+            }));
+        }
+        if let Some((leg, field)) = schema::leg_field(&self.key) {
+            let entry = tree
+                .get_mut("legs")
+                .and_then(|l| l.get_mut("list"))
+                .and_then(Value::as_sequence_mut)
+                .and_then(|l| {
+                    l.iter_mut()
+                        .find(|e| e.get("name").and_then(Value::as_str) == Some(leg))
+                })
+                .and_then(Value::as_mapping_mut)
+                .ok_or_else(|| path_error(format!("no leg is named {leg:?} (legs: {})", names.join(", "))))?;
+            entry.insert(Value::String(field.into()), self.value.clone());
+            return Ok(());
+        }
         let mut node = tree;
         let mut walked = 0;
         for seg in self.key.split('.') {
@@ -633,7 +613,7 @@ mod tests {
 
     #[test]
     fn a_bad_leg_names_its_key_and_keeps_the_core_error_as_source() {
-        let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &["legs.list.1.mu=-0.2".parse().unwrap()]).unwrap_err();
+        let err = NodeConfig::from_yaml_with(DEFAULT_CONFIG, &["legs.lm.mu=-0.2".parse().unwrap()]).unwrap_err();
         assert!(matches!(err, ConfigError::Leg { .. }), "{err:?}");
         assert!(err.to_string().starts_with("legs.list[1] ("), "{err}");
         assert!(!err.to_string().contains("contact 1:"), "{err}");
@@ -669,7 +649,7 @@ mod tests {
         let cfg = NodeConfig::from_yaml_with(
             DEFAULT_CONFIG,
             &[
-                set("legs.list.1.mu=0.2"),
+                set("legs.lm.mu=0.2"),
                 set("realtime.cpu=1"),
                 set("ipc.prefix=\"123\""),
                 set("allocator.exact={enabled: false}"),
@@ -725,8 +705,18 @@ mod tests {
         let e = err(&[set("legs.list.6.mu=1")]);
         assert_eq!(
             e,
-            "--set legs.list.6.mu: legs.list is a list of 6: \"6\" is not an index in it"
+            "--set legs.list.6.mu: a leg is addressed by its name: use legs.<name>.mu (legs: lf, lm, lr, rf, rm, rr)"
         );
+        assert_eq!(
+            err(&[set("legs.list.0.mu=1")]),
+            "--set legs.list.0.mu: a leg is addressed by its name: use legs.lf.mu"
+        );
+        assert_eq!(
+            err(&[set("legs.zz.mu=1")]),
+            "--set legs.zz.mu: no leg is named \"zz\" (legs: lf, lm, lr, rf, rm, rr)"
+        );
+        let e = err(&[set("legs.lf.muu=1")]);
+        assert!(e.starts_with("--set legs.lf.muu: unknown field `muu`"), "{e}");
         // The file's own error keeps its location.
         let e = NodeConfig::from_yaml_with("legs: {list: [{name: a}]}\nbogus: 1\n", &[set("control.hold_ms=7")])
             .unwrap_err()
@@ -759,7 +749,7 @@ mod tests {
         assert_eq!(b.restart_fields_differ(&a), Some("control.trigger"));
         let mut c = a.clone();
         c.legs.list.pop();
-        assert_eq!(c.restart_fields_differ(&a), Some("legs.list (names or count)"));
+        assert_eq!(c.restart_fields_differ(&a), Some("legs.list"));
     }
 
     #[test]

@@ -17,6 +17,7 @@
 //! `LiveConfig` (twice each, then a file reload): the ticks that take the changes over,
 //! allocator settings and the objective included, neither allocate nor free.
 
+use helicoid_config::schema;
 use helicoid_ipc::{
     ContactState, ContactStatePublisher, ContactStateSubscriber, ContactStateV2, ContactStateV2Publisher,
     ContactStateV2Subscriber, ForceSetpointsPublisher, ServiceConfig,
@@ -314,8 +315,8 @@ fn the_tick_allocates_only_what_is_documented() {
 /// A valid value of live parameter `name` other than `now` (its value in `cfg`): a flipped
 /// flag, the other objective, a number moved inside its range; an unset leg override
 /// becomes 0.9 × the leg default's value.
-fn changed(cfg: &NodeConfig, spec: &params::Spec, name: &str, now: &ParameterValue) -> ParameterValue {
-    match (now, spec.range) {
+fn changed(cfg: &NodeConfig, field: &schema::Field, name: &str, now: &ParameterValue) -> ParameterValue {
+    match (now, field.range) {
         (ParameterValue::Boolean(b), _) => ParameterValue::Boolean(!b),
         (ParameterValue::String(s), _) => {
             assert_eq!(name, "allocator.objective", "a live string parameter this test knows");
@@ -326,10 +327,10 @@ fn changed(cfg: &NodeConfig, spec: &params::Spec, name: &str, now: &ParameterVal
             };
             ParameterValue::String(other.into())
         }
-        (ParameterValue::Integer(v), params::Range::Integer(a, b)) => {
+        (ParameterValue::Integer(v), schema::Range::Integer(a, b)) => {
             ParameterValue::Integer(if *v < b { v + 1 } else { (v - 1).max(a) })
         }
-        (ParameterValue::Double(v), params::Range::Float(a, b)) => {
+        (ParameterValue::Double(v), schema::Range::Float(a, b) | schema::Range::AboveFloat(a, b)) => {
             let w = if *v * 0.9 >= a && *v != 0.0 {
                 v * 0.9
             } else {
@@ -390,10 +391,10 @@ fn live_changes_are_taken_over_without_heap_use() {
         tick(&mut l, false);
     }
     let mut changes = Vec::new();
-    for spec in params::SCHEMA.iter().filter(|s| s.live) {
-        let name = spec.name.replacen("legs.*.", &format!("legs.{leg}."), 1);
+    for field in schema::FIELDS.iter().filter(|f| f.is_live()) {
+        let name = field.parameter_name().replacen("legs.*.", &format!("legs.{leg}."), 1);
         let start = params::get(live.running(), &name).unwrap_or_else(|| panic!("{name}: no value"));
-        let other = changed(live.running(), spec, &name, &start);
+        let other = changed(live.running(), field, &name, &start);
         for v in [other, start] {
             changes.push(Parameter {
                 name: name.clone(),
@@ -440,7 +441,7 @@ fn live_changes_are_taken_over_without_heap_use() {
     // SAFETY: unique prefix, every port of it dropped above.
     unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
 
-    let live_fields: Vec<_> = params::SCHEMA.iter().filter(|s| s.live).collect();
+    let live_fields: Vec<_> = schema::FIELDS.iter().filter(|f| f.is_live()).collect();
     assert_eq!(fields.len(), live_fields.len(), "every live field changed: {fields:?}");
     assert!(fields.contains("allocator.objective") && fields.contains("allocator.solver.max_iter"));
     assert_eq!(counters.applied.load(Ordering::Relaxed), changes.len() as u64 + 1);
