@@ -69,3 +69,11 @@ def test_the_scenario_fuzz_target_builds_without_dds_or_iceoryx2():
     assert not dds_or_iceoryx2(plain) and "helicoid-node" not in plain, dds_or_iceoryx2(plain)
     node = packages(*manifest, "--features", "node")
     assert "helicoid-node" in node and set(DDS) <= set(dds_or_iceoryx2(node)), sorted(node)
+
+
+def test_no_import_cycles_among_the_node_crates_modules():
+    """launch_scripts/module_cycles.py (the `crate::` references between the node crate's
+    top-level modules) finds no cycle; it exits 1 and names the modules of one."""
+    script = ROOT / "launch_scripts" / "module_cycles.py"
+    r = subprocess.run(["python3", str(script), "crates/helicoid-node/src"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and "no import cycles" in r.stdout, r.stdout + r.stderr

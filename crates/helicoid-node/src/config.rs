@@ -259,6 +259,32 @@ pub struct Live {
     pub control: ControlConfig,
 }
 
+/// A change of the live parameters on its way to the loop: the [`Live`] values and the
+/// allocator settings made ready for them ([`helicoid_qp::PreparedSettings`]), built off the real-time
+/// thread by the one that validated the change, taken by [`crate::controller::Controller::apply_update`]
+/// without allocating. Cloning or dropping one allocates or frees.
+#[derive(Clone, Debug)]
+pub struct LiveUpdate {
+    pub(crate) live: Live,
+    pub(crate) settings: helicoid_qp::PreparedSettings,
+}
+
+impl LiveUpdate {
+    /// The update to `live`. Not real-time safe (allocates). An error is an allocator
+    /// setting out of range.
+    pub fn new(live: &Live) -> Result<LiveUpdate, helicoid_qp::SetupError> {
+        Ok(LiveUpdate {
+            live: *live,
+            settings: helicoid_qp::PreparedSettings::new(&live.allocator, live.leg_count)?,
+        })
+    }
+
+    /// The live values it carries.
+    pub fn live(&self) -> &Live {
+        &self.live
+    }
+}
+
 impl NodeConfig {
     /// Parses and validates YAML.
     pub fn from_yaml(text: &str) -> Result<NodeConfig, ConfigError> {

@@ -36,11 +36,11 @@
 //! assert!((out.forces.iter().map(|f| f.z).sum::<f64>() - 20.0 * 9.81).abs() < 1e-6);
 //! ```
 
-use crate::config::{Live, NodeConfig};
+use crate::config::{Live, LiveUpdate, NodeConfig};
 use crate::result::{Status, TickResult, MAX_CONTACTS};
 use helicoid::{ContactSet, Leg, Wrench};
 use helicoid_ipc::{ContactState, ContactStateV2};
-use helicoid_qp::{Allocation, Allocator, PreparedSettings};
+use helicoid_qp::{Allocation, Allocator};
 use nalgebra::Vector3;
 
 /// The newest input sample of a tick, of either payload version (version 1 on
@@ -204,32 +204,6 @@ pub struct Controller {
     answered: bool,
     counters: Counters,
     last_fault: Option<SampleFault>,
-}
-
-/// A change of the live parameters on its way to the loop: the [`Live`] values and the
-/// allocator settings made ready for them ([`PreparedSettings`]), built off the real-time
-/// thread by the one that validated the change, taken by [`Controller::apply_update`]
-/// without allocating. Cloning or dropping one allocates or frees.
-#[derive(Clone, Debug)]
-pub struct LiveUpdate {
-    live: Live,
-    settings: PreparedSettings,
-}
-
-impl LiveUpdate {
-    /// The update to `live`. Not real-time safe (allocates). An error is an allocator
-    /// setting out of range.
-    pub fn new(live: &Live) -> Result<LiveUpdate, helicoid_qp::SetupError> {
-        Ok(LiveUpdate {
-            live: *live,
-            settings: PreparedSettings::new(&live.allocator, live.leg_count)?,
-        })
-    }
-
-    /// The live values it carries.
-    pub fn live(&self) -> &Live {
-        &self.live
-    }
 }
 
 impl Controller {

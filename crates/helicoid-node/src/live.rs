@@ -1,8 +1,9 @@
 //! The configuration in effect while the node runs, and the two ways it changes: an edit
 //! of the YAML file (`helicoid-reload`) and a ROS 2 parameter set (`helicoid-ros`). Both go
 //! through [`LiveConfig`], behind one mutex that only those two non-real-time threads take;
-//! the loop receives each new [`Live`] through a wait-free single-slot buffer at its next
-//! tick.
+//! the loop receives each new [`LiveUpdate`] (the [`crate::config::Live`] values and the
+//! allocator settings made ready for them here) through a wait-free single-slot buffer at
+//! its next tick.
 //!
 //! Precedence: each change sets the fields it names, and the last valid change of a field
 //! wins. A parameter set names its parameters; a file edit names the fields whose values
@@ -17,7 +18,7 @@
 //!
 //! ```
 //! use std::sync::Arc;
-//! use helicoid_node::{config::{NodeConfig, DEFAULT_CONFIG}, controller::LiveUpdate, live::LiveConfig, reload::ReloadCounters};
+//! use helicoid_node::{config::{LiveUpdate, NodeConfig, DEFAULT_CONFIG}, live::LiveConfig, reload::ReloadCounters};
 //! use ros2_client::parameters::{Parameter, ParameterValue};
 //!
 //! let cfg = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
@@ -44,8 +45,7 @@ use std::time::{Duration, Instant};
 
 use ros2_client::parameters::Parameter;
 
-use crate::config::NodeConfig;
-use crate::controller::LiveUpdate;
+use crate::config::{LiveUpdate, NodeConfig};
 use crate::counters::ReloadCounters;
 use crate::log_level::{trace_log, LogLevel};
 use crate::params::{self, ParamError, Shown};

@@ -22,8 +22,8 @@
 
 mod managed;
 
-use crate::config::{Live, NodeConfig, Override, Trigger};
-use crate::controller::{Controller, Input, LiveUpdate};
+use crate::config::{Live, LiveUpdate, NodeConfig, Override, Trigger};
+use crate::controller::{Controller, Input};
 use crate::error::NodeError;
 use crate::live::LiveConfig;
 use crate::reload::{self, ReloadCounters, Watcher};

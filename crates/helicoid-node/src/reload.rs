@@ -138,7 +138,7 @@ mod tests {
         std::fs::write(&path, DEFAULT_CONFIG).unwrap();
         let running = NodeConfig::from_yaml(DEFAULT_CONFIG).unwrap();
         let (live_in, mut live_out) =
-            triple_buffer::triple_buffer(&crate::controller::LiveUpdate::new(&running.live().unwrap()).unwrap());
+            triple_buffer::triple_buffer(&crate::config::LiveUpdate::new(&running.live().unwrap()).unwrap());
         let counters = Arc::new(ReloadCounters::default());
         let mut live = LiveConfig::new(running, live_in, Arc::clone(&counters));
         let mut w = Watcher::new(path.clone(), vec![], RosArgs::default());
@@ -222,7 +222,7 @@ mod tests {
         let running = NodeConfig::load_with(&path, &overrides).unwrap();
         assert_eq!((running.legs.defaults.mu, running.control.rate_hz), (0.2, 250.0));
         let (live_in, mut live_out) =
-            triple_buffer::triple_buffer(&crate::controller::LiveUpdate::new(&running.live().unwrap()).unwrap());
+            triple_buffer::triple_buffer(&crate::config::LiveUpdate::new(&running.live().unwrap()).unwrap());
         let mut live = LiveConfig::new(running, live_in, Arc::new(ReloadCounters::default()));
         let mut w = Watcher::new(path.clone(), overrides, RosArgs::default());
 

@@ -22,8 +22,9 @@ use helicoid_ipc::{
     ContactState, ContactStatePublisher, ContactStateSubscriber, ContactStateV2, ContactStateV2Publisher,
     ContactStateV2Subscriber, ForceSetpointsPublisher, ServiceConfig,
 };
+use helicoid_node::config::LiveUpdate;
 use helicoid_node::config::{NodeConfig, Trigger, DEFAULT_CONFIG};
-use helicoid_node::controller::{Controller, LiveUpdate};
+use helicoid_node::controller::Controller;
 use helicoid_node::live::{FileOutcome, LiveConfig};
 use helicoid_node::node::{LoopIo, LoopParams, RtLoop};
 use helicoid_node::params;

@@ -353,7 +353,7 @@ fn every_parameter_row_has_its_outcome() {
             })
             .collect();
         let (live_in, mut live_out) =
-            triple_buffer::triple_buffer(&helicoid_node::controller::LiveUpdate::new(&cfg.live().unwrap()).unwrap());
+            triple_buffer::triple_buffer(&helicoid_node::config::LiveUpdate::new(&cfg.live().unwrap()).unwrap());
         let counters = Arc::new(ReloadCounters::default());
         let mut live = LiveConfig::new(cfg.clone(), live_in, Arc::clone(&counters));
         let before = *live_out.read().live();
