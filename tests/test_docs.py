@@ -39,8 +39,8 @@ def test_quoted_test_counts_match_the_suite():
     quoted_files = []
     for doc in DOCS:
         text = doc.read_text()
-        quoted_totals += [(doc.name, int(n)) for n in re.findall(r"the (\d+) Python tests", text)]
-        quoted_files += [(doc.name, f, int(n)) for f, n in re.findall(r"`tests/(test_\w+\.py)`, (\d+) tests?\b", text)]
+        quoted_totals += [(doc.name, int(n)) for n in re.findall(r"the (\d+)\s+Python\s+tests", text)]
+        quoted_files += [(doc.name, f, int(n)) for f, n in re.findall(r"`tests/(test_\w+\.py)`,\s+(\d+)\s+tests?\b", text)]
     # The README and docs/testing.md both quote the total (a fixture that fails on purpose:
     # a quote that goes missing fails here rather than going stale unseen).
     assert {d for d, _ in quoted_totals} == {d.name for d in DOCS}, quoted_totals
