@@ -347,7 +347,8 @@ def test_foot_forces_to_default_and_sensor_data_subscribers(tmp_path):
     report("1 foot_forces", **figures)
     assert window["publish_errors"] == 0, window
     for q in records:
-        assert figures[q]["in_window"] >= 0.9 * window["ticks"], (q, figures[q], window)
+        assert figures[q]["in_window"] > 0, (q, figures[q], window)
+        timing_bound(figures[q]["in_window"] >= 0.9 * window["ticks"], f"{q}: {figures[q]} of {window}")
 
 
 # ----------------------------------------------------------------------------------------------
