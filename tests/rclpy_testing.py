@@ -53,7 +53,6 @@ line, flushed; times are CLOCK_MONOTONIC seconds, comparable between processes):
 
 import argparse
 import itertools
-import json
 import os
 import socket
 import struct

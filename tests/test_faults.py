@@ -21,7 +21,6 @@ of the ticks (or below 1.5 times those of a bare 1 kHz loop run beside the node,
 when the machine itself misses more), timeouts of tens of seconds. About 35 s in all.
 """
 
-import json
 import os
 import signal
 import time
