@@ -7,6 +7,7 @@
 # scenario build without it. When payload is among the targets every target is built with the
 # feature, so that one build of the dependencies serves all of them.
 # Usage: launch_scripts/fuzz.sh [seconds per target, default 60] [target ...]
+#        launch_scripts/fuzz.sh --build [target ...]   (build only: what a later run reuses)
 # Environment: FUZZ_SANITIZER=address (default) | none  (none builds faster; the test
 # command uses it for its short run: the fuzzed code is safe Rust apart from one
 # read_unaligned of plain old data).
@@ -15,8 +16,15 @@
 # Exits non-zero on the first failing target; its reproducer is in fuzz/artifacts/.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-SECONDS_EACH="${1:-60}"
-shift || true
+BUILD_ONLY=0
+if [ "${1:-}" = --build ]; then
+    BUILD_ONLY=1
+    shift
+    SECONDS_EACH=0
+else
+    SECONDS_EACH="${1:-60}"
+    shift || true
+fi
 TARGETS=("$@")
 [ ${#TARGETS[@]} -gt 0 ] || TARGETS=(allocate payload scenario)
 SANITIZER="${FUZZ_SANITIZER:-address}"
@@ -26,6 +34,13 @@ export PATH="$HOME/.cargo/bin:$PATH"
 command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --version 0.13.2 --locked
 cd "$ROOT/fuzz"
 export RUSTC_BOOTSTRAP=1
+if [ "$BUILD_ONLY" = 1 ]; then
+    for t in "${TARGETS[@]}"; do
+        echo "== fuzz build $t (sanitizer $SANITIZER) ==" >&2
+        cargo fuzz build -O -s "$SANITIZER" "${FEATURES[@]}" "$t"
+    done
+    exit 0
+fi
 summary=()
 for t in "${TARGETS[@]}"; do
     mkdir -p "corpus/$t"

@@ -6,15 +6,29 @@
 # (with ROS 2 Jazzy from PyPI and helicoid_msgs built into it, see setup_venv.sh; pytest runs
 # with launch_scripts/ros_env.sh, so tests import rclpy and helicoid_msgs in-process),
 # then a short bounded fuzz run of every libFuzzer target (FUZZ_SECONDS each,
-# default 20; 0 skips it; launch_scripts/fuzz.sh runs longer ones).
+# default 20; 0 skips it; launch_scripts/fuzz.sh runs longer ones). The fuzz targets'
+# instrumented build runs at nice 19 in the background while the Rust and Python tests run
+# (they mostly wait on events: the build takes the idle CPU, the tests keep theirs).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
+FUZZ_SECONDS="${FUZZ_SECONDS:-20}"
+export FUZZ_SANITIZER="${FUZZ_SANITIZER:-none}"
+FUZZ_BUILD_PID=
+FUZZ_BUILD_LOG="$ROOT/fuzz/build.log"
+# The background build is a session of its own (setsid): on an early exit its whole group stops.
+trap '[ -z "$FUZZ_BUILD_PID" ] || kill -- "-$FUZZ_BUILD_PID" 2>/dev/null || true' EXIT
 echo "== checks: rustfmt, clippy (warnings are errors), rustdoc (warnings are errors) =="
 cargo fmt --all --check
 cargo clippy --release --workspace --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --locked
 echo "== cargo test (release) =="
+cargo test --release --workspace --locked --no-run
+if [ "$FUZZ_SECONDS" != 0 ]; then
+    echo "== fuzz build, niced, in the background (log: fuzz/build.log) =="
+    setsid nice -n 19 "$ROOT/launch_scripts/fuzz.sh" --build > "$FUZZ_BUILD_LOG" 2>&1 &
+    FUZZ_BUILD_PID=$!
+fi
 cargo test --release --workspace --locked
 echo "== cross-process tests =="
 EXTRA=()
@@ -28,8 +42,18 @@ rc=$?
 set -e
 # pytest exits 5 when it collects nothing: that is not a pass.
 [ $rc -eq 0 ] || exit $rc
-FUZZ_SECONDS="${FUZZ_SECONDS:-20}"
 if [ "$FUZZ_SECONDS" != 0 ]; then
+    echo "== fuzz build: waiting for the background build =="
+    set +e
+    wait "$FUZZ_BUILD_PID"
+    rc=$?
+    set -e
+    FUZZ_BUILD_PID=
+    if [ $rc -ne 0 ]; then
+        tail -50 "$FUZZ_BUILD_LOG" >&2
+        echo "fuzz build FAILED (exit $rc; log: fuzz/build.log)" >&2
+        exit $rc
+    fi
     echo "== fuzz (${FUZZ_SECONDS} s per target) =="
-    FUZZ_SANITIZER="${FUZZ_SANITIZER:-none}" "$ROOT/launch_scripts/fuzz.sh" "$FUZZ_SECONDS"
+    "$ROOT/launch_scripts/fuzz.sh" "$FUZZ_SECONDS"
 fi

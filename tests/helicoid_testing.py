@@ -136,7 +136,8 @@ class Node:
     `--ros-args` (`-r __ns:=/hex1`, `-p name:=value`, ...).
     localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface. `env`:
     further environment variables, a value of None removes the variable (applied last).
-    `args`: further `helicoid run` arguments (e.g. `--summary PATH`)."""
+    `args`: further `helicoid run` arguments. The node writes its `--summary` JSON at exit
+    (to tmp_path/summary{tag}.json unless `args` names another path): `summary()` reads it."""
 
     def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None, args=(), ros_args=()):
         extra_env = env
@@ -159,9 +160,13 @@ class Node:
         # stderr to a file: an unread pipe could fill up and stall the node's logging.
         self.log_path = tmp_path / f"stderr{tag}.log"
         self.log = open(self.log_path, "w")
+        args = [str(a) for a in args]
+        if "--summary" not in args:
+            args += ["--summary", str(tmp_path / f"summary{tag}.json")]
+        self.summary_path = Path(args[args.index("--summary") + 1])
         self.started, self.started_wall = time.monotonic(), time.time()
         self.proc = subprocess.Popen(
-            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra), *map(str, args),
+            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra), *args,
              *(["--ros-args", *map(str, ros_args)] if ros_args else [])],
             env=env,
             stdout=subprocess.DEVNULL,
@@ -171,6 +176,16 @@ class Node:
 
     def log_text(self):
         return self.log_path.read_text(errors="replace")
+
+    def wait_ros_started(self, timeout=30):
+        """Until the node logs "ROS 2 output started" (its DDS participant, node and endpoints
+        exist); fails the test with the log's tail if it does not within `timeout` s (a hang
+        guard) or exits first."""
+        deadline = time.monotonic() + timeout
+        while "ROS 2 output started" not in self.log_text():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                pytest.fail(f"node not started (exit code {self.proc.poll()}): {self.log_text()[-2000:]}")
+            time.sleep(0.05)
 
     def stop(self):
         """SIGTERM, then (code, log). Fails the test when the node does not stop in 15 s."""
@@ -195,15 +210,17 @@ class Node:
         self.stopped, self.stopped_wall = time.monotonic(), time.time()
         self.log.close()
 
-    def final_stats(self, log=None):
-        """(ticks, overruns) of the node's last line "stopped after N ticks: M overruns ..."
-        (with control.trigger input: "stopped after N ticks (K woken by input, trigger
-        input): M overruns ...")."""
-        import re
+    def summary(self):
+        """The node's `--summary` JSON, written when it stopped (`stop()` first); fails the
+        test with the log's tail when there is none."""
+        if not self.summary_path.exists():
+            pytest.fail(f"no --summary at {self.summary_path} (exit code {self.proc.poll()}): {self.log_text()[-2000:]}")
+        return json.loads(self.summary_path.read_text())
 
-        m = re.findall(r"stopped after (\d+) ticks(?: \([^)]*\))?: (\d+) overruns", log if log is not None else self.log_text())
-        assert m, (log or self.log_text())[-2000:]
-        return int(m[-1][0]), int(m[-1][1])
+    def final_stats(self):
+        """(ticks, overruns) of the stopped node's summary."""
+        s = self.summary()
+        return s["ticks"], s["overruns"]
 
 
 def _subscriber_cmd(domain, count, timeout, extra):

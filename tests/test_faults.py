@@ -105,7 +105,7 @@ def check_final(node, log, bare, whole_run=True):
     limits. Returns (ticks, overruns, run seconds, the bare loop's overruns meanwhile)."""
     assert node.proc.returncode == 0, log[-3000:]
     assert "panicked" not in log
-    ticks, overruns = node.final_stats(log)
+    ticks, overruns = node.final_stats()
     run_s = node.stopped - node.started
     bare_over, _ = bare_overruns(bare, node.started_wall, node.stopped_wall)
     if whole_run:
@@ -184,10 +184,12 @@ def test_input_publisher_killed_and_restarted(tmp_path):
                     "answer_after_first_sample_ms": round((back["t"] - ready["t"]) * 1e3, 1),
                 }
             )
-            assert timed_out["t"] - t_kill < 2.0
+            # Each event was awaited above (in this order: timed out, swept, answered again);
+            # how long each took is a figure.
+            timing_bound(timed_out["t"] - t_kill < 2.0, f"input_timeout {timed_out['t'] - t_kill:.3f} s after the kill")
             # Swept within a period (1 s) plus the machine's delays.
-            assert t_clean - t_kill < 5.0
-            assert back["t"] - ready["t"] < 5.0
+            timing_bound(t_clean - t_kill < 5.0, f"the dead publisher swept {t_clean - t_kill:.3f} s after the kill")
+            timing_bound(back["t"] - ready["t"] < 5.0, f"answered {back['t'] - ready['t']:.3f} s after the new publisher's first sample")
 
         log = node.log_text()
         for p in pubs[:-1]:
@@ -259,8 +261,8 @@ def test_node_killed_and_restarted(tmp_path):
     ticks, overruns, run_s, bare_over = check_final(node2, log, bare)
     # The publisher never failed and never stalled for long (a node restart is not its concern).
     assert done["errors"] == 0, done
-    assert done["max_gap_ms"] < 1000, done
-    assert done["sent"] >= 0.5 * 500 * (t_end - t_kill), done
+    timing_bound(done["max_gap_ms"] < 1000, f"the publisher stalled {done['max_gap_ms']} ms: {done}")
+    timing_bound(done["sent"] >= 0.5 * 500 * (t_end - t_kill), f"the publisher sent {done['sent']} in {t_end - t_kill:.1f} s at 500 Hz: {done}")
     report(
         "b",
         killed_node_dead_iox_nodes=len(dead),
@@ -332,7 +334,8 @@ def test_dds_subscribers_join_and_leave(tmp_path):
         stamps = [stamp_s(m) for m in diag.lines() if is_diag(m)]
         gaps = [b - a for a, b in zip(stamps, stamps[1:])]
         # /diagnostics comes from the publishing thread once a second: it never stalled.
-        assert max(gaps) < 3.0, gaps
+        assert len(stamps) >= 2, stamps
+        timing_bound(max(gaps) < 3.0, f"/diagnostics gaps {gaps}")
     finally:
         stop_all(diag, *subs, pub)
         code, log = node.stop()
@@ -406,7 +409,7 @@ def test_config_file_faults_during_hot_reload(tmp_path):
         assert window["published"] > 0 and window["publish_errors"] == 0, window
         timing_bound(window["published"] >= 0.9 * window["ticks"], f"the ROS thread published {window['published']} of {window['ticks']} ticks: {window}")
         assert applied["fmax"] <= 5.0 + 1e-6, applied
-        assert applied["t"] - t_valid < 2.0
+        timing_bound(applied["t"] - t_valid < 2.0, f"the valid file applied {applied['t'] - t_valid:.3f} s after it was written")
     finally:
         stop_all(diag, mirror, pub)
         code, log = node.stop()
@@ -485,7 +488,7 @@ def test_network_cut_to_a_subscriber_in_another_namespace(tmp_path):
     # Nothing stamped inside the cut arrived, except what was in flight at its edges.
     assert during < 0.1 * cut_s * 1000, during
     resumed_ms = (min(after) - t_up) * 1e3
-    assert resumed_ms < 10_000
+    timing_bound(resumed_ms < 10_000, f"/foot_forces resumed {resumed_ms:.0f} ms after the link came up")
     report(
         "e",
         netns=net.ns,

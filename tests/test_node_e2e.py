@@ -23,6 +23,7 @@ from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     state,
     stop_all,
     subscriber,
+    timing_bound,
     with_prefix,
 )
 
@@ -191,10 +192,7 @@ def test_a_cyclone_peer_joining_the_running_node_reports_no_malformed_packet(tmp
     valid base: third_party/rustdds/PATCHES.md, change 7)."""
     node = Node(tmp_path, "malformed", 149)
     try:
-        deadline = time.monotonic() + 20
-        while "ROS 2 output started" not in node.log_text() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        assert "ROS 2 output started" in node.log_text(), node.log_text()[-2000:]
+        node.wait_ros_started()
         time.sleep(0.5)
         sub = subscriber(149, 20, 30, extra=("--all",))  # no publisher: the node's no_input answers
         out, err = sub.communicate(timeout=60)
@@ -238,6 +236,7 @@ def test_python_signal_wakes_the_node_and_its_answer_wakes_python(tmp_path):
             a = answer(seq, 0.5)
         assert a is not None, node.log_text()[-2000:]
         lags = []
+        t0 = time.monotonic()
         for _ in range(40):
             seq += 1
             t = time.monotonic()
@@ -247,11 +246,16 @@ def test_python_signal_wakes_the_node_and_its_answer_wakes_python(tmp_path):
             lags.append(time.monotonic() - t)
             assert a.input_sequence == seq and a.status_name in ANSWERED, (a.input_sequence, a.status_name)
             time.sleep(0.003)
-        # on the 5 Hz grid the median would be ~100 ms
-        assert statistics.median(lags) < 0.02, sorted(lags)
+        # On the 5 Hz grid the median would be ~100 ms (a figure).
+        timing_bound(statistics.median(lags) < 0.02, f"answer lags {sorted(lags)}")
+        elapsed = time.monotonic() - t0
     finally:
         for port in (pub, sub):
             if port is not None:
                 port.close()
         code, log = node.stop()
     assert code == 0, log[-2000:]
+    # The events: each of the 40 samples had its own answer, and the node counts the ticks its
+    # input woke (not its 5 Hz deadlines): at least one per sample.
+    woken = node.summary()["input_ticks"]
+    assert woken >= 40, f"{woken} ticks woken by input for 40 answered samples ({elapsed:.2f} s)"

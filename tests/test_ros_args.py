@@ -16,6 +16,11 @@ import subprocess
 import pytest
 
 import rclpy_testing as rt
+# The in-process peers discover as the nodes do, on localhost (autouse, as in the other rclpy
+# modules). Without it they used Jazzy's default range (SUBNET: multicast and locators on
+# the machine's network interface) against localhost-only nodes; in the full suite they then
+# at times saw neither node of test_two_namespaces_on_one_domain in 30 s.
+from rclpy_testing import localhost_discovery  # noqa: E402,F401 (autouse: LOCALHOST discovery for this module)
 from helicoid_testing import BIN, ROOT, Node, built, helper, remove_prefix_files, stop_all  # noqa: F401 (built: autouse fixture)
 
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
@@ -140,6 +145,13 @@ def test_two_namespaces_on_one_domain(tmp_path):
     nodes = [Node(tmp_path, f"ns{i}", domain, extra=EXTRA, tag=str(i), ros_args=["-r", f"__ns:=/hex{i}"]) for i in (1, 2)]
     pubs = []
     try:
+        # The peer joins once both nodes are up. Joining while two RustDDS participants were
+        # starting, an in-process rclpy peer of a process that had had other contexts at
+        # times never listed one of them (or either), although its Fast DDS participant had
+        # acknowledged all their SEDP data (captured on lo); a second peer in the same
+        # process, or one in a new process, listed both at once (docs/ros.md).
+        for n in nodes:
+            n.wait_ros_started()
         with rt.Peer(domain, "two_ns_peer") as peer:
             taps = {i: Tap(peer, f"/hex{i}/foot_forces") for i in (1, 2)}
             for i in (1, 2):
@@ -148,7 +160,10 @@ def test_two_namespaces_on_one_domain(tmp_path):
                 try:
                     peer.wait_until(ok, 30, f"/hex{i}/foot_forces")
                 except TimeoutError:
-                    pytest.fail(f"/hex{i}/foot_forces publishers: {seen[-1]}, nodes {peer.node_names()}")
+                    # Which node is missing, whether it still runs, and what it logged (its DDS
+                    # participant id among it).
+                    state = {f"hex{j}": {"exit code": n.proc.poll(), "log": n.log_text()[-1500:]} for j, n in ((1, nodes[0]), (2, nodes[1]))}
+                    pytest.fail(f"/hex{i}/foot_forces publishers: {seen[-1]}, nodes {peer.node_names()}; the nodes: {state}")
             # Each node publishes only its own namespace's topics.
             assert publishers(peer, "/foot_forces") == []
             for i in (1, 2):

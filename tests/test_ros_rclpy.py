@@ -398,7 +398,8 @@ def test_diagnostics_markers_and_rosout_decode(tmp_path):
     for key in ("ticks", "overruns", "rate (Hz)", "last tick", "foot_forces published", "publish errors", "reloads applied", "reloads rejected", "SCHED_FIFO", "wakeup latency p99.9 (µs)", "compute time max (µs)"):
         assert key in loop_kv, key
     assert loop_kv["SCHED_FIFO"] == "true", loop_kv
-    assert abs(float(loop_kv["rate (Hz)"]) - 1000.0) < 50, loop_kv
+    assert float(loop_kv["rate (Hz)"]) > 0, loop_kv
+    timing_bound(abs(float(loop_kv["rate (Hz)"]) - 1000.0) < 50, f"loop rate {loop_kv['rate (Hz)']} Hz")
     assert int(loop_kv["reloads applied"]) == 1, loop_kv
     assert alloc_kv["last status"] in ("fast_path", "solved"), alloc_kv
     assert int(alloc_kv["fast_path"]) + int(alloc_kv["solved"]) > 0, alloc_kv
@@ -804,7 +805,7 @@ def test_parameters_through_rclpy(tmp_path):
                 first.append(round((time.monotonic() - t) * 1e3, 1))
             client = c
             figures["first_request_of_fresh_client_ms"] = first
-            assert max(first) < 1000, first
+            timing_bound(max(first) < 1000, f"a fresh client's first request answered in {first} ms")
 
             # list
             names = listed.result.names
@@ -872,9 +873,8 @@ def test_parameters_through_rclpy(tmp_path):
             figures["set_latency"] = latencies
             after_req = [x["after_request_ms"] for x in latencies]
             figures["set_latency_after_request_ms_median_max"] = (statistics.median(after_req), max(after_req))
-            assert statistics.median(after_req) < 100, latencies
-            assert max(after_req) < 300, latencies
-            assert all(x["after_response_ms"] < 100 for x in latencies), latencies
+            timing_bound(statistics.median(after_req) < 100 and max(after_req) < 300, f"set to effect: {latencies}")
+            timing_bound(all(x["after_response_ms"] < 100 for x in latencies), f"response to effect: {latencies}")
 
             # /parameter_events carries each change.
             peer.wait_until(lambda: sum(1 for e in events if e.node == "/helicoid") >= len(sets), 10, "a parameter event per set")
@@ -963,6 +963,10 @@ def test_parameters_read_only_and_off(tmp_path):
     ro = Node(tmp_path, "pro", domain, extra={"ros.node_name": "helicoid_ro", "ros.parameters": "read_only"}, tag="ro")
     off = Node(tmp_path, "poff", domain, extra={"ros.node_name": "helicoid_off", "ros.parameters": "off"}, tag="off")
     try:
+        # The peer joins once both nodes are up (see test_ros_args.py's two namespaces: a peer
+        # joining two starting nodes at times never saw some of one node's endpoints).
+        for n in (ro, off):
+            n.wait_ros_started()
         with rt.Peer(domain, "ro_peer") as peer:
             diag = Diagnostics(peer, "/helicoid_ro")
             c = AsyncParameterClient(peer.node, "helicoid_ro")

@@ -533,15 +533,19 @@ def checks(rep, summary, pub, node_log, lim: Limits) -> list:
         check(f'{counter} = {key} samples sent', lo <= node[counter] - extra <= sent[key],
               f"node {node[counter]}; sent {seen[key]} before the node stopped ({sent[key]} in all); "
               f"accepted [{lo}, {sent[key]}]{note}")
-    # Each pause of D ms should give D - 50 input_timeout ticks, +-1 for where the node's ticks
-    # fall (+-3 allowed), less the periods the node skipped (overruns) inside the pause: those
-    # are counted on the mirror as missing periods just before an input_timeout output.
+    # Each silence of D ms should give D - 50 input_timeout ticks, +-1 for where the node's ticks
+    # fall (+-3 allowed), less the periods the node skipped (overruns) inside it: those are
+    # counted on the mirror as missing periods just before an input_timeout output. The
+    # silences are the planned pauses and the publisher's stalls (two valid samples further
+    # apart than the timeout outside a pause: the publisher was not run in time).
     exp, got, pauses = node['expected_input_timeout_ticks'], node['input_timeout_ticks'], seen['pauses']
+    stalls = seen['stalls']
     skipped = node['periods_missing_in_timeouts']
-    lo, hi = exp - 3 * pauses - skipped, exp + 3 * pauses
+    lo, hi = exp - 3 * (pauses + stalls) - skipped, exp + 3 * (pauses + stalls)
     check('input_timeout ticks match the pauses', lo <= got <= hi,
-          f"{got} ticks, {exp:.0f} expected from {pauses} pauses ({seen['silent_ms']:.0f} ms silent), "
-          f"{skipped} periods missing inside them; accepted [{max(0, lo):.0f}, {hi:.0f}]")
+          f"{got} ticks, {exp:.0f} expected from {pauses} pauses ({seen['silent_ms']:.0f} ms silent) and "
+          f"{stalls} publisher stalls ({seen['stall_ms']:.0f} ms), {skipped} periods missing inside them; "
+          f"accepted [{max(0, lo):.0f}, {hi:.0f}]")
     missing = [n for n in REQUIRED_STATUSES if summary['status'][n] == 0]
     check('every input-driven status path taken', not missing, f"never: {missing}" if missing else
           ', '.join(f"{n} {summary['status'][n]}" for n in STATUSES))
@@ -617,7 +621,8 @@ def summary_text(rep: dict) -> str:
                  f"cones); faults {f['by_kind']}")
         L.append(f"node counters: rejected {n.get('rejected_samples')} / invalid sent {f['invalid']}, stale "
                  f"{n.get('stale_samples')} / {f['stale']}, restarts {n.get('input_restarts')} / {f['restarts']}, "
-                 f"input_timeout ticks {n.get('input_timeout_ticks')} / expected {f['expected_input_timeout_ticks']:.0f}")
+                 f"input_timeout ticks {n.get('input_timeout_ticks')} / expected {f['expected_input_timeout_ticks']:.0f} "
+                 f"({f['pauses']} pauses, {f['stalls']} publisher stalls of {f['stall_ms']:.0f} ms)")
     L.append('window          ticks  overruns  ovr/min  cum wake p99  cum comp p99  mirror wake p99/p99.9/max  '
              'alloc p99  RSS KiB  load1   (µs; "cum": the node\'s since start; mirror lateness saturates at '
              '0.9 period)')

@@ -50,9 +50,10 @@
 //! overruns plus mirror losses), status mix, lateness / allocation / input-age p50, p99,
 //! p99.9, max (µs). `--report FILE` (and one line on stderr) at exit: samples sent by stance,
 //! gait phase, beyond the cones and with μ overrides; `faults` (carried out: per kind,
-//! invalid, stale, restarts, pauses, silent ms, the `input_timeout` ticks the pauses should
-//! cause) and `faults_before_node_stop` (the same for faults over before the node's last
-//! output: what the node must have counted); `rejected_runs` (runs of `rejected_input` on the
+//! invalid, stale, restarts, pauses, silent ms, stalls (valid samples further apart than the
+//! input timeout outside a pause: this process ran late) and their ms, the `input_timeout`
+//! ticks the pauses and stalls should cause) and `faults_before_node_stop` (the same for
+//! faults over before the node's last output: what the node must have counted); `rejected_runs` (runs of `rejected_input` on the
 //! mirror, those no invalid sample explains, invalid samples with no run seen); publisher
 //! wake-up lateness and skipped periods; mirror totals. Exit 0 on SIGINT/SIGTERM or after
 //! `--seconds`, 1 on an iceoryx2 setup error, 2 on bad arguments.
@@ -217,19 +218,36 @@ struct Event {
     silent_ns: u64,
 }
 
-/// Totals over a list of fault events: counts per kind, invalid, stale, restarts, pauses
-/// and the `input_timeout` ticks the pauses should cause at `rate` Hz with a 50 ms timeout.
-fn fault_summary(events: &[Event], rate: f64, timeout_ms: f64) -> Value {
+/// A silence nobody planned: two valid samples further apart than the input timeout
+/// outside a pause (this process was not run in time: a loaded machine). The node takes it
+/// for a dead publisher as it does a pause, so its `input_timeout` ticks count it too.
+#[derive(Clone, Copy)]
+struct Stall {
+    start_ns: u64,
+    end_ns: u64,
+}
+
+/// Totals over a list of fault events and stalls: counts per kind, invalid, stale,
+/// restarts, pauses, stalls and the `input_timeout` ticks the pauses and stalls should
+/// cause at `rate` Hz with a `timeout_ms` input timeout.
+fn fault_summary(events: &[Event], stalls: &[Stall], rate: f64, timeout_ms: f64) -> Value {
     let mut per = [0u64; 10];
     let mut silent_ms = 0.0;
     let mut expected = 0.0;
+    let beyond_timeout = |ms: f64| (ms - timeout_ms).max(0.0) * rate / 1e3;
     for e in events {
         per[e.kind as usize] += 1;
         if matches!(e.kind, Fault::Pause | Fault::Restart) {
             let ms = e.silent_ns as f64 / 1e6;
             silent_ms += ms;
-            expected += (ms - timeout_ms).max(0.0) * rate / 1e3;
+            expected += beyond_timeout(ms);
         }
+    }
+    let mut stall_ms = 0.0;
+    for s in stalls {
+        let ms = (s.end_ns - s.start_ns) as f64 / 1e6;
+        stall_ms += ms;
+        expected += beyond_timeout(ms);
     }
     let sum = |f: fn(Fault) -> bool| {
         Fault::ALL
@@ -245,6 +263,8 @@ fn fault_summary(events: &[Event], rate: f64, timeout_ms: f64) -> Value {
         "restarts": per[Fault::Restart as usize],
         "pauses": per[Fault::Pause as usize] + per[Fault::Restart as usize],
         "silent_ms": silent_ms,
+        "stalls": stalls.len(),
+        "stall_ms": stall_ms,
         "expected_input_timeout_ticks": expected.round(),
     })
 }
@@ -566,7 +586,10 @@ fn main() -> ExitCode {
     let mut state = ContactState::standing_hexapod(args.mass);
     let mut seq = 0u64;
     let mut last_sent = 0u64;
+    let mut last_valid: Option<u64> = None;
     let mut events: Vec<Event> = Vec::with_capacity(4096);
+    let mut stalls: Vec<Stall> = Vec::with_capacity(256);
+    let timeout_ns = (INPUT_TIMEOUT_MS * 1e6) as u64;
     let mut deadline = launch + period;
 
     loop {
@@ -600,7 +623,8 @@ fn main() -> ExitCode {
         }
         if let Some(start) = publish_from.filter(|&s| now >= s) {
             let t = (now - start) as f64 / 1e9;
-            // What to send this period.
+            // What to send this period, and whether it ends a pause.
+            let mut ends_pause = false;
             let send: Option<Option<Fault>> = match mode {
                 Mode::Gap { until, then } if now >= until => {
                     mode = match then {
@@ -626,6 +650,7 @@ fn main() -> ExitCode {
                         silent_ns: now - since,
                     });
                     mode = Mode::Normal;
+                    ends_pause = true;
                     Some(None)
                 }
                 Mode::Gap { .. } | Mode::Pause { .. } => None,
@@ -689,6 +714,15 @@ fn main() -> ExitCode {
                         counts.published += 1;
                         win_counts.published += 1;
                         last_sent = stamp;
+                        if fault.is_none() {
+                            if let Some(prev) = last_valid.filter(|&p| !ends_pause && stamp - p > timeout_ns) {
+                                stalls.push(Stall {
+                                    start_ns: prev,
+                                    end_ns: stamp,
+                                });
+                            }
+                            last_valid = Some(stamp);
+                        }
                     }
                     Err(_) => counts.publish_errors += 1,
                 }
@@ -712,6 +746,11 @@ fn main() -> ExitCode {
     let before_stop: Vec<Event> = events
         .iter()
         .filter(|e| mirror.first_stamp.is_some() && e.end_ns <= mirror.last_stamp)
+        .copied()
+        .collect();
+    let stalls_before_stop: Vec<Stall> = stalls
+        .iter()
+        .filter(|s| mirror.first_stamp.is_some() && s.end_ns <= mirror.last_stamp)
         .copied()
         .collect();
     // Runs of rejected_input on the mirror that no invalid sample explains: the node rejected a
@@ -738,8 +777,8 @@ fn main() -> ExitCode {
         "published": counts.published,
         "valid": counts.valid,
         "publish_errors": counts.publish_errors,
-        "faults": fault_summary(&events, args.rate, INPUT_TIMEOUT_MS),
-        "faults_before_node_stop": fault_summary(&before_stop, args.rate, INPUT_TIMEOUT_MS),
+        "faults": fault_summary(&events, &stalls, args.rate, INPUT_TIMEOUT_MS),
+        "faults_before_node_stop": fault_summary(&before_stop, &stalls_before_stop, args.rate, INPUT_TIMEOUT_MS),
         "valid_by_stance": Value::Object((0..7).filter(|&k| counts.stance[k] > 0)
             .map(|k| (format!("{k}_feet"), json!(counts.stance[k]))).collect()),
         "valid_by_phase": Value::Object(PHASES.iter().enumerate()

@@ -90,20 +90,20 @@ fn reader_known(readers: &[(Gid, [u8; 12], String)], id: &RmwRequestId, reply_to
         .any(|(gid, p, topic)| *gid == id.writer_gid || (*p == prefix && topic == reply_topic))
 }
 
-/// QoS of the service requests: ROS 2's `rmw_qos_profile_services_default` (reliable,
-/// volatile, keep last 10), never blocking.
-fn request_qos() -> QosProfile {
+/// QoS of the services, requests and replies: ROS 2's `rmw_qos_profile_parameters`
+/// (reliable, volatile, keep last 1000), never blocking. History depth does not take part
+/// in QoS matching, but a reliable endpoint still loses what its history cannot hold:
+/// - requests: with `rmw_qos_profile_services_default`'s keep last 10, the requests that
+///   came while this thread was held up for more than 10 of them were overwritten before it
+///   read them, acknowledged and never answered (a 1 kHz parameter flood on a loaded machine
+///   lost 21 in a row);
+/// - replies: a client that stops reading for a moment (a descheduled process under a burst
+///   of requests) gets every reply repaired; with keep last 10 a 1 kHz client lost 257
+///   replies in one such stall.
+fn service_qos() -> QosProfile {
     QosProfile::subscription_default()
-        .history(History::KeepLast { depth: 10 })
+        .history(History::KeepLast { depth: 1000 })
         .reliability_reliable(WhenFull::Fail)
-}
-
-/// QoS of the service replies: as the requests', but the writer keeps the last 1000 replies,
-/// so that a client that stops reading for a moment (a descheduled process under a burst of
-/// requests) still gets every reply repaired; with keep last 10 a 1 kHz client lost 257
-/// replies in one such stall. History depth does not take part in QoS matching.
-fn reply_qos() -> QosProfile {
-    request_qos().history(History::KeepLast { depth: 1000 })
 }
 
 /// The name of the node's service `~/<what>` (the one place it is built): expanded against
@@ -143,8 +143,8 @@ where
             ServiceMapping::Enhanced,
             &name,
             &ServiceTypeName::new(package, ty),
-            request_qos(),
-            reply_qos(),
+            service_qos(),
+            service_qos(),
         )
         .map_err(|e| create_err(format!("service {name}"), e))?;
     Ok(Service {

@@ -97,7 +97,6 @@ fn publisher<M: serde::Serialize>(
 }
 
 /// Creates the DDS participant (every endpoint announcing its type hash), the node, its
-/// Creates the DDS participant (every endpoint announcing its type hash), the node, its
 /// publishers, unless off the parameter server and `~/get_type_description`, with
 /// `ros_time` (simulated time) the `/clock` subscription that feeds it, and with `lifecycle`
 /// the lifecycle services. Not real-time: runs once on the `helicoid-ros` thread before it
@@ -117,6 +116,13 @@ pub(super) fn setup(
     let participant = builder
         .build()
         .map_err(|e| create_err(format!("DDS participant (domain {domain_id})"), e))?;
+    // Its participant id picks its unicast ports (RTPS 9.6.2.3): what to look for when a
+    // peer on the same host does not see this node.
+    tracing::info!(
+        domain_id,
+        participant_id = participant.participant_id(),
+        "DDS participant"
+    );
     // REP 2011: every endpoint announces its type's hash in USER_DATA, as Jazzy's rmw
     // implementations do (set before any endpoint exists: the context creates some).
     for (dds_type, hash) in endpoint_type_hashes()? {
