@@ -7,8 +7,9 @@
 # with launch_scripts/ros_env.sh, so tests import rclpy and helicoid_msgs in-process),
 # then a short bounded fuzz run of every libFuzzer target (FUZZ_SECONDS each,
 # default 20; 0 skips it; launch_scripts/fuzz.sh runs longer ones). The fuzz targets'
-# instrumented build runs at nice 19 in the background while the Rust and Python tests run
-# (they mostly wait on events: the build takes the idle CPU, the tests keep theirs).
+# instrumented build runs at idle priority (SCHED_IDLE, else nice 19) in the background while
+# the Rust and Python tests run (they mostly wait on events: the build takes the idle CPU,
+# the tests keep theirs).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -25,8 +26,12 @@ RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --locked
 echo "== cargo test (release) =="
 cargo test --release --workspace --locked --no-run
 if [ "$FUZZ_SECONDS" != 0 ]; then
-    echo "== fuzz build, niced, in the background (log: fuzz/build.log) =="
-    setsid nice -n 19 "$ROOT/launch_scripts/fuzz.sh" --build > "$FUZZ_BUILD_LOG" 2>&1 &
+    echo "== fuzz build, at idle priority in the background (log: fuzz/build.log) =="
+    # SCHED_IDLE where the machine allows it (it runs only on a CPU nothing else wants), else
+    # nice 19.
+    LOW=(nice -n 19)
+    chrt --idle 0 true 2>/dev/null && LOW=(chrt --idle 0 nice -n 19)
+    setsid "${LOW[@]}" "$ROOT/launch_scripts/fuzz.sh" --build > "$FUZZ_BUILD_LOG" 2>&1 &
     FUZZ_BUILD_PID=$!
 fi
 cargo test --release --workspace --locked

@@ -101,7 +101,7 @@ def check_window(d1, d2, bare, what):
 
 def check_final(node, log, bare, whole_run=True):
     """The node stopped cleanly on SIGTERM, and (whole_run) its whole run kept the rate: its
-    last line's ticks against the wall time between start and stop, its overruns within the
+    summary's ticks against the wall time between start and stop, its overruns within the
     limits. Returns (ticks, overruns, run seconds, the bare loop's overruns meanwhile)."""
     assert node.proc.returncode == 0, log[-3000:]
     assert "panicked" not in log
@@ -184,8 +184,7 @@ def test_input_publisher_killed_and_restarted(tmp_path):
                     "answer_after_first_sample_ms": round((back["t"] - ready["t"]) * 1e3, 1),
                 }
             )
-            # Each event was awaited above (in this order: timed out, swept, answered again);
-            # how long each took is a figure.
+            # Each event was awaited above; how long each took is a figure.
             timing_bound(timed_out["t"] - t_kill < 2.0, f"input_timeout {timed_out['t'] - t_kill:.3f} s after the kill")
             # Swept within a period (1 s) plus the machine's delays.
             timing_bound(t_clean - t_kill < 5.0, f"the dead publisher swept {t_clean - t_kill:.3f} s after the kill")

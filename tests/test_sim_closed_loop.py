@@ -279,3 +279,30 @@ def test_torque_limits_keep_the_motors_unsaturated(session):
     assert on["sat_ms"] == 0.0, on["sat_ms"]
     assert on["tau_util"] <= 1.0, on["tau_util"]
     assert on["fell"] == 0 and on["misses"] == 0
+
+
+def test_the_node_launcher_reads_the_nodes_summary(tmp_path):
+    """The simulator's NodeProcess takes the node's final statistics from the JSON the node
+    writes at exit (`--summary`), not from its log: after one tick seen on the node's
+    iceoryx2 output, every figure is there and the ticks count it."""
+    import dataclasses
+
+    import helicoid_ipc as hi
+    from helicoid_sim.node import NodeProcess
+
+    _need_binary()
+    node = NodeProcess(domain_id=DDS_DOMAIN, workdir=str(tmp_path)).start()
+    sub = None
+    try:
+        sub = hi.ForceSetpointsSubscriber(dataclasses.replace(hi.ServiceConfig.foot_forces(), prefix=node.prefix))
+        deadline = time.monotonic() + 20  # a hang guard
+        while sub.latest() is None:
+            assert time.monotonic() < deadline and node.alive(), f"no output from the node: {node.tail()}"
+            sub.wait_for_signal(0.5)
+    finally:
+        if sub is not None:
+            sub.close()
+        stats = node.stop()
+    assert set(stats) == {"ticks", "overruns", "rejected", "stale", "wakeup_p99_us", "compute_p99_us",
+                          "compute_p50_us", "exact_answers", "solved_ticks"}, stats
+    assert stats["ticks"] >= 1 and stats["overruns"] >= 0 and stats["rejected"] == stats["stale"] == 0, stats

@@ -2,14 +2,15 @@
 
 ``NodeProcess`` starts ``helicoid run --config CONFIG`` with ``--set`` overrides of the
 run's iceoryx2 prefix, DDS domain, loopback-only DDS and (for the comparison baseline) the
-friction-cone stage off, and stops it with SIGINT (then SIGKILL) on exit, always. The node's log goes to a file; its final statistics line (ticks, overruns)
-is parsed.
+friction-cone stage off, and stops it with SIGINT (then SIGKILL) on exit, always. The node's
+log goes to a file; its final statistics (ticks, overruns, counters, latencies) are read from
+the JSON it writes at exit (``--summary``).
 """
 
 from __future__ import annotations
 
+import json
 import os
-import re
 import signal
 import subprocess
 import tempfile
@@ -63,6 +64,8 @@ class NodeProcess:
         self.overrides = [f"{k}={_yaml_scalar(v)}" for k, v in values.items()]
         tag = "cones" if friction_cones else "eq"
         self.log_path = log_path or os.path.join(self.workdir, f"node_{tag}.log")
+        # What the node writes at exit (`helicoid run --summary`): the run's final statistics.
+        self.summary_path = os.path.join(self.workdir, f"summary_{tag}.json")
         self.proc: Optional[subprocess.Popen] = None
         self.stats: Dict[str, float] = {}
 
@@ -71,7 +74,10 @@ class NodeProcess:
         env = dict(os.environ)
         self._log = open(self.log_path, "w")
         sets = [a for o in self.overrides for a in ("--set", o)]
-        self.proc = subprocess.Popen([self.binary, "run", "--config", self.config_path, *sets],
+        if os.path.exists(self.summary_path):
+            os.remove(self.summary_path)
+        self.proc = subprocess.Popen([self.binary, "run", "--config", self.config_path, *sets,
+                                      "--summary", self.summary_path],
                                      stdout=self._log, stderr=subprocess.STDOUT, env=env,
                                      stdin=subprocess.DEVNULL)
         # The node is up once its ROS output started (or it died).
@@ -112,17 +118,18 @@ class NodeProcess:
                 self.proc.kill()
                 self.proc.wait(5)
         self._log.close()
-        log = self._read_log()
-        m = re.search(r"stopped after (\d+) ticks(?: \([^)]*\))?: (\d+) overruns, (\d+) rejected and (\d+) stale samples;"
-                      r" wake-up p99 ([0-9.]+) .s, compute p99 ([0-9.]+) .s", log)
-        if m:
-            self.stats = {"ticks": int(m.group(1)), "overruns": int(m.group(2)),
-                          "rejected": int(m.group(3)), "stale": int(m.group(4)),
-                          "wakeup_p99_us": float(m.group(5)), "compute_p99_us": float(m.group(6))}
-            m = re.search(r"compute p99 [0-9.]+ .s, p50 ([0-9.]+) .s; exact path answered (\d+) of (\d+) solved ticks", log)
-            if m:
-                self.stats.update(compute_p50_us=float(m.group(1)), exact_answers=int(m.group(2)),
-                                  solved_ticks=int(m.group(3)))
+        # The summary is written only by a node that stopped normally (not one killed).
+        try:
+            with open(self.summary_path) as f:
+                s = json.load(f)
+        except (OSError, ValueError):
+            s = None
+        if s is not None:
+            self.stats = {"ticks": s["ticks"], "overruns": s["overruns"],
+                          "rejected": s["rejected_samples"], "stale": s["stale_samples"],
+                          "wakeup_p99_us": round(s["wakeup_us"][1], 1), "compute_p99_us": round(s["compute_us"][1], 1),
+                          "compute_p50_us": round(s["compute_us"][0], 1), "exact_answers": s["exact_answers"],
+                          "solved_ticks": s["status"]["solved"]}
         self.proc = None
         if self._own_workdir:
             import shutil
