@@ -220,7 +220,8 @@ struct Event {
 
 /// A silence nobody planned: two valid samples further apart than the input timeout
 /// outside a pause (this process was not run in time: a loaded machine). The node takes it
-/// for a dead publisher as it does a pause, so its `input_timeout` ticks count it too.
+/// for a dead publisher as it does a pause, so its `input_timeout` ticks count it too. (In
+/// the totals before the node's stop, also the part of a pause that the stop cut short.)
 #[derive(Clone, Copy)]
 struct Stall {
     start_ns: u64,
@@ -748,11 +749,29 @@ fn main() -> ExitCode {
         .filter(|e| mirror.first_stamp.is_some() && e.end_ns <= mirror.last_stamp)
         .copied()
         .collect();
-    let stalls_before_stop: Vec<Stall> = stalls
+    let mut stalls_before_stop: Vec<Stall> = stalls
         .iter()
         .filter(|s| mirror.first_stamp.is_some() && s.end_ns <= mirror.last_stamp)
         .copied()
         .collect();
+    // A pause the node's stop cut short (its last output came inside it): the node counted
+    // input_timeout ticks up to its last output, though the pause ended after it (or never:
+    // this process stopped inside it). Its silence up to that output counts, as a stall's.
+    let cut = events
+        .iter()
+        .filter(|e| matches!(e.kind, Fault::Pause | Fault::Restart))
+        .map(|e| (e.start_ns, e.end_ns))
+        .chain(match mode {
+            Mode::Pause { since, .. } => Some((since, u64::MAX)),
+            _ => None,
+        })
+        .find(|&(start, end)| mirror.first_stamp.is_some() && start < mirror.last_stamp && end > mirror.last_stamp);
+    if let Some((start, _)) = cut {
+        stalls_before_stop.push(Stall {
+            start_ns: start,
+            end_ns: mirror.last_stamp,
+        });
+    }
     // Runs of rejected_input on the mirror that no invalid sample explains: the node rejected a
     // valid sample (or a fault's window is too narrow); and invalid samples with no run seen
     // (mirror losses, or the node never saw the sample as the newest).
