@@ -853,6 +853,8 @@ def test_parameters_through_rclpy(tmp_path):
                 f.add_done_callback(lambda _f, done=done: done.setdefault("t", time.time()))
                 r = peer.wait(f, 10, "set_parameters").results
                 assert [(x.successful, x.reason) for x in r] == [(True, "")], r
+                # The future is done before the executor thread has run its callback.
+                peer.wait_until(lambda: "t" in done, 10, "the set's done callback")
                 sets.append((mu, t_req, done["t"]))
             time.sleep(0.3)
             latencies = []
