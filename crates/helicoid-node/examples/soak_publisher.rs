@@ -744,16 +744,9 @@ fn main() -> ExitCode {
     let elapsed = (monotonic_now_ns() - launch) as f64 / 1e9;
     let publishing_s = publish_from.map_or(0.0, |p| (monotonic_now_ns().saturating_sub(p)) as f64 / 1e9);
     // Faults whose effect ended before the node's last output: the ones it must have counted.
-    let before_stop: Vec<Event> = events
-        .iter()
-        .filter(|e| mirror.first_stamp.is_some() && e.end_ns <= mirror.last_stamp)
-        .copied()
-        .collect();
-    let mut stalls_before_stop: Vec<Stall> = stalls
-        .iter()
-        .filter(|s| mirror.first_stamp.is_some() && s.end_ns <= mirror.last_stamp)
-        .copied()
-        .collect();
+    let seen_by_node = |t: u64| mirror.first_stamp.is_some() && t <= mirror.last_stamp;
+    let before_stop: Vec<Event> = events.iter().filter(|e| seen_by_node(e.end_ns)).copied().collect();
+    let mut stalls_before_stop: Vec<Stall> = stalls.iter().filter(|s| seen_by_node(s.end_ns)).copied().collect();
     // A pause the node's stop cut short (its last output came inside it): the node counted
     // input_timeout ticks up to its last output, though the pause ended after it (or never:
     // this process stopped inside it). Its silence up to that output counts, as a stall's.
@@ -765,7 +758,7 @@ fn main() -> ExitCode {
             Mode::Pause { since, .. } => Some((since, u64::MAX)),
             _ => None,
         })
-        .find(|&(start, end)| mirror.first_stamp.is_some() && start < mirror.last_stamp && end > mirror.last_stamp);
+        .find(|&(start, end)| seen_by_node(start) && !seen_by_node(end));
     if let Some((start, _)) = cut {
         stalls_before_stop.push(Stall {
             start_ns: start,
