@@ -6,25 +6,32 @@
 # (with ROS 2 Jazzy from PyPI and helicoid_msgs built into it, see setup_venv.sh; pytest runs
 # with launch_scripts/ros_env.sh, so tests import rclpy and helicoid_msgs in-process),
 # then a short bounded fuzz run of every libFuzzer target (FUZZ_SECONDS each,
-# default 20; 0 skips it; launch_scripts/fuzz.sh runs longer ones). The fuzz targets'
-# instrumented build runs at idle priority (SCHED_IDLE, else nice 19) in the background while
-# the Rust and Python tests run (they mostly wait on events: the build takes the idle CPU,
-# the tests keep theirs).
+# default 20; 0 skips it; launch_scripts/fuzz.sh runs longer ones).
+#
+# What runs beside what (docs/testing.md, "Where the time goes"): the venv is made in the
+# background from the start (mostly downloads); the Python test files run on PYTEST_WORKERS
+# pytest-xdist workers (default 3: most tests wait on events, and every test has its own DDS
+# domain, iceoryx2 prefix and folder, helicoid_testing.dds_domain); the fuzz targets'
+# instrumented build runs at idle priority (SCHED_IDLE, else nice 19) in the background from
+# the start: it takes the CPU the other steps leave (downloads, links, tests waiting on events).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 FUZZ_SECONDS="${FUZZ_SECONDS:-20}"
 export FUZZ_SANITIZER="${FUZZ_SANITIZER:-none}"
+PYTEST_WORKERS="${PYTEST_WORKERS:-3}"
 FUZZ_BUILD_PID=
+VENV_PID=
 FUZZ_BUILD_LOG="$ROOT/fuzz/build.log"
-# The background build is a session of its own (setsid): on an early exit its whole group stops.
-trap '[ -z "$FUZZ_BUILD_PID" ] || kill -- "-$FUZZ_BUILD_PID" 2>/dev/null || true' EXIT
-echo "== checks: rustfmt, clippy (warnings are errors), rustdoc (warnings are errors) =="
-cargo fmt --all --check
-cargo clippy --release --workspace --all-targets --locked -- -D warnings
-RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --locked
-echo "== cargo test (release) =="
-cargo test --release --workspace --locked --no-run
+mkdir -p "$ROOT/target"
+VENV_LOG="$ROOT/target/setup_venv.log"
+# The background jobs are sessions of their own (setsid): on an early exit their groups stop.
+trap 'for p in $FUZZ_BUILD_PID $VENV_PID; do kill -- "-$p" 2>/dev/null || true; done' EXIT
+echo "== venv: launch_scripts/setup_venv.sh in the background (log: target/setup_venv.log) =="
+EXTRA=()
+[ -f "$ROOT/sim/requirements.txt" ] && EXTRA+=("$ROOT/sim/requirements.txt")
+setsid "$ROOT/launch_scripts/setup_venv.sh" "${EXTRA[@]}" > "$VENV_LOG.path" 2> "$VENV_LOG" &
+VENV_PID=$!
 if [ "$FUZZ_SECONDS" != 0 ]; then
     echo "== fuzz build, at idle priority in the background (log: fuzz/build.log) =="
     # SCHED_IDLE where the machine allows it (it runs only on a CPU nothing else wants), else
@@ -34,15 +41,29 @@ if [ "$FUZZ_SECONDS" != 0 ]; then
     setsid "${LOW[@]}" "$ROOT/launch_scripts/fuzz.sh" --build > "$FUZZ_BUILD_LOG" 2>&1 &
     FUZZ_BUILD_PID=$!
 fi
+echo "== checks: rustfmt, clippy (warnings are errors), rustdoc (warnings are errors) =="
+cargo fmt --all --check
+cargo clippy --release --workspace --all-targets --locked -- -D warnings
+RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --locked
+echo "== cargo test (release) =="
+cargo test --release --workspace --locked --no-run
 cargo test --release --workspace --locked
 echo "== cross-process tests =="
-EXTRA=()
-[ -f "$ROOT/sim/requirements.txt" ] && EXTRA+=("$ROOT/sim/requirements.txt")
-VENV="$("$ROOT/launch_scripts/setup_venv.sh" "${EXTRA[@]}")"
+set +e
+wait "$VENV_PID"
+rc=$?
+set -e
+VENV_PID=
+if [ $rc -ne 0 ]; then
+    cat "$VENV_LOG" >&2
+    echo "venv setup FAILED (exit $rc; log: target/setup_venv.log)" >&2
+    exit $rc
+fi
+VENV="$(cat "$VENV_LOG.path")"
 source "$ROOT/launch_scripts/ros_env.sh" "$VENV"
 cargo build --release --locked --workspace --bins --examples
 set +e
-"$VENV/bin/python" -m pytest -q tests
+"$VENV/bin/python" -m pytest -q -n "$PYTEST_WORKERS" --dist loadfile tests
 rc=$?
 set -e
 # pytest exits 5 when it collects nothing: that is not a pass.

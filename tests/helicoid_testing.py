@@ -1,5 +1,6 @@
 """Process fixtures shared by the cross-process tests of the node (test_node_e2e.py,
-test_faults.py): the real `helicoid run` binary with its own iceoryx2 prefix and DDS domain,
+test_faults.py): the real `helicoid run` binary with its own iceoryx2 prefix and DDS domain
+(`Node`, on helicoid_ros.node's launcher, the simulator's and the soak's too),
 the Cyclone DDS subscriber CLI, helper processes (an iceoryx2 ContactState publisher and a
 reader of the node's iceoryx2 ForceSetpoints mirror, both this file run as a script), a view
 of a prefix's iceoryx2 nodes and files, and a network namespace joined to the root one by a
@@ -27,6 +28,7 @@ Times are CLOCK_MONOTONIC seconds (`time.monotonic()`), comparable between proce
 """
 
 import argparse
+import itertools
 import json
 import os
 import signal
@@ -36,10 +38,11 @@ import time
 from pathlib import Path
 
 import helicoid_ipc as hi
+from helicoid_ros.node import BINARY, NodeProcess
 
 ROOT = Path(__file__).resolve().parent.parent
 
-BIN = ROOT / "target" / "release" / "helicoid"
+BIN = BINARY
 CONFIG = (ROOT / "config" / "hexapod.yaml").read_text()
 ANSWERED = ("fast_path", "solved", "degraded")
 
@@ -48,6 +51,29 @@ ANSWERED = ("fast_path", "solved", "degraded")
 #: and asserts only order, counts and events. `HELICOID_TIMING=1` (launch_scripts/timing.sh,
 #: on a quiet machine) asserts them too: the figures in docs/reliability.md come from it.
 TIMING = os.environ.get("HELICOID_TIMING") == "1"
+
+
+#: The DDS domains of the Python tests (the Rust tests use 40-99). pytest-xdist's workers
+#: (the test command runs the files on several, launch_scripts/test_all.sh) each take a share
+#: of their own and hand it out in turn: no two tests running at once share a domain, and one
+#: worker runs its tests one after another, so that reusing its share is safe.
+DOMAINS = range(100, 230)
+
+
+def _worker_domains():
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT") or 1)
+    worker = int((os.environ.get("PYTEST_XDIST_WORKER") or "gw0").removeprefix("gw"))
+    share = len(DOMAINS) // count
+    return DOMAINS[worker * share:(worker + 1) * share]
+
+
+_domains = itertools.cycle(_worker_domains())
+
+
+def dds_domain():
+    """A DDS domain (ROS_DOMAIN_ID) of its own for one test or one node: no test that may run
+    at the same time has it."""
+    return next(_domains)
 
 
 def report(test, **figures):
@@ -119,103 +145,33 @@ def yaml_set(text, dotted, value):
     return "\n".join(lines)
 
 
-def set_args(prefix, extra=None):
-    """`helicoid run` arguments setting `ipc.prefix` and the {dotted key: value} of `extra`
-    (`--set key=value`: they beat the file and hold across its reloads)."""
-    args = ["--set", f"ipc.prefix={prefix}"]
-    for k, v in (extra or {}).items():
-        args += ["--set", f"{k}={v}"]
-    return args
-
-
-class Node:
-    """`helicoid run --config tmp_path/node{tag}.yaml` (a copy of config/hexapod.yaml, which
-    tests may edit: `config_text` is its first content) with its own iceoryx2 prefix (given,
-    or one of its own) and the {dotted key: value} of `extra` as `--set` overrides, and
-    ROS_DOMAIN_ID `domain`; stderr to tmp_path/stderr{tag}.log. `ros_args`: arguments after
-    `--ros-args` (`-r __ns:=/hex1`, `-p name:=value`, ...).
-    localhost_only: ROS_LOCALHOST_ONLY=1 (default), else DDS on every interface. `env`:
-    further environment variables, a value of None removes the variable (applied last).
-    `args`: further `helicoid run` arguments. The node writes its `--summary` JSON at exit
-    (to tmp_path/summary{tag}.json unless `args` names another path): `summary()` reads it."""
+class Node(NodeProcess):
+    """The test suite's node: `helicoid run --config tmp_path/node{tag}.yaml` (a copy of
+    config/hexapod.yaml, which tests may edit: `config_text` is its first content), started at
+    once, ROS_DOMAIN_ID `domain`, and the {dotted key: value} of `extra` as `--set` overrides;
+    log and summary in tmp_path (`stderr{tag}.log`, `summary{tag}.json`). The rest is
+    helicoid_ros.node.NodeProcess, the one launcher of the Python side (`prefix`, `args`,
+    `ros_args`, `localhost_only`, `env` as there)."""
 
     def __init__(self, tmp_path, name, domain, *, prefix=None, extra=None, localhost_only=True, tag="", env=None, args=(), ros_args=()):
-        extra_env = env
-        self.prefix = prefix or f"hlcpy{name}{os.getpid()}_"
-        self.domain = domain
-        self.config_path = tmp_path / f"node{tag}.yaml"
+        config = tmp_path / f"node{tag}.yaml"
+        config.write_text(CONFIG)
         self.config_text = CONFIG
-        self.config_path.write_text(self.config_text)
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-        if localhost_only:
-            env["ROS_LOCALHOST_ONLY"] = "1"
-        else:
-            env.pop("ROS_LOCALHOST_ONLY", None)
-            env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-        for k, v in (extra_env or {}).items():
-            if v is None:
-                env.pop(k, None)
-            else:
-                env[k] = str(v)
-        # stderr to a file: an unread pipe could fill up and stall the node's logging.
-        self.log_path = tmp_path / f"stderr{tag}.log"
-        self.log = open(self.log_path, "w")
-        args = [str(a) for a in args]
-        if "--summary" not in args:
-            args += ["--summary", str(tmp_path / f"summary{tag}.json")]
-        self.summary_path = Path(args[args.index("--summary") + 1])
-        self.started, self.started_wall = time.monotonic(), time.time()
-        self.proc = subprocess.Popen(
-            [str(BIN), "run", "--config", str(self.config_path), *set_args(self.prefix, extra), *args,
-             *(["--ros-args", *map(str, ros_args)] if ros_args else [])],
-            env=env,
-            stdout=subprocess.DEVNULL,
-            stderr=self.log,
-        )
-        self.stopped = self.stopped_wall = None
-
-    def log_text(self):
-        return self.log_path.read_text(errors="replace")
+        super().__init__(config, binary=BIN, workdir=tmp_path, tag=tag, prefix=prefix or f"hlcpy{name}{os.getpid()}_",
+                         sets=extra, args=args, ros_args=ros_args, domain_id=domain, localhost_only=localhost_only, env=env)
+        self.domain = domain
+        self.start()
 
     def wait_ros_started(self, timeout=30):
-        """Until the node logs "ROS 2 output started" (its DDS participant, node and endpoints
-        exist); fails the test with the log's tail if it does not within `timeout` s (a hang
-        guard) or exits first."""
-        deadline = time.monotonic() + timeout
-        while "ROS 2 output started" not in self.log_text():
-            if self.proc.poll() is not None or time.monotonic() > deadline:
-                pytest.fail(f"node not started (exit code {self.proc.poll()}): {self.log_text()[-2000:]}")
-            time.sleep(0.05)
+        """`wait_started`: until the node's DDS participant, node and endpoints exist."""
+        self.wait_started(timeout)
 
-    def stop(self):
-        """SIGTERM, then (code, log). Fails the test when the node does not stop in 15 s."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-        try:
-            self.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            self.log.close()
+    def stop(self, timeout=15.0):
+        """SIGTERM, then (code, log). Fails the test when the node does not stop in `timeout` s."""
+        code = super().stop(timeout)
+        if self.killed:
             pytest.fail(f"node did not stop on SIGTERM: {self.log_text()[-2000:]}")
-        if self.stopped is None:
-            self.stopped, self.stopped_wall = time.monotonic(), time.time()
-        self.log.close()
-        return self.proc.returncode, self.log_text()
-
-    def kill(self):
-        """SIGKILL: no destructor, no cleanup."""
-        self.proc.kill()
-        self.proc.wait()
-        self.stopped, self.stopped_wall = time.monotonic(), time.time()
-        self.log.close()
-
-    def summary(self):
-        """The node's `--summary` JSON, written when it stopped (`stop()` first); fails the
-        test with the log's tail when there is none."""
-        if not self.summary_path.exists():
-            pytest.fail(f"no --summary at {self.summary_path} (exit code {self.proc.poll()}): {self.log_text()[-2000:]}")
-        return json.loads(self.summary_path.read_text())
+        return code, self.log_text()
 
     def final_stats(self):
         """(ticks, overruns) of the stopped node's summary."""
@@ -348,9 +304,6 @@ def rate_between(d1, d2):
 # ----------------------------------------------------------------------------------------------
 # iceoryx2 nodes and files of a prefix
 # ----------------------------------------------------------------------------------------------
-IOX_DIRS = ("/tmp/iceoryx2", "/dev/shm")
-
-
 def iox_nodes(prefix):
     """[(state, name, pid)] of the iceoryx2 nodes under `prefix` (state "alive", "dead", ...).
     Only lists: creates no node, so it cleans nothing up itself."""
@@ -370,30 +323,10 @@ def iox_nodes(prefix):
     return out
 
 
-def iox_files(prefix):
-    """Sorted paths of the files of `prefix` under /tmp/iceoryx2 and /dev/shm."""
-    found = []
-    for top in IOX_DIRS:
-        for dirpath, _dirs, files in os.walk(top):
-            found += [os.path.join(dirpath, f) for f in files if f.startswith(prefix)]
-    return sorted(found)
-
-
-def remove_prefix_files(prefix):
-    """Removes what `prefix` left under /tmp/iceoryx2 and /dev/shm (the per-prefix management
-    segment iceoryx2 never removes, and anything a killed process left), and node directories
-    this emptied. Only once no process uses the prefix any more."""
-    for path in iox_files(prefix):
-        try:
-            os.remove(path)
-        except FileNotFoundError:
-            pass
-        parent = os.path.dirname(path)
-        if parent.startswith("/tmp/iceoryx2/nodes/"):
-            try:
-                os.rmdir(parent)
-            except OSError:
-                pass
+#: Sorted paths of the files of a prefix under /tmp/iceoryx2 and /dev/shm.
+iox_files = hi.prefix_files
+#: Removes what a prefix left (once no process uses it).
+remove_prefix_files = hi.remove_prefix_files
 
 
 # ----------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ d) the config file deleted, truncated, emptied and replaced by garbage or refuse
 e) a network cut (veth link down for 3 s) between the node and a DDS subscriber in its own
    network namespace: the loop keeps its rate, publishing goes on, delivery resumes.
 
-Each test has its own iceoryx2 prefix and DDS domain (143-147, used nowhere else in tests/),
+Each test has its own iceoryx2 prefix and DDS domain (`dds_domain()`),
 stops every process it started and removes its prefix's iceoryx2 files in `finally`. The
 figures each test measured are printed (pytest -s shows them) and asserted with margins a
 loaded 2-core machine keeps: the loop thread on SCHED_FIFO (as deployed), overruns below 2 %
@@ -35,6 +35,7 @@ from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     Node,
     bare_overruns,
     built,
+    dds_domain,
     dds_subscriber,
     helper,
     iox_files,
@@ -133,7 +134,8 @@ def wait_until(cond, timeout, what):
 def test_input_publisher_killed_and_restarted(tmp_path):
     """(a) SIGKILL the iceoryx2 publisher three times and start a new one each time."""
     bare = start_bare(tmp_path)
-    node = Node(tmp_path, "kpub", 143, extra=RT)
+    domain = dds_domain()
+    node = Node(tmp_path, "kpub", domain, extra=RT)
     prefix = node.prefix
     mirror = diag = None
     pubs = []
@@ -193,7 +195,7 @@ def test_input_publisher_killed_and_restarted(tmp_path):
         log = node.log_text()
         for p in pubs[:-1]:
             assert f"removed the stale resources of dead node helicoid-py-contact-state-pub (pid {p.proc.pid}," in log, log[-3000:]
-        diag = dds_subscriber(tmp_path, "diag", 143, 1, 30, DIAG)
+        diag = dds_subscriber(tmp_path, "diag", domain, 1, 30, DIAG)
         loop = loop_values(diag.wait_for(is_diag, 40, "diagnostics"))
         assert int(loop["publisher restarts"]) == 3, loop
         assert int(loop["iceoryx2 errors"]) == 0, loop
@@ -212,7 +214,8 @@ def test_input_publisher_killed_and_restarted(tmp_path):
 def test_node_killed_and_restarted(tmp_path):
     """(b) SIGKILL the node while the publisher runs; a new node on the same prefix serves again."""
     bare = start_bare(tmp_path)
-    node1 = Node(tmp_path, "knode", 144, extra=RT)
+    domain = dds_domain()
+    node1 = Node(tmp_path, "knode", domain, extra=RT)
     prefix = node1.prefix
     node2 = pub = mirror = sub = None
     try:
@@ -234,7 +237,7 @@ def test_node_killed_and_restarted(tmp_path):
         assert pub.proc.poll() is None, pub.text()[-1000:]
 
         t_restart = time.monotonic()
-        node2 = Node(tmp_path, "knode", 144, prefix=prefix, extra=RT, tag="2")
+        node2 = Node(tmp_path, "knode", domain, prefix=prefix, extra=RT, tag="2")
         back = mirror.wait_for(lambda l: l.get("stamp", 0) > t_restart and l.get("status") in ANSWERED, 30, "an answer of the new node")
         nodes = iox_nodes(prefix)
         assert not [n for n in nodes if n[2] == pid1], nodes  # the killed node's, removed
@@ -244,7 +247,7 @@ def test_node_killed_and_restarted(tmp_path):
         assert ("alive", "helicoid-py-contact-state-pub", pub.proc.pid) in nodes, nodes
 
         # DDS as well: a new Cyclone subscriber gets answers of the new node.
-        sub = dds_subscriber(tmp_path, "sub", 144, 20, 30)
+        sub = dds_subscriber(tmp_path, "sub", domain, 20, 30)
         assert sub.proc.wait(timeout=45) == 0, sub.text()[-2000:]
         msgs = [m for m in sub.lines() if is_ff(m)]
         assert len(msgs) == 20 and all(m["status_name"] in ANSWERED for m in msgs), [m["status_name"] for m in msgs]
@@ -278,14 +281,15 @@ def test_node_killed_and_restarted(tmp_path):
 def test_dds_subscribers_join_and_leave(tmp_path):
     """(c) 20 Cyclone subscriber processes join and leave, in sequence and four at a time."""
     bare = start_bare(tmp_path)
-    node = Node(tmp_path, "churn", 145, extra=RT)
+    domain = dds_domain()
+    node = Node(tmp_path, "churn", domain, extra=RT)
     pub = diag = None
     subs = []
     joined = []
     try:
         pub = helper(tmp_path, "pub", "publish", "--prefix", node.prefix, "--rate", 500)
         pub.wait_for(lambda l: l.get("event") == "ready", 30, "first sample")
-        diag = dds_subscriber(tmp_path, "diag", 145, 100_000, 170, DIAG)
+        diag = dds_subscriber(tmp_path, "diag", domain, 100_000, 170, DIAG)
         d0 = diag.wait_for(is_diag, 40, "diagnostics")
         t0 = time.monotonic()
 
@@ -301,7 +305,7 @@ def test_dds_subscribers_join_and_leave(tmp_path):
 
         # In sequence: join, receive, leave (every other one killed).
         for i in range(12):
-            s = dds_subscriber(tmp_path, f"seq{i}", 145, 5, 40)
+            s = dds_subscriber(tmp_path, f"seq{i}", domain, 5, 40)
             subs.append(s)
             t = time.monotonic()
             got_message(s)
@@ -311,7 +315,7 @@ def test_dds_subscribers_join_and_leave(tmp_path):
         # reader is killed (a reliable writer keeps a killed reader until its lease ends).
         for batch in range(2):
             group = [
-                dds_subscriber(tmp_path, f"b{batch}_{k}", 145, 5 if k != 3 else 1000, 40, DIAG + ("--reliable",) if k == 3 else ())
+                dds_subscriber(tmp_path, f"b{batch}_{k}", domain, 5 if k != 3 else 1000, 40, DIAG + ("--reliable",) if k == 3 else ())
                 for k in range(4)
             ]
             subs += group
@@ -361,7 +365,8 @@ def test_config_file_faults_during_hot_reload(tmp_path):
     # A solver budget a loaded machine cannot miss, so that the final change shows as
     # `degraded` and not as `timeout`; an input timeout a stalled Python publisher cannot
     # reach (this test is about the file, not the input).
-    node = Node(tmp_path, "cfg", 146, extra={**RT, "allocator.time_budget_us": 20000.0, "control.input_timeout_ms": 1000.0})
+    domain = dds_domain()
+    node = Node(tmp_path, "cfg", domain, extra={**RT, "allocator.time_budget_us": 20000.0, "control.input_timeout_ms": 1000.0})
     pub = mirror = diag = None
     path = node.config_path
     good = node.config_text
@@ -386,7 +391,7 @@ def test_config_file_faults_during_hot_reload(tmp_path):
         pub.wait_for(lambda l: l.get("event") == "ready", 30, "first sample")
         mirror = helper(tmp_path, "mirror", "mirror", "--prefix", node.prefix)
         first = mirror.wait_for(lambda l: l.get("status") == "fast_path", 30, "fast_path")
-        diag = dds_subscriber(tmp_path, "diag", 146, 100_000, 120, DIAG)
+        diag = dds_subscriber(tmp_path, "diag", domain, 100_000, 120, DIAG)
         d0 = diag.wait_for(is_diag, 40, "diagnostics")
         assert (loop_values(d0)["reloads applied"], loop_values(d0)["reloads rejected"]) == ("0", "0"), loop_values(d0)
 
@@ -441,18 +446,19 @@ def test_network_cut_to_a_subscriber_in_another_namespace(tmp_path):
         pytest.skip(why)
     node = pub = ff = diag = None
     cut_s = 3.0
+    domain = dds_domain()
     bare = start_bare(tmp_path)
     try:
         with Netns("e") as net:
             try:
                 # DDS on every interface (no loopback-only): the veth is one of them. It must
                 # exist before the node starts (RustDDS lists the interfaces at start).
-                node = Node(tmp_path, "net", 147, extra=RT, localhost_only=False)
+                node = Node(tmp_path, "net", domain, extra=RT, localhost_only=False)
                 pub = helper(tmp_path, "pub", "publish", "--prefix", node.prefix, "--rate", 500)
                 pub.wait_for(lambda l: l.get("event") == "ready", 30, "first sample")
                 env = {"CYCLONEDDS_URI": net.cyclone_config(tmp_path / "cyclone_ns.xml")}
-                ff = dds_subscriber(tmp_path, "ff", 147, 1_000_000, 120, ("--no-loopback",), netns=net.ns, env=env)
-                diag = dds_subscriber(tmp_path, "diag", 147, 100_000, 120, DIAG + ("--no-loopback",), netns=net.ns, env=env)
+                ff = dds_subscriber(tmp_path, "ff", domain, 1_000_000, 120, ("--no-loopback",), netns=net.ns, env=env)
+                diag = dds_subscriber(tmp_path, "diag", domain, 100_000, 120, DIAG + ("--no-loopback",), netns=net.ns, env=env)
                 wait_until(lambda: len(ff.lines()) >= 500, 40, f"500 messages in the namespace: {ff.text()[-1500:]}")
                 diag.wait_for(is_diag, 30, "diagnostics in the namespace")
                 time.sleep(1.2)

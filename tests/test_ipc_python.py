@@ -63,15 +63,6 @@ def examples() -> dict:
     return {n: str(b) for n, b in bins.items()}
 
 
-def _iceoryx2_files(prefix: str) -> list:
-    """Files of an iceoryx2 prefix: shared memory and the /tmp/iceoryx2 service/node entries."""
-    found = [str(p) for p in Path("/dev/shm").glob(prefix + "*")]
-    root = Path("/tmp/iceoryx2")
-    if root.is_dir():
-        found += [str(p) for p in root.rglob(prefix + "*")]
-    return sorted(found)
-
-
 @pytest.fixture
 def names():
     """A unique iceoryx2 prefix and service names for one test.
@@ -92,7 +83,7 @@ def names():
     yield n
     gc.collect()  # drop Python iceoryx2 nodes that are only referenced from cycles/tracebacks
     left = []
-    for f in _iceoryx2_files(n["prefix"]):
+    for f in hi.prefix_files(n["prefix"]):
         if f.startswith("/dev/shm/") and f.endswith(".global_mgmt"):
             os.unlink(f)
         else:

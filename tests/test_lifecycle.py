@@ -2,7 +2,7 @@
 service clients, as a lifecycle manager (nav2's, a launch file's) drives an rclcpp
 LifecycleNode: the real `helicoid run` binary, its iceoryx2 input from the `publish` helper
 of helicoid_testing.py at 500 Hz, its iceoryx2 ForceSetpoints and ROS outputs read in this
-process. ROS_DOMAIN_ID 218-222.
+process. Each test has a ROS_DOMAIN_ID of its own (`dds_domain()`).
 
 Every check awaits an event (a service reply, a transition event, a /diagnostics report
 showing the loop ticked); absence of output is judged from the outputs' own stamps against
@@ -22,6 +22,7 @@ from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     timing_bound,
     Node,
     built,
+    dds_domain,
     helper,
     remove_prefix_files,
     stop_all,
@@ -134,7 +135,7 @@ def test_lifecycle_state_machine_and_outputs(tmp_path):
     order; invalid transitions refused; no output on either transport while unconfigured or
     inactive (while the loop ticks, as /diagnostics shows); output again at once after each
     activate."""
-    domain = 218
+    domain = dds_domain()
     summary_path = tmp_path / "summary.json"
     node = Node(tmp_path, "lc", domain, extra=MANAGED, args=["--summary", summary_path])
     pub = mirror = None
@@ -286,7 +287,7 @@ def test_lifecycle_off_is_active_at_start(tmp_path):
     from lifecycle_msgs.srv import GetState
     from rcl_interfaces.srv import DescribeParameters, GetParameters
 
-    domain = 219
+    domain = dds_domain()
     node = Node(tmp_path, "plain", domain, extra={"control.input_timeout_ms": 1000.0})
     pub = None
     try:

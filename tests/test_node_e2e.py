@@ -19,6 +19,7 @@ from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     LineProc,
     Node,
     built,
+    dds_domain,
     hi,
     state,
     stop_all,
@@ -31,11 +32,12 @@ WAITING = "node up, waiting for its first input (status no_input"
 
 
 def test_python_publisher_node_cyclone_subscriber(tmp_path):
-    node = Node(tmp_path, "e2e", 141)
+    domain = dds_domain()
+    node = Node(tmp_path, "e2e", domain)
     sub = None
     pub = None
     try:
-        sub = subscriber(141, 20, 40)
+        sub = subscriber(domain, 20, 40)
         pub = hi.ContactStatePublisher(with_prefix(hi.ServiceConfig.contact_state(), node.prefix))
         # Tripod stance, a lateral push and ice under leg 0: the node must read every
         # field the Python side wrote to give the answer checked below.
@@ -80,9 +82,10 @@ def test_python_publisher_node_cyclone_subscriber(tmp_path):
 
 
 def test_diagnostics_report_loop_statistics(tmp_path):
-    node = Node(tmp_path, "diag", 142)
+    domain = dds_domain()
+    node = Node(tmp_path, "diag", domain)
     try:
-        sub = subscriber(142, 1, 30, extra=("--type", "diagnostics", "--topic", "/diagnostics"))
+        sub = subscriber(domain, 1, 30, extra=("--type", "diagnostics", "--topic", "/diagnostics"))
         out, err = sub.communicate(timeout=40)
         assert sub.returncode == 0, err[-2000:]
         msg = json.loads([l for l in out.splitlines() if l.startswith("{")][0])
@@ -116,10 +119,11 @@ def test_first_run_subscriber_says_the_node_waits_then_prints_answers(tmp_path):
     """The subscriber started before any publisher, on the node's ROS_DOMAIN_ID: one line says
     the node is up and waiting for its first input, no zero-force no_input sample is printed,
     and once a publisher runs it prints --count answers and exits 0."""
-    node = Node(tmp_path, "first", 148)
+    domain = dds_domain()
+    node = Node(tmp_path, "first", domain)
     sub = pub = None
     try:
-        sub = _readme_subscriber(tmp_path, "first_sub", 148, "--count", 5, "--timeout", 90)
+        sub = _readme_subscriber(tmp_path, "first_sub", domain, "--count", 5, "--timeout", 90)
         _wait_for_text(sub, WAITING, 60)
         time.sleep(0.5)  # more no_input samples arrive meanwhile (1 kHz): none may be printed
         assert sub.lines() == [], sub.text()[-1500:]
@@ -138,7 +142,7 @@ def test_first_run_subscriber_says_the_node_waits_then_prints_answers(tmp_path):
         assert all(m["status_name"] in ANSWERED for m in msgs), [m["status_name"] for m in msgs]
         assert sum(c["force"]["z"] for c in msgs[-1]["contacts"]) == pytest.approx(196.2, abs=1e-3)
         assert text.count(WAITING) == 1, text
-        assert "listening to /foot_forces on DDS domain 148 (loopback only)" in text
+        assert f"listening to /foot_forces on DDS domain {domain} (loopback only)" in text
     finally:
         stop_all(sub)
         if pub:
@@ -152,11 +156,12 @@ def test_first_run_subscriber_without_input_all_and_timeout(tmp_path):
     counted; without it the subscriber times out with exit 1 and says that the node answered
     no_input only. A subscriber on another domain (231, which no test uses; --domain over
     ROS_DOMAIN_ID) says that nothing arrived."""
-    node = Node(tmp_path, "noinput", 149)
+    domain = dds_domain()
+    node = Node(tmp_path, "noinput", domain)
     procs = []
     try:
-        everything = _readme_subscriber(tmp_path, "all", 149, "--all", "--count", 3, "--timeout", 60)
-        quiet = _readme_subscriber(tmp_path, "quiet", 149, "--count", 1, "--timeout", 20)
+        everything = _readme_subscriber(tmp_path, "all", domain, "--all", "--count", 3, "--timeout", 60)
+        quiet = _readme_subscriber(tmp_path, "quiet", domain, "--count", 1, "--timeout", 20)
         elsewhere = _readme_subscriber(tmp_path, "elsewhere", 0, "--domain", 231, "--count", 1, "--timeout", 3)
         procs = [everything, quiet, elsewhere]
         for p in procs:
@@ -190,11 +195,12 @@ def test_a_cyclone_peer_joining_the_running_node_reports_no_malformed_packet(tmp
     """The README's Try it: a Cyclone DDS subscriber started beside the running node prints no
     "malformed packet received from vendor 1.18" (RustDDS's pre-emptive ACKNACKs to it have a
     valid base: third_party/rustdds/PATCHES.md, change 7)."""
-    node = Node(tmp_path, "malformed", 149)
+    domain = dds_domain()
+    node = Node(tmp_path, "malformed", domain)
     try:
         node.wait_ros_started()
         time.sleep(0.5)
-        sub = subscriber(149, 20, 30, extra=("--all",))  # no publisher: the node's no_input answers
+        sub = subscriber(domain, 20, 30, extra=("--all",))  # no publisher: the node's no_input answers
         out, err = sub.communicate(timeout=60)
         assert sub.returncode == 0, err[-2000:]
         assert len([l for l in out.splitlines() if l.startswith("{")]) == 20
@@ -211,7 +217,7 @@ def test_python_signal_wakes_the_node_and_its_answer_wakes_python(tmp_path):
     wait_for_signal: every answer within a few ms of its input, not on the 200 ms grid."""
     import statistics
 
-    node = Node(tmp_path, "signal", 175, extra={"control.trigger": "input", "control.rate_hz": 5})
+    node = Node(tmp_path, "signal", dds_domain(), extra={"control.trigger": "input", "control.rate_hz": 5})
     sub = pub = None
     try:
         sub = hi.ForceSetpointsSubscriber(with_prefix(hi.ServiceConfig.foot_forces(), node.prefix))

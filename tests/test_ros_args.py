@@ -5,7 +5,7 @@ values through its parameter services; a topic remap moves one topic; two nodes 
 namespaces on one domain each answer their own input and neither publishes the other's
 topics; bad ROS arguments are refused before anything starts, naming the argument.
 
-Domains 223-229, used nowhere else in tests/. Events are awaited (graph entries, services,
+A DDS domain of its own for each test (`dds_domain()`). Events are awaited (graph entries, services,
 messages); no wall-clock bound is asserted.
 """
 
@@ -21,7 +21,7 @@ import rclpy_testing as rt
 # the machine's network interface) against localhost-only nodes; in the full suite they then
 # at times saw neither node of test_two_namespaces_on_one_domain in 30 s.
 from rclpy_testing import localhost_discovery  # noqa: E402,F401 (autouse: LOCALHOST discovery for this module)
-from helicoid_testing import BIN, ROOT, Node, built, helper, remove_prefix_files, stop_all  # noqa: F401 (built: autouse fixture)
+from helicoid_testing import BIN, ROOT, Node, built, dds_domain, helper, remove_prefix_files, stop_all  # noqa: F401 (built: autouse fixture)
 
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
@@ -64,7 +64,7 @@ def publishers(peer, topic):
 def test_namespace_name_parameters_and_params_file(tmp_path):
     from rclpy.parameter_client import AsyncParameterClient
 
-    domain = 223
+    domain = dds_domain()
     params = tmp_path / "params.yaml"
     params.write_text(
         "/**:\n  ros__parameters:\n    control:\n      hold_ms: 150.0\n"
@@ -120,7 +120,7 @@ def test_standard_parameters_from_the_command_line(tmp_path):
     ~/get_type_description, and reports both values."""
     from rclpy.parameter_client import AsyncParameterClient
 
-    domain = 225
+    domain = dds_domain()
     node = Node(tmp_path, "stdparams", domain, ros_args=["-p", "use_sim_time:=true", "-p", "start_type_description_service:=false"])
     try:
         with rt.Peer(domain, "stdparams_peer") as peer:
@@ -141,7 +141,7 @@ def test_standard_parameters_from_the_command_line(tmp_path):
 
 
 def test_two_namespaces_on_one_domain(tmp_path):
-    domain = 224
+    domain = dds_domain()
     nodes = [Node(tmp_path, f"ns{i}", domain, extra=EXTRA, tag=str(i), ros_args=["-r", f"__ns:=/hex{i}"]) for i in (1, 2)]
     pubs = []
     try:

@@ -4,7 +4,7 @@ independent DDS implementation (PyPI cyclonedds, python/helicoid_dds).
 The Rust side is `target/release/examples/ros_publish_fixture`: RosOutput alone, fed
 synthetic TickResults through its triple buffer, on a loopback-only participant. Its values
 are a formula of the tick (see the example's doc comment), recomputed here. Each test uses
-its own DDS domain (a random base per session, plus a counter) and the loopback Cyclone
+its own DDS domain (helicoid_testing.dds_domain) and the loopback Cyclone
 configuration. Every wait is bounded; spawned processes are always stopped (SIGTERM, then
 SIGKILL).
 
@@ -14,10 +14,8 @@ Run: .venv/bin/python -m pytest -q tests/test_ros_cyclone.py
 from __future__ import annotations
 
 import contextlib
-import itertools
 import json
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -32,6 +30,7 @@ from cyclonedds.internal import InvalidSample
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from helicoid_dds.subscribe_foot_forces import reader_qos
+from helicoid_testing import dds_domain
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -44,13 +43,6 @@ LEGS = ['left_front', 'rf', 'lh_leg', 'right_hind']
 STATUS_SOLVED = 1
 STATUS_INPUT_TIMEOUT = 4
 
-# Distinct DDS domains: a random base per session (other test runs on the machine use
-# other domains with high probability), one domain per test.
-_domains = itertools.count(random.Random(os.getpid() ^ time.time_ns()).randrange(20, 200))
-
-
-def next_domain() -> int:
-    return next(_domains)
 
 
 def _stale(binary: Path, sources: list[Path]) -> bool:
@@ -206,7 +198,7 @@ def _json_lines(text: str) -> list[dict]:
 
 def test_cyclone_decodes_foot_forces_diagnostics_markers_and_rosout(fixture_bin):
     """Best-effort /foot_forces at 500 Hz plus the side topics, read in this process."""
-    domain = next_domain()
+    domain = dds_domain()
     dp = hd.participant(domain)
     readers = {}
     for kind, ros_topic in [('foot_forces', '/foot_forces'), ('diagnostics', '/diagnostics'),
@@ -313,7 +305,7 @@ def test_cyclone_decodes_foot_forces_diagnostics_markers_and_rosout(fixture_bin)
 def test_reliable_foot_forces_through_the_cli_subscriber(fixture_bin, tmp_path):
     """Reliable /foot_forces: every message after the first arrives in order, the last is
     the final input_timeout answer; read by `python -m helicoid_dds.subscribe_foot_forces`."""
-    domain = next_domain()
+    domain = dds_domain()
     rate, seconds = 200.0, 2.0
     ticks = int(rate * seconds)
     cli = [sys.executable, '-m', 'helicoid_dds.subscribe_foot_forces', '--domain', str(domain),

@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 
 import helicoid_ros
+from helicoid_testing import dds_domain
 
 ROOT = Path(__file__).resolve().parent.parent
 
-DOMAIN = 100 + os.getpid() % 100
+DOMAIN = dds_domain()
 # rclpy's Node() imports lark 0.12, which imports the deprecated sre_parse / sre_constants.
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 

@@ -28,7 +28,7 @@ type support (rclpy.serialization.deserialize_message). A decoding Python subscr
 two at a time), which would measure Python, not the node; test 2 runs one and prints its
 rate.
 
-Domains 171-182, used nowhere else in tests/. Every process a test starts is stopped in
+A DDS domain of its own for each test (`dds_domain()`). Every process a test starts is stopped in
 `finally`, and its iceoryx2 files removed. The figures are printed (pytest -s) as one JSON
 line per test. The loop runs on SCHED_FIFO as deployed (root); overruns are compared with a
 bare 1 kHz loop run beside it, as in test_faults.py. The machine is a shared 2-core VM: the
@@ -59,6 +59,7 @@ from helicoid_testing import (  # noqa: F401 (built: autouse fixture)
     Node,
     bare_overruns,
     built,
+    dds_domain,
     helper,
     ip_usable,
     rate_between,
@@ -297,7 +298,7 @@ def test_foot_forces_to_default_and_sensor_data_subscribers(tmp_path):
     from helicoid_msgs.msg import FootForces
     from rclpy.serialization import deserialize_message
 
-    domain, swing = 171, (1, 5)
+    domain, swing = dds_domain(), (1, 5)
     node = Node(tmp_path, "ff", domain, extra=RT)
     pub = recs = None
     stamps_path = tmp_path / "stamps.json"
@@ -362,7 +363,7 @@ def test_diagnostics_markers_and_rosout_decode(tmp_path):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from visualization_msgs.msg import Marker, MarkerArray
 
-    domain, swing = 172, (1, 5)
+    domain, swing = dds_domain(), (1, 5)
     node = Node(tmp_path, "side", domain, extra=RT)
     pub = None
     try:
@@ -496,7 +497,7 @@ def test_graph_qos_and_type_hashes(tmp_path, helicoid_hashes):
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
     from visualization_msgs.msg import MarkerArray
 
-    domain = 173
+    domain = dds_domain()
     node = Node(tmp_path, "graph", domain)
     expected_writers = {f"rt{t}" for t in PUBLISHED} | {f"rr/helicoid/{s}Reply" for s in SERVICES} | {"ros_discovery_info"}
     expected_readers = {f"rq/helicoid/{s}Request" for s in SERVICES}
@@ -591,12 +592,13 @@ def test_graph_qos_and_type_hashes(tmp_path, helicoid_hashes):
 # 4. ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE, ROS_LOCALHOST_ONLY
 # ----------------------------------------------------------------------------------------------
 def test_ros_domain_id(tmp_path):
-    """The node started with ROS_DOMAIN_ID=174 is on domain 174 and not on 184."""
-    node = Node(tmp_path, "dom", 174)
+    """The node started with ROS_DOMAIN_ID=D is on domain D and not on another."""
+    domain, elsewhere = dds_domain(), dds_domain()
+    node = Node(tmp_path, "dom", domain)
     try:
-        with rt.Peer(174, "peer_174") as same, rt.Peer(184, "peer_184") as other:
+        with rt.Peer(domain, "peer_same") as same, rt.Peer(elsewhere, "peer_other") as other:
             t0 = time.monotonic()
-            same.wait_until(lambda: "/helicoid" in same.node_names(), 20, "helicoid on domain 174")
+            same.wait_until(lambda: "/helicoid" in same.node_names(), 20, f"helicoid on domain {domain}")
             seen_after = time.monotonic() - t0
             # As long again and at least 3 s more on the other domain.
             time.sleep(max(3.0, seen_after))
@@ -608,7 +610,7 @@ def test_ros_domain_id(tmp_path):
     assert code == 0, log[-3000:]
     assert "/helicoid" not in other_names, other_names
     assert "/foot_forces" not in topics_other, topics_other
-    report("4 domain", seen_on_174_after_s=round(seen_after, 2), nodes_on_184=other_names)
+    report("4 domain", domain=domain, seen_after_s=round(seen_after, 2), elsewhere=elsewhere, nodes_elsewhere=other_names)
 
 
 def test_localhost_only_discovery(tmp_path):
@@ -616,7 +618,7 @@ def test_localhost_only_discovery(tmp_path):
     127.0.0.1: its SPDP announcement (heard on a same-host unicast discovery port) lists only
     loopback locators, a localhost rclpy peer reaches it, and an rclpy peer in another
     network namespace (a veth pair away) sees a node without them but never these."""
-    domain = 175
+    domain = dds_domain()
     listener = rt.SpdpListener(domain)
     variants = {
         "h_range": {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_LOCALHOST_ONLY": None},
@@ -781,7 +783,7 @@ def test_parameters_through_rclpy(tmp_path):
     from rclpy.parameter_client import AsyncParameterClient
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    domain = 176
+    domain = dds_domain()
     node = Node(tmp_path, "params", domain, extra=RT)
     pub = None
     figures = {}
@@ -961,7 +963,7 @@ def test_parameters_read_only_and_off(tmp_path):
     none of them."""
     from rclpy.parameter_client import AsyncParameterClient
 
-    domain = 177
+    domain = dds_domain()
     ro = Node(tmp_path, "pro", domain, extra={"ros.node_name": "helicoid_ro", "ros.parameters": "read_only"}, tag="ro")
     off = Node(tmp_path, "poff", domain, extra={"ros.node_name": "helicoid_off", "ros.parameters": "off"}, tag="off")
     try:
@@ -1012,7 +1014,7 @@ def test_parameters_off_still_logs_yaml_reloads_on_rosout(tmp_path):
     from rcl_interfaces.msg import Log, ParameterEvent
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    domain = 181
+    domain = dds_domain()
     off = Node(tmp_path, "poff2", domain, extra={"ros.parameters": "off"})
     try:
         with rt.Peer(domain, "off_peer") as peer:
@@ -1080,7 +1082,7 @@ def test_parameter_flood_while_the_loop_runs(tmp_path):
     from rclpy.parameter_client import AsyncParameterClient
     from rclpy.serialization import deserialize_message
 
-    domain = 178
+    domain = dds_domain()
     bare = start_bare(tmp_path)
     node = Node(tmp_path, "flood", domain, extra=RT)
     pub = deep = flood = None
@@ -1174,7 +1176,7 @@ def test_parameter_replies_to_a_new_clients_burst(tmp_path):
     from rclpy.parameter_client import AsyncParameterClient
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    domain, burst = 182, 50
+    domain, burst = dds_domain(), 50
     node = Node(tmp_path, "burst", domain)
     trials = []
     try:
@@ -1273,7 +1275,7 @@ def test_reliable_foot_forces_with_a_stopped_subscriber(tmp_path):
     publish errors, the healthy one receives messages published after the 8.2 s, the node's
     RSS bounded; the stopped one receives again after SIGCONT. Throughput (timing_bound):
     the healthy one receives >= 90 % every second but at most one (>= 50 % in that one)."""
-    domain, stop_s = 179, 15.0
+    domain, stop_s = dds_domain(), 15.0
     bare = start_bare(tmp_path)
     node = Node(tmp_path, "stall", domain, extra=RT)
     pub = healthy = victim = None
@@ -1358,7 +1360,7 @@ def test_reliable_foot_forces_with_subscribers_coming_and_going(tmp_path):
     (timing_bound): the ROS thread publishes >= 95 % of the ticks over the run and >= 50 %
     every second; >= 95 % of them arrive over the run, >= 25 % every second and >= 70 % in
     nine seconds of ten."""
-    domain, changes, subs = 180, 100, 5
+    domain, changes, subs = dds_domain(), 100, 5
     bare = start_bare(tmp_path)
     node = Node(tmp_path, "churn", domain, extra=RT)
     pub = healthy = None

@@ -15,7 +15,7 @@ information. Then the failures: a hash of a type neither node uses, a wrong hash
 used type's name, malformed hashes; and a used type's hash under another name (rcl looks up
 by hash alone). Both answers must again be equal, with rcl's failure reasons.
 
-Domain 206, used nowhere else in tests/. About 20 s.
+Two DDS domains of its own (`dds_domain()`). About 20 s.
 """
 
 import json
@@ -24,12 +24,12 @@ import time
 import pytest
 
 import rclpy_testing as rt
-from helicoid_testing import Node, built, remove_prefix_files  # noqa: F401 (built: autouse fixture)
+from helicoid_testing import Node, built, dds_domain, remove_prefix_files  # noqa: F401 (built: autouse fixture)
 from rclpy_testing import localhost_discovery  # noqa: F401 (autouse fixture)
 
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
-DOMAIN = 206
+DOMAIN, DOMAIN_OFF = dds_domain(), dds_domain()
 
 #: What the node's endpoints carry, as rclpy's graph shows them and as rcl's node type cache
 #: holds them: a topic's message type, a service's service type.
@@ -197,9 +197,9 @@ def test_start_type_description_service_false_serves_none(tmp_path):
     services stay; the parameter reads back false and is read-only."""
     from rclpy.parameter_client import AsyncParameterClient
 
-    node = Node(tmp_path, "typedesc_off", DOMAIN + 1, extra={"ros.start_type_description_service": "false"})
+    node = Node(tmp_path, "typedesc_off", DOMAIN_OFF, extra={"ros.start_type_description_service": "false"})
     try:
-        with rt.Peer(DOMAIN + 1, "td_off_peer") as peer:
+        with rt.Peer(DOMAIN_OFF, "td_off_peer") as peer:
             c = AsyncParameterClient(peer.node, "helicoid")
             assert c.wait_for_services(timeout_sec=30)
             peer.wait_until(lambda: "/helicoid" in peer.node_names(), 20, "the node /helicoid")

@@ -49,7 +49,6 @@ pytest run by that venv's python (``launch_scripts/test_all.sh``).
 """
 
 import os
-import random
 import time
 
 import pytest
@@ -74,12 +73,11 @@ from helicoid_sim.runner import RunSettings, Session
 from helicoid_sim.scenarios import all_scenarios, shortened
 from helicoid_sim.simulator import SimOptions
 from helicoid_sim.transport import DdsForcesIn, ForcesIn, IoxForcesIn, RclpyForcesIn
-from helicoid_testing import timing_bound
+from helicoid_testing import dds_domain, timing_bound
 
-# DDS domains of our own, 150-160 (used nowhere else in tests/): one for the rclpy node (one
-# rclpy context per process, so every rclpy run here shares it) and one for Cyclone DDS,
-# drawn per session so that parallel runs on the machine are unlikely to meet.
-ROS_DOMAIN, DDS_DOMAIN = random.Random(os.getpid() ^ time.time_ns()).sample(range(150, 161), 2)
+# DDS domains of our own (`dds_domain()`): one for the rclpy node (one rclpy context per
+# process, so every rclpy run here shares it) and one for Cyclone DDS.
+ROS_DOMAIN, DDS_DOMAIN = dds_domain(), dds_domain()
 # rclpy's Node() imports lark 0.12, which imports the deprecated sre_parse / sre_constants.
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
@@ -285,16 +283,16 @@ def test_torque_limits_keep_the_motors_unsaturated(session):
 
 
 def test_the_node_launcher_reads_the_nodes_summary(tmp_path):
-    """The simulator's NodeProcess takes the node's final statistics from the JSON the node
-    writes at exit (`--summary`), not from its log: after one tick seen on the node's
-    iceoryx2 output, every figure is there and the ticks count it."""
+    """The simulator's node (helicoid_ros.node's launcher) gives the run's final statistics
+    from the JSON the node writes at exit (`--summary`), not from its log: after one tick
+    seen on the node's iceoryx2 output, every figure is there and the ticks count it."""
     import dataclasses
 
     import helicoid_ipc as hi
-    from helicoid_sim.node import NodeProcess
+    from helicoid_sim.node import run_stats, start_node
 
     _need_binary()
-    node = NodeProcess(domain_id=DDS_DOMAIN, workdir=str(tmp_path)).start()
+    node = start_node(domain_id=DDS_DOMAIN, workdir=str(tmp_path))
     sub = None
     try:
         sub = hi.ForceSetpointsSubscriber(dataclasses.replace(hi.ServiceConfig.foot_forces(), prefix=node.prefix))
@@ -305,7 +303,8 @@ def test_the_node_launcher_reads_the_nodes_summary(tmp_path):
     finally:
         if sub is not None:
             sub.close()
-        stats = node.stop()
+        node.stop(5.0)
+    stats = run_stats(node)
     assert set(stats) == {"ticks", "overruns", "rejected", "stale", "wakeup_p99_us", "compute_p99_us",
                           "compute_p50_us", "exact_answers", "solved_ticks"}, stats
     assert stats["ticks"] >= 1 and stats["overruns"] >= 0 and stats["rejected"] == stats["stale"] == 0, stats

@@ -33,10 +33,8 @@ Needs the venv of ``launch_scripts/setup_venv.sh sim/requirements.txt`` (mujoco,
 """
 
 import os
-import random
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -52,9 +50,10 @@ from helicoid_ipc import STATUS_FAST_PATH, STATUS_SOLVED, STATUS_TIMEOUT
 from helicoid_sim.node import DEFAULT_BINARY
 from helicoid_sim.runner import LOCKSTEP_ITERATION_BUDGET, RunSettings, Session
 from helicoid_sim.scenarios import all_scenarios, shortened
+from helicoid_testing import dds_domain
 
-# A DDS domain of our own (162-170: test_soak.py has 161, test_sim_closed_loop.py 150-160).
-DOMAIN = random.Random(os.getpid() ^ time.time_ns()).randrange(162, 171)
+# A DDS domain of our own (`dds_domain()`).
+DOMAIN = dds_domain()
 pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
 
 

@@ -15,7 +15,7 @@ simulator does.
 * ``/clock`` jumping backwards (a reset) is logged and counted, and restarts the timeout.
 
 Every wait is for an event (a message with a given stamp, status or text); no assertion is
-on a wall-clock duration. DDS domains 211-214 (this file's own). Run as a script, this file
+on a wall-clock duration. A DDS domain of its own for each test (`dds_domain()`). Run as a script, this file
 is the helper ``simulate``: ``python tests/test_sim_time.py simulate --domain D --prefix P``
 publishes ``/clock`` (1 ms of simulated time a step) and a sample every step until killed.
 """
@@ -34,7 +34,7 @@ if __name__ != "__main__":
 
     import helicoid_ros
     import rclpy_testing as rt
-    from helicoid_testing import Node, built, remove_prefix_files, state, with_prefix  # noqa: F401
+    from helicoid_testing import Node, built, dds_domain, remove_prefix_files, state, with_prefix  # noqa: F401
 
     # rclpy's Node() imports lark 0.12, which imports the deprecated sre_parse / sre_constants.
     pytestmark = pytest.mark.filterwarnings("ignore:module 'sre_:DeprecationWarning")
@@ -158,9 +158,10 @@ def finish(node):
 
 
 def test_stamps_are_the_simulators_clock(tmp_path):
-    node = run_node(tmp_path, "simstamp", 211)
+    domain = dds_domain()
+    node = run_node(tmp_path, "simstamp", domain)
     try:
-        with rt.Peer(211) as peer:
+        with rt.Peer(domain) as peer:
             sim = Sim(peer, node.prefix)
             # No /clock yet: the node uses no input, and says why.
             waiting = sim.loop(lambda d: "waiting for /clock" in d["message"], "waiting for /clock on /diagnostics")
@@ -195,9 +196,10 @@ def test_stamps_are_the_simulators_clock(tmp_path):
 
 
 def test_a_paused_clock_causes_no_input_timeout(tmp_path):
-    node = run_node(tmp_path, "simpause", 212)
+    domain = dds_domain()
+    node = run_node(tmp_path, "simpause", domain)
     try:
-        with rt.Peer(212) as peer:
+        with rt.Peer(domain) as peer:
             sim = Sim(peer, node.prefix)
             t = 2000 * SEC
             sim.answer(t)
@@ -271,13 +273,14 @@ def _simulate(a):
 
 
 def test_a_stopped_simulator_does_not_time_the_node_out(tmp_path):
-    node = run_node(tmp_path, "simstop", 213)
+    domain = dds_domain()
+    node = run_node(tmp_path, "simstop", domain)
     helper = None
     try:
-        with rt.Peer(213) as peer:
+        with rt.Peer(domain) as peer:
             sim = Sim(peer, node.prefix)
-            helper = subprocess.Popen([str(helicoid_ros.python()), __file__, "simulate", "--domain", "213", "--prefix", node.prefix],
-                                      env=rt.ros_env(213), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            helper = subprocess.Popen([str(helicoid_ros.python()), __file__, "simulate", "--domain", str(domain), "--prefix", node.prefix],
+                                      env=rt.ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
             running = sim.wait_ff(lambda m: m.status == FAST_PATH and ns_of(m.header.stamp) > 3000 * SEC, "an answer in the simulator's time", timeout=60)
             sim.loop(lambda d: d["stamp"] > 3000 * SEC and int(d["values"]["ticks"]) > 0, "/diagnostics in the simulator's time")
             helper.kill()  # SIGKILL: no goodbye, /clock and the input just stop
@@ -303,9 +306,10 @@ def test_a_stopped_simulator_does_not_time_the_node_out(tmp_path):
 
 
 def test_a_backwards_jump_is_counted_and_restarts_the_timeout(tmp_path):
-    node = run_node(tmp_path, "simjump", 214)
+    domain = dds_domain()
+    node = run_node(tmp_path, "simjump", domain)
     try:
-        with rt.Peer(214) as peer:
+        with rt.Peer(domain) as peer:
             sim = Sim(peer, node.prefix)
             sim.answer(50 * SEC)
             # A reset: /clock back to 1 s. A tick at once; the timeout restarts there.

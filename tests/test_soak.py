@@ -5,7 +5,7 @@
 longer than the input timeout, a publisher restart), with a Cyclone DDS listener on
 /diagnostics and /foot_forces and the node's RSS sampled every second. The checks are those
 of `python -m helicoid_soak` (see python/helicoid_soak/soak.py), with the limits below.
-Own iceoryx2 prefix, DDS domain 161 (no other test uses it), loopback-only DDS. About 75 s.
+Own iceoryx2 prefix, a DDS domain of its own (`dds_domain()`), loopback-only DDS. About 75 s.
 """
 
 import subprocess
@@ -14,10 +14,11 @@ from pathlib import Path
 import pytest
 
 from helicoid_soak import Limits, Settings, soak, summary_text
+from helicoid_testing import dds_domain
 
 ROOT = Path(__file__).resolve().parent.parent
 
-DOMAIN = 161
+DOMAIN = dds_domain()
 
 # Limits for 60 s on a loaded 2-core machine (another build running beside it is common).
 # Each can still fail: the exact ones (ticks = Σ status counts, ticks + overruns = periods

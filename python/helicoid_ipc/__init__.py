@@ -8,6 +8,8 @@
   ``ContactStateV2Publisher`` / ``ContactStateV2Subscriber`` /
   ``ForceSetpointsPublisher`` / ``ForceSetpointsSubscriber`` over the PyPI ``iceoryx2``
   binding (imported lazily, so the structures work without it).
+* ``files``: ``prefix_files`` / ``remove_prefix_files``, what an iceoryx2 prefix left on the
+  machine.
 
 Example::
 
@@ -32,8 +34,9 @@ Version 2 (its own service, ``helicoid/contact_state_v2``)::
 
 from . import contact_state as _contact_state
 from .contact_state import *  # noqa: F401,F403
+from .files import prefix_files, remove_prefix_files
 
-__all__ = list(_contact_state.__all__)
+__all__ = list(_contact_state.__all__) + ["prefix_files", "remove_prefix_files"]
 
 _TRANSPORT = (
     "ContactStatePublisher",

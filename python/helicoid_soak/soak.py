@@ -13,7 +13,8 @@ What runs (each with its own iceoryx2 prefix and DDS domain, DDS on loopback onl
    stamps it reconstructs the node's deadline grid: per-window wake-up lateness and
    allocation time percentiles, and the number of periods from first to last tick.
 3. `target/release/helicoid run --config CFG --set ipc.prefix=P --set control.trigger=timer
-   --summary summary.json` (the node, in timer mode: the accounting below is of its deadline grid).
+   --summary summary.json` (the node, started by helicoid_ros.node's launcher, in timer mode: the
+   accounting below is of its deadline grid).
 
 Every `--sample-period` s the node's (and the helpers') /proc/PID/status VmRSS, VmHWM,
 RssAnon, RssFile, RssShmem, Threads and CPU time are recorded, with the load average. After
@@ -50,8 +51,11 @@ import sys
 import time
 from pathlib import Path
 
+from helicoid_ipc import prefix_files
+from helicoid_ros.node import BINARY, NodeProcess
+
 ROOT = Path(__file__).resolve().parents[2]
-BIN = ROOT / 'target' / 'release' / 'helicoid'
+BIN = BINARY
 PUBLISHER = ROOT / 'target' / 'release' / 'examples' / 'soak_publisher'
 CONFIG = ROOT / 'config' / 'hexapod.yaml'
 STATUSES = ['fast_path', 'solved', 'degraded', 'timeout', 'input_timeout', 'no_input',
@@ -157,17 +161,13 @@ def stop(proc: subprocess.Popen, timeout: float) -> tuple:
 def iceoryx2_leftovers(prefix: str) -> list:
     """Removes the prefix's persistent node counter (iceoryx2 never removes it) and returns
     any other file of the prefix (a process that did not shut down cleanly)."""
-    found = [p for p in Path('/dev/shm').glob(prefix + '*')]
-    root = Path('/tmp/iceoryx2')
-    if root.is_dir():
-        found += list(root.rglob(prefix + '*'))
     left = []
-    for p in found:
-        if str(p).startswith('/dev/shm/') and p.name.endswith('.global_mgmt'):
-            p.unlink(missing_ok=True)
+    for p in prefix_files(prefix):
+        if p.startswith('/dev/shm/') and p.endswith('.global_mgmt'):
+            Path(p).unlink(missing_ok=True)
         else:
-            left.append(str(p))
-    return sorted(left)
+            left.append(p)
+    return left
 
 
 def read_jsonl(path: Path) -> list:
@@ -198,6 +198,7 @@ def run(s: Settings) -> dict:
         (s.out / f).unlink(missing_ok=True)
     procs = {}
     logs = []
+    node = None
     uptime_start = Path('/proc/loadavg').read_text().strip()
     t0 = time.monotonic()
     try:
@@ -220,16 +221,14 @@ def run(s: Settings) -> dict:
              '--report', str(s.out / 'publisher.json'), '--windows', str(s.out / 'publisher_windows.jsonl')],
             env=env, stdout=subprocess.DEVNULL, stderr=pub_log)
         time.sleep(0.5)  # the publisher subscribes to the mirror before the node's first tick
-        node_log = open(s.out / 'node.log', 'w')
-        logs.append(node_log)
         node_wall = time.time()
         node_mono = time.monotonic()
-        procs['node'] = subprocess.Popen(
-            # Timer mode: the checks account for every period of the node's deadline grid,
-            # which only the timer keeps (input mode ticks when samples arrive).
-            [str(s.binary), 'run', '--config', str(cfg), '--set', f'ipc.prefix={prefix}',
-             '--set', 'control.trigger=timer', '--summary', str(s.out / 'summary.json')],
-            env=env, stdout=subprocess.DEVNULL, stderr=node_log)
+        # Timer mode: the checks account for every period of the node's deadline grid,
+        # which only the timer keeps (input mode ticks when samples arrive).
+        node = NodeProcess(cfg, binary=s.binary, workdir=s.out, prefix=prefix, domain_id=s.domain,
+                           sets={'control.trigger': 'timer'}, log_path=s.out / 'node.log',
+                           args=['--summary', s.out / 'summary.json']).start()
+        procs['node'] = node.proc
         samples = []
         early_exit = None
         with open(s.out / 'samples.jsonl', 'w', buffering=1) as sf:
@@ -252,11 +251,14 @@ def run(s: Settings) -> dict:
         uptime_end = Path('/proc/loadavg').read_text().strip()
         t_stop = time.monotonic() - node_mono
         results = {}
-        results['node'] = stop(procs.pop('node'), 30)
+        procs.pop('node')
+        results['node'] = (node.stop(30), not node.killed)
         time.sleep(0.3)  # the publisher drains the node's last outputs
         results['publisher'] = stop(procs.pop('publisher'), 15)
         results['listener'] = stop(procs.pop('listener'), 15)
     finally:
+        if node is not None:
+            node.stop(5)
         for p in procs.values():
             if p.poll() is None:
                 p.kill()

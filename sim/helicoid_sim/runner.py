@@ -7,12 +7,11 @@ from __future__ import annotations
 import json
 import os
 import sys
-import time
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Optional, Sequence
 
 from . import metrics
-from .node import DEFAULT_BINARY, DEFAULT_CONFIG, NodeProcess, unique_prefix
+from .node import DEFAULT_BINARY, DEFAULT_CONFIG, run_stats, start_node, unique_prefix
 from .scenarios import Scenario
 from .simulator import SimOptions, Simulator
 from .transport import ClockOut, ContactStateOut, ForcesIn, make_clock_out, make_forces_in
@@ -147,29 +146,31 @@ class Session:
         prefix = unique_prefix(f"{sc.name}_{variant}")
         workdir = s.out_dir or None
         log_path = os.path.join(s.out_dir, f"node_{variant}_{sc.name}.log") if s.out_dir else None
-        node = NodeProcess(s.binary, s.config, domain_id=s.domain_id, prefix=prefix,
-                           friction_cones=VARIANTS[variant], extra=s.node_values(),
-                           log_path=log_path, workdir=workdir)
         opts = options if options is not None else s.options
         opts.mode = s.mode
         lo, hi = config_normal_limits(s.config, s.node_values())
         if len(lo) != len(LEGS):
             raise RuntimeError(f"{s.config} lists {len(lo)} legs, the simulator has {len(LEGS)}")
         opts.normal_min, opts.normal_max = lo, hi
-        with node:
+        node = start_node(s.binary, s.config, domain_id=s.domain_id, prefix=prefix,
+                          friction_cones=VARIANTS[variant], extra=s.node_values(),
+                          log_path=log_path, workdir=workdir)
+        try:
             out = ContactStateOut(len(LEGS), prefix=prefix, version=opts.version())
             fin, own = self._forces_in(prefix)
             try:
                 sim = Simulator(sc, out, fin, opts, seq_start=self.seq, clock=self.clock)
                 warm = sim.warmup()
-                t0 = time.monotonic()
                 rec = sim.run()
                 self.seq = sim.seq
             finally:
                 out.close()
                 if own:
                     fin.close()
-        stats = node.stats
+        finally:
+            node.stop(5.0)
+            stats = run_stats(node)
+            node.close()
         m = metrics.summarise(rec, sim.m.opt.timestep, sim.fell, sim.wall_s, stats, s.mode)
         m["refreshes"] = int(getattr(sim, "refreshes", 0))
         res = RunResult(sc.name, variant, m, rec, stats, warm)

@@ -1,5 +1,5 @@
 //! `helicoid solve` as a user runs it: every shipped scenario, and bad input; `--set`
-//! overrides of `helicoid check-config` and `helicoid run`.
+//! overrides of `helicoid check-config` (those of `helicoid run`: node_e2e.rs).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -214,64 +214,6 @@ fn set_overrides_the_file_and_bad_overrides_name_their_key() {
     }
 }
 
-/// `helicoid run --config FILE --set ...` while the file is edited: the override beats the
-/// file, and every reload keeps it (a dropped `control.rate_hz` override would make each
-/// reload a refused restart change).
-#[test]
-fn set_beats_the_file_and_survives_reloads() {
-    let dir = tempdir().join("run-set");
-    std::fs::create_dir_all(&dir).unwrap();
-    let config = dir.join("node.yaml");
-    let base = std::fs::read_to_string(root().join("config/hexapod.yaml")).unwrap();
-    std::fs::write(&config, &base).unwrap();
-    let summary = dir.join("summary.json");
-    let log = dir.join("stderr.log");
-    let prefix = format!("hlccliset{}_", std::process::id());
-    let mut child = Command::new(env!("CARGO_BIN_EXE_helicoid"))
-        .arg("run")
-        .arg("--config")
-        .arg(&config)
-        .args(["--set", "control.rate_hz=250", "--set", &format!("ipc.prefix={prefix}")])
-        .args(["--set", "ros.domain_id=71", "--set", "ros.localhost_only=true"])
-        .arg("--summary")
-        .arg(&summary)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::fs::File::create(&log).unwrap())
-        .spawn()
-        .unwrap();
-    // The watcher starts with the ROS output; then edit a live field, back and forth.
-    let started = std::time::Instant::now();
-    while !std::fs::read_to_string(&log)
-        .unwrap_or_default()
-        .contains("ROS 2 output started")
-    {
-        assert!(started.elapsed().as_secs() < 60, "the node never started");
-        assert!(child.try_wait().unwrap().is_none(), "the node exited");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    for k in 0..20 {
-        let mu = if k % 2 == 0 { "0.3" } else { "0.4" };
-        // Written aside and renamed, so that the watcher never reads a half-written file.
-        let tmp = dir.join("node.yaml.tmp");
-        std::fs::write(&tmp, base.replace("mu: 0.6 ", &format!("mu: {mu} "))).unwrap();
-        std::fs::rename(&tmp, &config).unwrap();
-        std::thread::sleep(std::time::Duration::from_millis(60));
-    }
-    // SAFETY: plain kill(2) on our child.
-    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
-    let status = child.wait().unwrap();
-    let err = std::fs::read_to_string(&log).unwrap_or_default();
-    // SAFETY: the node, the only user of the prefix, has exited.
-    unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
-    assert!(status.success(), "{err}");
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
-    assert_eq!(s["rate_hz"], 250.0, "{s}");
-    assert!(s["reloads_applied"].as_u64().unwrap() >= 1, "{s}\n{err}");
-    assert_eq!(s["reloads_rejected"], 0, "{s}\n{err}");
-    assert!(!err.contains("needs a restart"), "{err}");
-    std::fs::remove_dir_all(&dir).unwrap();
-}
-
 /// Writes `text` to a scenario file of its own and runs `helicoid solve` (table) on it.
 fn solve_text(tag: &str, text: &str) -> (i32, String, String) {
     let path = tempdir().join(format!("{tag}.yaml"));
@@ -369,40 +311,4 @@ fn the_wrench_torque_defaults_to_zero() {
     )
     .unwrap();
     assert_ne!(json(&pitched)["forces"], b["forces"]);
-}
-
-#[test]
-fn a_localhost_only_run_logs_no_misleading_noise_to_a_file() {
-    // The log of a node run as the simulator and the tests run it (stderr to a file,
-    // DDS on loopback): no colour codes, no iceoryx2 "No config file was loaded"
-    // (the node says which iceoryx2 config it uses instead), no RustDDS errors at
-    // shutdown, no "ROS_DISTRO is not set".
-    let dir = tempdir();
-    let prefix = format!("hlccli{}_", std::process::id());
-    let log_path = dir.join("quiet.log");
-    let status = Command::new(env!("CARGO_BIN_EXE_helicoid"))
-        .args(["run", "--duration", "1.5", "--config"])
-        .arg(root().join("config/hexapod.yaml"))
-        .args(["--set", &format!("ipc.prefix={prefix}")])
-        .env("ROS_DOMAIN_ID", "71")
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .env_remove("ROS_DISTRO")
-        .env_remove("NO_COLOR")
-        .env_remove("RUST_LOG")
-        .env_remove("IOX2_LOG_LEVEL")
-        .stdout(std::process::Stdio::null())
-        .stderr(std::fs::File::create(&log_path).unwrap())
-        .status()
-        .unwrap();
-    let log = std::fs::read_to_string(&log_path).unwrap();
-    assert!(status.success(), "{log}");
-    assert!(log.contains("stopped after"), "{log}");
-    assert!(log.contains("localhost_only=true"), "{log}");
-    assert!(log.contains("iceoryx2 config: "), "{log}");
-    assert!(log.contains(&format!("prefix \"{prefix}\" (ipc.prefix)")), "{log}");
-    for noise in ["\x1b[", "ERROR", "No config file was loaded", "ROS_DISTRO is not set"] {
-        assert!(!log.contains(noise), "{noise:?} in the log:\n{log}");
-    }
-    // SAFETY: the node has exited; nothing else uses this test's prefix.
-    unsafe { helicoid_ipc::remove_prefix_segment(&prefix) };
 }

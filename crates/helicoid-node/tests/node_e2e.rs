@@ -29,6 +29,13 @@ impl Node {
     }
 
     fn start_with(name: &str, domain: u16, config: &str, extra: &[&str]) -> Node {
+        Node::spawn(name, domain, config, extra, |_| {})
+    }
+
+    /// `helicoid run --config DIR/node.yaml` (`config` written there) with its own iceoryx2
+    /// prefix, the further arguments `extra`, ROS_DOMAIN_ID `domain` and loopback-only DDS;
+    /// `adjust` changes the command last (its environment). stderr goes to DIR/stderr.log.
+    fn spawn(name: &str, domain: u16, config: &str, extra: &[&str], adjust: impl FnOnce(&mut Command)) -> Node {
         let guard = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
         let prefix = format!("hlc{}{}_", name, std::process::id());
         let dir = std::env::temp_dir().join(format!("helicoid-e2e-{name}-{}", std::process::id()));
@@ -36,8 +43,8 @@ impl Node {
         std::fs::write(dir.join("node.yaml"), config).unwrap();
         // stderr to a file: an unread pipe could fill up and stall the node's logging.
         let log = std::fs::File::create(dir.join("stderr.log")).unwrap();
-        let child = Command::new(env!("CARGO_BIN_EXE_helicoid"))
-            .args(["run", "--config"])
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_helicoid"));
+        cmd.args(["run", "--config"])
             .arg(dir.join("node.yaml"))
             .args(["--set", &format!("ipc.prefix={prefix}")])
             // These tests check behaviour, not timing: a solver budget that a loaded test
@@ -48,14 +55,33 @@ impl Node {
             .env("ROS_DOMAIN_ID", domain.to_string())
             .env("ROS_LOCALHOST_ONLY", "1")
             .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .unwrap();
+            .stderr(log);
+        adjust(&mut cmd);
+        let child = cmd.spawn().unwrap();
         Node {
             child,
             dir,
             prefix,
             _serial: guard,
+        }
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.join("stderr.log")).unwrap_or_default()
+    }
+
+    /// Until the node logs that its ROS 2 output started (its file watcher runs from then);
+    /// fails after [`HANG`] or when the node exits first.
+    fn wait_started(&mut self) {
+        let end = Instant::now() + HANG;
+        while !self.log().contains("ROS 2 output started") {
+            assert!(
+                self.child.try_wait().unwrap().is_none(),
+                "the node exited: {}",
+                self.log()
+            );
+            assert!(Instant::now() < end, "the node did not start: {}", self.log());
+            std::thread::sleep(Duration::from_millis(20));
         }
     }
 
@@ -68,10 +94,15 @@ impl Node {
     }
 
     /// SIGTERM, then the exit code and stderr.
-    fn stop(mut self) -> (i32, String) {
+    fn stop(self) -> (i32, String) {
         // SAFETY: plain kill(2) on our child.
         unsafe { libc::kill(self.child.id() as i32, libc::SIGTERM) };
-        let deadline = Instant::now() + Duration::from_secs(10);
+        self.exit(Duration::from_secs(10))
+    }
+
+    /// The exit code (-2: killed after `timeout`) and stderr of a node that stops by itself.
+    fn exit(mut self, timeout: Duration) -> (i32, String) {
+        let deadline = Instant::now() + timeout;
         let code = loop {
             if let Some(st) = self.child.try_wait().unwrap() {
                 break st.code().unwrap_or(-1);
@@ -82,8 +113,7 @@ impl Node {
             }
             std::thread::sleep(Duration::from_millis(10));
         };
-        let err = std::fs::read_to_string(self.dir.join("stderr.log")).unwrap_or_default();
-        (code, err)
+        (code, self.log())
     }
 }
 
@@ -660,10 +690,12 @@ fn input_mode_answers_each_signalled_sample_and_a_silent_publisher_at_the_deadli
     let (ticks, woken) = (s["ticks"].as_u64().unwrap(), s["input_ticks"].as_u64().unwrap());
     assert_eq!(s["trigger"], "input");
     // Every signalled sample woke a tick (a few may have been taken by a deadline tick that
-    // ran just before its signal); the silent publisher's never did.
+    // ran just before its signal). A silent sample counts only when it was already there as
+    // the loop began to wait, before the deadline (it landed while the previous tick ran):
+    // at most the 20 of them, never more ticks than samples.
     assert!(
-        (N * 9 / 10..=N).contains(&woken),
-        "{woken} ticks woken by input for {N} signalled samples"
+        (N * 9 / 10..=N + 20).contains(&woken),
+        "{woken} ticks woken by input for {N} signalled and 20 silent samples"
     );
     // And between samples the loop ticked on its own: the output never paused.
     assert!(ticks > woken + 2 * N, "{ticks} ticks, {woken} woken by input");
@@ -751,4 +783,67 @@ fn v2_ranges_reach_the_allocation_and_the_summary_reports_the_version() {
     assert_eq!(s["input_version"], 2, "{text}");
     assert_eq!(s["samples_by_version"], serde_json::json!([n1, n2]), "{text}");
     assert_eq!(s["rejected_samples"], 0, "{text}");
+}
+
+/// `helicoid run --config FILE --set ...` while the file is edited: the override beats the
+/// file, and every reload keeps it (a dropped `control.rate_hz` override would make each
+/// reload a refused restart change).
+#[test]
+fn set_beats_the_file_and_survives_reloads() {
+    let summary = std::env::temp_dir().join(format!("helicoid-e2e-set-summary-{}.json", std::process::id()));
+    let summary_arg = summary.to_str().unwrap().to_string();
+    let mut node = Node::start_with(
+        "cliset",
+        71,
+        DEFAULT,
+        &["--set", "control.rate_hz=250", "--summary", &summary_arg],
+    );
+    // The watcher starts with the ROS output; then edit a live field, back and forth.
+    node.wait_started();
+    let config = node.config_path();
+    for k in 0..20 {
+        let mu = if k % 2 == 0 { "0.3" } else { "0.4" };
+        // Written aside and renamed, so that the watcher never reads a half-written file.
+        let tmp = config.with_extension("yaml.tmp");
+        std::fs::write(&tmp, DEFAULT.replace("mu: 0.6 ", &format!("mu: {mu} "))).unwrap();
+        std::fs::rename(&tmp, &config).unwrap();
+        std::thread::sleep(Duration::from_millis(60));
+    }
+    let prefix = node.prefix.clone();
+    let (code, err) = node.stop();
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{err}");
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    std::fs::remove_file(&summary).unwrap();
+    assert_eq!(s["rate_hz"], 250.0, "{s}");
+    assert!(s["reloads_applied"].as_u64().unwrap() >= 1, "{s}\n{err}");
+    assert_eq!(s["reloads_rejected"], 0, "{s}\n{err}");
+    assert!(!err.contains("needs a restart"), "{err}");
+}
+
+#[test]
+fn a_localhost_only_run_logs_no_misleading_noise_to_a_file() {
+    // The log of a node run as the simulator and the tests run it (stderr to a file,
+    // DDS on loopback): no colour codes, no iceoryx2 "No config file was loaded"
+    // (the node says which iceoryx2 config it uses instead), no RustDDS errors at
+    // shutdown, no "ROS_DISTRO is not set".
+    let node = Node::spawn("quiet", 71, DEFAULT, &["--duration", "1.5"], |cmd| {
+        cmd.env_remove("ROS_LOCALHOST_ONLY")
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .env_remove("ROS_DISTRO")
+            .env_remove("NO_COLOR")
+            .env_remove("RUST_LOG")
+            .env_remove("IOX2_LOG_LEVEL");
+    });
+    let prefix = node.prefix.clone();
+    let (code, log) = node.exit(HANG);
+    cleanup(&prefix);
+    assert_eq!(code, 0, "{log}");
+    assert!(log.contains("stopped after"), "{log}");
+    assert!(log.contains("localhost_only=true"), "{log}");
+    assert!(log.contains("iceoryx2 config: "), "{log}");
+    assert!(log.contains(&format!("prefix \"{prefix}\" (ipc.prefix)")), "{log}");
+    for noise in ["\x1b[", "ERROR", "No config file was loaded", "ROS_DISTRO is not set"] {
+        assert!(!log.contains(noise), "{noise:?} in the log:\n{log}");
+    }
 }
