@@ -22,18 +22,32 @@ export FUZZ_SANITIZER="${FUZZ_SANITIZER:-none}"
 PYTEST_WORKERS="${PYTEST_WORKERS:-3}"
 FUZZ_BUILD_PID=
 VENV_PID=
+T0=$SECONDS
+# A step's heading with the minutes since the start (docs/testing.md: where the time goes).
+step() { printf '== [%d:%02d] %s ==\n' $(((SECONDS - T0) / 60)) $(((SECONDS - T0) % 60)) "$*"; }
+# Waits for the background job $1 (log $2, named $3); when it failed, shows the log's end and
+# exits with its code.
+await_job() {
+    local rc=0
+    wait "$1" || rc=$?
+    if [ $rc -ne 0 ]; then
+        tail -50 "$2" >&2
+        echo "$3 FAILED (exit $rc; log: ${2#"$ROOT"/})" >&2
+        exit $rc
+    fi
+}
 FUZZ_BUILD_LOG="$ROOT/fuzz/build.log"
 mkdir -p "$ROOT/target"
 VENV_LOG="$ROOT/target/setup_venv.log"
 # The background jobs are sessions of their own (setsid): on an early exit their groups stop.
 trap 'for p in $FUZZ_BUILD_PID $VENV_PID; do kill -- "-$p" 2>/dev/null || true; done' EXIT
-echo "== venv: launch_scripts/setup_venv.sh in the background (log: target/setup_venv.log) =="
+step "venv: launch_scripts/setup_venv.sh in the background (log: target/setup_venv.log)"
 EXTRA=()
 [ -f "$ROOT/sim/requirements.txt" ] && EXTRA+=("$ROOT/sim/requirements.txt")
 setsid "$ROOT/launch_scripts/setup_venv.sh" "${EXTRA[@]}" > "$VENV_LOG.path" 2> "$VENV_LOG" &
 VENV_PID=$!
 if [ "$FUZZ_SECONDS" != 0 ]; then
-    echo "== fuzz build, at idle priority in the background (log: fuzz/build.log) =="
+    step "fuzz build, at idle priority in the background (log: fuzz/build.log)"
     # SCHED_IDLE where the machine allows it (it runs only on a CPU nothing else wants), else
     # nice 19.
     LOW=(nice -n 19)
@@ -41,27 +55,21 @@ if [ "$FUZZ_SECONDS" != 0 ]; then
     setsid "${LOW[@]}" "$ROOT/launch_scripts/fuzz.sh" --build > "$FUZZ_BUILD_LOG" 2>&1 &
     FUZZ_BUILD_PID=$!
 fi
-echo "== checks: rustfmt, clippy (warnings are errors), rustdoc (warnings are errors) =="
+step "checks: rustfmt, clippy (warnings are errors), rustdoc (warnings are errors)"
 cargo fmt --all --check
 cargo clippy --release --workspace --all-targets --locked -- -D warnings
 RUSTDOCFLAGS="-D warnings" cargo doc --release --workspace --no-deps --locked
-echo "== cargo test (release) =="
+step "cargo test (release): build"
 cargo test --release --workspace --locked --no-run
+step "cargo test (release): run"
 cargo test --release --workspace --locked
-echo "== cross-process tests =="
-set +e
-wait "$VENV_PID"
-rc=$?
-set -e
+step "cross-process tests: waiting for the venv"
+await_job "$VENV_PID" "$VENV_LOG" "venv setup"
 VENV_PID=
-if [ $rc -ne 0 ]; then
-    cat "$VENV_LOG" >&2
-    echo "venv setup FAILED (exit $rc; log: target/setup_venv.log)" >&2
-    exit $rc
-fi
 VENV="$(cat "$VENV_LOG.path")"
 source "$ROOT/launch_scripts/ros_env.sh" "$VENV"
 cargo build --release --locked --workspace --bins --examples
+step "pytest on $PYTEST_WORKERS workers"
 set +e
 "$VENV/bin/python" -m pytest -q -n "$PYTEST_WORKERS" --dist loadfile tests
 rc=$?
@@ -69,17 +77,10 @@ set -e
 # pytest exits 5 when it collects nothing: that is not a pass.
 [ $rc -eq 0 ] || exit $rc
 if [ "$FUZZ_SECONDS" != 0 ]; then
-    echo "== fuzz build: waiting for the background build =="
-    set +e
-    wait "$FUZZ_BUILD_PID"
-    rc=$?
-    set -e
+    step "fuzz build: waiting for the background build"
+    await_job "$FUZZ_BUILD_PID" "$FUZZ_BUILD_LOG" "fuzz build"
     FUZZ_BUILD_PID=
-    if [ $rc -ne 0 ]; then
-        tail -50 "$FUZZ_BUILD_LOG" >&2
-        echo "fuzz build FAILED (exit $rc; log: fuzz/build.log)" >&2
-        exit $rc
-    fi
-    echo "== fuzz (${FUZZ_SECONDS} s per target) =="
+    step "fuzz (${FUZZ_SECONDS} s per target)"
     "$ROOT/launch_scripts/fuzz.sh" "$FUZZ_SECONDS"
 fi
+step "all tests passed"

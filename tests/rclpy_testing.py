@@ -88,12 +88,7 @@ def ros_env(domain, localhost=True, extra=None):
     LOCALHOST unless localhost is False), plus `extra` (None values remove a variable)."""
     e = helicoid_ros.env(domain_id=domain, localhost=localhost)
     e.pop("ROS_LOCALHOST_ONLY", None)
-    for k, v in (extra or {}).items():
-        if v is None:
-            e.pop(k, None)
-        else:
-            e[k] = str(v)
-    return e
+    return helicoid_ros.overlay(e, extra)
 
 
 def peer_cmd(mode, *args):

@@ -37,7 +37,7 @@ def dds_or_iceoryx2(names):
 
 
 @pytest.mark.parametrize("crate, needs", [
-    ("helicoid-config", {"helicoid", "nalgebra", "serde"}),
+    ("helicoid-config", {"helicoid", "helicoid-qp", "nalgebra", "serde"}),
     ("helicoid-solve", {"helicoid", "helicoid-qp", "helicoid-config", "clarabel", "serde_norway", "serde_json"}),
 ])
 def test_the_offline_crates_build_without_dds_or_iceoryx2(crate, needs):

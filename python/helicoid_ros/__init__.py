@@ -44,7 +44,7 @@ ROOT = Path(__file__).resolve().parents[2]
 BOOTSTRAP_MARK = "_ROS_WHEELS_BOOTSTRAP_COMPLETE"
 PACKAGE = "helicoid_msgs"
 
-__all__ = ["venv", "prefix", "python", "env", "check", "share_dir", "type_hash", "type_hashes"]
+__all__ = ["venv", "prefix", "python", "env", "overlay", "check", "share_dir", "type_hash", "type_hashes"]
 
 
 def _has_ros(path):
@@ -92,6 +92,17 @@ def env(base=None, *, domain_id=None, localhost=None):
             e["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         else:
             e.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    return e
+
+
+def overlay(e, extra):
+    """`e` (an environment dict, changed in place and returned) with the variables of `extra`
+    set, a value of None removing one."""
+    for k, v in (extra or {}).items():
+        if v is None:
+            e.pop(k, None)
+        else:
+            e[k] = str(v)
     return e
 
 

@@ -26,6 +26,8 @@ import time
 import uuid
 from pathlib import Path
 
+from . import overlay
+
 ROOT = Path(__file__).resolve().parents[2]
 BINARY = ROOT / "target" / "release" / "helicoid"
 CONFIG = ROOT / "config" / "hexapod.yaml"
@@ -90,12 +92,7 @@ class NodeProcess:
         else:
             e.pop("ROS_LOCALHOST_ONLY", None)
             e.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-        for k, v in (env or {}).items():
-            if v is None:
-                e.pop(k, None)
-            else:
-                e[k] = str(v)
-        self.env = e
+        self.env = overlay(e, env)
         self.proc = None
         self.killed = False
         self.started = self.started_wall = self.stopped = self.stopped_wall = None

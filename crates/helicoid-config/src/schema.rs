@@ -22,6 +22,7 @@
 //! ```
 
 use helicoid::contact::{FORCE_LIMIT, FRICTION_SAFETY_MIN, MU_LIMIT, MU_MIN};
+use helicoid_qp::ranges as qr;
 use serde_norway::Value;
 
 /// The value type of a field (as a ROS 2 parameter: `bool`, `int64`, `float64`, `string`,
@@ -238,6 +239,13 @@ const fn above(a: f64, b: f64) -> Range {
 const fn i(a: i64, b: i64) -> Range {
     Range::Integer(a, b)
 }
+/// An allocator setting's range, as `helicoid_qp::ranges` states it.
+const fn qf((a, b): (f64, f64)) -> Range {
+    Range::Float(a, b)
+}
+const fn qi((a, b): (u32, u32)) -> Range {
+    Range::Integer(a as i64, b as i64)
+}
 
 /// Largest DDS domain id usable with the standard RTPS port mapping on Linux (as in ROS 2).
 pub const MAX_DOMAIN_ID: u16 = 232;
@@ -252,22 +260,22 @@ pub const MAX_SIDE_RATE_HZ: f64 = 100.0;
 /// Every field, in name order (per-leg ones once, as `legs.*.<field>`).
 pub const FIELDS: &[Field] = &[
     entry("allocator.exact.enabled", BOOL, LIVE, NONE, "", "try the fast exact path (certified dual Newton) before Clarabel; false: Clarabel answers every solver tick"),
-    entry("allocator.exact.max_steps", INT, LIVE, i(1, 100), "", "Newton step cap of the exact path; beyond it Clarabel answers"),
+    entry("allocator.exact.max_steps", INT, LIVE, qi(qr::EXACT_MAX_STEPS), "", "Newton step cap of the exact path; beyond it Clarabel answers"),
     entry("allocator.friction_cones", BOOL, LIVE, NONE, "", "enforce friction cones and normal-force limits; false: equilibrating forces only (comparison baseline, never for hardware)"),
-    entry("allocator.iteration_budget", INT, LIVE, i(0, 500), "", "budget of one allocation in interior-point iterations, both stages (1 to 500); 0: allocator.time_budget_us. No clock then decides the answer: repeatable runs for simulation"),
-    entry("allocator.margin_weight", DOUBLE, LIVE, f(1e-3, 1e3), "", "max_margin only: weight alpha of the friction margin against the interaction norm (-alpha m + |F - F_eq|^2 / 2 S^2); 1 and above: the largest margin, smaller: towards min_interaction"),
+    entry("allocator.iteration_budget", INT, LIVE, i(0, qr::ITERATION_BUDGET.1 as i64), "", "budget of one allocation in interior-point iterations, both stages (1 to 500); 0: allocator.time_budget_us. No clock then decides the answer: repeatable runs for simulation"),
+    entry("allocator.margin_weight", DOUBLE, LIVE, qf(qr::MARGIN_WEIGHT), "", "max_margin only: weight alpha of the friction margin against the interaction norm (-alpha m + |F - F_eq|^2 / 2 S^2); 1 and above: the largest margin, smaller: towards min_interaction"),
     entry("allocator.objective", STRING, LIVE, NONE, "", "what the interaction stage optimises: min_interaction (smallest interaction forces, the default) or max_margin (largest smallest friction margin, regularised by the interaction norm)"),
-    entry("allocator.priorities.force_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the horizontal force errors"),
-    entry("allocator.priorities.force_z", DOUBLE, LIVE, f(1e-6, 1e6), "1/N^2", "degraded stage: weight of the vertical force error"),
-    entry("allocator.priorities.torque_xy", DOUBLE, LIVE, f(1e-6, 1e6), "1/(N m)^2", "degraded stage: weight of the roll and pitch moment errors"),
-    entry("allocator.priorities.torque_z", DOUBLE, LIVE, f(1e-6, 1e6), "1/(N m)^2", "degraded stage: weight of the yaw moment error"),
-    entry("allocator.regularization", DOUBLE, LIVE, f(1e-9, 1.0), "", "degraded stage: weight of the regulariser eps/2 |F - F_eq|^2"),
+    entry("allocator.priorities.force_xy", DOUBLE, LIVE, qf(qr::PRIORITY), "1/N^2", "degraded stage: weight of the horizontal force errors"),
+    entry("allocator.priorities.force_z", DOUBLE, LIVE, qf(qr::PRIORITY), "1/N^2", "degraded stage: weight of the vertical force error"),
+    entry("allocator.priorities.torque_xy", DOUBLE, LIVE, qf(qr::PRIORITY), "1/(N m)^2", "degraded stage: weight of the roll and pitch moment errors"),
+    entry("allocator.priorities.torque_z", DOUBLE, LIVE, qf(qr::PRIORITY), "1/(N m)^2", "degraded stage: weight of the yaw moment error"),
+    entry("allocator.regularization", DOUBLE, LIVE, qf(qr::REGULARIZATION), "", "degraded stage: weight of the regulariser eps/2 |F - F_eq|^2"),
     entry("allocator.solver.iterative_refinement", BOOL, LIVE, NONE, "", "iterative refinement of the interior-point KKT solves"),
-    entry("allocator.solver.max_iter", INT, LIVE, i(1, 500), "", "interior-point iteration cap of one solve"),
-    entry("allocator.solver.tol_feas", DOUBLE, LIVE, f(1e-12, 1e-2), "", "primal and dual feasibility tolerance (relative)"),
-    entry("allocator.solver.tol_gap_abs", DOUBLE, LIVE, f(1e-12, 1e-2), "", "absolute duality-gap tolerance"),
-    entry("allocator.solver.tol_gap_rel", DOUBLE, LIVE, f(1e-12, 1e-2), "", "relative duality-gap tolerance"),
-    entry("allocator.time_budget_us", DOUBLE, LIVE, f(10.0, 1e6), "us", "time budget of one allocation, both stages; not used when allocator.iteration_budget is set"),
+    entry("allocator.solver.max_iter", INT, LIVE, qi(qr::SOLVER_MAX_ITER), "", "interior-point iteration cap of one solve"),
+    entry("allocator.solver.tol_feas", DOUBLE, LIVE, qf(qr::SOLVER_TOLERANCE), "", "primal and dual feasibility tolerance (relative)"),
+    entry("allocator.solver.tol_gap_abs", DOUBLE, LIVE, qf(qr::SOLVER_TOLERANCE), "", "absolute duality-gap tolerance"),
+    entry("allocator.solver.tol_gap_rel", DOUBLE, LIVE, qf(qr::SOLVER_TOLERANCE), "", "relative duality-gap tolerance"),
+    entry("allocator.time_budget_us", DOUBLE, LIVE, qf(qr::TIME_BUDGET_US), "us", "time budget of one allocation, both stages; not used when allocator.iteration_budget is set"),
     entry("control.future_tolerance_ms", DOUBLE, LIVE, f(0.0, 1000.0), "ms", "a sample stamped further ahead than this is rejected"),
     entry("control.hold_ms", DOUBLE, LIVE, f(0.0, 10_000.0), "ms", "after an input timeout the last forces are held this long"),
     entry("control.input_timeout_ms", DOUBLE, LIVE, f(1.0, 10_000.0), "ms", "no fresh sample for this long: status input_timeout"),

@@ -225,7 +225,29 @@ impl Default for SolverConfig {
     }
 }
 
-fn check(key: &'static str, value: f64, min: f64, max: f64) -> Result<(), ConfigError> {
+/// The range of each numeric setting, `[min, max]`: the one statement of them.
+/// [`AllocatorConfig::validate`] checks them, and the node's configuration table
+/// (`helicoid-config`) quotes them for its parameters and documentation.
+pub mod ranges {
+    /// `time_budget_us` [µs].
+    pub const TIME_BUDGET_US: (f64, f64) = (10.0, 1e6);
+    /// `iteration_budget` when set (0: the time budget decides).
+    pub const ITERATION_BUDGET: (u32, u32) = (1, 500);
+    /// `regularization`.
+    pub const REGULARIZATION: (f64, f64) = (1e-9, 1.0);
+    /// `margin_weight`.
+    pub const MARGIN_WEIGHT: (f64, f64) = (1e-3, 1e3);
+    /// Each of the `priorities` weights.
+    pub const PRIORITY: (f64, f64) = (1e-6, 1e6);
+    /// `exact.max_steps`.
+    pub const EXACT_MAX_STEPS: (u32, u32) = (1, 100);
+    /// `solver.max_iter`.
+    pub const SOLVER_MAX_ITER: (u32, u32) = (1, 500);
+    /// `solver.tol_feas`, `solver.tol_gap_abs` and `solver.tol_gap_rel`.
+    pub const SOLVER_TOLERANCE: (f64, f64) = (1e-12, 1e-2);
+}
+
+fn check(key: &'static str, value: f64, (min, max): (f64, f64)) -> Result<(), ConfigError> {
     if value.is_finite() && value >= min && value <= max {
         Ok(())
     } else {
@@ -233,26 +255,30 @@ fn check(key: &'static str, value: f64, min: f64, max: f64) -> Result<(), Config
     }
 }
 
+fn check_count(key: &'static str, value: u32, (min, max): (u32, u32)) -> Result<(), ConfigError> {
+    check(key, value as f64, (min as f64, max as f64))
+}
+
 impl AllocatorConfig {
-    /// Checks every field against its documented range.
+    /// Checks every field against its documented range ([`ranges`]).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check("time_budget_us", self.time_budget_us, 10.0, 1e6)?;
+        check("time_budget_us", self.time_budget_us, ranges::TIME_BUDGET_US)?;
         if self.iteration_budget != 0 {
-            check("iteration_budget", self.iteration_budget as f64, 1.0, 500.0)?;
+            check_count("iteration_budget", self.iteration_budget, ranges::ITERATION_BUDGET)?;
         }
-        check("regularization", self.regularization, 1e-9, 1.0)?;
-        check("margin_weight", self.margin_weight, 1e-3, 1e3)?;
+        check("regularization", self.regularization, ranges::REGULARIZATION)?;
+        check("margin_weight", self.margin_weight, ranges::MARGIN_WEIGHT)?;
         let p = &self.priorities;
-        check("priorities.force_z", p.force_z, 1e-6, 1e6)?;
-        check("priorities.torque_xy", p.torque_xy, 1e-6, 1e6)?;
-        check("priorities.force_xy", p.force_xy, 1e-6, 1e6)?;
-        check("priorities.torque_z", p.torque_z, 1e-6, 1e6)?;
-        check("exact.max_steps", self.exact.max_steps as f64, 1.0, 100.0)?;
+        check("priorities.force_z", p.force_z, ranges::PRIORITY)?;
+        check("priorities.torque_xy", p.torque_xy, ranges::PRIORITY)?;
+        check("priorities.force_xy", p.force_xy, ranges::PRIORITY)?;
+        check("priorities.torque_z", p.torque_z, ranges::PRIORITY)?;
+        check_count("exact.max_steps", self.exact.max_steps, ranges::EXACT_MAX_STEPS)?;
         let s = &self.solver;
-        check("solver.max_iter", s.max_iter as f64, 1.0, 500.0)?;
-        check("solver.tol_feas", s.tol_feas, 1e-12, 1e-2)?;
-        check("solver.tol_gap_abs", s.tol_gap_abs, 1e-12, 1e-2)?;
-        check("solver.tol_gap_rel", s.tol_gap_rel, 1e-12, 1e-2)?;
+        check_count("solver.max_iter", s.max_iter, ranges::SOLVER_MAX_ITER)?;
+        check("solver.tol_feas", s.tol_feas, ranges::SOLVER_TOLERANCE)?;
+        check("solver.tol_gap_abs", s.tol_gap_abs, ranges::SOLVER_TOLERANCE)?;
+        check("solver.tol_gap_rel", s.tol_gap_rel, ranges::SOLVER_TOLERANCE)?;
         Ok(())
     }
 }

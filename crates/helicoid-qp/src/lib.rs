@@ -71,7 +71,7 @@ pub use allocator::{
     CLIP_TOL, SOLVED_RESIDUAL_TOL, TORQUE_ACTIVE_TOL,
 };
 pub use clarabel::solver::SolverStatus;
-pub use config::{AllocatorConfig, ConfigError, ExactConfig, Objective, SolverConfig, WrenchPriorities};
+pub use config::{ranges, AllocatorConfig, ConfigError, ExactConfig, Objective, SolverConfig, WrenchPriorities};
 pub use fallback::Fallback;
 /// How an allocation ended: the allocator produces the allocation outcomes of
 /// [`helicoid::Status`] ([`Status::ALLOCATION`]).
