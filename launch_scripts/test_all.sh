@@ -25,6 +25,20 @@ VENV_PID=
 T0=$SECONDS
 # A step's heading with the minutes since the start (docs/testing.md: where the time goes).
 step() { printf '== [%d:%02d] %s ==\n' $(((SECONDS - T0) / 60)) $(((SECONDS - T0) % 60)) "$*"; }
+# Lifts the background job whose process group is $1 back to normal priority: the main line
+# now waits for it, and at idle priority a machine busy with other work would starve it (a
+# CPU hog at normal priority leaves SCHED_IDLE nothing). Twice, for the processes its cargo
+# started meanwhile (they inherit cargo's lifted priority after that). Warns when refused.
+normal_priority() {
+    local p refused=0
+    for _ in 1 2; do
+        for p in $(pgrep -g "$1"); do
+            chrt --other -p 0 "$p" 2>/dev/null || refused=1
+            renice -n 0 -p "$p" >/dev/null 2>&1 || refused=1
+        done
+    done
+    [ $refused = 0 ] || echo "test_all: the fuzz build's priority could not be lifted: it stays low" >&2
+}
 # Waits for the background job $1 (log $2, named $3); when it failed, shows the log's end and
 # exits with its code.
 await_job() {
@@ -77,7 +91,8 @@ set -e
 # pytest exits 5 when it collects nothing: that is not a pass.
 [ $rc -eq 0 ] || exit $rc
 if [ "$FUZZ_SECONDS" != 0 ]; then
-    step "fuzz build: waiting for the background build"
+    step "fuzz build: waiting for the background build (lifted to normal priority)"
+    normal_priority "$FUZZ_BUILD_PID"
     await_job "$FUZZ_BUILD_PID" "$FUZZ_BUILD_LOG" "fuzz build"
     FUZZ_BUILD_PID=
     step "fuzz (${FUZZ_SECONDS} s per target)"

@@ -17,11 +17,14 @@ OUT="$ROOT/target/loaded"
 mkdir -p "$OUT"
 HOG_PIDS=()
 WORK=
+RUN_PID=
 cleanup() {
     for p in "${HOG_PIDS[@]}"; do kill "$p" 2>/dev/null; done
+    [ -z "$RUN_PID" ] || kill -- "-$RUN_PID" 2>/dev/null
     [ -z "$WORK" ] || rm -rf "$WORK"
 }
 trap cleanup EXIT
+trap 'exit 130' INT TERM
 for _ in $(seq "$HOGS"); do
     bash -c 'while :; do :; done' &
     HOG_PIDS+=($!)
@@ -32,8 +35,12 @@ for n in $(seq "$RUNS"); do
     WORK="$(mktemp -d /tmp/helicoid-loaded.XXXXXX)"
     git clone -q "$ROOT" "$WORK/clone"
     start=$(date +%s)
-    (cd "$WORK/clone" && CI=true bash .ci/run) > "$OUT/run$n.log" 2>&1
+    # A session of its own: stopping this script stops the run's every process.
+    (cd "$WORK/clone" && CI=true exec setsid bash .ci/run) > "$OUT/run$n.log" 2>&1 &
+    RUN_PID=$!
+    wait "$RUN_PID"
     rc=$?
+    RUN_PID=
     mins=$(awk -v s="$(( $(date +%s) - start ))" 'BEGIN { printf "%.1f", s / 60 }')
     echo "run $n: exit $rc in $mins min, load average at its end $(cut -d' ' -f1-3 /proc/loadavg) (log: target/loaded/run$n.log)" | tee -a "$OUT/summary.txt"
     [ $rc -eq 0 ] || [ $first_fail -ne 0 ] || first_fail=$rc
