@@ -650,7 +650,7 @@ def soak(s: Settings, analyse_only: bool = False) -> dict:
 
 
 def main(argv=None) -> int:
-    d, dl = Settings(), Limits()
+    d = Settings()
     p = argparse.ArgumentParser(prog='python -m helicoid_soak', description=__doc__.splitlines()[0])
     p.add_argument('--duration', type=float, default=d.duration_s, help='seconds of node run (default 600)')
     p.add_argument('--out', type=Path, default=d.out, help='output directory (default out/soak)')

@@ -48,7 +48,7 @@ Definitions (all over the whole run, from t = 0):
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional
 
 import numpy as np
 

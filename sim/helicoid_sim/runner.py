@@ -8,7 +8,7 @@ import json
 import os
 import sys
 from dataclasses import dataclass, field
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Dict, Optional, Sequence
 
 from . import metrics
 from .node import DEFAULT_BINARY, DEFAULT_CONFIG, run_stats, start_node, unique_prefix

@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Dict, List, Optional, Sequence
+from typing import List, Optional, Sequence
 
 import mujoco
 import numpy as np
@@ -289,7 +289,7 @@ class Simulator:
         """Per leg: (contact point world, terrain normal world (into the foot), mu, list of
         (contact index, sign)) for feet touching the terrain; also whether any non-foot
         robot geom touches the terrain."""
-        m, d = self.m, self.d
+        d = self.d
         per = [None] * N_LEGS
         lists: List[list] = [[] for _ in range(N_LEGS)]
         body_hit = False

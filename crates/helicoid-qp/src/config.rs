@@ -229,7 +229,7 @@ impl Default for SolverConfig {
 /// [`AllocatorConfig::validate`] checks them, and the node's configuration table
 /// (`helicoid-config`) quotes them for its parameters and documentation.
 pub mod ranges {
-    /// `time_budget_us` [µs].
+    /// `time_budget_us`, in µs.
     pub const TIME_BUDGET_US: (f64, f64) = (10.0, 1e6);
     /// `iteration_budget` when set (0: the time budget decides).
     pub const ITERATION_BUDGET: (u32, u32) = (1, 500);
