@@ -30,7 +30,7 @@ from cyclonedds.internal import InvalidSample
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from helicoid_dds.subscribe_foot_forces import reader_qos
-from helicoid_testing import dds_domain
+from helicoid_testing import dds_domain, timing_bound
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -239,9 +239,12 @@ def test_cyclone_decodes_foot_forces_diagnostics_markers_and_rosout(fixture_bin)
     assert done['ticks'] == ticks
 
     ff = got['foot_forces']
-    # Discovery takes well under the fixture's 1 s head start, so nearly every tick is
-    # published (the thread polls at ~1 kHz) and received (Python may drop a few).
-    assert len(ff) >= 0.5 * ticks, f'{len(ff)} FootForces of {ticks} ticks'
+    # Discovery takes well under the fixture's 1 s head start, so on a quiet machine nearly
+    # every tick is published (the thread polls at ~1 kHz) and received (Python may drop a
+    # few); on a busy one the publisher thread skips ticks (the triple buffer keeps the newest):
+    # a throughput figure. What arrives is asserted below, whatever its number.
+    timing_bound(len(ff) >= 0.5 * ticks, f'{len(ff)} FootForces of {ticks} ticks')
+    assert len(ff) >= 2, f'{len(ff)} FootForces of {ticks} ticks'
     seqs = [m['input_sequence'] for m in ff]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs)
     for m in ff:
@@ -328,7 +331,11 @@ def test_reliable_foot_forces_through_the_cli_subscriber(fixture_bin, tmp_path):
     done = _json_lines(out)[-1]
     assert done['publish_errors'] == 0
     msgs = _json_lines(sub_out)
-    assert len(msgs) >= 0.5 * ticks, f'{len(msgs)} of {ticks}'
+    # How many ticks the publisher thread sent is a throughput figure (it skips ticks on a
+    # busy machine: 114 of 400 beside two CPU hogs); that every one it sent after the match
+    # arrived, in order, is asserted below.
+    timing_bound(len(msgs) >= 0.5 * ticks, f'{len(msgs)} of {ticks} ticks sent and received')
+    assert len(msgs) >= 2, f'{len(msgs)} of {ticks}'
     seqs = [m['input_sequence'] for m in msgs]
     assert seqs == sorted(seqs) and len(set(seqs)) == len(seqs), 'reordered or duplicated'
     assert seqs[-1] == ticks + 1
