@@ -57,7 +57,7 @@ def set_value(value) -> str:
 
 class NodeProcess:
     """One node process. `config`: the YAML file of `--config`; `workdir`: where its log and
-    summary go (a temporary folder, removed by `stop()`, when none is given); `tag` names
+    summary go (a temporary folder, removed by `close()`, when none is given); `tag` names
     them (`stderr{tag}.log`, `summary{tag}.json`); `prefix`: its iceoryx2 prefix (else one of
     its own); `sets`: {dotted key: value} as `--set` overrides (they beat the file and hold
     across its reloads); `args`: further `helicoid run` arguments (a `--summary PATH` there
